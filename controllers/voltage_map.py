@@ -1,0 +1,45 @@
+"""From desired angular accelerations to motor voltages (inverse of eq. 3's input block).
+
+Eq. (3) per axis reads ``x'' = A_lower x + B_lower u`` with ``B_lower`` the 2x2 block
+``[[Dt Kpp/Jp, Dt Kpy/Jp], [Dt Kyp/Jy, Dt Kyy/Jy]]`` (rad/s^2 per V). A law that wants the
+accelerations ``a = [theta'', psi'']`` gets them, on the model, from
+
+    u = B_lower^-1 (a - A_lower xhat)
+
+i.e. the known stiffness and damping terms of A are cancelled with the *estimated*
+state and the cross-coupling of the two rotors is decoupled exactly at theta = 0. The
+determinant ``Dt^2 (Kpp Kyy - Kpy Kyp) / (Jp Jy)`` is positive for Table 1, so the
+inverse exists. This is the design choice of the twin (the paper leaves the mapping
+implicit); the cos(theta) couplings the linear model drops are left to the robustness
+of the law.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.linear_model import LinearModel
+
+__all__ = ["VoltageMap"]
+
+
+class VoltageMap:
+    """``u = B_lower^-1 (a - A_lower x)``; see the module docstring."""
+
+    def __init__(self, model: LinearModel) -> None:
+        bl = model.input_block
+        if abs(np.linalg.det(bl)) < 1e-12:
+            raise ValueError("the input block of B is singular: the rotors cannot be decoupled")
+        inv = np.linalg.inv(bl)
+        self._inv = tuple(tuple(float(v) for v in row) for row in inv)
+        al = model.axis_stiffness()
+        self._al = tuple(tuple(float(v) for v in row) for row in al)
+
+    def volts(self, a0: float, a1: float, x: list[float]) -> tuple[float, float]:
+        """Voltages (V) that produce accelerations (a0, a1) rad/s^2 at estimated state x."""
+        (p0, p1, p2, p3), (q0, q1, q2, q3) = self._al
+        x0, x1, x2, x3 = x
+        r0 = a0 - (p0 * x0 + p1 * x1 + p2 * x2 + p3 * x3)
+        r1 = a1 - (q0 * x0 + q1 * x1 + q2 * x2 + q3 * x3)
+        (i00, i01), (i10, i11) = self._inv
+        return i00 * r0 + i01 * r1, i10 * r0 + i11 * r1

@@ -1,0 +1,156 @@
+"""MCAP logs of a run: JSON-schema channels (Foxglove opens them) and a numpy reader.
+
+Channels (one message per log tick, log time in ns from the start of the run):
+
+======================  =========================================================
+topic                   fields (SI units: rad, rad/s, V, N m)
+======================  =========================================================
+``/aero2/state``        true ``pitch, yaw, pitch_rate, yaw_rate``
+``/aero2/measurement``  encoder ``pitch, yaw``
+``/aero2/estimate``     the observer's ``pitch, yaw, pitch_rate, yaw_rate``
+``/aero2/reference``    ``pitch, yaw`` and their rates and accelerations
+``/aero2/control``      commanded, applied (saturated) volts and motor lag states
+``/aero2/controller``   the law's other signals (phi, P, v, gains ... per axis)
+``/aero2/disturbance``  ``voltage_pitch, voltage_yaw, torque_pitch, torque_yaw``
+======================  =========================================================
+
+Every message also carries ``t`` (s). The resolved scenario is embedded twice: as the
+metadata record ``scenario`` (key ``yaml``) and as the attachment ``scenario.yaml``.
+The metadata record ``aero2.columns`` maps every field back to its recording column,
+and ``aero2.run`` holds the run's status and error, so a log of a failed run says so.
+Messages are encoded after the run, from the recorded arrays (never in the loop).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from twin.recording import Recording
+
+__all__ = ["TOPICS", "write_log", "read", "LogData", "topic_columns"]
+
+TOPICS = ("/aero2/state", "/aero2/measurement", "/aero2/estimate", "/aero2/reference",
+          "/aero2/control", "/aero2/controller", "/aero2/disturbance")
+
+
+def topic_columns(columns: tuple[str, ...]) -> dict[str, dict[str, str]]:
+    """topic -> {message field: recording column} for a recording's columns."""
+    out: dict[str, dict[str, str]] = {t: {} for t in TOPICS}
+    for col in columns:
+        if col == "t":
+            continue
+        group, _, rest = col.partition(".")
+        if group == "state":
+            out["/aero2/state"][rest] = col
+        elif group == "meas":
+            out["/aero2/measurement"][rest] = col
+        elif group == "ref":
+            out["/aero2/reference"][rest] = col
+        elif group in ("u_cmd", "u_applied", "act"):
+            out["/aero2/control"][f"{group}_{rest}"] = col
+        elif group == "dist":
+            out["/aero2/disturbance"][rest] = col
+        elif group == "ctrl":
+            if rest.startswith("xhat."):
+                out["/aero2/estimate"][rest[len("xhat."):]] = col
+            else:
+                out["/aero2/controller"][rest.replace(".", "_")] = col
+        else:
+            raise ValueError(f"column {col!r} has no topic")
+    return out
+
+
+def _schema(title: str, fields: list[str]) -> bytes:
+    props = {"t": {"type": "number", "description": "time since the start, s"}}
+    props.update({f: {"type": "number"} for f in fields})
+    return json.dumps({"title": title, "type": "object", "properties": props}).encode()
+
+
+def write_log(path: str | Path, recording: Recording, *, every: int, scenario_yaml: str,
+              status: str = "ok", error: str | None = None) -> None:
+    """Write ``recording`` (every ``every``-th tick) to an MCAP file, atomically.
+
+    The file is written beside ``path`` and renamed over it when complete, so a reader
+    never sees a half-written log.
+    """
+    path = Path(path)
+    tmp = path.with_name(path.name + ".partial")
+    mapping = topic_columns(recording.columns)
+    rows = recording.data[::every]
+    t = rows[:, recording.columns.index("t")]
+    log_ns = np.round(t * 1e9).astype(np.int64).tolist()
+    with open(tmp, "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="", library="aero2-twin")
+        writer.add_metadata("scenario", {"yaml": scenario_yaml})
+        writer.add_metadata("aero2.columns", {"json": json.dumps(mapping)})
+        writer.add_metadata("aero2.run", {"status": status, "error": error or ""})
+        writer.add_attachment(create_time=0, log_time=0, name="scenario.yaml",
+                              media_type="application/yaml", data=scenario_yaml.encode())
+        t_list = t.tolist()
+        for topic, fields in mapping.items():
+            names = list(fields)
+            schema_id = writer.register_schema(name=topic.strip("/").replace("/", "."),
+                                               encoding="jsonschema", data=_schema(topic, names))
+            channel_id = writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
+            cols = [recording.columns.index(fields[n]) for n in names]
+            values = rows[:, cols].tolist()
+            keys = ['"t":'] + [f'"{n}":' for n in names]
+            for seq, (ns, tt, vals) in enumerate(zip(log_ns, t_list, values)):
+                body = ",".join(k + _num(v) for k, v in zip(keys, (tt, *vals)))
+                writer.add_message(channel_id=channel_id, log_time=ns, publish_time=ns,
+                                   sequence=seq, data=("{" + body + "}").encode())
+        writer.finish()
+    os.replace(tmp, path)
+
+
+def _num(v: float) -> str:
+    """JSON number (NaN and infinities, which JSON lacks, become null)."""
+    return repr(v) if v == v and v not in (float("inf"), float("-inf")) else "null"
+
+
+@dataclass(frozen=True)
+class LogData:
+    """A log read back: a :class:`Recording` at the log rate, the scenario and the run status."""
+
+    recording: Recording
+    scenario_yaml: str
+    status: str
+    error: str
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        return self.recording[column]
+
+
+def read(path: str | Path) -> LogData:
+    """Read an MCAP log written by :func:`write_log` into numpy arrays (one column each)."""
+    with open(path, "rb") as stream:
+        reader = make_reader(stream)
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        mapping = json.loads(meta["aero2.columns"]["json"])
+        per_topic: dict[str, list[dict]] = {t: [] for t in mapping}
+        for _schema, channel, message in reader.iter_messages():
+            per_topic.setdefault(channel.topic, []).append(json.loads(message.data))
+    columns: list[str] = ["t"]
+    arrays: list[np.ndarray] = []
+    times = None
+    for topic, fields in mapping.items():
+        msgs = per_topic.get(topic, [])
+        if times is None and msgs:
+            times = np.array([m["t"] for m in msgs], dtype=float)
+        for name, col in fields.items():
+            columns.append(col)
+            arrays.append(np.array([np.nan if m[name] is None else m[name] for m in msgs], dtype=float))
+    n = 0 if times is None else len(times)
+    data = np.column_stack([times if times is not None else np.zeros(0)] +
+                           [a if len(a) == n else np.full(n, np.nan) for a in arrays]) if n else \
+        np.zeros((0, len(columns)))
+    return LogData(Recording.from_arrays(columns, data), meta["scenario"]["yaml"],
+                   meta.get("aero2.run", {}).get("status", "ok"), meta.get("aero2.run", {}).get("error", ""))

@@ -1,0 +1,233 @@
+"""One run of a scenario: the controller acts inside MuJoCo's control callback.
+
+Data flow per control tick (period T = steps_per_tick x timestep)::
+
+    true state (qpos, qvel) -> encoders -> controller.update(t, y, r) -> u_cmd
+    u_applied = clip(u_cmd + d_voltage, -v_max, v_max) -> mjData.ctrl (held until the next tick)
+    d_torque -> mjData.qfrc_applied (held until the next tick)
+
+Two drivers give the same trajectory to the last bit (both call the same tick):
+
+* ``callback`` (default): the tick runs inside ``mjcb_control``. MuJoCo calls the
+  callback once per ``mj_step`` (4 times under RK4, at the stage times), so the callback
+  counts its calls and acts only on the first stage of every ``steps_per_tick``-th step,
+  checking that ``mjData.time`` is that tick's time; physics is stepped in chunks by
+  ``mj_step(..., nstep)`` so Python only runs on ticks.
+* ``loop``: no callback; Python calls the tick, then ``mj_step`` ``steps_per_tick`` times.
+
+If the state or a command becomes non-finite the run stops with
+:class:`~twin.errors.NonFiniteStateError`; what was recorded up to then is kept in the
+result (``status = "failed"``), as it is on Ctrl-C (``status = "interrupted"``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from controllers.base import Controller
+from twin.callback import control_callback
+from twin.disturbances import DisturbanceSet
+from twin.errors import CallbackSequenceError, NonFiniteStateError
+from twin.model import SpecModifier, build_model
+from twin.naming import joint_indices
+from twin.recording import Recording
+from twin.scenario import Scenario
+from twin.sensors import Encoders
+
+__all__ = ["Simulation", "RunResult", "Driver"]
+
+Driver = Literal["callback", "loop"]
+D2R = math.pi / 180.0
+
+
+@dataclass
+class RunResult:
+    """What a run produced: the recording (complete or up to the failure) and its status."""
+
+    scenario: Scenario
+    recording: Recording
+    status: Literal["ok", "failed", "interrupted"]
+    error: str | None
+    wall_s: float
+    controller_signals: tuple[str, ...]
+    sliding_names: tuple[str, ...]
+    model: mujoco.MjModel = field(repr=False)
+
+
+class Simulation:
+    """The twin for one scenario: model, data, controller, sensors, disturbances, recording.
+
+    Args:
+        scenario: a validated scenario.
+        modifiers: extra MjSpec modifiers (applied after the parameter set).
+    """
+
+    def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = ()) -> None:
+        self.scenario = scenario
+        self.params = scenario.plant.resolved_params()
+        self.model = build_model(self.params, stiffness_mode=scenario.plant.stiffness,
+                                 timestep=scenario.physics.timestep,
+                                 integrator=scenario.physics.integrator, modifiers=modifiers)
+        self.data = mujoco.MjData(self.model)
+        self.idx = joint_indices(self.model)
+        self.controller: Controller = scenario.controller.build(
+            self.params.linear_model(), scenario.control_period, self.params.v_max)
+        self.n_ticks = scenario.n_ticks
+        self.rng = np.random.default_rng(scenario.seed)
+        self.encoders = Encoders(scenario.plant.sensors.spec(), self.n_ticks, self.rng)
+        self.disturbances = DisturbanceSet([d.build() for d in scenario.disturbances])
+        self.ref_pitch = scenario.reference.pitch.profile()
+        self.ref_yaw = scenario.reference.yaw.profile()
+        self.recording = Recording(self.n_ticks, self.controller.signal_names)
+        self._calls_per_step = 4 if scenario.physics.integrator == "RK4" else 1
+        self.reset()
+
+    def reset(self) -> None:
+        """Initial state of the scenario, controller reset, recording emptied."""
+        m, d, idx = self.model, self.data, self.idx
+        mujoco.mj_resetData(m, d)
+        ini = self.scenario.plant.initial
+        d.qpos[idx.pitch_qpos] = ini.pitch_deg * D2R
+        d.qpos[idx.yaw_qpos] = ini.yaw_deg * D2R
+        d.qvel[idx.pitch_dof] = ini.pitch_rate_deg_s * D2R
+        d.qvel[idx.yaw_dof] = ini.yaw_rate_deg_s * D2R
+        self.controller.reset()
+        self.recording.n = 0
+        self._calls = 0
+        self._tick = self._make_tick()
+
+    def _make_tick(self) -> Callable[[], None]:
+        """The per-tick work as a closure over local names (the hot path)."""
+        d, idx, rec = self.data, self.idx, self.recording
+        qpos, qvel, act, ctrl, qfrc = d.qpos, d.qvel, d.act, d.ctrl, d.qfrc_applied
+        ip, iy, vp, vy = idx.pitch_qpos, idx.yaw_qpos, idx.pitch_dof, idx.yaw_dof
+        fc, bc = idx.front_ctrl, idx.back_ctrl
+        fa, ba = idx.front_act, idx.back_act
+        has_act = self.model.na > 0
+        T = self.scenario.control_period
+        vmax = self.params.v_max
+        controller, measure = self.controller, self.encoders.measure
+        ref_p, ref_y = self.ref_pitch, self.ref_yaw
+        dist = self.disturbances
+        sample = dist.sample if dist.items else None
+        has_torque = dist.has_torque
+        zero4 = [0.0, 0.0, 0.0, 0.0]
+        buf = rec.buffer
+        isfinite = math.isfinite
+
+        def tick() -> None:
+            k = rec.n
+            t = k * T
+            q = qpos.tolist()
+            v = qvel.tolist()
+            th, ps, thd, psd = q[ip], q[iy], v[vp], v[vy]
+            if not isfinite(th + ps + thd + psd):
+                raise NonFiniteStateError(f"non-finite state at t = {t:.4f} s")
+            rp = ref_p(t)
+            ry = ref_y(t)
+            r = (rp[0], ry[0], rp[1], ry[1], rp[2], ry[2])
+            y = measure(k, th, ps)
+            u0, u1 = controller.update(t, y, r)
+            if not isfinite(u0 + u1):
+                raise NonFiniteStateError(f"non-finite controller output at t = {t:.4f} s")
+            ds = sample(t) if sample is not None else zero4
+            a0 = u0 + ds[0]
+            a1 = u1 + ds[1]
+            a0 = vmax if a0 > vmax else (-vmax if a0 < -vmax else a0)
+            a1 = vmax if a1 > vmax else (-vmax if a1 < -vmax else a1)
+            ctrl[fc] = a0
+            ctrl[bc] = a1
+            if has_torque:
+                qfrc[vp] = ds[2]
+                qfrc[vy] = ds[3]
+            if has_act:
+                s = act.tolist()
+                s0, s1 = s[fa], s[ba]
+            else:
+                s0, s1 = a0, a1
+            buf[k] = (t, th, ps, thd, psd, y[0], y[1], *r, u0, u1, a0, a1, s0, s1, *ds,
+                      *controller.signals())
+            rec.n = k + 1
+
+        return tick
+
+    # -- drivers ----------------------------------------------------------------------
+
+    def _callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        c = self._calls
+        self._calls = c + 1
+        if c % self._calls_per_step:
+            return  # a later RK4 stage of the same step
+        step = c // self._calls_per_step
+        if step % self.scenario.steps_per_tick:
+            return  # between ticks: zero-order hold
+        expected = step * m.opt.timestep
+        if abs(d.time - expected) > 0.25 * m.opt.timestep:
+            raise CallbackSequenceError(
+                f"control callback out of sequence: mjData.time {d.time:.6f} s, expected {expected:.6f} s "
+                "(was mj_forward called on this data during the run?)")
+        if self.recording.n < self.n_ticks:
+            self._tick()
+
+    def run(self, *, driver: Driver = "callback",
+            progress: Callable[[float], None] | None = None) -> RunResult:
+        """Run the whole scenario from its initial state.
+
+        Args:
+            driver: ``callback`` (controller inside mjcb_control) or ``loop`` (explicit).
+            progress: called with the fraction done after each simulated second.
+        """
+        self.reset()
+        m, d = self.model, self.data
+        spt = self.scenario.steps_per_tick
+        total_steps = self.n_ticks * spt
+        chunk = max(spt, int(round(1.0 / m.opt.timestep / spt)) * spt)  # ~1 s of simulation
+        status, error = "ok", None
+        t0 = time.perf_counter()
+        try:
+            if driver == "callback":
+                with control_callback(self._callback):
+                    done = 0
+                    while done < total_steps:
+                        n = min(chunk, total_steps - done)
+                        mujoco.mj_step(m, d, nstep=n)
+                        done += n
+                        self._check_warnings()
+                        if progress:
+                            progress(done / total_steps)
+            elif driver == "loop":
+                tick = self._tick
+                per_chunk = chunk // spt
+                for k in range(self.n_ticks):
+                    tick()
+                    mujoco.mj_step(m, d, nstep=spt)
+                    if (k + 1) % per_chunk == 0:
+                        self._check_warnings()
+                        if progress:
+                            progress((k + 1) / self.n_ticks)
+                self._check_warnings()
+            else:
+                raise ValueError(f"driver: expected 'callback' or 'loop', got {driver!r}")
+        except (NonFiniteStateError, CallbackSequenceError) as err:
+            status, error = "failed", str(err)
+        except KeyboardInterrupt:
+            status, error = "interrupted", "interrupted by the user"
+        wall = time.perf_counter() - t0
+        return RunResult(self.scenario, self.recording, status, error, wall,
+                         tuple(self.controller.signal_names), tuple(self.controller.sliding_names),
+                         self.model)
+
+    def _check_warnings(self) -> None:
+        """MuJoCo resets the state on a bad acceleration; report that as a failure."""
+        for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                  mujoco.mjtWarning.mjWARN_BADQVEL):
+            if self.data.warning[w].number:
+                raise NonFiniteStateError(
+                    f"MuJoCo warning {w.name} at t = {self.data.time:.4f} s (non-finite state)")

@@ -1,0 +1,386 @@
+"""Scenario files: YAML -> validated, frozen :class:`Scenario`.
+
+Top-level keys (unknown keys are errors)::
+
+    name: str                  # required
+    description: str           # optional
+    duration: 60.0             # s, required
+    seed: 0                    # seeds noise and random draws
+    physics: {timestep: 0.001, integrator: Euler}
+    plant:
+      params: fellag2024       # a set of twin/params.py
+      overrides: {Dp: 0.0021}  # any PlantParams field but tau_m
+      motor_lag: 0.155         # tau_m, s (default: the set's); 0 = no lag
+      stiffness: gravity       # or spring
+      sensors: {pitch_counts_per_rev: 2880, yaw_counts_per_rev: 4096, noise_std_deg: 0.0}
+      initial: {pitch_deg: 0, yaw_deg: 0, pitch_rate_deg_s: 0, yaw_rate_deg_s: 0}
+    reference: {pitch: {...}, yaw: {...}}     # see ReferenceConfig
+    disturbances: [ {...}, ... ]             # see DisturbanceConfig
+    controller: {type: sta3, ...}            # see twin/controller_configs.py
+    log: {rate: 100}                         # Hz of the MCAP messages
+    metrics: {settle_window: 5.0}            # s excluded from the RMSE after t = 0
+
+Every error is raised as :class:`~twin.errors.ScenarioError` with one line:
+``FILE: key.path: what was expected``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import yaml
+from pydantic import Field, NonNegativeFloat, PositiveFloat, ValidationError, model_validator
+
+from twin import references as refs
+from twin.controller_configs import ControllerConfig, StrictModel
+from twin.disturbances import Sinusoid, StepDisturbance
+from twin.errors import ScenarioError
+from twin.model import Integrator, StiffnessMode
+from twin.params import PARAMETER_SETS, PlantParams, get_params
+from twin.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
+
+__all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario_to_yaml"]
+
+D2R = math.pi / 180.0
+
+
+class PhysicsConfig(StrictModel):
+    timestep: PositiveFloat = 0.001
+    integrator: Literal["Euler", "implicitfast", "implicit", "RK4"] = "Euler"
+
+
+class SensorsConfig(StrictModel):
+    pitch_counts_per_rev: Annotated[int, Field(ge=0)] = PITCH_COUNTS_PER_REV
+    yaw_counts_per_rev: Annotated[int, Field(ge=0)] = YAW_COUNTS_PER_REV
+    noise_std_deg: NonNegativeFloat = 0.0
+
+    def spec(self) -> EncoderSpec:
+        return EncoderSpec(self.pitch_counts_per_rev, self.yaw_counts_per_rev, self.noise_std_deg * D2R)
+
+
+class InitialConfig(StrictModel):
+    pitch_deg: float = 0.0
+    yaw_deg: float = 0.0
+    pitch_rate_deg_s: float = 0.0
+    yaw_rate_deg_s: float = 0.0
+
+
+class PlantConfig(StrictModel):
+    params: str = "fellag2024"
+    overrides: dict[str, float] = Field(default_factory=dict)
+    motor_lag: NonNegativeFloat | None = None
+    stiffness: Literal["gravity", "spring"] = "gravity"
+    sensors: SensorsConfig = Field(default_factory=SensorsConfig)
+    initial: InitialConfig = Field(default_factory=InitialConfig)
+
+    @model_validator(mode="after")
+    def _check(self) -> "PlantConfig":
+        if self.params not in PARAMETER_SETS:
+            raise _KeyedError("params", f"expected one of {sorted(PARAMETER_SETS)}, got {self.params!r}")
+        fields = set(PlantParams.__dataclass_fields__) - {"tau_m"}
+        for key in self.overrides:
+            if key == "tau_m":
+                raise _KeyedError(f"overrides.{key}", "set the motor lag with plant.motor_lag")
+            if key not in fields:
+                raise _KeyedError(f"overrides.{key}", f"expected a parameter name, one of {sorted(fields)}")
+        try:
+            self.resolved_params()
+        except ValueError as err:
+            raise _KeyedError("overrides", str(err)) from None
+        return self
+
+    def resolved_params(self) -> PlantParams:
+        base = get_params(self.params)
+        extra = dict(self.overrides)
+        if self.motor_lag is not None:
+            extra["tau_m"] = self.motor_lag
+        return base.replace(**extra)
+
+
+# ---- references ---------------------------------------------------------------------
+
+class ConstantRef(StrictModel):
+    type: Literal["constant"]
+    value_deg: float = 0.0
+
+    def profile(self) -> refs.Profile:
+        return refs.Constant(self.value_deg * D2R)
+
+
+class StepRef(StrictModel):
+    type: Literal["step"]
+    initial_deg: float = 0.0
+    final_deg: float
+    time: NonNegativeFloat = 0.0
+
+    def profile(self) -> refs.Profile:
+        return refs.Step(self.initial_deg * D2R, self.final_deg * D2R, self.time)
+
+
+class SquareRef(StrictModel):
+    type: Literal["square"]
+    amplitude_deg: float
+    period: PositiveFloat
+    offset_deg: float = 0.0
+
+    def profile(self) -> refs.Profile:
+        return refs.Square(self.amplitude_deg * D2R, self.period, self.offset_deg * D2R)
+
+
+class SineRef(StrictModel):
+    type: Literal["sine"]
+    amplitude_deg: float
+    frequency_hz: PositiveFloat
+    phase_deg: float = 0.0
+    offset_deg: float = 0.0
+
+    def profile(self) -> refs.Profile:
+        return refs.Sine(self.amplitude_deg * D2R, self.frequency_hz, self.phase_deg * D2R, self.offset_deg * D2R)
+
+
+class SmoothedSquareRef(StrictModel):
+    type: Literal["smoothed_square"]
+    amplitude_deg: float
+    period: PositiveFloat
+    max_rate_deg_s: PositiveFloat
+    max_accel_deg_s2: PositiveFloat
+    offset_deg: float = 0.0
+
+    def profile(self) -> refs.Profile:
+        return refs.SmoothedSquare(self.amplitude_deg * D2R, self.period, self.max_rate_deg_s * D2R,
+                                   self.max_accel_deg_s2 * D2R, self.offset_deg * D2R)
+
+    @model_validator(mode="after")
+    def _check(self) -> "SmoothedSquareRef":
+        try:
+            self.profile()
+        except ValueError as err:
+            raise _KeyedError("max_rate_deg_s", str(err)) from None
+        return self
+
+
+class WaypointsRef(StrictModel):
+    type: Literal["waypoints"]
+    points_deg: list[Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(min_length=2)
+    interpolation: Literal["linear", "pchip"] = "linear"
+
+    @model_validator(mode="after")
+    def _check(self) -> "WaypointsRef":
+        times = [p[0] for p in self.points_deg]
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise _KeyedError("points_deg", "expected [time s, angle deg] pairs with strictly increasing times")
+        return self
+
+    def profile(self) -> refs.Profile:
+        return refs.Waypoints([p[0] for p in self.points_deg], [p[1] * D2R for p in self.points_deg],
+                              self.interpolation)
+
+
+ReferenceConfig = Annotated[
+    Union[ConstantRef, StepRef, SquareRef, SineRef, SmoothedSquareRef, WaypointsRef],
+    Field(discriminator="type"),
+]
+
+
+class ReferencesConfig(StrictModel):
+    pitch: ReferenceConfig = Field(default_factory=lambda: ConstantRef(type="constant"))
+    yaw: ReferenceConfig = Field(default_factory=lambda: ConstantRef(type="constant"))
+
+
+# ---- disturbances -------------------------------------------------------------------
+
+class SinusoidDist(StrictModel):
+    type: Literal["sinusoid"]
+    axis: Literal["pitch", "yaw"]
+    channel: Literal["voltage", "torque"] = "voltage"
+    amplitude: float = 0.0
+    frequency: NonNegativeFloat = 0.0
+    phase: float = 0.0
+    offset: float = 0.0
+
+    def build(self) -> Sinusoid:
+        return Sinusoid(self.axis, self.channel, self.amplitude, self.frequency, self.phase, self.offset)
+
+
+class StepDist(StrictModel):
+    type: Literal["step"]
+    axis: Literal["pitch", "yaw"]
+    channel: Literal["voltage", "torque"] = "voltage"
+    time: NonNegativeFloat = 0.0
+    value: float
+
+    def build(self) -> StepDisturbance:
+        return StepDisturbance(self.axis, self.channel, self.time, self.value)
+
+
+DisturbanceConfig = Annotated[Union[SinusoidDist, StepDist], Field(discriminator="type")]
+
+
+class LogConfig(StrictModel):
+    rate: PositiveFloat = 100.0
+
+
+class MetricsConfig(StrictModel):
+    settle_window: NonNegativeFloat = 5.0
+
+
+class Scenario(StrictModel):
+    """A validated scenario (see the module docstring for the keys)."""
+
+    name: str
+    description: str = ""
+    duration: PositiveFloat
+    seed: Annotated[int, Field(ge=0)] = 0
+    physics: PhysicsConfig = Field(default_factory=PhysicsConfig)
+    plant: PlantConfig = Field(default_factory=PlantConfig)
+    reference: ReferencesConfig = Field(default_factory=ReferencesConfig)
+    disturbances: list[DisturbanceConfig] = Field(default_factory=list)
+    controller: ControllerConfig
+    log: LogConfig = Field(default_factory=LogConfig)
+    metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+
+    @model_validator(mode="after")
+    def _check(self) -> "Scenario":
+        ratio = 1.0 / (self.controller.rate * self.physics.timestep)
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise _KeyedError("controller.rate", (
+                f"expected a control period (1/rate = {1 / self.controller.rate:g} s) that is a whole "
+                f"multiple of physics.timestep ({self.physics.timestep:g} s)"))
+        if self.log.rate > self.controller.rate:
+            raise _KeyedError("log.rate", f"expected at most the controller rate ({self.controller.rate:g} Hz)")
+        if self.metrics.settle_window >= self.duration:
+            raise _KeyedError("metrics.settle_window", "expected less than the duration")
+        return self
+
+    @property
+    def steps_per_tick(self) -> int:
+        return int(round(1.0 / (self.controller.rate * self.physics.timestep)))
+
+    @property
+    def control_period(self) -> float:
+        return self.steps_per_tick * self.physics.timestep
+
+    @property
+    def n_ticks(self) -> int:
+        return int(math.floor(self.duration / self.control_period + 1e-9))
+
+
+class _KeyedError(ValueError):
+    """Raised inside validators: carries the key path below the model being validated."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(message)
+        self.key, self.message = key, message
+
+
+def _format_loc(loc: tuple, raw: Any) -> str:
+    """Key path of a pydantic error, without the discriminator tags pydantic inserts."""
+    parts: list[str] = []
+    node = raw
+    for item in loc:
+        if isinstance(node, dict) and isinstance(item, str) and item not in node and "type" in node \
+                and node.get("type") == item:
+            continue  # a union tag, not a key of the file
+        parts.append(str(item))
+        if isinstance(node, dict):
+            node = node.get(item)
+        elif isinstance(node, list) and isinstance(item, int) and item < len(node):
+            node = node[item]
+        else:
+            node = None
+    return ".".join(parts)
+
+
+def parse_scenario(raw: Any, source: str = "<scenario>") -> Scenario:
+    """Validate a YAML-loaded mapping into a :class:`Scenario` (raises ScenarioError)."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(source, "", "expected a mapping of scenario keys at the top level")
+    try:
+        return Scenario.model_validate(raw)
+    except ValidationError as err:
+        first = err.errors()[0]
+        key = _format_loc(tuple(first["loc"]), raw)
+        ctx_err = first.get("ctx", {}).get("error")
+        if isinstance(ctx_err, _KeyedError):
+            key = ".".join(p for p in (key, ctx_err.key) if p)
+            msg = ctx_err.message
+        else:
+            msg = first["msg"]
+            if "input" in first and first["type"] not in ("missing", "extra_forbidden"):
+                msg += f", got {first['input']!r}"
+        if first["type"] == "missing":
+            msg = "required key is missing"
+        elif first["type"] == "extra_forbidden":
+            msg = "unknown key"
+        return_msg = msg if len(msg) < 300 else msg[:297] + "..."
+        raise ScenarioError(source, key, return_msg) from None
+
+
+def load_yaml(path: str | Path) -> Any:
+    """Read YAML from a file; one-line ScenarioError for a missing file or bad syntax."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ScenarioError(str(path), "", "file not found") from None
+    except OSError as err:
+        raise ScenarioError(str(path), "", f"cannot read the file ({err.strerror})") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
+        problem = getattr(err, "problem", None) or "invalid YAML"
+        raise ScenarioError(str(path), "", f"YAML syntax error at {where}: {problem}") from None
+
+
+def apply_set(raw: dict, assignment: str, source: str) -> dict:
+    """Apply one ``key.path=value`` (value parsed as YAML) to a copy of ``raw``."""
+    if "=" not in assignment:
+        raise ScenarioError(source, assignment, "expected --set key.path=value")
+    path, _, text = assignment.partition("=")
+    keys = path.strip().split(".")
+    try:
+        value = yaml.safe_load(text) if text.strip() else None
+    except yaml.YAMLError:
+        raise ScenarioError(source, path, f"cannot parse the value {text!r} of --set") from None
+    out = copy.deepcopy(raw)
+    node: Any = out
+    for i, key in enumerate(keys):
+        last = i == len(keys) - 1
+        if isinstance(node, list):
+            if not key.isdigit() or int(key) >= len(node):
+                raise ScenarioError(source, ".".join(keys[:i + 1]), f"expected an index below {len(node)}")
+            if last:
+                node[int(key)] = value
+            else:
+                node = node[int(key)]
+        elif isinstance(node, dict):
+            if last:
+                node[key] = value
+            else:
+                node = node.setdefault(key, {})
+        else:
+            raise ScenarioError(source, ".".join(keys[:i]), "expected a mapping to set a key in")
+    return out
+
+
+def load_scenario(path: str | Path, *, sets: list[str] = (), seed: int | None = None) -> Scenario:
+    """Load, apply ``--set`` assignments and ``--seed``, and validate a scenario file."""
+    source = str(path)
+    raw = load_yaml(path)
+    if not isinstance(raw, dict):
+        raise ScenarioError(source, "", "expected a mapping of scenario keys at the top level")
+    for assignment in sets:
+        raw = apply_set(raw, assignment, source)
+    if seed is not None:
+        raw = {**raw, "seed": seed}
+    return parse_scenario(raw, source)
+
+
+def scenario_to_yaml(scenario: Scenario) -> str:
+    """The resolved scenario (every default filled in) as YAML text."""
+    return yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False)
