@@ -10,9 +10,9 @@ All errors in degrees at the edges (``*_deg``); volts for inputs.
 * ``saturation_fraction``: {front, back}: fraction of ticks whose command plus voltage
   disturbance exceeded the amplifier limit.
 * ``chattering``: {front, back}: total variation of u_applied per second, V/s.
-* ``reaching_time_s``: per axis, per reference change: the first time |phi| < epsilon
-  after the change (s after it, null if not before the next change), and whether |phi|
-  then stayed below epsilon until the next change.
+* ``reaching_time_s``: per axis, per reference change: the time after the change from
+  which |phi| < epsilon holds until the next change (null if it does not), and the first
+  time |phi| dipped below epsilon (see :func:`reaching_times`).
 * ``estimation_rmse``: observer error per state (deg, deg/s), when the law has ``xhat``.
 """
 
@@ -33,7 +33,13 @@ MOTORS = ("front", "back")
 
 def reaching_times(t: np.ndarray, phi: np.ndarray, eps: float, changes: list[float],
                    end: float) -> list[dict]:
-    """For each change time: first |phi| < eps after it, and whether it stayed below."""
+    """Per reference change c (until the next change n):
+
+    * ``first_below_s``: first time after c with |phi| < eps (s after c);
+    * ``reaching_time_s``: time after c from which |phi| < eps holds until n (finite-time
+      convergence to the band and staying there), null if |phi| >= eps at the end;
+    * ``stays``: whether ``reaching_time_s`` exists.
+    """
     out = []
     bounds = list(changes) + [end]
     for c, nxt in zip(bounds, bounds[1:]):
@@ -42,12 +48,16 @@ def reaching_times(t: np.ndarray, phi: np.ndarray, eps: float, changes: list[flo
             continue
         inside = np.abs(phi[m]) < eps
         tt = t[m]
-        if not inside.any():
-            out.append({"change_s": c, "reaching_time_s": None, "stays": False})
-            continue
-        first = int(np.argmax(inside))
-        out.append({"change_s": c, "reaching_time_s": float(tt[first] - c),
-                    "stays": bool(inside[first:].all())})
+        first = float(tt[int(np.argmax(inside))] - c) if inside.any() else None
+        outside = np.nonzero(~inside)[0]
+        if not outside.size:
+            reach = 0.0
+        elif outside[-1] == inside.size - 1:
+            reach = None
+        else:
+            reach = float(tt[outside[-1] + 1] - c)
+        out.append({"change_s": float(c), "first_below_s": first, "reaching_time_s": reach,
+                    "stays": reach is not None})
     return out
 
 
