@@ -26,7 +26,7 @@ def small_scenario(**overrides) -> dict:
         "disturbances": list(EQ14),
         "controller": {"type": "sta3", "pitch": {"k1": 0.5, "k2": 0.5, "k3": 0.05},
                        "yaw": {"k1": 0.5, "k2": 0.5, "k3": 0.05}},
-        "metrics": {"settle_window": 1.0},
+        "metrics": {"settle_window": 0.5},
     }
     raw.update(overrides)
     return raw

@@ -170,6 +170,7 @@ class Simulation:
             return  # between ticks: zero-order hold
         expected = step * m.opt.timestep
         if abs(d.time - expected) > 0.25 * m.opt.timestep:
+            self._check_warnings()  # MuJoCo resets time to 0 after a bad acceleration
             raise CallbackSequenceError(
                 f"control callback out of sequence: mjData.time {d.time:.6f} s, expected {expected:.6f} s "
                 "(was mj_forward called on this data during the run?)")

@@ -1,0 +1,133 @@
+"""Scenario validation and the CLI: bad input gets one clear line and writes nothing."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import SCENARIOS, small_scenario
+from twin.cli import main
+from twin.scenario import load_scenario
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_scenario_validates(path):
+    assert main(["validate", str(path), "--quiet"]) == 0
+
+
+def _write(tmp_path: Path, raw) -> Path:
+    p = tmp_path / "bad.yaml"
+    p.write_text(raw if isinstance(raw, str) else yaml.safe_dump(raw))
+    return p
+
+
+BAD = {
+    "unknown key": (small_scenario(colour="red"), "colour: unknown key"),
+    "wrong type": (small_scenario(duration="long"), "duration: Input should be a valid number"),
+    "missing key": ({k: v for k, v in small_scenario().items() if k != "controller"}, "controller: required key is missing"),
+    "out of range": (small_scenario(controller={"type": "sta3", "pitch": {"k1": -2, "k2": 1, "k3": 1}}),
+                     "controller.pitch.k1: Input should be greater than 0"),
+    "non-finite": (small_scenario(duration=float("inf")), "duration: Input should be a finite number"),
+    "control period": (small_scenario(controller={"type": "sta3", "rate": 300.0}),
+                       "controller.rate: expected a control period"),
+    "nested unknown": (small_scenario(reference={"pitch": {"type": "square", "amplitude_deg": 1, "period": 2, "phase": 1}}),
+                       "reference.pitch.phase: unknown key"),
+    "bad parameter": (small_scenario(plant={"overrides": {"Jz": 1.0}}), "plant.overrides.Jz: expected a parameter name"),
+    "yaml syntax": ("name: x\nduration: [1, 2\n", "YAML syntax error at line"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_input_gets_one_line_naming_file_and_key_and_writes_nothing(case, tmp_path, capsys):
+    raw, expected = BAD[case]
+    path = _write(tmp_path, raw)
+    out = tmp_path / "out"
+    code = main(["run", str(path), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and str(path) in err and expected in err, err
+    assert not out.exists()
+
+
+def test_missing_file_gets_one_line(tmp_path, capsys):
+    code = main(["run", str(tmp_path / "nope.yaml"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.strip().endswith("nope.yaml: file not found")
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_input_from_the_console_script_has_no_traceback(tmp_path):
+    path = _write(tmp_path, small_scenario(colour="red"))
+    proc = subprocess.run([sys.executable, "-m", "twin", "run", str(path), "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_set_overrides_keys_and_seed_overrides_the_seed(tmp_path):
+    path = _write(tmp_path, small_scenario())
+    sc = load_scenario(path, sets=["controller.pitch.k1=0.7", "disturbances.0.amplitude=0.3", "plant.motor_lag=0.1"],
+                       seed=42)
+    assert sc.controller.pitch.k1 == 0.7
+    assert sc.disturbances[0].amplitude == 0.3
+    assert sc.plant.resolved_params().tau_m == 0.1
+    assert sc.seed == 42
+
+
+def test_bad_set_names_the_key(tmp_path, capsys):
+    path = _write(tmp_path, small_scenario())
+    assert main(["run", str(path), "--set", "controller.pitch.k1=abc", "--out", str(tmp_path / "o")]) == 2
+    assert "controller.pitch.k1: Input should be a valid number" in capsys.readouterr().err
+
+
+def test_run_writes_log_metrics_and_resolved_scenario(tmp_path, capsys):
+    path = _write(tmp_path, small_scenario())
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out)]) == 0
+    stdout = capsys.readouterr().out
+    assert "RMSE (deg)" in stdout
+    assert sorted(p.name for p in out.iterdir()) == ["log.mcap", "metrics.json", "scenario.yaml"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("rmse_deg", "max_abs_error_deg", "control_effort", "max_abs_voltage", "saturation_fraction",
+                "chattering", "reaching_time_s", "estimation_rmse", "wall_s", "log_write_s", "realtime_factor"):
+        assert key in metrics, key
+    assert set(metrics["rmse_deg"]) == {"pitch", "yaw"}
+    resolved = yaml.safe_load((out / "scenario.yaml").read_text())
+    assert resolved["physics"] == {"timestep": 0.001, "integrator": "Euler"}  # defaults filled in
+
+
+def test_a_failed_run_exits_non_zero_and_keeps_a_readable_log(tmp_path, capsys):
+    from twin.log import read
+
+    # an absurd torque kick at 1 s drives the state to a non-finite value
+    raw = small_scenario(duration=5.0, disturbances=[
+        {"type": "step", "axis": "yaw", "channel": "torque", "time": 1.0, "value": 1e300}])
+    path = _write(tmp_path, raw)
+    out = tmp_path / "out"
+    code = main(["run", str(path), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 3, err
+    assert "run failed" in err and "non-finite" in err
+    log = read(out / "log.mcap")
+    assert log.status == "failed"
+    assert 0 < log.recording.n < 500
+    assert json.loads((out / "metrics.json").read_text())["status"] == "failed"
+
+
+def test_linearize_json_has_the_documented_shape_and_agrees(capsys):
+    assert main(["linearize", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert set(data) == {"mujoco", "analytic", "max_rel_diff"}
+    assert len(data["mujoco"]["A"]) == 4 and len(data["mujoco"]["A"][0]) == 4
+    assert len(data["mujoco"]["B"]) == 4 and len(data["mujoco"]["B"][0]) == 2
+    assert data["max_rel_diff"] < 1e-4
+
+
+def test_linearize_rejects_an_unknown_parameter_set(capsys):
+    assert main(["linearize", "--params", "nope"]) == 2
+    assert "--params: expected one of" in capsys.readouterr().err
