@@ -79,8 +79,12 @@ class LuenbergerObserver:
     def step(self, u0: float, u1: float, y0: float, y1: float) -> None:
         """Advance one period: x <- Ad x + Bd u + Ld y (u applied volts, y measured rad)."""
         x0, x1, x2, x3 = self.x
-        ad, bd, ld = self._ad, self._bd, self._ld
+        a0, a1, a2, a3 = self._ad
+        b0, b1, b2, b3 = self._bd
+        c0, c1, c2, c3 = self._ld
         self.x = [
-            a[0] * x0 + a[1] * x1 + a[2] * x2 + a[3] * x3 + b[0] * u0 + b[1] * u1 + c[0] * y0 + c[1] * y1
-            for a, b, c in zip(ad, bd, ld)
+            a0[0] * x0 + a0[1] * x1 + a0[2] * x2 + a0[3] * x3 + b0[0] * u0 + b0[1] * u1 + c0[0] * y0 + c0[1] * y1,
+            a1[0] * x0 + a1[1] * x1 + a1[2] * x2 + a1[3] * x3 + b1[0] * u0 + b1[1] * u1 + c1[0] * y0 + c1[1] * y1,
+            a2[0] * x0 + a2[1] * x1 + a2[2] * x2 + a2[3] * x3 + b2[0] * u0 + b2[1] * u1 + c2[0] * y0 + c2[1] * y1,
+            a3[0] * x0 + a3[1] * x1 + a3[2] * x2 + a3[3] * x3 + b3[0] * u0 + b3[1] * u1 + c3[0] * y0 + c3[1] * y1,
         ]

@@ -177,6 +177,19 @@ class Simulation:
         if self.recording.n < self.n_ticks:
             self._tick()
 
+    def _lean_callback(self) -> Callable[[mujoco.MjModel, mujoco.MjData], None] | None:
+        """With one callback call per step and a tick every step, the tick itself is the
+        callback (no call counting); the run checks the tick count after each chunk."""
+        if self._calls_per_step != 1 or self.scenario.steps_per_tick != 1:
+            return None
+        tick, rec, n = self._tick, self.recording, self.n_ticks
+
+        def callback(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+            if rec.n < n:
+                tick()
+
+        return callback
+
     def run(self, *, driver: Driver = "callback",
             progress: Callable[[float], None] | None = None) -> RunResult:
         """Run the whole scenario from its initial state.
@@ -194,13 +207,17 @@ class Simulation:
         t0 = time.perf_counter()
         try:
             if driver == "callback":
-                with control_callback(self._callback):
+                with control_callback(self._lean_callback() or self._callback):
                     done = 0
                     while done < total_steps:
                         n = min(chunk, total_steps - done)
                         mujoco.mj_step(m, d, nstep=n)
                         done += n
                         self._check_warnings()
+                        if self.recording.n != min(self.n_ticks, -(-done // spt)):
+                            raise CallbackSequenceError(
+                                f"{self.recording.n} control ticks after {done} steps, expected "
+                                f"{-(-done // spt)} (was mj_forward called on this data during the run?)")
                         if progress:
                             progress(done / total_steps)
             elif driver == "loop":
