@@ -35,6 +35,7 @@ class ControllerConfigBase(StrictModel):
 
     rate: PositiveFloat = 1000.0
     sliding_epsilon: list[PositiveFloat] = Field(default=[0.02, 0.02], min_length=2, max_length=2)
+    backend: Literal["python", "compiled"] = "python"  # compiled: twin/compiled.py (sta3 only)
 
 
 class Sta3GainsConfig(StrictModel):
