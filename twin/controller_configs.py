@@ -9,13 +9,20 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
+from pydantic import BaseModel, ConfigDict, Field, NonNegativeFloat, PositiveFloat, model_validator
 
 from controllers.base import Controller
 from controllers.linear_model import LinearModel
+from controllers.adaptive_sta import AdaptiveStaAxis, AdaptiveStaGains
+from controllers.axis_law import AxisLawController
+from controllers.pd import PDAxis, PDGains
+from controllers.pi_observer import axis_poles
+from controllers.smc_barrier import BarrierGains, BarrierSMCAxis
+from controllers.sta import StaAxis, StaGains
 from controllers.sta3 import PAPER_GAINS, Sta3Controller, Sta3Gains
 
-__all__ = ["StrictModel", "ControllerConfigBase", "Sta3Config", "ControllerConfig", "Sta3GainsConfig"]
+__all__ = ["StrictModel", "ControllerConfigBase", "Sta3Config", "ControllerConfig", "Sta3GainsConfig",
+           "PDConfig", "SmcBarrierConfig", "StaConfig", "AdaptiveStaConfig", "PiObserverSmcConfig"]
 
 
 class StrictModel(BaseModel):
@@ -68,4 +75,154 @@ class Sta3Config(ControllerConfigBase):
                               x0=self.initial_estimate)
 
 
-ControllerConfig = Annotated[Union[Sta3Config], Field(discriminator="type")]
+# ---- seed 001's laws (Park, Kim & Suk): per-axis laws in the frame of controllers/axis_law.py --
+
+PoleSpec = Union[Literal["nominal", "fast", "very_fast"], list[Annotated[float, Field(lt=0)]]]
+"""A named set of controllers.pi_observer.POLE_SETS or the per-axis poles (3 for pi, 2 for p)."""
+
+
+class _AxisLawConfig(ControllerConfigBase):
+    """Fields shared by the per-axis laws: the state source and its observer poles.
+
+    Attributes:
+        observer: ``none`` (measured angles and rates; the rates carry
+            ``plant.sensors.rate_noise_std_deg_s``), ``p`` or ``pi`` (per-axis observers of
+            controllers/pi_observer.py, fed with the clipped command).
+        poles: per-axis observer poles (a set name or a list), see controllers/pi_observer.py.
+        initial_estimate: initial observer state [theta, psi, theta', psi'] (rad, rad/s).
+    """
+
+    observer: Literal["none", "p", "pi"] = "none"
+    poles: PoleSpec = "fast"
+    initial_estimate: list[float] = Field(default=[0.0, 0.0, 0.0, 0.0], min_length=4, max_length=4)
+
+    @model_validator(mode="after")
+    def _check_poles(self):
+        if self.observer != "none":
+            try:
+                axis_poles(self.poles, integral=self.observer == "pi")
+            except ValueError as err:
+                raise ValueError(f"poles: {err}") from None
+        return self
+
+    def _frame(self, model: LinearModel, laws, period: float, v_max: float, h_feedback: bool = False):
+        return AxisLawController(model, laws, observer=self.observer, poles=self.poles,
+                                 h_feedback=h_feedback, period=period, v_max=v_max,
+                                 x0=self.initial_estimate)
+
+
+class PDGainsConfig(StrictModel):
+    kp: NonNegativeFloat
+    kd: NonNegativeFloat
+
+
+class PDConfig(_AxisLawConfig):
+    """PD baseline of seed 001 (controllers/pd.py)."""
+
+    type: Literal["pd"]
+    pitch: PDGainsConfig = Field(default_factory=lambda: PDGainsConfig(kp=2.25, kd=3.0))
+    yaw: PDGainsConfig = Field(default_factory=lambda: PDGainsConfig(kp=2.25, kd=3.0))
+
+    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
+        laws = [PDAxis(PDGains(g.kp, g.kd)) for g in (self.pitch, self.yaw)]
+        return self._frame(model, laws, period, v_max)
+
+
+class BarrierGainsConfig(StrictModel):
+    """eqs. (42)-(43) of seed 001, one axis (see controllers/smc_barrier.py)."""
+
+    lam: PositiveFloat = 1.5
+    eps: PositiveFloat = 0.2
+    m_bar: NonNegativeFloat = 1.0
+    m0: NonNegativeFloat = 0.0
+    m_scale: PositiveFloat = 1.0
+    m_max: PositiveFloat = 0.5
+
+    def gains(self) -> BarrierGains:
+        return BarrierGains(self.lam, self.eps, self.m_bar, self.m0, self.m_scale, self.m_max)
+
+
+class SmcBarrierConfig(_AxisLawConfig):
+    """Classical SMC with the barrier-function gain (seed 001's baseline, eqs. 42-43 without h)."""
+
+    type: Literal["smc_barrier"]
+    pitch: BarrierGainsConfig = Field(default_factory=BarrierGainsConfig)
+    yaw: BarrierGainsConfig = Field(default_factory=BarrierGainsConfig)
+
+    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
+        laws = [BarrierSMCAxis(g.gains()) for g in (self.pitch, self.yaw)]
+        return self._frame(model, laws, period, v_max)
+
+
+class PiObserverSmcConfig(_AxisLawConfig):
+    """Seed 001's proposed law: PI observer (20-21, poles 40-41) + SMC on the estimate (26, 42, 43) + h."""
+
+    type: Literal["pi_observer_smc"]
+    observer: Literal["none", "p", "pi"] = "pi"
+    h_feedback: bool = True
+    pitch: BarrierGainsConfig = Field(default_factory=lambda: BarrierGainsConfig(eps=0.1))
+    yaw: BarrierGainsConfig = Field(default_factory=lambda: BarrierGainsConfig(eps=0.1))
+
+    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
+        laws = [BarrierSMCAxis(g.gains()) for g in (self.pitch, self.yaw)]
+        return self._frame(model, laws, period, v_max, h_feedback=self.h_feedback and self.observer == "pi")
+
+
+class StaGainsConfig(StrictModel):
+    lam: PositiveFloat = 1.5
+    k1: PositiveFloat = 0.3
+    k2: PositiveFloat = 0.05
+
+
+class StaConfig(_AxisLawConfig):
+    """Second-order super-twisting (controllers/sta.py)."""
+
+    type: Literal["sta"]
+    pitch: StaGainsConfig = Field(default_factory=StaGainsConfig)
+    yaw: StaGainsConfig = Field(default_factory=StaGainsConfig)
+
+    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
+        laws = [StaAxis(StaGains(g.lam, g.k1, g.k2)) for g in (self.pitch, self.yaw)]
+        return self._frame(model, laws, period, v_max)
+
+
+class AdaptiveStaGainsConfig(StrictModel):
+    """Shtessel, Taleb & Plestan (2012), one axis (controllers/adaptive_sta.py)."""
+
+    lam: PositiveFloat = 1.5
+    mu: PositiveFloat = 0.4
+    alpha0: PositiveFloat = 0.3
+    alpha_min: PositiveFloat = 0.05
+    alpha_max: PositiveFloat = 2.0
+    omega1: PositiveFloat = 0.5
+    gamma1: PositiveFloat = 2.0
+    eps_b: PositiveFloat = 0.05
+    lambda_b: NonNegativeFloat = 0.01
+    eta: PositiveFloat = 0.1
+
+    @model_validator(mode="after")
+    def _check(self):
+        self.gains()
+        return self
+
+    def gains(self) -> AdaptiveStaGains:
+        return AdaptiveStaGains(self.lam, self.mu, self.alpha0, self.alpha_min, self.alpha_max, self.omega1,
+                                self.gamma1, self.eps_b, self.lambda_b, self.eta)
+
+
+class AdaptiveStaConfig(_AxisLawConfig):
+    """Adaptive-gain super-twisting (Shtessel, Taleb & Plestan 2012; seed 001's third baseline)."""
+
+    type: Literal["adaptive_sta"]
+    pitch: AdaptiveStaGainsConfig = Field(default_factory=AdaptiveStaGainsConfig)
+    yaw: AdaptiveStaGainsConfig = Field(default_factory=AdaptiveStaGainsConfig)
+
+    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
+        laws = [AdaptiveStaAxis(g.gains()) for g in (self.pitch, self.yaw)]
+        return self._frame(model, laws, period, v_max)
+
+
+ControllerConfig = Annotated[
+    Union[Sta3Config, PDConfig, SmcBarrierConfig, StaConfig, AdaptiveStaConfig, PiObserverSmcConfig],
+    Field(discriminator="type")]
+

@@ -12,6 +12,8 @@ topic                   fields (SI units: rad, rad/s, V, N m)
 ``/aero2/control``      commanded, applied (saturated) volts and motor lag states
 ``/aero2/controller``   the law's other signals (phi, P, v, gains ... per axis)
 ``/aero2/disturbance``  ``voltage_pitch, voltage_yaw, torque_pitch, torque_yaw``
+``/aero2/dummy_mass``   the dummy mass's world ``x, y, z`` (m) and ``swing`` from the
+                        vertical (rad); only with ``plant.dummy_mass``
 ======================  =========================================================
 
 Every message also carries ``t`` (s). The resolved scenario is embedded twice: as the
@@ -34,15 +36,17 @@ from mcap.writer import Writer
 
 from twin.recording import Recording
 
-__all__ = ["TOPICS", "write_log", "read", "LogData", "topic_columns"]
+__all__ = ["TOPICS", "OPTIONAL_TOPICS", "write_log", "read", "LogData", "topic_columns"]
 
 TOPICS = ("/aero2/state", "/aero2/measurement", "/aero2/estimate", "/aero2/reference",
           "/aero2/control", "/aero2/controller", "/aero2/disturbance")
+OPTIONAL_TOPICS = ("/aero2/dummy_mass",)
+"""Written only when the recording has their columns."""
 
 
 def topic_columns(columns: tuple[str, ...]) -> dict[str, dict[str, str]]:
     """topic -> {message field: recording column} for a recording's columns."""
-    out: dict[str, dict[str, str]] = {t: {} for t in TOPICS}
+    out: dict[str, dict[str, str]] = {t: {} for t in TOPICS + OPTIONAL_TOPICS}
     for col in columns:
         if col == "t":
             continue
@@ -53,10 +57,12 @@ def topic_columns(columns: tuple[str, ...]) -> dict[str, dict[str, str]]:
             out["/aero2/measurement"][rest] = col
         elif group == "ref":
             out["/aero2/reference"][rest] = col
-        elif group in ("u_cmd", "u_applied", "act"):
+        elif group in ("u_cmd", "u_applied", "act", "u_actuator"):
             out["/aero2/control"][f"{group}_{rest}"] = col
         elif group == "dist":
             out["/aero2/disturbance"][rest] = col
+        elif group == "dummy":
+            out["/aero2/dummy_mass"][rest] = col
         elif group == "ctrl":
             if rest.startswith("xhat."):
                 out["/aero2/estimate"][rest[len("xhat."):]] = col
@@ -82,7 +88,8 @@ def write_log(path: str | Path, recording: Recording, *, every: int, scenario_ya
     """
     path = Path(path)
     tmp = path.with_name(path.name + ".partial")
-    mapping = topic_columns(recording.columns)
+    mapping = {topic: fields for topic, fields in topic_columns(recording.columns).items()
+               if fields or topic not in OPTIONAL_TOPICS}
     rows = recording.data[::every]
     t = rows[:, recording.columns.index("t")]
     log_ns = np.round(t * 1e9).astype(np.int64).tolist()

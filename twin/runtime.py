@@ -3,7 +3,7 @@
 Data flow per control tick (period T = steps_per_tick x timestep)::
 
     true state (qpos, qvel) -> encoders -> controller.update(t, y, r) -> u_cmd
-    u_applied = clip(u_cmd + d_voltage, -v_max, v_max) -> mjData.ctrl (held until the next tick)
+    u_applied = clip(u_cmd + d_voltage, -v_max, v_max) -> actuator stage -> mjData.ctrl (held)
     d_torque -> mjData.qfrc_applied (held until the next tick)
 
 Two drivers give the same trajectory to the last bit (both call the same tick):
@@ -32,14 +32,17 @@ import mujoco
 import numpy as np
 
 from controllers.base import Controller
+from twin.actuator import ActuatorStage
 from twin.callback import control_callback
 from twin.disturbances import DisturbanceSet
+from twin.dummy_mass import DummyMass, dummy_mass_modifier
 from twin.errors import CallbackSequenceError, NonFiniteStateError
 from twin.model import SpecModifier, build_model
 from twin.naming import joint_indices
 from twin.recording import Recording
 from twin.scenario import Scenario
 from twin.sensors import Encoders
+from twin.uncertainty import STREAM_RATE_NOISE, draw_factors, perturb, stream
 
 __all__ = ["Simulation", "RunResult", "Driver"]
 
@@ -71,8 +74,13 @@ class Simulation:
 
     def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = ()) -> None:
         self.scenario = scenario
-        self.params = scenario.plant.resolved_params()
-        self.model = build_model(self.params, stiffness_mode=scenario.plant.stiffness,
+        self.params = scenario.plant.resolved_params()  # nominal: what the controller knows
+        plant = scenario.plant
+        self.uncertainty_factors = draw_factors(plant.uncertainty, scenario.seed) if plant.uncertainty else {}
+        self.plant_params = perturb(self.params, self.uncertainty_factors)  # what the twin simulates
+        if plant.dummy_mass is not None:
+            modifiers = (*modifiers, dummy_mass_modifier(plant.dummy_mass))
+        self.model = build_model(self.plant_params, stiffness_mode=scenario.plant.stiffness,
                                  timestep=scenario.physics.timestep,
                                  integrator=scenario.physics.integrator, modifiers=modifiers)
         self.data = mujoco.MjData(self.model)
@@ -85,7 +93,22 @@ class Simulation:
         self.disturbances = DisturbanceSet([d.build() for d in scenario.disturbances])
         self.ref_pitch = scenario.reference.pitch.profile()
         self.ref_yaw = scenario.reference.yaw.profile()
+        self.rate_input = bool(getattr(self.controller, "rate_input", False))
+        rate_std = plant.sensors.rate_noise_std_deg_s * D2R
+        self.rate_noise = (stream(scenario.seed, STREAM_RATE_NOISE).standard_normal((self.n_ticks, 2))
+                           * rate_std).tolist() if self.rate_input and rate_std > 0 else None
+        self.actuator = ActuatorStage(plant.actuator, scenario.control_period, self.params.v_max) \
+            if plant.actuator.active else None
+        self.dummy_mass = DummyMass(plant.dummy_mass, self.model, scenario.seed) \
+            if plant.dummy_mass is not None else None
+        extra = (("meas.pitch_rate", "meas.yaw_rate") if self.rate_input else ()) \
+            + (("u_actuator.front", "u_actuator.back") if self.actuator else ()) \
+            + (DummyMass.columns if self.dummy_mass else ())
         self.recording = Recording(self.n_ticks, self.controller.signal_names)
+        if extra:  # extra plant columns after the controller's (see twin/log.py for their topics)
+            cols = self.recording.columns + extra
+            self.recording = Recording.from_arrays(cols, np.full((self.n_ticks, len(cols)), np.nan))
+            self.recording.n = 0
         self._calls_per_step = 4 if scenario.physics.integrator == "RK4" else 1
         self.reset()
 
@@ -99,6 +122,10 @@ class Simulation:
         d.qvel[idx.pitch_dof] = ini.pitch_rate_deg_s * D2R
         d.qvel[idx.yaw_dof] = ini.yaw_rate_deg_s * D2R
         self.controller.reset()
+        if self.actuator is not None:
+            self.actuator.reset()
+        if self.dummy_mass is not None:
+            self.dummy_mass.reset(d)
         self.recording.n = 0
         self._calls = 0
         self._tick = self._make_tick()
@@ -121,6 +148,11 @@ class Simulation:
         zero4 = [0.0, 0.0, 0.0, 0.0]
         buf = rec.buffer
         isfinite = math.isfinite
+        rate_in, rate_noise = self.rate_input, self.rate_noise
+        stage = self.actuator.step if self.actuator is not None else None
+        dummy = self.dummy_mass.sample if self.dummy_mass is not None else None
+        m = self.model
+        kinematics = mujoco.mj_kinematics
 
         def tick() -> None:
             k = rec.n
@@ -134,6 +166,9 @@ class Simulation:
             ry = ref_y(t)
             r = (rp[0], ry[0], rp[1], ry[1], rp[2], ry[2])
             y = measure(k, th, ps)
+            if rate_in:  # measured rates for laws without an observer
+                y = (y[0], y[1], thd + rate_noise[k][0], psd + rate_noise[k][1]) if rate_noise else \
+                    (y[0], y[1], thd, psd)
             u0, u1 = controller.update(t, y, r)
             if not isfinite(u0 + u1):
                 raise NonFiniteStateError(f"non-finite controller output at t = {t:.4f} s")
@@ -142,8 +177,13 @@ class Simulation:
             a1 = u1 + ds[1]
             a0 = vmax if a0 > vmax else (-vmax if a0 < -vmax else a0)
             a1 = vmax if a1 > vmax else (-vmax if a1 < -vmax else a1)
-            ctrl[fc] = a0
-            ctrl[bc] = a1
+            if stage is not None:
+                c0, c1 = stage(a0, a1)
+                ctrl[fc] = c0
+                ctrl[bc] = c1
+            else:
+                ctrl[fc] = a0
+                ctrl[bc] = a1
             if has_torque:
                 qfrc[vp] = ds[2]
                 qfrc[vy] = ds[3]
@@ -152,8 +192,15 @@ class Simulation:
                 s0, s1 = s[fa], s[ba]
             else:
                 s0, s1 = a0, a1
-            buf[k] = (t, th, ps, thd, psd, y[0], y[1], *r, u0, u1, a0, a1, s0, s1, *ds,
-                      *controller.signals())
+            row = (t, th, ps, thd, psd, y[0], y[1], *r, u0, u1, a0, a1, s0, s1, *ds, *controller.signals())
+            if rate_in:
+                row += (y[2], y[3])
+            if stage is not None:
+                row += (c0, c1)
+            if dummy is not None:
+                kinematics(m, d)  # positions of this tick's qpos under either driver
+                row += dummy(d)
+            buf[k] = row
             rec.n = k + 1
 
         return tick

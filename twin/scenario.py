@@ -14,6 +14,9 @@ Top-level keys (unknown keys are errors)::
       stiffness: gravity       # or spring
       sensors: {pitch_counts_per_rev: 2880, yaw_counts_per_rev: 4096, noise_std_deg: 0.0}
       initial: {pitch_deg: 0, yaw_deg: 0, pitch_rate_deg_s: 0, yaw_rate_deg_s: 0}
+      dummy_mass: {mass: 0.089, length: 0.12, attach: [0, 0, -0.01], ...}   # twin/dummy_mass.py
+      uncertainty: {percent: 20, parameters: [Dp, Ksp, Kpp, ...]}          # twin/uncertainty.py
+      actuator: {delay: 0.028, notch: {...}, second_order: {...}}          # twin/actuator.py
     reference: {pitch: {...}, yaw: {...}}     # see ReferenceConfig
     disturbances: [ {...}, ... ]             # see DisturbanceConfig
     controller: {type: sta3, ...}            # see twin/controller_configs.py
@@ -36,11 +39,14 @@ from pydantic import Field, NonNegativeFloat, PositiveFloat, ValidationError, mo
 
 from twin import references as refs
 from twin.controller_configs import ControllerConfig, StrictModel
+from twin.actuator import ActuatorConfig
 from twin.disturbances import Sinusoid, StepDisturbance
+from twin.dummy_mass import DummyMassConfig
 from twin.errors import ScenarioError
 from twin.model import Integrator, StiffnessMode
 from twin.params import PARAMETER_SETS, PlantParams, get_params
 from twin.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
+from twin.uncertainty import UncertaintyConfig
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario_to_yaml"]
 
@@ -56,6 +62,7 @@ class SensorsConfig(StrictModel):
     pitch_counts_per_rev: Annotated[int, Field(ge=0)] = PITCH_COUNTS_PER_REV
     yaw_counts_per_rev: Annotated[int, Field(ge=0)] = YAW_COUNTS_PER_REV
     noise_std_deg: NonNegativeFloat = 0.0
+    rate_noise_std_deg_s: NonNegativeFloat = 0.0  # on the measured rates of laws with observer: none
 
     def spec(self) -> EncoderSpec:
         return EncoderSpec(self.pitch_counts_per_rev, self.yaw_counts_per_rev, self.noise_std_deg * D2R)
@@ -75,6 +82,9 @@ class PlantConfig(StrictModel):
     stiffness: Literal["gravity", "spring"] = "gravity"
     sensors: SensorsConfig = Field(default_factory=SensorsConfig)
     initial: InitialConfig = Field(default_factory=InitialConfig)
+    dummy_mass: DummyMassConfig | None = None        # twin/dummy_mass.py
+    uncertainty: UncertaintyConfig | None = None     # twin/uncertainty.py
+    actuator: ActuatorConfig = Field(default_factory=ActuatorConfig)  # twin/actuator.py
 
     @model_validator(mode="after")
     def _check(self) -> "PlantConfig":
@@ -251,6 +261,9 @@ class Scenario(StrictModel):
                 f"multiple of physics.timestep ({self.physics.timestep:g} s)"))
         if self.log.rate > self.controller.rate:
             raise _KeyedError("log.rate", f"expected at most the controller rate ({self.controller.rate:g} Hz)")
+        actuator_problem = self.plant.actuator.check(self.controller.rate)
+        if actuator_problem:
+            raise _KeyedError("plant.actuator", actuator_problem)
         if self.metrics.settle_window >= self.duration:
             raise _KeyedError("metrics.settle_window", "expected less than the duration")
         return self

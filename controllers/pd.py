@@ -1,0 +1,58 @@
+"""PD control, the first baseline of Park, Kim & Suk (seed 001, Section V).
+
+Per axis, on the tracking error ``e = angle - angle_d`` and its rate::
+
+    v = -kp e - kd e'          (closed loop  e'' + kd e' + kp e = 0 on the model)
+
+asked of the plant as the acceleration ``a = v + angle_d''`` through the voltage map of
+sta3 (:mod:`controllers.axis_law`); the known stiffness and damping of A are cancelled.
+Seed 001 gives no PD gains; the twin's are tuned for a critically damped pair of poles
+well inside the 0.155 s motor lag (see the scenarios).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["PDGains", "PDAxis"]
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """kp (1/s^2) and kd (1/s) of one axis."""
+
+    kp: float
+    kd: float
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kd"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: expected a finite gain >= 0, got {value!r}")
+
+
+class PDAxis:
+    """One axis of the PD law (module docstring)."""
+
+    names = ("s",)
+    sliding = "s"
+
+    def __init__(self, gains: PDGains) -> None:
+        self.g = gains
+        self.reset()
+
+    def reset(self) -> None:
+        self.s = 0.0
+
+    def output(self, e: float, e_rate: float) -> float:
+        # "s" (rad/s^2 / kd): the PD's error combination e' + (kp/kd) e, logged like a sliding variable
+        g = self.g
+        self.s = e_rate + (g.kp / g.kd) * e if g.kd > 0 else e
+        return -g.kp * e - g.kd * e_rate
+
+    def advance(self, period: float, frozen: bool) -> None:
+        pass
+
+    def signals(self) -> tuple[float, ...]:
+        return (self.s,)

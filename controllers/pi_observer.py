@@ -1,0 +1,167 @@
+"""Per-axis proportional (P) and proportional-integral (PI) observers, Park, Kim & Suk (seed 001).
+
+The Aero 2 model (eq. 3 of Fellag & Belhocine) is block-diagonal in A: per axis
+``angle'' = a0 angle + a1 angle' + w + d`` with ``w = (B_lower u)_axis`` the acceleration
+the two motors give the axis (rad/s^2) and ``d`` an unknown input-equivalent disturbance.
+Only the angle is measured (encoders). Seed 001's PI observer, eqs. (20)-(21)::
+
+    xhat' = A xhat + B nu_cmd + Lp C (x - xhat) - B h                          (20)
+    h'    = -Li C (x - xhat)                                                   (21)
+
+is written per axis in acceleration units with ``dhat = -B h`` (so ``h = -B^-1 dhat``,
+volts)::
+
+    angle_hat'  = rate_hat + l1 (y - angle_hat)
+    rate_hat'   = a0 angle_hat + a1 rate_hat + w + dhat + l2 (y - angle_hat)
+    dhat'       = l3 (y - angle_hat)
+
+The gains place the eigenvalues of ``A' - L' C'`` (eqs. 40-41) with
+``A' = [[A, B], [0, 0]]`` and ``C' = [C 0]`` (per axis ``[[0, 1, 0], [a0, a1, 1], [0, 0, 0]]``,
+``[1, 0, 0]``). The P observer is the same without the integral state (l3 = 0, order 2).
+
+Pole sets (seed 001, Section IV.C): nominal (-1, -9, -10, -10), fast (-1, -15, -16, -16)
+and very fast (-1, -21, -22, -22). Seed 001's longitudinal observer has order 4 (three
+states u, q, theta and one integral state) and measures the angle *and* the rate; the
+repeated pole belongs to the rate channel ("accumulates the integral error through the
+pitch rate error"). An Aero 2 axis has order 3 (angle, rate, integral) and measures
+the angle only, so the repeated pole is dropped: nominal (-1, -9, -10), fast
+(-1, -15, -16), very fast (-1, -21, -22) -- the slow integral pole and the two
+proportional poles. The P observer of an axis uses the two proportional poles.
+
+Discretisation: exact zero-order hold at the controller period (Van Loan), as the
+Luenberger observer of the foundation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.signal import place_poles
+
+from controllers.linear_model import LinearModel
+
+__all__ = ["POLE_SETS", "axis_poles", "AxisObserver", "AxisObserverPair"]
+
+POLE_SETS: dict[str, tuple[float, float, float]] = {
+    "nominal": (-1.0, -9.0, -10.0),
+    "fast": (-1.0, -15.0, -16.0),
+    "very_fast": (-1.0, -21.0, -22.0),
+}
+"""Seed 001's three sets, adapted to the per-axis order 3 of the Aero 2 (see module docstring)."""
+
+
+def axis_poles(poles: str | Sequence[float], *, integral: bool) -> tuple[float, ...]:
+    """The per-axis poles (1/s) of a named set or an explicit list (3 for PI, 2 for P).
+
+    A named set gives the P observer its two proportional poles (the integral pole dropped).
+    """
+    if isinstance(poles, str):
+        if poles not in POLE_SETS:
+            raise ValueError(f"expected a pole set name, one of {sorted(POLE_SETS)}, got {poles!r}")
+        p = POLE_SETS[poles]
+        p = p if integral else p[1:]
+    else:
+        p = tuple(float(v) for v in poles)
+    want = 3 if integral else 2
+    if len(p) != want:
+        raise ValueError(f"expected {want} observer poles per axis, got {len(p)}")
+    if any(v >= 0 for v in p) or len(set(p)) != len(p):
+        raise ValueError("observer poles must be negative and distinct (single measured output)")
+    return p
+
+
+class AxisObserver:
+    """One axis' P or PI observer (module docstring), exact ZOH at ``period``.
+
+    Args:
+        a0, a1: the axis row of ``A_lower`` (1/s^2, 1/s): angle'' = a0 angle + a1 angle' + ...
+        poles: per-axis eigenvalues (1/s), see :func:`axis_poles`.
+        integral: PI observer (order 3) or P observer (order 2).
+        period: controller period, s.
+    """
+
+    def __init__(self, a0: float, a1: float, poles: Sequence[float], *, integral: bool, period: float) -> None:
+        n = 3 if integral else 2
+        A = np.array([[0.0, 1.0, 0.0], [a0, a1, 1.0], [0.0, 0.0, 0.0]])[:n, :n]
+        C = np.zeros((1, n))
+        C[0, 0] = 1.0
+        if len(poles) != n:
+            raise ValueError(f"expected {n} poles, got {len(poles)}")
+        L = place_poles(A.T, C.T, np.asarray(poles, dtype=float)).gain_matrix.T  # (n, 1)
+        self.L = L[:, 0]
+        Bw = np.zeros((n, 1))
+        Bw[1, 0] = 1.0
+        M = np.zeros((n + 2, n + 2))
+        M[:n, :n] = A - L @ C
+        M[:n, n:n + 1] = Bw
+        M[:n, n + 1:] = L
+        E = expm(M * period)
+        self._ad = tuple(tuple(float(v) for v in row) for row in E[:n, :n])
+        self._bw = tuple(float(v) for v in E[:n, n])
+        self._ly = tuple(float(v) for v in E[:n, n + 1])
+        self.n = n
+        self.integral = integral
+        self.reset()
+
+    def reset(self, angle: float = 0.0, rate: float = 0.0) -> None:
+        self.z = [angle, rate, 0.0][: self.n]
+
+    @property
+    def disturbance(self) -> float:
+        """dhat, rad/s^2 (0 for the P observer)."""
+        return self.z[2] if self.integral else 0.0
+
+    def step(self, w: float, y: float) -> None:
+        """Advance one period with the axis acceleration input w (rad/s^2) and measured angle y (rad)."""
+        z = self.z
+        self.z = [sum(a * zi for a, zi in zip(row, z)) + b * w + c * y
+                  for row, b, c in zip(self._ad, self._bw, self._ly)]
+
+
+class AxisObserverPair:
+    """P or PI observers on both axes fed with the voltages (V) through ``B_lower``.
+
+    ``x`` is the estimate ``[pitch, yaw, pitch_rate, yaw_rate]``; ``dhat`` the integral
+    states (rad/s^2); ``h_volts`` eq. (21)'s h in volts, ``-B_lower^-1 dhat``.
+    """
+
+    def __init__(self, model: LinearModel, poles: str | Sequence[float], *, integral: bool,
+                 period: float, x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> None:
+        al = model.axis_stiffness()
+        p = axis_poles(poles, integral=integral)
+        self.axes = (AxisObserver(float(al[0, 0]), float(al[0, 2]), p, integral=integral, period=period),
+                     AxisObserver(float(al[1, 1]), float(al[1, 3]), p, integral=integral, period=period))
+        bl = model.input_block
+        self._b = tuple(tuple(float(v) for v in row) for row in bl)
+        self._binv = tuple(tuple(float(v) for v in row) for row in np.linalg.inv(bl))
+        self._x0 = tuple(float(v) for v in x0)
+        if len(self._x0) != 4:
+            raise ValueError("x0: expected 4 values")
+        self.integral = integral
+        self.reset()
+
+    def reset(self) -> None:
+        x0 = self._x0
+        self.axes[0].reset(x0[0], x0[2])
+        self.axes[1].reset(x0[1], x0[3])
+
+    @property
+    def x(self) -> list[float]:
+        p, q = self.axes[0].z, self.axes[1].z
+        return [p[0], q[0], p[1], q[1]]
+
+    @property
+    def dhat(self) -> tuple[float, float]:
+        return self.axes[0].disturbance, self.axes[1].disturbance
+
+    def h_volts(self) -> tuple[float, float]:
+        d0, d1 = self.dhat
+        (i00, i01), (i10, i11) = self._binv
+        return -(i00 * d0 + i01 * d1), -(i10 * d0 + i11 * d1)
+
+    def step(self, u0: float, u1: float, y0: float, y1: float) -> None:
+        (b00, b01), (b10, b11) = self._b
+        self.axes[0].step(b00 * u0 + b01 * u1, y0)
+        self.axes[1].step(b10 * u0 + b11 * u1, y1)

@@ -1,0 +1,139 @@
+"""Sliding mode control with the two-phase barrier-function gain, Park, Kim & Suk (seed 001).
+
+Per axis, on the tracking error ``e = angle - angle_d`` of the law's state (measured,
+or the estimate of a P/PI observer, eq. 26: ``s_hat = F x_hat``)::
+
+    s = e' + lam e                                                     (26)
+    v = -lam e' - M(s) sign(s)                                         (42)
+
+(``-lam e'`` is the equivalent control of the nominal model: the voltage map already
+cancels A's known terms, so on the model ``s' = v + lam e'``; eq. 42's ``+ h`` is added in
+volts by :class:`~controllers.axis_law.AxisLawController` when the PI observer is used.)
+
+The gain has two phases, eq. (43) (barrier function of Obeid, Fridman, Laghrouche &
+Harmouche, 2018)::
+
+    M = Ma,   Ma' = Mbar |s'|                      for 0 < t <= tbar
+    M = Mb = Mscale |s| / (eps - |s|)              for t >= tbar
+
+``tbar`` is the first time ``|s| <= eps/2`` (seed 001: "the sliding manifold reaches a
+small neighborhood of zero, specifically within eps/2"). ``s'`` is the backward
+difference of s over one controller period. Eq. (43) is dimensionless; ``Mscale``
+(rad/s^2) gives Mb the unit of v (seed 001's input is a normalised deflection, i.e.
+``Mscale = 1`` in its units). Near ``s = 0`` the barrier acts like a boundary layer of
+slope ``Mscale / eps`` (no chattering); the barrier is infinite at ``|s| = eps``, so
+the twin caps M at ``m_max`` (rad/s^2) in both phases (if |s| leaves the band, e.g.
+after a reference step, M = m_max: a saturated reaching law). Ma is frozen while the
+motors saturate (anti-windup).
+
+Sliding region eps (rad/s): seed 001 Table II uses classical : super-twisting : proposed
+= 2 : 4 : 1 (pitch 5, 10, 2.5). The twin keeps these ratios on the Aero 2's scale (see
+the scenarios: classical 0.2 rad/s, STA 0.4, proposed 0.1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from controllers.base import sign
+
+__all__ = ["BarrierGains", "BarrierGain", "BarrierSMCAxis"]
+
+
+@dataclass(frozen=True)
+class BarrierGains:
+    """One axis.
+
+    Attributes:
+        lam: manifold slope, 1/s.
+        eps: sliding region, rad/s.
+        m_bar: adaptation speed of phase a, 1/s (Ma' = m_bar |s'|, rad/s^2).
+        m0: initial Ma, rad/s^2.
+        m_scale: Mscale of phase b, rad/s^2.
+        m_max: cap on M, rad/s^2.
+    """
+
+    lam: float
+    eps: float
+    m_bar: float = 1.0
+    m0: float = 0.0
+    m_scale: float = 1.0
+    m_max: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("lam", "eps", "m_scale", "m_max"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
+        for name in ("m_bar", "m0"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
+
+
+class BarrierGain:
+    """The two-phase gain M(s) of eq. (43) (module docstring); ``phase`` is 0 (a) or 1 (b)."""
+
+    def __init__(self, eps: float, m_bar: float, m0: float, m_scale: float, m_max: float) -> None:
+        self.eps, self.m_bar, self.m0, self.m_scale, self.m_max = eps, m_bar, m0, m_scale, m_max
+        self.reset()
+
+    def reset(self) -> None:
+        self.phase = 0
+        self.Ma = self.m0
+        self.M = min(self.m0, self.m_max)
+        self.t_switch = math.nan
+        self._s_prev: float | None = None
+        self._t = 0.0
+
+    def value(self, s: float) -> float:
+        """M for the current s (switches to phase b the first time |s| <= eps/2)."""
+        a = abs(s)
+        if self.phase == 0 and a <= 0.5 * self.eps:
+            self.phase = 1
+            self.t_switch = self._t
+        if self.phase == 0:
+            m = self.Ma
+        elif a >= self.eps:
+            m = self.m_max
+        else:
+            m = self.m_scale * a / (self.eps - a)
+        self.M = m if m < self.m_max else self.m_max
+        self._s_now = s
+        return self.M
+
+    def advance(self, period: float, frozen: bool) -> None:
+        """Integrate Ma' = m_bar |s'| over one period (not while frozen, not in phase b)."""
+        s = self._s_now
+        if self.phase == 0 and not frozen and self._s_prev is not None:
+            self.Ma = min(self.Ma + self.m_bar * abs(s - self._s_prev), self.m_max)
+        self._s_prev = s
+        self._t += period
+
+
+class BarrierSMCAxis:
+    """One axis of eq. (42) with the barrier gain of eq. (43) (module docstring)."""
+
+    names = ("s", "M", "phase")
+    sliding = "s"
+
+    def __init__(self, gains: BarrierGains) -> None:
+        self.g = gains
+        self.gain = BarrierGain(gains.eps, gains.m_bar, gains.m0, gains.m_scale, gains.m_max)
+        self.reset()
+
+    def reset(self) -> None:
+        self.gain.reset()
+        self.s = 0.0
+
+    def output(self, e: float, e_rate: float) -> float:
+        lam = self.g.lam
+        s = self.s = e_rate + lam * e
+        return -lam * e_rate - self.gain.value(s) * sign(s)
+
+    def advance(self, period: float, frozen: bool) -> None:
+        self.gain.advance(period, frozen)
+
+    def signals(self) -> tuple[float, ...]:
+        return (self.s, self.gain.M, float(self.gain.phase))

@@ -1,0 +1,66 @@
+"""Second-order super-twisting control (STA), Levant (1993); Moreno & Osorio (2012).
+
+Per axis, on the first-order sliding variable of the tracking error::
+
+    s  = e' + lam e
+    v  = -lam e' - k1 |s|^(1/2) sign(s) + w
+    w' = -k2 sign(s)
+
+(``-lam e'`` is the equivalent control of the nominal model, so ``s' = -k1 |s|^(1/2) sign(s)
++ w + f`` with f the model error; s and s' reach zero in finite time for a Lipschitz f
+when k1, k2 are large enough, e.g. k1 = 1.5 sqrt(C), k2 = 1.1 C for |f'| <= C.)
+w is integrated by forward Euler at the controller period and frozen while the motors
+saturate (anti-windup, as sta3). Sliding region for the metrics: seed 001 Table II
+(super-twisting 4x the proposed law's).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from controllers.base import sign
+
+__all__ = ["StaGains", "StaAxis"]
+
+
+@dataclass(frozen=True)
+class StaGains:
+    """lam (1/s), k1 (rad^(1/2)/s^(3/2)), k2 (rad/s^3) of one axis."""
+
+    lam: float
+    k1: float
+    k2: float
+
+    def __post_init__(self) -> None:
+        for name in ("lam", "k1", "k2"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: expected a positive finite gain, got {value!r}")
+
+
+class StaAxis:
+    """One axis of the STA (module docstring)."""
+
+    names = ("s", "w")
+    sliding = "s"
+
+    def __init__(self, gains: StaGains) -> None:
+        self.g = gains
+        self.reset()
+
+    def reset(self) -> None:
+        self.s = 0.0
+        self.w = 0.0
+
+    def output(self, e: float, e_rate: float) -> float:
+        g = self.g
+        s = self.s = e_rate + g.lam * e
+        return -g.lam * e_rate - g.k1 * math.copysign(math.sqrt(abs(s)), s) + self.w
+
+    def advance(self, period: float, frozen: bool) -> None:
+        if not frozen:
+            self.w -= self.g.k2 * sign(self.s) * period
+
+    def signals(self) -> tuple[float, ...]:
+        return (self.s, self.w)
