@@ -12,7 +12,9 @@ a :class:`mujoco.batch.Batch` on its thread pool.
 Laws with a compiled form: ``sta3`` only (observer + third-order super-twisting,
 :mod:`controllers.sta3`). References: ``constant``, ``step``, ``square``, ``sine``,
 ``smoothed_square`` (not ``waypoints``). Disturbances: ``sinusoid`` and ``step`` on
-either channel (at most :data:`MAX_DISTURBANCES`). Anything else is a one-line
+either channel (at most :data:`MAX_DISTURBANCES`). Plant: any parameter set, overrides,
+motor lag, stiffness mode, encoders (quantization and noise), ``plant.uncertainty``;
+not the actuator stage nor the dummy mass. Anything else is a one-line
 :class:`~twin.errors.ScenarioError` on ``controller.backend``.
 
 ``mjData.userdata`` layout (float64 slots; integers stored exactly as floats)::
@@ -464,6 +466,26 @@ def check_compilable(scenario: Scenario, source: str = "<scenario>") -> None:
                 "(use controller.backend: python)"))
     if len(scenario.disturbances) > MAX_DISTURBANCES:
         raise ScenarioError(source, "disturbances", f"the compiled backend takes at most {MAX_DISTURBANCES}")
+    plant = scenario.plant
+    actuator = getattr(plant, "actuator", None)
+    if actuator is not None and getattr(actuator, "active", False):
+        raise ScenarioError(source, "plant.actuator", "the compiled backend has no actuator stage "
+                            "(use controller.backend: python)")
+    if getattr(plant, "dummy_mass", None) is not None:
+        raise ScenarioError(source, "plant.dummy_mass", "the compiled backend has no dummy mass "
+                            "(use controller.backend: python)")
+
+
+def plant_params(scenario: Scenario):
+    """(nominal, simulated) parameters: ``plant.uncertainty`` perturbs the simulated set
+    exactly as twin.runtime does; the controller keeps the nominal one."""
+    nominal = scenario.plant.resolved_params()
+    unc = getattr(scenario.plant, "uncertainty", None)
+    if not unc:
+        return nominal, nominal
+    from twin.uncertainty import draw_factors, perturb
+
+    return nominal, perturb(nominal, draw_factors(unc, scenario.seed))
 
 
 def _pack_reference(ud: np.ndarray, base: int, profile) -> None:
@@ -496,10 +518,10 @@ class RunPlan:
                  source: str = "<scenario>") -> None:
         check_compilable(scenario, source)
         self.scenario = scenario
-        self.params = scenario.plant.resolved_params()
+        self.params, self.plant_params = plant_params(scenario)
         self.K = ring_ticks(scenario)
         self.nuserdata = userdata_size(self.K)
-        self.model = build_model(self.params, stiffness_mode=scenario.plant.stiffness,
+        self.model = build_model(self.plant_params, stiffness_mode=scenario.plant.stiffness,
                                  timestep=scenario.physics.timestep, integrator=scenario.physics.integrator,
                                  nuserdata=self.nuserdata, modifiers=modifiers)
         self.idx = joint_indices(self.model)

@@ -19,7 +19,7 @@ from twin.metrics import compute_metrics
 from twin.runtime import Driver, RunResult, Simulation
 from twin.scenario import Scenario, scenario_to_yaml
 
-__all__ = ["RunOutput", "run_scenario", "write_outputs"]
+__all__ = ["RunOutput", "make_simulation", "run_scenario", "write_outputs"]
 
 
 @dataclass
@@ -73,10 +73,19 @@ def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
     return metrics
 
 
+def make_simulation(scenario: Scenario):
+    """The Simulation of ``controller.backend``: Python (twin.runtime) or compiled (twin.compiled)."""
+    if getattr(scenario.controller, "backend", "python") == "compiled":
+        from twin.compiled import CompiledSimulation
+
+        return CompiledSimulation(scenario)
+    return Simulation(scenario)
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, driver: Driver = "callback",
                  progress: Callable[[float], None] | None = None) -> RunOutput:
     """Simulate ``scenario``; write the outputs when ``out_dir`` is given."""
-    result = Simulation(scenario).run(driver=driver, progress=progress)
+    result = make_simulation(scenario).run(driver=driver, progress=progress)
     if out_dir is None:
         return RunOutput(result, metrics_of(result), None)
     return RunOutput(result, write_outputs(result, out_dir), Path(out_dir))
