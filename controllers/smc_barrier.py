@@ -28,7 +28,7 @@ motors saturate (anti-windup).
 
 Sliding region eps (rad/s): seed 001 Table II uses classical : super-twisting : proposed
 = 2 : 4 : 1 (pitch 5, 10, 2.5). The twin keeps these ratios on the Aero 2's scale (see
-the scenarios: classical 0.2 rad/s, STA 0.4, proposed 0.1).
+the config defaults: classical 0.1 rad/s, adaptive STA band mu 0.2, proposed 0.05).
 """
 
 from __future__ import annotations

@@ -132,7 +132,7 @@ class BarrierGainsConfig(StrictModel):
     """eqs. (42)-(43) of seed 001, one axis (see controllers/smc_barrier.py)."""
 
     lam: PositiveFloat = 1.5
-    eps: PositiveFloat = 0.2
+    eps: PositiveFloat = 0.1
     m_bar: NonNegativeFloat = 1.0
     m0: NonNegativeFloat = 0.0
     m_scale: PositiveFloat = 1.0
@@ -160,8 +160,8 @@ class PiObserverSmcConfig(_AxisLawConfig):
     type: Literal["pi_observer_smc"]
     observer: Literal["none", "p", "pi"] = "pi"
     h_feedback: bool = True
-    pitch: BarrierGainsConfig = Field(default_factory=lambda: BarrierGainsConfig(eps=0.1))
-    yaw: BarrierGainsConfig = Field(default_factory=lambda: BarrierGainsConfig(eps=0.1))
+    pitch: BarrierGainsConfig = Field(default_factory=lambda: BarrierGainsConfig(eps=0.05))
+    yaw: BarrierGainsConfig = Field(default_factory=lambda: BarrierGainsConfig(eps=0.05))
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
         laws = [BarrierSMCAxis(g.gains()) for g in (self.pitch, self.yaw)]
@@ -190,9 +190,9 @@ class AdaptiveStaGainsConfig(StrictModel):
     """Shtessel, Taleb & Plestan (2012), one axis (controllers/adaptive_sta.py)."""
 
     lam: PositiveFloat = 1.5
-    mu: PositiveFloat = 0.4
+    mu: PositiveFloat = 0.2
     alpha0: PositiveFloat = 0.3
-    alpha_min: PositiveFloat = 0.05
+    alpha_min: PositiveFloat = 0.3
     alpha_max: PositiveFloat = 2.0
     omega1: PositiveFloat = 0.5
     gamma1: PositiveFloat = 2.0
