@@ -1,0 +1,223 @@
+"""``aero2-twin``: the command line, a thin layer over the Python API.
+
+Subcommands: ``run``, ``validate``, ``linearize``, ``compare``. Bad input prints one line
+(``aero2-twin: error: FILE: key.path: expected ...``) and exits with status 2; a run whose
+state became non-finite exits with status 3 after writing what it recorded; Ctrl-C, 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from twin.errors import ScenarioError
+
+__all__ = ["main", "build_parser"]
+
+EXIT_BAD_INPUT = 2
+EXIT_RUN_FAILED = 3
+EXIT_INTERRUPTED = 130
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, no usage dump
+        self.exit(EXIT_BAD_INPUT, f"aero2-twin: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="aero2-twin", description="Quanser Aero 2 digital twin on MuJoCo.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="run a scenario and write log.mcap, metrics.json, scenario.yaml")
+    run.add_argument("scenario", help="scenario YAML file")
+    run.add_argument("--out", default=None, help="output folder (default: runs/<scenario name>)")
+    run.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY.PATH=VALUE",
+                     help="override a scenario key (value parsed as YAML); repeatable")
+    run.add_argument("--seed", type=int, default=None, help="override the scenario seed")
+    run.add_argument("--driver", choices=("callback", "loop"), default="callback",
+                     help="controller in mjcb_control (default) or an explicit loop")
+
+    val = sub.add_parser("validate", help="check a scenario file and print its resolved form")
+    val.add_argument("scenario")
+    val.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY.PATH=VALUE")
+    val.add_argument("--quiet", action="store_true", help="print only the verdict")
+
+    lin = sub.add_parser("linearize", help="A, B of the MuJoCo model at 0 beside eqs. (3)-(4)")
+    lin.add_argument("--params", default="fellag2024", help="parameter set name")
+    lin.add_argument("--stiffness", choices=("gravity", "spring"), default="gravity")
+    lin.add_argument("--json", action="store_true", help="print JSON")
+
+    cmp_ = sub.add_parser("compare", help="repeated trials of several controllers: comparison.json/.csv, plots")
+    cmp_.add_argument("file", help="compare YAML file (base scenario + controllers), see twin/compare.py")
+    cmp_.add_argument("--trials", type=int, default=None, help="trials per controller (default: the file's, 8)")
+    cmp_.add_argument("--out", default=None, help="output folder (default: runs/<compare name>)")
+    cmp_.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    return p
+
+
+def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
+    print(f"aero2-twin: error: {message}", file=sys.stderr)
+    return code
+
+
+def _progress_printer(duration: float):
+    start = time.perf_counter()
+    shown = [False]
+
+    def show(fraction: float) -> None:
+        if time.perf_counter() - start < 1.0:
+            return  # only runs longer than a second show progress
+        shown[0] = True
+        sys.stderr.write(f"\r  simulating {fraction * duration:7.1f} / {duration:.1f} s")
+        sys.stderr.flush()
+
+    def close() -> None:
+        if shown[0]:
+            sys.stderr.write("\n")
+
+    return show, close
+
+
+def _summary(metrics: dict, out_dir: Path) -> str:
+    rows = [("", "pitch", "yaw")]
+    rows.append(("RMSE (deg)", *(f"{metrics['rmse_deg'][a]:.3f}" for a in ("pitch", "yaw"))))
+    rows.append(("max |error| (deg)", *(f"{metrics['max_abs_error_deg'][a]:.3f}" for a in ("pitch", "yaw"))))
+    rows.append(("max |V| (front/back)", *(f"{metrics['max_abs_voltage'][m]:.2f}" for m in ("front", "back"))))
+    rows.append(("saturated (front/back)", *(f"{100 * metrics['saturation_fraction'][m]:.1f} %"
+                                            for m in ("front", "back"))))
+    reach = metrics.get("reaching_time_s", {})
+    if reach:
+        cells = []
+        for a in ("pitch", "yaw"):
+            items = reach.get(a, [])
+            ok = [r for r in items if r["reaching_time_s"] is not None and r["stays"]]
+            worst = max((r["reaching_time_s"] for r in ok), default=float("nan"))
+            cells.append(f"{len(ok)}/{len(items)} (max {worst:.2f} s)")
+        rows.append((f"|phi| < eps reached & held", *cells))
+    width = [max(len(r[i]) for r in rows) for i in range(3)]
+    lines = [f"{r[0]:<{width[0]}}  {r[1]:>{width[1]}}  {r[2]:>{width[2]}}" for r in rows]
+    lines.append(f"control effort {metrics['control_effort']:.1f} V, simulated {metrics['simulated_s']:.1f} s "
+                 f"in {metrics['wall_s']:.2f} s ({metrics['realtime_factor']:.0f}x real time), "
+                 f"log written in {metrics['log_write_s']:.2f} s")
+    lines.append(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
+    return "\n".join(lines)
+
+
+def _cmd_run(args) -> int:
+    from twin.run import run_scenario
+    from twin.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, sets=args.sets, seed=args.seed)
+    out_dir = Path(args.out) if args.out else Path("runs") / scenario.name
+    if out_dir.exists() and not out_dir.is_dir():
+        return _fail(f"--out {out_dir}: expected a folder, found a file")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        return _fail(f"--out {out_dir}: cannot create the folder ({err.strerror})")
+    show, close = _progress_printer(scenario.duration)
+    output = run_scenario(scenario, out_dir, driver=args.driver, progress=show)
+    close()
+    print(f"{scenario.name}: {output.result.status}")
+    print(_summary(output.metrics, out_dir))
+    if output.result.status == "failed":
+        return _fail(f"{args.scenario}: run failed: {output.result.error} (log so far in {out_dir})",
+                     EXIT_RUN_FAILED)
+    if output.result.status == "interrupted":
+        return _fail(f"interrupted (log so far in {out_dir})", EXIT_INTERRUPTED)
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from twin.scenario import load_scenario, scenario_to_yaml
+
+    scenario = load_scenario(args.scenario, sets=args.sets)
+    if not args.quiet:
+        print(scenario_to_yaml(scenario), end="")
+    print(f"{args.scenario}: valid ({scenario.n_ticks} control ticks, {scenario.steps_per_tick} "
+          f"physics step(s) per tick)")
+    return 0
+
+
+def _cmd_linearize(args) -> int:
+    from twin.linearize import linearize
+    from twin.params import PARAMETER_SETS, get_params
+
+    if args.params not in PARAMETER_SETS:
+        return _fail(f"--params: expected one of {sorted(PARAMETER_SETS)}, got {args.params!r}")
+    lin = linearize(get_params(args.params), stiffness_mode=args.stiffness)
+    if args.json:
+        print(json.dumps(lin.to_dict(), indent=2))
+        return 0
+    np.set_printoptions(precision=6, suppress=False, linewidth=120)
+    print(f"parameter set {args.params}, stiffness {args.stiffness}, theta = psi = 0")
+    for name, mj, an in (("A", lin.A_mujoco, lin.A_analytic), ("B", lin.B_mujoco, lin.B_analytic)):
+        print(f"\n{name} from MuJoCo (finite differences):\n{mj}\n{name} analytic, eq. (3)-(4):\n{an}")
+    print(f"\nlargest relative difference: {lin.max_rel_diff:.3e}")
+    return 0
+
+
+def _cmd_compare(args) -> int:
+    from twin.compare import load_compare, run_compare
+
+    spec = load_compare(args.file, trials=args.trials)
+    if args.workers is not None and args.workers < 1:
+        return _fail(f"--workers: expected a positive number, got {args.workers}")
+    out_dir = Path(args.out) if args.out else Path("runs") / spec.name
+    if out_dir.exists() and not out_dir.is_dir():
+        return _fail(f"--out {out_dir}: expected a folder, found a file")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        return _fail(f"--out {out_dir}: cannot create the folder ({err.strerror})")
+    total = spec.trials * len(spec.scenarios)
+    done = [0]
+
+    def show(res: dict) -> None:
+        done[0] += 1
+        sys.stderr.write(f"\r  {done[0]}/{total} runs ({res['label']} trial {res['trial']}: {res['status']})   ")
+        sys.stderr.flush()
+
+    summary = run_compare(spec, out_dir, workers=args.workers, progress=show)
+    sys.stderr.write("\n")
+    cols = [("rmse_deg.pitch", "RMSE pitch", 3), ("rmse_deg.yaw", "RMSE yaw", 3), ("control_effort", "effort V", 0),
+            ("max_abs_voltage.front", "max|V| f", 1), ("saturation_fraction.front", "sat f", 3),
+            ("chattering.front", "chat f V/s", 0), ("dominant_frequency_hz.pitch", "f_dom p Hz", 2),
+            ("dominant_frequency_hz.yaw", "f_dom y Hz", 2)]
+    width = max(len(lb) for lb in summary["controllers"]) + 2
+    print(f"{spec.name}: {spec.trials} trials per controller, mean +- std")
+    print(" " * width + "".join(f"{c[1]:>18}" for c in cols) + "   ok")
+    for label, c in summary["controllers"].items():
+        cells = []
+        for key, _, nd in cols:
+            m = c["metrics"][key]
+            cells.append(f"{'-':>18}" if m["mean"] is None else f"{m['mean']:>10.{nd}f} +- {m['std']:<4.{nd}f}")
+        print(f"{label:<{width}}" + "".join(f"{x:>18}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
+    print(f"wrote {out_dir}/comparison.json, comparison.csv, boxplots.png, errors.png, runs/")
+    failed = sum(c["n_failed"] for c in summary["controllers"].values())
+    if failed:
+        return _fail(f"{args.file}: {failed} run(s) failed (see comparison.json)", EXIT_RUN_FAILED)
+    return 0
+
+
+COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "linearize": _cmd_linearize, "compare": _cmd_compare}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ScenarioError as err:
+        return _fail(str(err))
+    except KeyboardInterrupt:
+        return _fail("interrupted", EXIT_INTERRUPTED)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
