@@ -1,6 +1,6 @@
 """``aero2-twin``: the command line, a thin layer over the Python API.
 
-Subcommands: ``run``, ``validate``, ``linearize``, ``compare``. Bad input prints one line
+Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``. Bad input prints one line
 (``aero2-twin: error: FILE: key.path: expected ...``) and exits with status 2; a run whose
 state became non-finite exits with status 3 after writing what it recorded; Ctrl-C, 130.
 """
@@ -33,6 +33,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="aero2-twin", description="Quanser Aero 2 digital twin on MuJoCo.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_sweep_parser(sub)  # defined below, with _cmd_sweep
 
     run = sub.add_parser("run", help="run a scenario and write log.mcap, metrics.json, scenario.yaml")
     run.add_argument("scenario", help="scenario YAML file")
@@ -206,7 +207,48 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+
+def _add_sweep_parser(sub) -> None:
+    sw = sub.add_parser("sweep", help="many runs of a base scenario over grid/random axes: results.csv")
+    sw.add_argument("file", help="sweep YAML file (base scenario + axes), see twin/sweep.py")
+    sw.add_argument("--out", default=None, help="output folder (default: runs/<sweep name>)")
+    sw.add_argument("--backend", choices=("batch", "local", "ray"), default=None,
+                    help="batch: mujoco.batch threads, compiled laws only (default when possible); "
+                         "local: process pool; ray: Ray tasks")
+    sw.add_argument("--workers", type=int, default=None, help="threads / processes / Ray CPUs (default: cores)")
+    sw.add_argument("--address", default=None, help="Ray cluster address (default: start a local Ray)")
+    sw.add_argument("--resume", action="store_true", help="keep the runs already in --out, run the missing ones")
+    sw.add_argument("--logs", action="store_true", help="also write each run's log.mcap and scenario.yaml")
+    sw.add_argument("--plot", action="store_true", help="draw OUT/rmse_map.png over the first two axes")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _cmd_sweep(args) -> int:
+    from twin.sweep import load_sweep, plot_rmse_map, run_sweep
+
+    spec, runs = load_sweep(args.file)
+    out_dir = Path(args.out) if args.out else Path("runs") / spec.name
+    if args.workers is not None and args.workers < 1:
+        return _fail(f"--workers: expected a positive number, got {args.workers}")
+    summary = run_sweep(args.file, out_dir, backend=args.backend, workers=args.workers, address=args.address,
+                        resume=args.resume, logs=args.logs, progress=not args.no_progress)
+    print(f"{spec.name}: {summary.n_runs} runs on {summary.backend} ({summary.workers} workers): "
+          f"{summary.ran} ran ({summary.ok} ok, {summary.failed} failed), {summary.skipped} already done")
+    if summary.ran:
+        print(f"simulated {summary.simulated_s:.0f} s in {summary.wall_s:.2f} s "
+              f"({summary.throughput:.0f}x real time)")
+    print(f"wrote {summary.table}, {out_dir}/runs/<id>/metrics.json")
+    if args.plot and summary.table is not None:
+        print(f"wrote {plot_rmse_map(summary.table, out_dir / 'rmse_map.png')}")
+    if summary.interrupted:
+        return _fail(f"interrupted: {out_dir} holds the finished runs (--resume runs the rest)", EXIT_INTERRUPTED)
+    if summary.failed:
+        return _fail(f"{args.file}: {summary.failed} run(s) failed (see {summary.table})", EXIT_RUN_FAILED)
+    return 0
+
+
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "linearize": _cmd_linearize, "compare": _cmd_compare}
+COMMANDS["sweep"] = _cmd_sweep
 
 
 def main(argv: Sequence[str] | None = None) -> int:
