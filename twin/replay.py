@@ -1,0 +1,144 @@
+"""A recorded run read back for the sinks (viewer, video, plots): log, scenario, model.
+
+The sinks take ``LOG_OR_RUN_DIR``: a run folder (``DIR/log.mcap``) or an MCAP file. The
+model is rebuilt from the scenario embedded in the log (so a run with extra bodies, a
+dummy mass for instance, is drawn with them), and the pose at any time is interpolated
+linearly between the logged ticks. Sinks never step the physics: they only set
+``qpos`` and call ``mj_kinematics`` on their own ``mjData``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import yaml
+
+from twin.errors import ScenarioError
+from twin.log import LogData, read
+from twin.naming import JointIndices, joint_indices
+from twin.scenario import Scenario, parse_scenario
+
+__all__ = ["Replay", "resolve_log", "load_replay", "load_replays"]
+
+
+def resolve_log(path: str | Path) -> Path:
+    """The MCAP file of ``path`` (a run folder or the file itself).
+
+    Raises:
+        ScenarioError: nothing there, or a folder without ``log.mcap``.
+    """
+    p = Path(path)
+    if p.is_dir():
+        p = p / "log.mcap"
+        if not p.is_file():
+            raise ScenarioError(str(path), "", "expected a run folder with log.mcap (none there)")
+        return p
+    if not p.exists():
+        raise ScenarioError(str(path), "", "no such file or folder (expected a run folder or a log.mcap)")
+    return p
+
+
+@dataclass
+class Replay:
+    """One logged run: its arrays, scenario and model, and the pose at any time.
+
+    Attributes:
+        path: the MCAP file.
+        label: a short name for menus and legends.
+        log: the arrays (columns as in :mod:`twin.recording`, SI units).
+        scenario: the resolved scenario of the run.
+        model: the MuJoCo model rebuilt from the scenario.
+        sliding_names: the controller's sliding-variable signals (``ctrl.<name>`` columns).
+    """
+
+    path: Path
+    label: str
+    log: LogData
+    scenario: Scenario
+    model: mujoco.MjModel = field(repr=False)
+    sliding_names: tuple[str, ...] = ()
+    idx: JointIndices = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.idx = joint_indices(self.model)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Log tick times, s."""
+        return self.log["t"]
+
+    @property
+    def period(self) -> float:
+        """Log period, s (the scenario's control period when the log has a single row)."""
+        t = self.t
+        return float(t[1] - t[0]) if len(t) > 1 else self.scenario.control_period
+
+    @property
+    def duration(self) -> float:
+        """Time covered by the log, s: last tick time plus one log period (0 if empty)."""
+        return float(self.t[-1] + self.period) if len(self.t) else 0.0
+
+    @property
+    def t_end(self) -> float:
+        """Time of the last logged tick, s."""
+        return float(self.t[-1]) if len(self.t) else 0.0
+
+    def column(self, name: str) -> np.ndarray | None:
+        """A column, or None when this run's log lacks it."""
+        return self.log[name] if name in self.log.recording else None
+
+    def value_at(self, name: str, t: float) -> float:
+        """``name`` interpolated linearly at time ``t`` (s), clamped to the logged range."""
+        return float(np.interp(t, self.t, self.log[name]))
+
+    def angles_at(self, t: float) -> tuple[float, float]:
+        """True (pitch, yaw) at time ``t``, rad."""
+        return self.value_at("state.pitch", t), self.value_at("state.yaw", t)
+
+    def pose(self, data: mujoco.MjData, t: float) -> None:
+        """Put ``data`` (of :attr:`model`) in the recorded pose at ``t`` (kinematics only)."""
+        pitch, yaw = self.angles_at(t)
+        data.qpos[self.idx.pitch_qpos] = pitch
+        data.qpos[self.idx.yaw_qpos] = yaw
+        mujoco.mj_kinematics(self.model, data)
+
+
+def load_replay(path: str | Path, *, label: str | None = None) -> Replay:
+    """Read the log at ``path`` (run folder or MCAP file) and rebuild its model.
+
+    Raises:
+        ScenarioError: no log there, or a file that is not a log of this twin.
+    """
+    from twin.runtime import Simulation  # the model and controller as the run built them
+
+    file = resolve_log(path)
+    try:
+        log = read(file)
+        scenario = parse_scenario(yaml.safe_load(log.scenario_yaml))
+    except ScenarioError:
+        raise
+    except Exception as err:  # noqa: BLE001 - any unreadable file is one line of bad input
+        raise ScenarioError(str(path), "", f"expected an aero2-twin MCAP log ({type(err).__name__}: {err})") from None
+    if log.recording.n == 0:
+        raise ScenarioError(str(path), "", "the log holds no ticks")
+    sim = Simulation(scenario)
+    name = label or (file.parent.name if file.name == "log.mcap" else file.stem)
+    if log.status != "ok":
+        name += f" ({log.status})"
+    return Replay(file, name, log, scenario, sim.model, tuple(sim.controller.sliding_names))
+
+
+def load_replays(paths: Sequence[str | Path]) -> list[Replay]:
+    """:func:`load_replay` of each path; labels made unique by appending ``#2``, ``#3`` ..."""
+    replays = [load_replay(p) for p in paths]
+    seen: dict[str, int] = {}
+    for r in replays:
+        n = seen.get(r.label, 0) + 1
+        seen[r.label] = n
+        if n > 1:
+            r.label = f"{r.label} #{n}"
+    return replays
