@@ -77,9 +77,10 @@ def run_batch(scenarios: Sequence[Scenario], *, nthread: int = 0, max_sims: int 
             on_result(i, res)
 
     plans: dict[int, RunPlan] = {}
+    models: dict = {}  # one compiled model per distinct plant
     for i, sc in enumerate(scenarios):
         try:
-            plans[i] = RunPlan(sc)
+            plans[i] = RunPlan(sc, model_cache=models)
         except Exception as err:  # noqa: BLE001 - a run that cannot be built is a failed run
             finish(i, err)
     total = sum(p.n_ticks for p in plans.values()) or 1

@@ -515,15 +515,22 @@ class RunPlan:
     """
 
     def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
-                 source: str = "<scenario>") -> None:
+                 source: str = "<scenario>", model_cache: dict | None = None) -> None:
         check_compilable(scenario, source)
         self.scenario = scenario
         self.params, self.plant_params = plant_params(scenario)
         self.K = ring_ticks(scenario)
         self.nuserdata = userdata_size(self.K)
-        self.model = build_model(self.plant_params, stiffness_mode=scenario.plant.stiffness,
-                                 timestep=scenario.physics.timestep, integrator=scenario.physics.integrator,
-                                 nuserdata=self.nuserdata, modifiers=modifiers)
+        key = (self.plant_params, scenario.plant.stiffness, scenario.physics.timestep,
+               scenario.physics.integrator, self.nuserdata)
+        if model_cache is not None and not modifiers and key in model_cache:
+            self.model = model_cache[key]  # runs that differ only in the controller share the plant
+        else:
+            self.model = build_model(self.plant_params, stiffness_mode=scenario.plant.stiffness,
+                                     timestep=scenario.physics.timestep, integrator=scenario.physics.integrator,
+                                     nuserdata=self.nuserdata, modifiers=modifiers)
+            if model_cache is not None and not modifiers:
+                model_cache[key] = self.model
         self.idx = joint_indices(self.model)
         # The Python law gives the numbers (observer matrices, map) and the signal names.
         self.controller = scenario.controller.build(self.params.linear_model(), scenario.control_period,
@@ -532,7 +539,10 @@ class RunPlan:
         spec = scenario.plant.sensors.spec()
         rng = np.random.default_rng(scenario.seed)  # as twin.sensors.Encoders
         self.noise = (rng.standard_normal((self.n_ticks, 2)) * spec.noise_std) if spec.noise_std > 0 else None
-        self.recording = Recording(self.n_ticks, self.controller.signal_names)
+        columns = PLANT_COLUMNS + tuple(f"ctrl.{c}" for c in self.controller.signal_names)
+        # rows past recording.n are never read: no need to fill them (np.full costs a pass)
+        self.recording = Recording.from_arrays(columns, np.empty((self.n_ticks, NCOLS)))
+        self.recording.n = 0
         self.userdata0 = self._pack(spec)
         self.done = 0  # ticks collected
 
