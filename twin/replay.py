@@ -4,7 +4,7 @@ The sinks take ``LOG_OR_RUN_DIR``: a run folder (``DIR/log.mcap``) or an MCAP fi
 model is rebuilt from the scenario embedded in the log (so a run with extra bodies, a
 dummy mass for instance, is drawn with them), and the pose at any time is interpolated
 linearly between the logged ticks. Sinks never step the physics: they only set
-``qpos`` and call ``mj_kinematics`` on their own ``mjData``.
+``qpos`` and call ``mj_kinematics`` and ``mj_camlight`` on their own ``mjData``.
 """
 
 from __future__ import annotations
@@ -100,11 +100,13 @@ class Replay:
         return self.value_at("state.pitch", t), self.value_at("state.yaw", t)
 
     def pose(self, data: mujoco.MjData, t: float) -> None:
-        """Put ``data`` (of :attr:`model`) in the recorded pose at ``t`` (kinematics only)."""
+        """Put ``data`` (of :attr:`model`) in the recorded pose at ``t``: kinematics and the
+        camera and light poses (``mj_camlight``), nothing that steps or calls a control callback."""
         pitch, yaw = self.angles_at(t)
         data.qpos[self.idx.pitch_qpos] = pitch
         data.qpos[self.idx.yaw_qpos] = yaw
         mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_camlight(self.model, data)
 
 
 def load_replay(path: str | Path, *, label: str | None = None) -> Replay:

@@ -1,0 +1,159 @@
+"""``aero2-twin plot``: the figures of seed 000 (Fellag & Belhocine 2024) for any run.
+
+=========  ==============================================================  ===========
+file       content (paper figure)                                          units
+=========  ==============================================================  ===========
+fig4_pitch pitch angle vs reference, pitch rate, third state P (Fig. 4)    deg, deg/s
+fig5_yaw   yaw angle vs reference, yaw rate, third state P (Fig. 5)        deg, deg/s
+fig6       applied motor voltages with a zoomed inset 11-12 s (Fig. 6)     V
+fig7       measured vs estimated angles (Fig. 7)                           deg
+fig8       true vs estimated angular velocities (Fig. 8)                   deg/s
+=========  ==============================================================  ===========
+
+As in the paper, references are solid and responses dashed. The third state is the
+3-STA's integral term ``P`` (``ctrl.P.<axis>``, rad/s^2, drawn in deg/s^2); runs of laws
+without it get the first two panels only. The rig measures velocities by differencing
+encoders; the twin plots its true joint velocities as the "measured" curve of Fig. 8
+and says so in the legend. The zoom window moves inside a shorter run. Degrees only
+here, at the edge. Uses matplotlib's non-interactive Agg backend.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from twin.replay import Replay
+
+__all__ = ["FIGURES", "make_figures", "write_figures", "FORMATS"]
+
+R2D = 180.0 / math.pi
+FORMATS = ("png", "pdf")
+FIGURES = ("fig4_pitch", "fig5_yaw", "fig6_voltages", "fig7_angle_estimates", "fig8_velocity_estimates")
+ZOOM = (11.0, 12.0)  # s, the zoomed section of the paper's Fig. 6
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _axis_figure(plt, r: Replay, axis: str):
+    t = r.t
+    third = r.column(f"ctrl.P.{axis}")
+    n = 3 if third is not None else 2
+    fig, axes = plt.subplots(n, 1, figsize=(7.0, 2.2 * n), sharex=True, layout="constrained")
+    ax = axes[0]
+    ax.plot(t, r.log[f"ref.{axis}"] * R2D, "-", color="k", lw=1.2, label="reference")
+    ax.plot(t, r.log[f"state.{axis}"] * R2D, "--", color="C0", lw=1.4, label=axis)
+    ax.set_ylabel(f"{axis} (deg)")
+    ax.legend(loc="best", fontsize=8)
+    ax = axes[1]
+    ax.plot(t, r.log[f"ref.{axis}_rate"] * R2D, "-", color="k", lw=1.0, label="reference rate")
+    ax.plot(t, r.log[f"state.{axis}_rate"] * R2D, "--", color="C1", lw=1.0, label=f"{axis} rate")
+    ax.set_ylabel(f"{axis} rate (deg/s)")
+    ax.legend(loc="best", fontsize=8)
+    if third is not None:
+        ax = axes[2]
+        ax.plot(t, third * R2D, color="C2", lw=1.0, label=f"P ({axis})")
+        ax.set_ylabel("third state P (deg/s²)")
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(f"{axis.capitalize()} trajectory tracking — {r.label}", fontsize=10)
+    return fig
+
+
+def _zoom_window(r: Replay) -> tuple[float, float]:
+    lo, hi = ZOOM
+    if r.t_end >= hi:
+        return lo, hi
+    mid = 0.5 * r.t_end
+    half = min(0.5, 0.1 * r.t_end)
+    return mid - half, mid + half
+
+
+def _voltage_figure(plt, r: Replay):
+    t = r.t
+    fig, axes = plt.subplots(2, 1, figsize=(7.0, 4.6), sharex=True, layout="constrained")
+    vmax = r.scenario.plant.resolved_params().v_max
+    lo, hi = _zoom_window(r)
+    sel = (t >= lo) & (t <= hi)
+    for ax, col, name, color in ((axes[0], "u_applied.front", "pitch (front) Vp", "C0"),
+                                 (axes[1], "u_applied.back", "yaw (back) Vy", "C3")):
+        v = r.log[col]
+        ax.plot(t, v, color=color, lw=1.0, label=name)
+        ax.axhline(vmax, color="0.5", lw=0.8, ls=":")
+        ax.axhline(-vmax, color="0.5", lw=0.8, ls=":", label=f"±{vmax:g} V limit")
+        ax.set_ylabel("voltage (V)")
+        ax.legend(loc="lower left", fontsize=8)
+        inset = ax.inset_axes((0.66, 0.5, 0.32, 0.4))
+        inset.plot(t[sel], v[sel], color=color, lw=1.0)
+        inset.text(0.03, 0.95, f"zoom {lo:g}-{hi:g} s", transform=inset.transAxes, fontsize=6, va="top")
+        inset.tick_params(labelsize=6)
+        ax.indicate_inset_zoom(inset, edgecolor="0.3")
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(f"Pitch and yaw motor voltages — {r.label}", fontsize=10)
+    return fig
+
+
+def _estimate_figure(plt, r: Replay, *, rates: bool):
+    t = r.t
+    fig, axes = plt.subplots(2, 1, figsize=(7.0, 4.6), sharex=True, layout="constrained")
+    for ax, axis in zip(axes, ("pitch", "yaw")):
+        if rates:
+            meas, est = r.log[f"state.{axis}_rate"], r.column(f"ctrl.xhat.{axis}_rate")
+            mlabel, unit = f"true {axis} rate (twin)", "deg/s"
+        else:
+            meas, est = r.log[f"meas.{axis}"], r.column(f"ctrl.xhat.{axis}")
+            mlabel, unit = f"measured {axis} (encoder)", "deg"
+        ax.plot(t, meas * R2D, "-", color="k", lw=1.2, label=mlabel)
+        if est is not None:
+            ax.plot(t, est * R2D, "--", color="C1", lw=1.2, label=f"estimated {axis}")
+        else:
+            ax.text(0.5, 0.5, "this controller logs no state estimate", transform=ax.transAxes,
+                    ha="center", va="center", fontsize=9, color="0.4")
+        ax.set_ylabel(f"{axis}{' rate' if rates else ''} ({unit})")
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    what = "velocity" if rates else "angular position"
+    fig.suptitle(f"Pitch and yaw {what} estimation — {r.label}", fontsize=10)
+    return fig
+
+
+def make_figures(replay: Replay) -> dict:
+    """The five figures of ``replay`` as matplotlib Figures, keyed by :data:`FIGURES` names."""
+    plt = _plt()
+    return {
+        "fig4_pitch": _axis_figure(plt, replay, "pitch"),
+        "fig5_yaw": _axis_figure(plt, replay, "yaw"),
+        "fig6_voltages": _voltage_figure(plt, replay),
+        "fig7_angle_estimates": _estimate_figure(plt, replay, rates=False),
+        "fig8_velocity_estimates": _estimate_figure(plt, replay, rates=True),
+    }
+
+
+def write_figures(replay: Replay, out_dir: str | Path, *, fmt: str = "png", dpi: int = 130) -> list[Path]:
+    """Write every figure of ``replay`` to ``out_dir/<name>.<fmt>``; returns the paths.
+
+    Raises:
+        ValueError: an unknown format.
+        OSError: the folder cannot be created or written.
+    """
+    if fmt not in FORMATS:
+        raise ValueError(f"format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    plt = _plt()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, fig in make_figures(replay).items():
+        path = out / f"{name}.{fmt}"
+        try:
+            fig.savefig(path, dpi=dpi)
+        finally:
+            plt.close(fig)
+        paths.append(path)
+    return paths

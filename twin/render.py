@@ -1,0 +1,225 @@
+"""``aero2-twin render``: an H.264 MP4 of a logged run, rendered off-screen by MuJoCo.
+
+Frame ``k`` shows the recorded pose at simulated time ``t_k = k * speed / fps``, so a
+run that covers ``D`` seconds gives ``round(D * fps / speed)`` frames. Each frame is
+drawn by :class:`mujoco.Renderer` from a named camera of ``models/scene.xml`` and gets a
+text overlay (run, time, angles in degrees, voltages). Frames go to ffmpeg through
+``imageio-ffmpeg``, which ships its own encoder binary (no system ffmpeg).
+
+OpenGL: ``MUJOCO_GL=egl`` (Mesa's software EGL on machines without a GPU) unless the
+environment asks for another backend; when EGL cannot make a context, OSMesa is tried,
+with a message saying so. PyOpenGL binds one platform per process, so each backend is
+first tried in a short child process and the process itself only ever loads the one
+that works (:func:`select_gl_backend`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from twin.replay import Replay
+
+__all__ = ["RenderError", "RenderStats", "select_gl_backend", "render_video", "frame_count",
+           "overlay_text", "GL_BACKENDS"]
+
+GL_BACKENDS = ("egl", "osmesa")
+R2D = 180.0 / math.pi
+_PROBE = ("import mujoco\n"
+          "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"1\"/></worldbody></mujoco>')\n"
+          "with mujoco.Renderer(m, 8, 8) as r:\n"
+          "    r.update_scene(mujoco.MjData(m)); r.render()\n")
+_APT_HINT = {"egl": "libegl1 libopengl0 libegl-mesa0 libgl1-mesa-dri", "osmesa": "libosmesa6"}
+_chosen: str | None = None
+
+
+class RenderError(RuntimeError):
+    """Rendering cannot start or fails: ``str(err)`` is one line saying why."""
+
+
+@dataclass(frozen=True)
+class RenderStats:
+    """What :func:`render_video` did."""
+
+    path: Path
+    frames: int
+    width: int
+    height: int
+    fps: float        # frames per second of the video
+    render_s: float   # wall time of rendering + encoding, s
+    backend: str      # OpenGL backend used
+
+    @property
+    def frames_per_second(self) -> float:
+        """Frames rendered and encoded per wall-clock second."""
+        return self.frames / self.render_s if self.render_s > 0 else float("inf")
+
+
+def _probe(backend: str) -> str | None:
+    """None when ``backend`` makes a context in a child process, else the last error line."""
+    env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
+    try:
+        proc = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True,
+                              timeout=120)
+    except subprocess.TimeoutExpired:
+        return "timed out"
+    if proc.returncode == 0:
+        return None
+    lines = [ln.strip() for ln in proc.stderr.splitlines() if ln.strip()]
+    return lines[-1] if lines else f"exit status {proc.returncode}"
+
+
+def select_gl_backend(*, preferred: str | None = None, warn: Callable[[str], None] | None = None,
+                      probe: Callable[[str], str | None] = _probe) -> str:
+    """Pick the OpenGL backend of this process for :class:`mujoco.Renderer` and load it.
+
+    Order: ``preferred``, else ``$MUJOCO_GL`` if it is ``egl`` or ``osmesa``, else ``egl``;
+    then the other one, after calling ``warn`` with the reason. Once a process has loaded
+    PyOpenGL for one platform (``$PYOPENGL_PLATFORM`` set), that one is kept.
+
+    Raises:
+        RenderError: no backend works (the message names the Debian packages to install).
+    """
+    global _chosen
+    if _chosen is not None:
+        return _chosen
+    fixed = os.environ.get("PYOPENGL_PLATFORM", "").lower()
+    if fixed in GL_BACKENDS and "OpenGL" in sys.modules:
+        order = [fixed]
+    else:
+        first = (preferred or os.environ.get("MUJOCO_GL", "") or "egl").lower()
+        if first not in GL_BACKENDS:
+            raise RenderError(f"MUJOCO_GL={first}: off-screen rendering needs one of {', '.join(GL_BACKENDS)}")
+        order = [first] + [b for b in GL_BACKENDS if b != first]
+    errors = []
+    for backend in order:
+        err = probe(backend)
+        if err is None:
+            _install(backend)
+            _chosen = backend
+            return backend
+        errors.append(f"{backend}: {err}")
+        nxt = order[len(errors)] if len(errors) < len(order) else None
+        if warn and nxt:
+            warn(f"MUJOCO_GL={backend} cannot render here ({err}); falling back to MUJOCO_GL={nxt}")
+    hint = "; ".join(f"{b} needs {_APT_HINT[b]}" for b in order)
+    raise RenderError(f"no off-screen OpenGL backend works ({'; '.join(errors)}); install the Debian "
+                      f"packages ({hint})")
+
+
+def _install(backend: str) -> None:
+    """Make ``mujoco.Renderer`` use ``backend`` in this process (whatever MUJOCO_GL was at import)."""
+    os.environ["MUJOCO_GL"] = backend
+    os.environ["PYOPENGL_PLATFORM"] = backend
+    from mujoco.rendering.classic import gl_context
+    if backend == "egl":
+        from mujoco.egl import GLContext
+    else:
+        from mujoco.osmesa import GLContext
+    gl_context.GLContext = GLContext  # mujoco.Renderer looks it up here at construction
+
+
+def frame_count(duration: float, *, fps: float, speed: float) -> int:
+    """Frames of a video of ``duration`` simulated seconds: ``round(duration * fps / speed)``."""
+    return max(1, int(round(duration * fps / speed)))
+
+
+def overlay_text(replay: Replay, t: float) -> str:
+    """The overlay of the frame at ``t`` (s): run, time, angles (deg), voltages (V)."""
+    pitch, yaw = replay.angles_at(t)
+    rp, ry = replay.value_at("ref.pitch", t), replay.value_at("ref.yaw", t)
+    vf, vb = replay.value_at("u_applied.front", t), replay.value_at("u_applied.back", t)
+    return (f"{replay.label}   t = {t:6.2f} s\n"
+            f"pitch {pitch * R2D:+7.2f} deg (ref {rp * R2D:+7.2f})   yaw {yaw * R2D:+7.2f} deg (ref {ry * R2D:+7.2f})\n"
+            f"Vp {vf:+6.2f} V   Vy {vb:+6.2f} V")
+
+
+def _draw_overlay(frame: np.ndarray, text: str, font) -> np.ndarray:
+    from PIL import Image, ImageDraw
+
+    img = Image.fromarray(frame)
+    draw = ImageDraw.Draw(img, "RGBA")
+    box = draw.multiline_textbbox((12, 10), text, font=font, spacing=4)
+    draw.rectangle((box[0] - 6, box[1] - 5, box[2] + 6, box[3] + 5), fill=(0, 0, 0, 150))
+    draw.multiline_text((12, 10), text, font=font, fill=(255, 255, 255, 255), spacing=4)
+    return np.asarray(img)
+
+
+def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: int = 1280, height: int = 720,
+                 camera: str = "iso", speed: float = 1.0, overlay: bool = True,
+                 progress: Callable[[int, int], None] | None = None,
+                 warn: Callable[[str], None] | None = None) -> RenderStats:
+    """Render ``replay`` to the MP4 file ``out``.
+
+    Args:
+        replay: the run.
+        out: the .mp4 path (its folder must exist); written beside and renamed when complete.
+        fps: frames per second of the video (> 0).
+        width, height: frame size in pixels (even, at least 16: H.264 with 4:2:0 chroma).
+        camera: a camera name of the scene (``front``, ``side``, ``iso``, ``top``).
+        speed: simulated seconds per video second (> 0).
+        overlay: draw the text overlay.
+        progress: called with (frames done, frames total) after each frame.
+        warn: receives the message when the OpenGL backend falls back.
+
+    Raises:
+        RenderError: bad arguments, no OpenGL, or the encoder fails.
+    """
+    import imageio.v2 as imageio
+    import mujoco
+    from PIL import ImageFont
+
+    out = Path(out)
+    if not (fps > 0 and math.isfinite(fps)):
+        raise RenderError(f"--fps: expected a positive number, got {fps}")
+    if not (speed > 0 and math.isfinite(speed)):
+        raise RenderError(f"--speed: expected a positive number, got {speed}")
+    if width < 16 or height < 16 or width % 2 or height % 2:
+        raise RenderError(f"--width/--height: expected even sizes of at least 16 px, got {width}x{height}")
+    model = replay.model
+    cameras = [model.camera(i).name for i in range(model.ncam)]
+    if camera not in cameras:
+        raise RenderError(f"--camera: expected one of {', '.join(cameras)}, got {camera!r}")
+    if out.suffix.lower() != ".mp4":
+        raise RenderError(f"--out {out}: expected a .mp4 file name")
+    if not out.parent.is_dir():
+        raise RenderError(f"--out {out}: folder {out.parent} does not exist")
+    if not os.access(out.parent, os.W_OK):
+        raise RenderError(f"--out {out}: folder {out.parent} is not writable")
+    backend = select_gl_backend(warn=warn)
+
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+    n = frame_count(replay.duration, fps=fps, speed=speed)
+    data = mujoco.MjData(model)
+    font = ImageFont.load_default(size=max(12, height // 36))
+    tmp = out.with_name(out.stem + ".partial.mp4")
+    t0 = time.perf_counter()
+    try:
+        writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
+                                    pixelformat="yuv420p", quality=7, macro_block_size=2,
+                                    ffmpeg_log_level="error")
+        with writer, mujoco.Renderer(model, height, width) as renderer:
+            for k in range(n):
+                t = min(k * speed / fps, replay.t_end)
+                replay.pose(data, t)
+                renderer.update_scene(data, camera=camera)
+                frame = renderer.render()
+                if overlay:
+                    frame = _draw_overlay(frame, overlay_text(replay, t), font)
+                writer.append_data(frame)
+                if progress:
+                    progress(k + 1, n)
+    except (OSError, RuntimeError) as err:
+        tmp.unlink(missing_ok=True)
+        raise RenderError(f"rendering {out} failed: {err}") from None
+    os.replace(tmp, out)
+    return RenderStats(out, n, width, height, fps, time.perf_counter() - t0, backend)
