@@ -1,6 +1,7 @@
 """``aero2-twin``: the command line, a thin layer over the Python API.
 
-Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``. Bad input prints one line
+Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``, ``view``, ``render``,
+``plot``. Bad input prints one line
 (``aero2-twin: error: FILE: key.path: expected ...``) and exits with status 2; a run whose
 state became non-finite exits with status 3 after writing what it recorded; Ctrl-C, 130.
 """
@@ -34,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="aero2-twin", description="Quanser Aero 2 digital twin on MuJoCo.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_sweep_parser(sub)  # defined below, with _cmd_sweep
+    _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
 
     run = sub.add_parser("run", help="run a scenario and write log.mcap, metrics.json, scenario.yaml")
     run.add_argument("scenario", help="scenario YAML file")
@@ -43,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=None, help="override the scenario seed")
     run.add_argument("--driver", choices=("callback", "loop"), default="callback",
                      help="controller in mjcb_control (default) or an explicit loop")
+    run.add_argument("--plot", action="store_true", help="also write seed 000's Figs. 4-8 to OUT/plots/")
 
     val = sub.add_parser("validate", help="check a scenario file and print its resolved form")
     val.add_argument("scenario")
@@ -132,6 +135,8 @@ def _cmd_run(args) -> int:
                      EXIT_RUN_FAILED)
     if output.result.status == "interrupted":
         return _fail(f"interrupted (log so far in {out_dir})", EXIT_INTERRUPTED)
+    if getattr(args, "plot", False):
+        return _plot_run(out_dir, out_dir / "plots", "png")
     return 0
 
 
@@ -247,8 +252,103 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+def _add_sink_parsers(sub) -> None:
+    view = sub.add_parser("view", help="web viewer of logs (viser): 3D pose, timeline, plots; --live runs a scenario")
+    view.add_argument("paths", nargs="+", metavar="LOG_OR_RUN_DIR",
+                      help="run folders or log.mcap files (the others are ghosts); with --live, one scenario YAML")
+    view.add_argument("--live", action="store_true", help="run the scenario in real time with sliders")
+    view.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY.PATH=VALUE",
+                      help="with --live: override a scenario key; repeatable")
+    view.add_argument("--host", default="127.0.0.1", help="interface to bind (default: loopback only)")
+    view.add_argument("--port", type=int, default=8080, help="TCP port (default 8080; the next free one if taken)")
+
+    ren = sub.add_parser("render", help="MP4 video of a logged run (off-screen MuJoCo, EGL or OSMesa)")
+    ren.add_argument("path", metavar="LOG_OR_RUN_DIR")
+    ren.add_argument("--out", required=True, help="output .mp4 file")
+    ren.add_argument("--fps", type=float, default=30.0, help="frames per second of the video (default 30)")
+    ren.add_argument("--width", type=int, default=1280, help="frame width, px (even; default 1280)")
+    ren.add_argument("--height", type=int, default=720, help="frame height, px (even; default 720)")
+    ren.add_argument("--camera", default="iso", help="scene camera: front, side, iso (default), top")
+    ren.add_argument("--speed", type=float, default=1.0, help="simulated seconds per video second (default 1)")
+    ren.add_argument("--no-overlay", action="store_true", help="no text overlay")
+
+    plo = sub.add_parser("plot", help="seed 000's Figs. 4-8 of a logged run (png or pdf)")
+    plo.add_argument("path", metavar="LOG_OR_RUN_DIR")
+    plo.add_argument("--out", default=None, help="output folder (default: <run folder>/plots)")
+    plo.add_argument("--format", dest="fmt", choices=("png", "pdf"), default="png")
+
+
+def _check_port(port: int) -> None:
+    if not 0 < port < 65536:
+        raise ScenarioError("--port", "", f"expected 1-65535, got {port}")
+
+
+def _cmd_view(args) -> int:
+    _check_port(args.port)
+    if args.live:
+        from twin.viewer_live import serve_live
+
+        if len(args.paths) != 1:
+            return _fail("view --live: expected one scenario YAML file")
+        serve_live(args.paths[0], sets=args.sets, host=args.host, port=args.port)
+        return 0
+    from twin.viewer import serve_logs
+
+    serve_logs(args.paths, host=args.host, port=args.port)
+    return 0
+
+
+def _cmd_render(args) -> int:
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco's GL modules load
+    from twin.render import RenderError, render_video
+    from twin.replay import load_replay
+
+    replay = load_replay(args.path)
+    start = time.perf_counter()
+
+    def progress(done: int, total: int) -> None:
+        if done == total or done % 10 == 0:
+            bar = "#" * int(30 * done / total)
+            rate = done / max(time.perf_counter() - start, 1e-9)
+            sys.stderr.write(f"\r  rendering [{bar:<30}] {done}/{total} frames ({rate:.0f} fps)")
+            sys.stderr.flush()
+
+    try:
+        stats = render_video(replay, args.out, fps=args.fps, width=args.width, height=args.height,
+                             camera=args.camera, speed=args.speed, overlay=not args.no_overlay,
+                             progress=progress, warn=lambda msg: print(f"aero2-twin: {msg}", file=sys.stderr))
+    except RenderError as err:
+        return _fail(str(err))
+    finally:
+        sys.stderr.write("\n")
+    print(f"wrote {stats.path}: {stats.frames} frames {stats.width}x{stats.height} at {stats.fps:g} fps "
+          f"({stats.frames_per_second:.1f} frames/s rendered, MUJOCO_GL={stats.backend})")
+    return 0
+
+
+def _plot_run(path, out_dir, fmt: str) -> int:
+    from twin.plots import write_figures
+    from twin.replay import load_replay, resolve_log
+
+    replay = load_replay(path)
+    out = Path(out_dir) if out_dir else resolve_log(path).parent / "plots"
+    try:
+        paths = write_figures(replay, out, fmt=fmt)
+    except OSError as err:
+        return _fail(f"--out {out}: cannot write the figures ({err.strerror or err})")
+    print(f"wrote {len(paths)} figures to {out}/: " + ", ".join(p.name for p in paths))
+    return 0
+
+
+def _cmd_plot(args) -> int:
+    return _plot_run(args.path, args.out, args.fmt)
+
+
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "linearize": _cmd_linearize, "compare": _cmd_compare}
 COMMANDS["sweep"] = _cmd_sweep
+COMMANDS.update(view=_cmd_view, render=_cmd_render, plot=_cmd_plot)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
