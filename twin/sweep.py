@@ -591,8 +591,7 @@ def plot_rmse_map(results_csv: str | Path, out_png: str | Path, *, x: str | None
             sums.setdefault(key, []).append(v)
         for (i, j), vals in sums.items():
             grid[i, j] = float(np.mean(vals))
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("lightgrey")
+        cmap = plt.get_cmap("viridis").with_extremes(bad="lightgrey")
         im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap)
         ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
         ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys] if y else [""])

@@ -1,0 +1,155 @@
+"""Sweeps (twin/sweep.py): run list, backends, results table, failures, resume, Ctrl-C."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import small_scenario
+from twin import sweep as sw
+from twin.cli import main
+from twin.errors import ScenarioError
+
+HAS_RAY = importlib.util.find_spec("ray") is not None
+# wall time differs between backends and runs; everything else must be identical
+VOLATILE = {"wall_s"}
+
+
+def _sweep_file(tmp_path: Path, **extra) -> Path:
+    """2 gains x 2 pitch stiffnesses (one divergent) x 2 trials with encoder noise = 8 runs."""
+    base = small_scenario(duration=1.0, metrics={"settle_window": 0.2})
+    base["controller"]["backend"] = "compiled"
+    base["plant"] = {"stiffness": "spring", "sensors": {"noise_std_deg": 0.02}}
+    spec = {
+        "name": "tiny",
+        "scenario": base,
+        "grid": {"controller.pitch.k1,controller.yaw.k1": [0.5, 1.0],
+                 "plant.overrides.Ksp": [0.0074, 1.0e6]},
+        "random": {"seed": 3, "axes": {"plant.overrides.Dp": {"uniform": [0.0018, 0.0022]}}},
+        "trials": 2,
+        **extra,
+    }
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    return path
+
+
+def _table(out: Path) -> list[dict]:
+    cols, rows = sw.read_table(out / "results.csv")
+    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+
+
+def test_the_run_list_is_deterministic_with_grid_random_axes_and_trials(tmp_path):
+    path = _sweep_file(tmp_path)
+    spec, runs = sw.load_sweep(path)
+    again = sw.load_sweep(path)[1]
+    assert len(runs) == 8 and [r.params for r in runs] == [r.params for r in again]
+    assert [r.seed for r in runs[:2]] == [1, 2]  # trial t: base seed + t
+    assert all(0.0018 <= r.params["plant.overrides.Dp"] <= 0.0022 for r in runs)
+    assert runs[0].raw["controller"]["yaw"]["k1"] == 0.5 and runs[4].raw["controller"]["pitch"]["k1"] == 1.0
+
+
+def test_every_backend_gives_the_same_results_table_and_records_the_failing_runs(tmp_path):
+    path = _sweep_file(tmp_path)
+    configs = [("batch", 1), ("batch", 2), ("local", 1), ("local", 2)] + ([("ray", 2)] if HAS_RAY else [])
+    tables = {}
+    for backend, n in configs:
+        out = tmp_path / f"{backend}{n}"
+        summary = sw.run_sweep(path, out, backend=backend, workers=n, progress=False)
+        assert (summary.ran, summary.ok, summary.failed) == (8, 4, 4)
+        tables[(backend, n)] = _table(out)
+        assert len(list((out / "runs").glob("*/metrics.json"))) == 8
+    first = tables[configs[0]]
+    for key, table in tables.items():
+        assert table == first, key
+    failed = [r for r in first if r["status"] == "failed"]
+    assert len(failed) == 4 and all(r["plant.overrides.Ksp"] == "1000000.0" for r in failed)
+    assert all("non-finite" in r["error"] for r in failed)
+    ok = [r for r in first if r["status"] == "ok"]
+    assert all(float(r["rmse_deg.pitch"]) >= 0 and r["error"] == "" for r in ok)
+
+
+@pytest.mark.skipif(not HAS_RAY, reason="ray is not installed (pip install 'aero2-twin[cluster]')")
+def test_ray_backend_runs_on_a_local_ray_with_2_cpus(tmp_path):
+    summary = sw.run_sweep(_sweep_file(tmp_path), tmp_path / "ray", backend="ray", workers=2, progress=False)
+    assert summary.backend == "ray" and summary.ran == 8
+
+
+def test_ray_missing_says_how_to_get_it(tmp_path, monkeypatch):
+    import builtins
+
+    real = builtins.__import__
+
+    def fake(name, *a, **k):
+        if name == "ray":
+            raise ImportError("no ray")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", fake)
+    with pytest.raises(ScenarioError, match=r"pip install 'aero2-twin\[cluster\]'"):
+        sw.run_sweep(_sweep_file(tmp_path), tmp_path / "r", backend="ray", progress=False)
+
+
+def test_resume_runs_only_the_missing_runs_and_gives_the_same_table(tmp_path):
+    path = _sweep_file(tmp_path)
+    out = tmp_path / "out"
+    sw.run_sweep(path, out, backend="batch", workers=2, progress=False)
+    full = _table(out)
+    for run_id in ("00001", "00004", "00006"):
+        (out / "runs" / run_id / "metrics.json").unlink()
+    summary = sw.run_sweep(path, out, backend="local", workers=2, resume=True, progress=False)
+    assert (summary.ran, summary.skipped) == (3, 5)
+    assert _table(out) == full
+    with pytest.raises(ScenarioError, match="--resume"):
+        sw.run_sweep(path, out, backend="batch", progress=False)  # without --resume: refused
+    changed = _sweep_file(tmp_path, trials=3)
+    with pytest.raises(ScenarioError, match="another run list"):
+        sw.run_sweep(changed, out, resume=True, progress=False)
+
+
+def test_ctrl_c_leaves_the_folder_consistent_and_resume_completes_it(tmp_path, monkeypatch):
+    path = _sweep_file(tmp_path)
+    out = tmp_path / "out"
+    real = sw._finish
+    calls = []
+
+    def interrupting(run, result, out_dir, logs):
+        calls.append(run.index)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(run, result, out_dir, logs)
+
+    monkeypatch.setattr(sw, "_finish", interrupting)
+    summary = sw.run_sweep(path, out, backend="batch", workers=1, progress=False)
+    assert summary.interrupted
+    recorded = sorted(p.parent.name for p in (out / "runs").glob("*/metrics.json"))
+    rows = _table(out)
+    assert [f"{int(r['run']):05d}" for r in rows] == recorded and 0 < len(rows) < 8
+    assert not list(out.rglob("*.partial"))
+    monkeypatch.setattr(sw, "_finish", real)
+    done = sw.run_sweep(path, out, backend="batch", resume=True, progress=False)
+    assert done.ran == 8 - len(rows) and len(_table(out)) == 8
+
+
+def test_cli_sweep_writes_table_plot_and_exits_3_when_runs_failed(tmp_path, capsys):
+    out = tmp_path / "cli"
+    code = main(["sweep", str(_sweep_file(tmp_path)), "--out", str(out), "--backend", "batch",
+                 "--workers", "2", "--plot", "--no-progress", "--logs"])
+    assert code == 3
+    text = capsys.readouterr()
+    assert "8 ran (4 ok, 4 failed)" in text.out and "4 run(s) failed" in text.err
+    assert (out / "rmse_map.png").stat().st_size > 0
+    assert (out / "runs" / "00000" / "log.mcap").exists()
+    rec = json.loads((out / "runs" / "00000" / "metrics.json").read_text())
+    assert rec["status"] == "ok" and rec["sweep"]["params"]["controller.pitch.k1,controller.yaw.k1"] == 0.5
+
+
+def test_shipped_robustness_sweep_has_at_least_64_runs_and_goes_to_batch(scenarios_dir):
+    spec, runs = sw.load_sweep(scenarios_dir / "sweep_sta3_robustness.yaml")
+    assert len(runs) >= 64
+    assert sw.compilable(runs)
+    assert len({json.dumps(r.params, sort_keys=True) for r in runs}) == len(runs)
