@@ -141,8 +141,15 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from twin.scenario import load_scenario, scenario_to_yaml
+    from twin.scenario import load_scenario, load_yaml, scenario_to_yaml
 
+    raw = load_yaml(args.scenario)
+    if isinstance(raw, dict) and "controllers" in raw and "base" in raw and not args.sets:
+        from twin.compare import load_compare  # a compare file (aero2-twin compare)
+
+        spec = load_compare(args.scenario)
+        print(f"{args.scenario}: valid compare file ({len(spec.scenarios)} controllers x {spec.trials} trials)")
+        return 0
     scenario = load_scenario(args.scenario, sets=args.sets)
     if not args.quiet:
         print(scenario_to_yaml(scenario), end="")
