@@ -321,6 +321,7 @@ def _cmd_render(args) -> int:
             rate = done / max(time.perf_counter() - start, 1e-9)
             sys.stderr.write(f"\r  rendering [{bar:<30}] {done}/{total} frames ({rate:.0f} fps)")
             sys.stderr.flush()
+            progress.shown = True
 
     try:
         stats = render_video(replay, args.out, fps=args.fps, width=args.width, height=args.height,
@@ -329,7 +330,8 @@ def _cmd_render(args) -> int:
     except RenderError as err:
         return _fail(str(err))
     finally:
-        sys.stderr.write("\n")
+        if time.perf_counter() - start > 0 and getattr(progress, "shown", False):
+            sys.stderr.write("\n")
     print(f"wrote {stats.path}: {stats.frames} frames {stats.width}x{stats.height} at {stats.fps:g} fps "
           f"({stats.frames_per_second:.1f} frames/s rendered, MUJOCO_GL={stats.backend})")
     return 0

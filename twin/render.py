@@ -212,6 +212,8 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
                 t = min(k * speed / fps, replay.t_end)
                 replay.pose(data, t)
                 renderer.update_scene(data, camera=camera)
+                renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False  # 4-6x faster on llvmpipe
+                renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
                 frame = renderer.render()
                 if overlay:
                     frame = _draw_overlay(frame, overlay_text(replay, t), font)

@@ -1,0 +1,56 @@
+"""A real browser: headless Chromium (Debian ``chromium``, flags from DESIGN.md) opens the
+viewer of a short run, and its screenshot shows the 3D scene and a plot (pixels checked)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from conftest import small_scenario
+from test_viewer import free_port
+from twin.replay import load_replays
+from twin.run import run_scenario
+from twin.scenario import parse_scenario
+from twin.viewer import LogViewer
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run",
+         "--virtual-time-budget=5000", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+W, H = 960, 640
+
+
+def screenshot(url: str, path, profile) -> np.ndarray:
+    """RGB pixels of ``url`` as headless Chromium draws it, (H, W, 3)."""
+    subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", f"--window-size={W},{H}",
+                    f"--screenshot={path}", url], check=True, capture_output=True, timeout=150)
+    with Image.open(path) as img:
+        return np.asarray(img.convert("RGB")).astype(int)
+
+
+def near(img: np.ndarray, rgb, tol: int = 40) -> np.ndarray:
+    return (np.abs(img - np.array(rgb)).max(axis=2) < tol)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)")
+def test_chromium_screenshot_shows_the_3d_rig_and_a_plot(tmp_path):
+    run = run_scenario(parse_scenario(small_scenario(duration=3.0)), tmp_path / "run").out_dir
+    with LogViewer(load_replays([run]), port=free_port()) as viewer:
+        viewer.set_time(2.0)
+        viewer.refresh_panels()
+        img = screenshot(viewer.url, tmp_path / "shot.png", tmp_path / "profile")
+    assert img.shape == (H, W, 3)
+    scene = img[:, : int(W * 0.55)]   # left: the 3D canvas (the GUI panel floats on the right)
+    panel = img[:, int(W * 0.6):]
+    # the rotor guards (material "guard", rgb 0.05 0.25 0.7) and the near-black base plate
+    blue = (scene[..., 2] > 120) & (scene[..., 0] < 70) & (scene[..., 2] - scene[..., 0] > 80)
+    dark = scene.max(axis=2) < 60
+    assert blue.sum() > 500, f"no rotor guards in the 3D view ({blue.sum()} blue pixels)"
+    assert dark.sum() > 500, f"no base plate in the 3D view ({dark.sum()} dark pixels)"
+    # the pitch panel: the response (#1f77b4) and the reference (#d62728) lines, and the time marker
+    assert near(panel, (31, 119, 180)).sum() > 50, "no pitch curve in the GUI panel"
+    assert near(panel, (214, 39, 40)).sum() > 30, "no reference curve in the GUI panel"
