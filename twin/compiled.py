@@ -532,9 +532,16 @@ class RunPlan:
             if model_cache is not None and not modifiers:
                 model_cache[key] = self.model
         self.idx = joint_indices(self.model)
-        # The Python law gives the numbers (observer matrices, map) and the signal names.
-        self.controller = scenario.controller.build(self.params.linear_model(), scenario.control_period,
-                                                    self.params.v_max)
+        # The Python law gives the numbers (observer matrices, map) and the signal names;
+        # it is only read here, so runs with the same law and nominal plant share one.
+        ckey = ("controller", self.params, scenario.controller.model_dump_json(), scenario.control_period)
+        if model_cache is not None and ckey in model_cache:
+            self.controller = model_cache[ckey]
+        else:
+            self.controller = scenario.controller.build(self.params.linear_model(), scenario.control_period,
+                                                        self.params.v_max)
+            if model_cache is not None:
+                model_cache[ckey] = self.controller
         self.n_ticks = scenario.n_ticks
         spec = scenario.plant.sensors.spec()
         rng = np.random.default_rng(scenario.seed)  # as twin.sensors.Encoders

@@ -377,6 +377,18 @@ class _Progress:
                           f"{self.failed} failed, {el:.1f} s, ~{left:.0f} s left ")
         self.stream.flush()
 
+    def simulated(self, fraction: float) -> None:
+        """Batch backend: runs end together per Batch, so show the simulated fraction too."""
+        now = time.perf_counter()
+        if not self.enabled or now - self._last < 0.25:
+            return
+        self._last = now
+        el = now - self.t0
+        left = el / fraction * (1 - fraction) if fraction > 0 else float("nan")
+        self.stream.write(f"\r  {self.done}/{self.total} runs, {self.failed} failed, simulated "
+                          f"{100 * fraction:.0f} %, {el:.1f} s, ~{left:.0f} s left ")
+        self.stream.flush()
+
     def close(self) -> None:
         if self.enabled and self.total:
             self.show(force=True)
@@ -463,7 +475,7 @@ def run_sweep(path: str | Path, out_dir: str | Path, *, backend: Backend | None 
     try:
         if todo:
             if backend == "batch":
-                _sweep_batch(todo, out, logs, workers, on_record)
+                _sweep_batch(todo, out, logs, workers, on_record, bar.simulated)
             elif backend == "local":
                 _sweep_local(todo, out, logs, workers, on_record)
             else:
@@ -479,7 +491,8 @@ def run_sweep(path: str | Path, out_dir: str | Path, *, backend: Backend | None 
                         sum(r["simulated_s"] for r in new), backend, workers, table)
 
 
-def _sweep_batch(todo: list[SweepRun], out: Path, logs: bool, nthread: int, on_record) -> None:
+def _sweep_batch(todo: list[SweepRun], out: Path, logs: bool, nthread: int, on_record,
+                 progress: Callable[[float], None] | None = None) -> None:
     from twin.batch import run_batch
 
     valid: list[tuple[SweepRun, Any]] = []
@@ -497,12 +510,18 @@ def _sweep_batch(todo: list[SweepRun], out: Path, logs: bool, nthread: int, on_r
             on_record(_finish(run, res, out, logs))
 
     if valid:
-        run_batch([sc for _, sc in valid], nthread=nthread, on_result=handle)
+        run_batch([sc for _, sc in valid], nthread=nthread, on_result=handle, progress=progress)
 
 
 def _sweep_local(todo: list[SweepRun], out: Path, logs: bool, workers: int, on_record) -> None:
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    if ctx.get_start_method() == "fork" and any(
+            isinstance(run.raw.get("controller"), dict) and run.raw["controller"].get("backend") == "compiled"
+            for run in todo):
+        from twin.compiled import callback_pointer
+
+        callback_pointer()  # built once here, inherited by the forked workers
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     try:
         futures = {pool.submit(execute_run, run, str(out), logs): run for run in todo}
