@@ -8,7 +8,7 @@
 name: compare_seed001
 description: seed 001's four laws + STA + 3-STA, dummy mass, +-20 % model error, 8 trials
 trials: 8
-spectrum: {min_hz: 1.0, max_hz: 50.0}   # above the manoeuvres, up to the Nyquist of the 100 Hz log
+spectrum: {min_hz: 1.0, max_hz: 50.0}   # above the manoeuvres (full-rate error, 1 kHz)
 base:
   name: compare_seed001
   duration: 40.0
