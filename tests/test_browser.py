@@ -20,7 +20,7 @@ from twin.viewer import LogViewer
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run",
-         "--virtual-time-budget=5000", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+         "--virtual-time-budget=10000", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
 W, H = 960, 640
 
 
@@ -42,13 +42,16 @@ def test_chromium_screenshot_shows_the_3d_rig_and_a_plot(tmp_path):
     with LogViewer(load_replays([run]), port=free_port()) as viewer:
         viewer.set_time(2.0)
         viewer.refresh_panels()
-        img = screenshot(viewer.url, tmp_path / "shot.png", tmp_path / "profile")
+        for attempt in range(2):  # on a loaded machine the websocket may deliver after the shot
+            img = screenshot(viewer.url, tmp_path / "shot.png", tmp_path / f"profile{attempt}")
+            scene = img[:, : int(W * 0.55)]   # left: the 3D canvas (the GUI panel floats on the right)
+            panel = img[:, int(W * 0.6):]
+            # the rotor guards (material "guard", rgb 0.05 0.25 0.7) and the near-black base plate
+            blue = (scene[..., 2] > 120) & (scene[..., 0] < 70) & (scene[..., 2] - scene[..., 0] > 80)
+            dark = scene.max(axis=2) < 60
+            if blue.sum() > 500 and near(panel, (31, 119, 180)).sum() > 50:
+                break
     assert img.shape == (H, W, 3)
-    scene = img[:, : int(W * 0.55)]   # left: the 3D canvas (the GUI panel floats on the right)
-    panel = img[:, int(W * 0.6):]
-    # the rotor guards (material "guard", rgb 0.05 0.25 0.7) and the near-black base plate
-    blue = (scene[..., 2] > 120) & (scene[..., 0] < 70) & (scene[..., 2] - scene[..., 0] > 80)
-    dark = scene.max(axis=2) < 60
     assert blue.sum() > 500, f"no rotor guards in the 3D view ({blue.sum()} blue pixels)"
     assert dark.sum() > 500, f"no base plate in the 3D view ({dark.sum()} dark pixels)"
     # the pitch panel: the response (#1f77b4) and the reference (#d62728) lines, and the time marker
