@@ -9,7 +9,7 @@ simulation's ``userdata`` row, which the Batch saves and restores around every c
 the one compiled callback (:mod:`twin.compiled`) serves them all.
 
 The host steps every simulation one chunk at a time (a whole number of log periods,
-about 0.1 s) and, between chunks, copies the recording rows out of the bound
+:data:`twin.compiled.CHUNK_S`) and, between chunks, copies the recording rows out of the bound
 ``userdata`` arrays, so each run ends with the same :class:`~twin.runtime.RunResult` as
 :class:`~twin.compiled.CompiledSimulation` gives on its own (bit-identical: the Batch is
 bit-identical to a loop over one MjData per simulation). A simulation that fails

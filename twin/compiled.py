@@ -28,7 +28,7 @@ not the actuator stage nor the dummy mass. Anything else is a one-line
     [NOISE+2K, +K*ncol)  ring of the last K recording rows (columns of twin.recording)
 
 The host steps ``K`` control ticks at a time (K: a whole number of log periods, about
-0.1 s) and copies the ring into the :class:`~twin.recording.Recording` between chunks,
+:data:`CHUNK_S`) and copies the ring into the :class:`~twin.recording.Recording` between chunks,
 so the result is the same :class:`~twin.runtime.RunResult` as the Python path.
 
 Field offsets of ``mjData`` (time, qpos, qvel, act, ctrl, qfrc_applied, userdata) and of
@@ -95,11 +95,17 @@ NCOLS = len(PLANT_COLUMNS) + 10
 STATUS_OK, STATUS_NONFINITE_STATE, STATUS_NONFINITE_OUTPUT, STATUS_SEQUENCE = 0, 1, 2, 3
 
 
-def ring_ticks(scenario: Scenario) -> int:
-    """Ticks per chunk K: a whole number of log periods, about 0.1 s of simulation."""
+CHUNK_S = 0.5
+"""Simulated seconds per host round trip (rounded to whole log periods). The same for a
+lone run and a Batch, so that a failing run records the same rows under every backend;
+long enough that the serial host work between Batch calls stays small."""
+
+
+def ring_ticks(scenario: Scenario, chunk_s: float = CHUNK_S) -> int:
+    """Ticks per chunk K: a whole number of log periods, about ``chunk_s`` of simulation."""
     every = max(1, int(round(scenario.controller.rate / scenario.log.rate)))
     per_log = every * scenario.control_period
-    return every * max(1, int(round(0.1 / per_log)))
+    return every * max(1, int(round(chunk_s / per_log)))
 
 
 def userdata_size(k: int) -> int:
@@ -515,11 +521,11 @@ class RunPlan:
     """
 
     def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
-                 source: str = "<scenario>", model_cache: dict | None = None) -> None:
+                 source: str = "<scenario>", model_cache: dict | None = None, chunk_s: float = CHUNK_S) -> None:
         check_compilable(scenario, source)
         self.scenario = scenario
         self.params, self.plant_params = plant_params(scenario)
-        self.K = ring_ticks(scenario)
+        self.K = ring_ticks(scenario, chunk_s)
         self.nuserdata = userdata_size(self.K)
         key = (self.plant_params, scenario.plant.stiffness, scenario.physics.timestep,
                scenario.physics.integrator, self.nuserdata)
