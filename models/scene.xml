@@ -23,7 +23,7 @@
     <geom name="floor" size="0 0 0.05" type="plane" material="groundplane" contype="0" conaffinity="0"/>
     <camera name="front" pos="1.1 0 0.55" xyaxes="0 1 0 -0.2 0 1"/>
     <camera name="side" pos="0 -1.1 0.55" xyaxes="1 0 0 0 0.2 1"/>
-    <camera name="iso" pos="0.8 -0.8 0.8" xyaxes="0.707 0.707 0 -0.4 0.4 0.82"/>
+    <camera name="iso" pos="0.6 -0.6 0.6" xyaxes="0.707 0.707 0 -0.214 0.214 0.952"/>
     <camera name="top" pos="0 0 1.5" xyaxes="1 0 0 0 1 0"/>
   </worldbody>
 </mujoco>
