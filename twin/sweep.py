@@ -443,17 +443,9 @@ def run_sweep(path: str | Path, out_dir: str | Path, *, backend: Backend | None 
     out.mkdir(parents=True, exist_ok=True)
     _write_atomic(manifest, json.dumps({"name": spec.name, "file": source, "fingerprint": fp,
                                         "runs": len(runs)}, indent=2))
-    records: dict[int, dict] = {}
-    if resume:
-        for run in runs:
-            f = out / "runs" / run.id / "metrics.json"
-            if f.exists():
-                try:
-                    rec = json.loads(f.read_text())
-                except json.JSONDecodeError:
-                    continue
-                if rec.get("sweep", {}).get("params") == json.loads(json.dumps(run.params)):
-                    records[run.index] = rec
+    for stale in out.glob("runs/*/*.partial"):  # left by a worker killed mid-write
+        stale.unlink()
+    records: dict[int, dict] = _scan_records(out, runs) if resume else {}
     todo = [r for r in runs if r.index not in records]
     skipped = len(records)
     bar = _Progress(len(todo), enabled=progress)
@@ -485,10 +477,27 @@ def run_sweep(path: str | Path, out_dir: str | Path, *, backend: Backend | None 
     finally:
         wall = time.perf_counter() - t0
         bar.close()
-        table = write_table(out, list(records.values()))
+        # the table is exactly the metrics.json files on disk (workers are stopped by now)
+        table = write_table(out, list(_scan_records(out, runs).values()))
     return SweepSummary(len(runs), len(new), skipped, sum(r["status"] == "ok" for r in new),
                         sum(r["status"] == "failed" for r in new), interrupted, wall,
                         sum(r["simulated_s"] for r in new), backend, workers, table)
+
+
+def _scan_records(out: Path, runs: Sequence[SweepRun]) -> dict[int, dict]:
+    """The metrics.json records in ``out`` that belong to this run list, by run index."""
+    records = {}
+    for run in runs:
+        f = out / "runs" / run.id / "metrics.json"
+        if not f.exists():
+            continue
+        try:
+            rec = json.loads(f.read_text())
+        except json.JSONDecodeError:
+            continue
+        if rec.get("sweep", {}).get("params") == json.loads(json.dumps(run.params)):
+            records[run.index] = rec
+    return records
 
 
 def _sweep_batch(todo: list[SweepRun], out: Path, logs: bool, nthread: int, on_record,
@@ -533,7 +542,12 @@ def _sweep_local(todo: list[SweepRun], out: Path, logs: bool, workers: int, on_r
             on_record(rec)
         pool.shutdown(wait=True)
     except BaseException:
+        procs = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:  # tasks already queued to a worker cannot be cancelled: stop the workers
+            proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)
         raise
 
 
