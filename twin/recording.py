@@ -41,10 +41,12 @@ PLANT_COLUMNS = (
 
 
 class Recording:
-    """``data[:n]`` holds the ``n`` ticks recorded so far; ``columns`` names them."""
+    """``data[:n]`` holds the ``n`` ticks recorded so far; ``columns`` names them: the plant
+    columns, the controller's ``ctrl.*`` signals, then ``extra`` plant columns (measured rates,
+    actuator outputs, dummy mass) that only some scenarios have."""
 
-    def __init__(self, n_ticks: int, controller_signals: Sequence[str]) -> None:
-        self.columns = PLANT_COLUMNS + tuple(f"ctrl.{s}" for s in controller_signals)
+    def __init__(self, n_ticks: int, controller_signals: Sequence[str], extra: Sequence[str] = ()) -> None:
+        self.columns = PLANT_COLUMNS + tuple(f"ctrl.{s}" for s in controller_signals) + tuple(extra)
         self._index = {name: i for i, name in enumerate(self.columns)}
         self.buffer = np.full((n_ticks, len(self.columns)), np.nan)
         self.n = 0

@@ -104,11 +104,7 @@ class Simulation:
         extra = (("meas.pitch_rate", "meas.yaw_rate") if self.rate_input else ()) \
             + (("u_actuator.front", "u_actuator.back") if self.actuator else ()) \
             + (DummyMass.columns if self.dummy_mass else ())
-        self.recording = Recording(self.n_ticks, self.controller.signal_names)
-        if extra:  # extra plant columns after the controller's (see twin/log.py for their topics)
-            cols = self.recording.columns + extra
-            self.recording = Recording.from_arrays(cols, np.full((self.n_ticks, len(cols)), np.nan))
-            self.recording.n = 0
+        self.recording = Recording(self.n_ticks, self.controller.signal_names, extra)
         self._calls_per_step = 4 if scenario.physics.integrator == "RK4" else 1
         self.reset()
 
