@@ -264,16 +264,11 @@ class Simulation:
                         if progress:
                             progress(done / total_steps)
             elif driver == "loop":
-                tick = self._tick
                 per_chunk = chunk // spt
-                for k in range(self.n_ticks):
-                    tick()
-                    mujoco.mj_step(m, d, nstep=spt)
-                    if (k + 1) % per_chunk == 0:
-                        self._check_warnings()
-                        if progress:
-                            progress((k + 1) / self.n_ticks)
-                self._check_warnings()
+                while self.recording.n < self.n_ticks:
+                    self.step_ticks(per_chunk)
+                    if progress:
+                        progress(self.recording.n / self.n_ticks)
             else:
                 raise ValueError(f"driver: expected 'callback' or 'loop', got {driver!r}")
         except (NonFiniteStateError, CallbackSequenceError) as err:
@@ -284,6 +279,18 @@ class Simulation:
         return RunResult(self.scenario, self.recording, status, error, wall,
                          tuple(self.controller.signal_names), tuple(self.controller.sliding_names),
                          self.model)
+
+    def step_ticks(self, n: int) -> int:
+        """Advance up to ``n`` control ticks with the explicit loop (no callback installed),
+        stopping at the scenario's end; returns the ticks done. Raises
+        :class:`NonFiniteStateError` like :meth:`run` (used by the live viewer)."""
+        n = max(0, min(n, self.n_ticks - self.recording.n))
+        tick, m, d, spt = self._tick, self.model, self.data, self.scenario.steps_per_tick
+        for _ in range(n):
+            tick()
+            mujoco.mj_step(m, d, nstep=spt)
+        self._check_warnings()
+        return n
 
     def _check_warnings(self) -> None:
         """MuJoCo resets the state on a bad acceleration; report that as a failure."""

@@ -21,7 +21,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import viser
 from mjviser import ViserMujocoScene
@@ -175,13 +174,8 @@ class LiveViewer:
         """Simulate ``seconds`` more (whole control ticks), or up to the scenario's end."""
         with self._lock:
             sim = self.sim
-            n = min(int(round(seconds / self.scenario.control_period)), sim.n_ticks - sim.recording.n)
-            m, d, spt = sim.model, sim.data, self.scenario.steps_per_tick
             try:
-                for _ in range(n):
-                    sim._tick()  # the same per-tick work as Simulation.run(driver="loop")
-                    mujoco.mj_step(m, d, nstep=spt)
-                sim._check_warnings()
+                sim.step_ticks(int(round(seconds / self.scenario.control_period)))
             except NonFiniteStateError as err:
                 self.message = f"run failed: {err}; press reset"
                 self.set_paused(True)
