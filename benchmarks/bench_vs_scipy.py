@@ -8,7 +8,11 @@ same 1 kHz zero-order-hold control loop, with ``solve_ivp`` (RK45, rtol 1e-8) fr
 tick. Printed: wall times and their ratios, and the trajectory differences (the twin adds
 the cos(theta) couplings and sin(theta) gravity torque the linear model drops).
 
-    python benchmarks/bench_vs_scipy.py [--scenario scenarios/fellag2024_paper.yaml] [--duration 60]
+    python benchmarks/bench_vs_scipy.py [--scenario FILE ...] [--duration 60]
+
+By default both the paper scenario (Table 2 gains, raw squares: saturated, and on the
+twin the arm flips over and yaw runs away, which the linear model cannot show) and the
+tuned one (sta3_tracking.yaml), where the difference measures the dropped nonlinearity.
 """
 
 from __future__ import annotations
@@ -71,14 +75,22 @@ def scipy_run(sc) -> tuple[np.ndarray, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "fellag2024_paper.yaml"))
+    ap.add_argument("--scenario", action="append", default=None,
+                    help="scenario file (repeatable; default: the paper's and the tuned one)")
     ap.add_argument("--duration", type=float, default=60.0)
     args = ap.parse_args()
     compile_info()
-    sets = [f"duration={args.duration}", f"metrics.settle_window={min(5.0, args.duration / 2)}"]
-    sc = load_scenario(args.scenario, sets=sets)
+    for path in args.scenario or [str(ROOT / "scenarios" / "fellag2024_paper.yaml"),
+                                  str(ROOT / "scenarios" / "sta3_tracking.yaml")]:
+        compare(path, args.duration)
+        print()
+
+
+def compare(path: str, duration: float) -> None:
+    sets = [f"duration={duration}", f"metrics.settle_window={min(5.0, duration / 2)}"]
+    sc = load_scenario(path, sets=sets)
     py = Simulation(sc).run()
-    cc_sim = CompiledSimulation(load_scenario(args.scenario, sets=sets + ["controller.backend=compiled"]))
+    cc_sim = CompiledSimulation(load_scenario(path, sets=sets + ["controller.backend=compiled"]))
     cc_sim.run()  # warm-up
     cc = cc_sim.run()
     ref, scipy_s = scipy_run(sc)
@@ -95,6 +107,9 @@ def main() -> None:
         print(f"twin ({label}) - scipy: pitch max {np.max(np.abs(d_th)):.3f} deg, RMS "
               f"{np.sqrt(np.mean(d_th ** 2)):.3f} deg; yaw max {np.max(np.abs(d_ps)):.3f} deg, RMS "
               f"{np.sqrt(np.mean(d_ps ** 2)):.3f} deg")
+    print(f"final (pitch, yaw): twin ({py.recording['state.pitch'][n - 1] * R2D:.1f}, "
+          f"{py.recording['state.yaw'][n - 1] * R2D:.1f}) deg, scipy ({ref[n - 1, 1] * R2D:.1f}, "
+          f"{ref[n - 1, 2] * R2D:.1f}) deg")
     same = np.array_equal(py.recording.data, cc.recording.data)
     diff = float(np.max(np.abs(py.recording.data - cc.recording.data)))
     print(f"twin Python vs compiled: max |difference| over all recorded columns {diff:.3g} "
