@@ -129,6 +129,13 @@ def _cmd_run(args) -> int:
     output = run_scenario(scenario, out_dir, driver=args.driver, progress=show)
     close()
     print(f"{scenario.name}: {output.result.status}")
+    if scenario.controller.backend == "compiled":
+        from twin.compiled import compile_info
+
+        info = compile_info()
+        print(f"compiled callback: kernel {info['kernel_s']:.2f} s "
+              f"({'disk cache' if info['kernel_from_cache'] else 'compiled, now cached'}), "
+              f"cfunc {info['wrapper_s']:.2f} s")
     print(_summary(output.metrics, out_dir))
     if output.result.status == "failed":
         return _fail(f"{args.scenario}: run failed: {output.result.error} (log so far in {out_dir})",
@@ -150,7 +157,19 @@ def _cmd_validate(args) -> int:
         spec = load_compare(args.scenario)
         print(f"{args.scenario}: valid compare file ({len(spec.scenarios)} controllers x {spec.trials} trials)")
         return 0
+    if isinstance(raw, dict) and ("base" in raw or "scenario" in raw) and \
+            any(k in raw for k in ("grid", "random", "trials")) and not args.sets:
+        from twin.sweep import compilable, load_sweep  # a sweep file (aero2-twin sweep)
+
+        spec, runs = load_sweep(args.scenario)
+        print(f"{args.scenario}: valid sweep file ({len(runs)} runs; default backend "
+              f"{'batch' if compilable(runs) else 'local'})")
+        return 0
     scenario = load_scenario(args.scenario, sets=args.sets)
+    if scenario.controller.backend == "compiled":
+        from twin.compiled import check_compilable
+
+        check_compilable(scenario, args.scenario)  # one line: what has no compiled form
     if not args.quiet:
         print(scenario_to_yaml(scenario), end="")
     print(f"{args.scenario}: valid ({scenario.n_ticks} control ticks, {scenario.steps_per_tick} "
