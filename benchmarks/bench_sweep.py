@@ -42,23 +42,27 @@ def main() -> None:
             "grid": {"controller.pitch.k1,controller.yaw.k1": [float(v) for v in np.linspace(0.3, 2.0, args.runs)]}}
     path = tmp / "bench.yaml"
     path.write_text(yaml.safe_dump(spec))
-    configs = [("batch", 1), ("batch", 2), ("local", 1), ("local", 2)]
+    rates = {}
+
+    def measure(backend: str, n: int) -> None:
+        s = run_sweep(path, tmp / f"{backend}{n}", backend=backend, workers=n, progress=False)
+        assert s.ok == args.runs, (backend, s)
+        rates[(backend, n)] = s.throughput
+
+    for backend, n in (("batch", 1), ("batch", 2), ("local", 1), ("local", 2)):
+        measure(backend, n)
     if not args.no_ray and importlib.util.find_spec("ray") is not None:
-        import ray
+        import ray  # started last: its background processes would share the cores with the others
 
         t0 = time.perf_counter()
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
                  runtime_env={"env_vars": {"PYTHONPATH": str(ROOT)}})
         print(f"ray.init(num_cpus=2): {time.perf_counter() - t0:.2f} s (not counted below)")
         run_sweep(path, tmp / "ray_warm", backend="ray", workers=2, progress=False)  # start the workers
-        configs.append(("ray", 2))
+        measure("ray", 2)
+        ray.shutdown()
     elif not args.no_ray:
         print("ray not installed (pip install 'aero2-twin[cluster]'): skipped")
-    rates = {}
-    for backend, n in configs:
-        s = run_sweep(path, tmp / f"{backend}{n}", backend=backend, workers=n, progress=False)
-        assert s.ok == args.runs, (backend, s)
-        rates[(backend, n)] = s.throughput
     print(f"\n{args.runs} runs x {args.duration:g} s of sta3_tracking (compiled 3-STA + observer, 1 ms steps)")
     print(f"{'backend':<10}{'N':>3}{'sim s / wall s':>16}{'per worker':>12}{'vs N=1':>9}")
     for (backend, n), rate in rates.items():

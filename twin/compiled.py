@@ -664,8 +664,8 @@ class CompiledSimulation:
     :class:`twin.runtime.Simulation` (``driver`` must be ``callback``)."""
 
     def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
-                 source: str = "<scenario>") -> None:
-        self.plan = RunPlan(scenario, modifiers=modifiers, source=source)
+                 source: str = "<scenario>", model_cache: dict | None = None) -> None:
+        self.plan = RunPlan(scenario, modifiers=modifiers, source=source, model_cache=model_cache)
         self.scenario = scenario
         self.model = self.plan.model
         self.data = mujoco.MjData(self.model)

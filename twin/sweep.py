@@ -240,6 +240,39 @@ def _failed(run: SweepRun, err: BaseException, out_dir: Path | None) -> dict:
     return rec
 
 
+_WORKER_CACHE: dict = {}
+_BLAS_LIMITED = [False]
+
+
+def single_threaded_blas() -> None:
+    """Limit the OpenBLAS builds loaded by numpy and scipy to one thread (once per process).
+
+    A law's set-up calls LAPACK on 4x4 matrices (pole placement, expm); OpenBLAS threads
+    then spin-wait on the other cores and steal them from the workers stepping physics
+    (measured here: two ``local`` workers at half speed each). Best effort, via ctypes.
+    """
+    if _BLAS_LIMITED[0]:
+        return
+    _BLAS_LIMITED[0] = True
+    import ctypes
+
+    try:
+        with open("/proc/self/maps") as f:
+            libs = {line.split()[-1] for line in f if "openblas" in line.lower() and line.split()[-1].startswith("/")}
+    except OSError:  # pragma: no cover - not Linux
+        return
+    for path in libs:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("openblas_set_num_threads", "scipy_openblas_set_num_threads",
+                     "openblas_set_num_threads64_", "scipy_openblas_set_num_threads64_"):
+            fn = getattr(lib, name, None)
+            if fn is not None:
+                fn(1)
+
+
 def execute_run(run: SweepRun, out_dir: str | None, logs: bool = False) -> dict:
     """One task of the ``local`` and ``ray`` backends: validate, simulate, record.
 
@@ -251,9 +284,19 @@ def execute_run(run: SweepRun, out_dir: str | None, logs: bool = False) -> dict:
     from twin.run import make_simulation
 
     out = Path(out_dir) if out_dir is not None else None
+    single_threaded_blas()
     try:
         scenario = parse_scenario(run.raw, f"run {run.id}")
-        result = make_simulation(scenario).run()
+        if scenario.controller.backend == "compiled":
+            from twin.compiled import CompiledSimulation
+
+            if len(_WORKER_CACHE) > 64:
+                _WORKER_CACHE.clear()
+            # a reused worker keeps the models and law numbers of earlier tasks (read-only)
+            sim = CompiledSimulation(scenario, source=f"run {run.id}", model_cache=_WORKER_CACHE)
+        else:
+            sim = make_simulation(scenario)
+        result = sim.run()
         return _finish(run, result, out, logs)
     except KeyboardInterrupt:
         return _record(run, "interrupted", "interrupted by the user", 0.0, None, 0.0)
@@ -425,6 +468,9 @@ def run_sweep(path: str | Path, out_dir: str | Path, *, backend: Backend | None 
     spec, runs = load_sweep(path)
     source = str(path)
     out = Path(out_dir)
+    import scipy.linalg  # noqa: F401 - load scipy's OpenBLAS now, so that the limit reaches it
+
+    single_threaded_blas()
     if backend is None:
         backend = "batch" if compilable(runs) else "local"
     if backend not in BACKENDS:
