@@ -162,3 +162,16 @@ def test_a_failing_simulation_in_a_batch_is_recorded_and_the_others_complete():
     assert out[1].status == "failed" and "non-finite" in out[1].error
     assert isinstance(out[2], ValueError)
     assert math.isfinite(float(np.sum(out[3].recording.data)))
+
+
+def test_recycled_recording_arrays_give_the_same_rows_to_every_run():
+    scs = [_scenario("compiled", duration=1.0, controller={"type": "sta3", "pitch": {"k1": k, "k2": 0.5, "k3": 0.05},
+                                                          "yaw": {"k1": k, "k2": 0.5, "k3": 0.05}})
+           for k in (0.4, 0.8, 1.2, 1.6)]
+    plain = run_batch(scs, nthread=2, max_sims=2)
+    seen = {}
+    out = run_batch(scs, nthread=2, max_sims=2, recycle=True,
+                    on_result=lambda i, r: seen.__setitem__(i, r.recording.data.copy()))
+    assert out == [None] * 4
+    for i, res in enumerate(plain):
+        assert np.array_equal(seen[i], res.recording.data)

@@ -16,12 +16,14 @@ bit-identical to a loop over one MjData per simulation). A simulation that fails
 (non-finite state, MuJoCo error) is recorded with its error and leaves the others
 stepping.
 
-Memory: a run keeps its full recording (one row per control tick) until it is handed
-to ``on_result``; at most ``max_sims`` runs are held at once.
+Memory: a run's recording (one row per control tick) is allocated when its Batch starts
+and kept until it is handed to ``on_result``; at most ``max_sims`` runs are held at once,
+and with ``recycle`` their arrays serve the next Batch.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
 
@@ -53,28 +55,40 @@ def _groups(plans: dict[int, RunPlan], max_sims: int) -> list[list[int]]:
     return out
 
 
-def run_batch(scenarios: Sequence[Scenario], *, nthread: int = 0, max_sims: int = BATCH_MAX_SIMS,
-              on_result: ResultHandler | None = None,
-              progress: Callable[[float], None] | None = None) -> list["RunResult | BaseException"]:
+def run_batch(scenarios: Sequence[Scenario], *, nthread: int = 0, max_sims: int | None = None,
+              on_result: ResultHandler | None = None, progress: Callable[[float], None] | None = None,
+              recycle: bool = False) -> list["RunResult | BaseException | None"]:
     """Run every scenario with the compiled callback on Batches of ``nthread`` threads.
 
     Args:
         scenarios: scenarios with a compiled form (``twin.compiled.check_compilable``).
         nthread: Batch threads (0: all CPUs).
-        max_sims: simulations per Batch at most.
+        max_sims: simulations per Batch at most (default: 4 per thread, at least 8, at
+            most :data:`BATCH_MAX_SIMS`); bounds the recordings held at once.
         on_result: called with (index, RunResult or the exception that prevented the
             run) as each run ends; results are also returned in order.
         progress: called with the fraction of simulated ticks done.
+        recycle: reuse the recording arrays of finished runs for the next Batch (no fresh
+            memory to fault in); ``on_result`` must then consume each result before it
+            returns, and the returned list holds None for the runs that ran.
 
     Returns:
         One entry per scenario: its RunResult, or the exception raised while building it.
     """
     results: list[RunResult | BaseException | None] = [None] * len(scenarios)
+    if max_sims is None:
+        threads = nthread if nthread > 0 else (os.cpu_count() or 1)
+        max_sims = min(BATCH_MAX_SIMS, max(8, 4 * threads))
+    pool: list[np.ndarray] = []
 
     def finish(i: int, res: RunResult | BaseException) -> None:
         results[i] = res
         if on_result is not None:
             on_result(i, res)
+        if recycle and isinstance(res, RunResult):
+            pool.append(res.recording.buffer)
+            res.recording = None  # type: ignore[assignment] - its array now serves another run
+            results[i] = None
 
     plans: dict[int, RunPlan] = {}
     models: dict = {}  # one compiled model per distinct plant
@@ -88,21 +102,25 @@ def run_batch(scenarios: Sequence[Scenario], *, nthread: int = 0, max_sims: int 
     if plans:
         pointer = callback_pointer()
         for ids in _groups(plans, max_sims):
-            _run_group([plans[i] for i in ids], ids, nthread, pointer, finish, done_ticks, total, progress)
+            _run_group([plans[i] for i in ids], ids, nthread, pointer, finish, done_ticks, total, progress, pool)
             for i in ids:
                 del plans[i]  # free the recordings of a finished group
     return results  # type: ignore[return-value]
 
 
 def _run_group(plans: list[RunPlan], ids: list[int], nthread: int, pointer, finish, done_ticks, total,
-               progress) -> None:
+               progress, pool: list[np.ndarray]) -> None:
     n = len(plans)
     batch = mujoco.batch.Batch(plans[0].model, nsim=n, nthread=nthread)
     batch.set_models([p.model for p in plans])
     batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
     qpos, qvel, ud = batch.bind("qpos"), batch.bind("qvel"), batch.bind("userdata")
     for s, plan in enumerate(plans):
-        plan.load(qpos[s], qvel[s], ud[s])
+        shape = (plan.n_ticks, len(plan.columns))
+        buf = next((b for b in pool if b.shape == shape), None)
+        if buf is not None:
+            pool.remove(buf)
+        plan.load(qpos[s], qvel[s], ud[s], buffer=buf)
     spt = plans[0].scenario.steps_per_tick
     active = list(range(n))
     failed: dict[int, str] = {}

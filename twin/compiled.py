@@ -552,10 +552,8 @@ class RunPlan:
         spec = scenario.plant.sensors.spec()
         rng = np.random.default_rng(scenario.seed)  # as twin.sensors.Encoders
         self.noise = (rng.standard_normal((self.n_ticks, 2)) * spec.noise_std) if spec.noise_std > 0 else None
-        columns = PLANT_COLUMNS + tuple(f"ctrl.{c}" for c in self.controller.signal_names)
-        # rows past recording.n are never read: no need to fill them (np.full costs a pass)
-        self.recording = Recording.from_arrays(columns, np.empty((self.n_ticks, NCOLS)))
-        self.recording.n = 0
+        self.columns = PLANT_COLUMNS + tuple(f"ctrl.{c}" for c in self.controller.signal_names)
+        self.recording: Recording | None = None  # allocated by load(), or handed in there
         self.userdata0 = self._pack(spec)
         self.done = 0  # ticks collected
 
@@ -609,8 +607,18 @@ class RunPlan:
         ud[H_NDIST] = len(sc.disturbances)
         return ud
 
-    def load(self, qpos: np.ndarray, qvel: np.ndarray, userdata: np.ndarray) -> None:
-        """Initial state of the scenario (after a reset) and the run's userdata."""
+    def load(self, qpos: np.ndarray, qvel: np.ndarray, userdata: np.ndarray,
+             buffer: np.ndarray | None = None) -> None:
+        """Initial state of the scenario (after a reset) and the run's userdata.
+
+        ``buffer``: an (n_ticks, ncols) float array to record into (reused between runs
+        by twin.batch); by default the recording gets its own on the first load.
+        """
+        if buffer is not None:
+            self.recording = Recording.from_arrays(self.columns, buffer)
+        elif self.recording is None:
+            # rows past recording.n are never read: no need to fill them (np.full costs a pass)
+            self.recording = Recording.from_arrays(self.columns, np.empty((self.n_ticks, NCOLS)))
         ini, idx = self.scenario.plant.initial, self.idx
         qpos[idx.pitch_qpos] = ini.pitch_deg * D2R
         qpos[idx.yaw_qpos] = ini.yaw_deg * D2R
@@ -669,8 +677,9 @@ class CompiledSimulation:
         self.scenario = scenario
         self.model = self.plan.model
         self.data = mujoco.MjData(self.model)
-        self.recording = self.plan.recording
         self.pointer = callback_pointer()
+        self.reset()
+        self.recording = self.plan.recording
 
     def reset(self) -> None:
         mujoco.mj_resetData(self.model, self.data)

@@ -565,7 +565,7 @@ def _sweep_batch(todo: list[SweepRun], out: Path, logs: bool, nthread: int, on_r
             on_record(_finish(run, res, out, logs))
 
     if valid:
-        run_batch([sc for _, sc in valid], nthread=nthread, on_result=handle, progress=progress)
+        run_batch([sc for _, sc in valid], nthread=nthread, on_result=handle, progress=progress, recycle=True)
 
 
 def _sweep_local(todo: list[SweepRun], out: Path, logs: bool, workers: int, on_record) -> None:
