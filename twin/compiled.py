@@ -32,15 +32,21 @@ The host steps ``K`` control ticks at a time (K: a whole number of log periods, 
 so the result is the same :class:`~twin.runtime.RunResult` as the Python path.
 
 Field offsets of ``mjData`` (time, qpos, qvel, act, ctrl, qfrc_applied, userdata) and of
-``mjModel.nuserdata`` are located once per process by finding the addresses (values)
-that the bindings report inside the raw struct, and checked against the field order of
-``mujoco.introspect`` and a second, differently sized model. The heavy kernel is an
+``mjModel.nuserdata`` are located once per process: the raw struct is scanned for the
+``qvel`` address the bindings report, the other fields follow from the field order of
+``mujoco.introspect`` (one 8-byte word each from ``time`` to ``userdata``, checked), and
+every offset is then checked against the pointers and sizes of a second, differently
+sized model; any mismatch raises before a callback is built. The heavy kernel is an
 ``@njit(cache=True)`` function taking the offsets as arguments (cached on disk in
 ``__pycache__``); the thin ``cfunc`` around it is built per process with the offsets of
 the running MuJoCo build baked in. :func:`compile_info` reports both times.
 
 Numerics mirror the Python path operation by operation (same formulas, same order), so
-the two paths agree to rounding; the tests state the tolerance.
+the two paths agree to rounding (bit-identical on the machine of the tests, which allow
+1e-9). A failure is flagged in userdata (non-finite state or command, callback out of
+sequence) and raised by the host after the chunk; if MuJoCo resets a diverging
+simulation (which zeroes userdata) the lost configuration is detected the same way. The
+recording then holds the rows up to the failure, or up to the last whole chunk.
 """
 
 from __future__ import annotations
