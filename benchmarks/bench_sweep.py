@@ -4,7 +4,8 @@ workers), ray (local cluster with 2 CPUs), measured side by side on the same run
 The run list: the tuned 3-STA scenario (sta3_tracking.yaml, compiled backend) over
 ``--runs`` values of k1, ``--duration`` s each. Each measurement is a fresh sweep into a
 temporary folder, so it includes everything a user waits for (run list, model builds,
-metrics, per-run metrics.json, results.csv); Ray's cluster start is timed apart.
+metrics, per-run metrics.json, results.csv); Ray's cluster start is timed apart. The
+``run_batch`` rows time the Batch alone (models, stepping, recordings; no metrics, no files).
 
     python benchmarks/bench_sweep.py [--runs 16] [--duration 10] [--no-ray]
 """
@@ -63,6 +64,17 @@ def main() -> None:
         ray.shutdown()
     elif not args.no_ray:
         print("ray not installed (pip install 'aero2-twin[cluster]'): skipped")
+    # the Batch alone: run_batch on the parsed scenarios, no metrics, no files
+    from twin.batch import run_batch
+    from twin.sweep import load_sweep, single_threaded_blas
+    from twin.scenario import parse_scenario
+
+    single_threaded_blas()
+    scs = [parse_scenario(r.raw) for r in load_sweep(path)[1]]
+    for n in (1, 2):
+        t0 = time.perf_counter()
+        run_batch(scs, nthread=n, recycle=True, on_result=lambda i, r: None)
+        rates[("run_batch", n)] = args.runs * args.duration / (time.perf_counter() - t0)
     print(f"\n{args.runs} runs x {args.duration:g} s of sta3_tracking (compiled 3-STA + observer, 1 ms steps)")
     print(f"{'backend':<10}{'N':>3}{'sim s / wall s':>16}{'per worker':>12}{'vs N=1':>9}")
     for (backend, n), rate in rates.items():
