@@ -23,6 +23,6 @@ controller:
   pitch: {k1: 2.0, k2: 12.0, k3: 1.0}   # Table 2
   yaw: {k1: 2.0, k2: 10.0, k3: 1.0}     # Table 2
   observer_poles: [-20.0, -21.0, -22.0, -23.0]
-  sliding_epsilon: [0.06, 0.06]
+  sliding_epsilon: [0.03, 0.03]
 log: {rate: 100.0}
 metrics: {settle_window: 5.0}

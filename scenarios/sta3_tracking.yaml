@@ -1,6 +1,7 @@
 # The paper's task with gains tuned on the twin so that the sliding variables reach
-# |phi| < 0.06 rad/s in finite time after every reference change and stay there, within
-# +-24 V, with the default 0.155 s motor lag. The square edges are rate- and
+# |phi| < 0.03 rad/s in finite time after every reference change and stay there, within
+# +-24 V, with the default 0.155 s motor lag (k1 was chosen from the robustness map of
+# scenarios/sweep_sta3_robustness.yaml: larger k1 saturates the front motor). The square edges are rate- and
 # acceleration-limited (20 deg/s, 20 deg/s^2): 24 V gives only ~0.55 rad/s^2 of pitch
 # acceleration, so a raw square asks for more than the rotors can give.
 name: sta3_tracking
@@ -21,9 +22,9 @@ disturbances:   # eq. (14), applied to the motor voltages (V)
 controller:
   type: sta3
   rate: 1000.0
-  pitch: {k1: 0.5, k2: 0.5, k3: 0.05}
-  yaw: {k1: 0.5, k2: 0.5, k3: 0.05}
+  pitch: {k1: 1.0, k2: 0.5, k3: 0.05}
+  yaw: {k1: 1.0, k2: 0.5, k3: 0.05}
   observer_poles: [-20.0, -21.0, -22.0, -23.0]
-  sliding_epsilon: [0.06, 0.06]
+  sliding_epsilon: [0.03, 0.03]
 log: {rate: 100.0}
 metrics: {settle_window: 5.0}

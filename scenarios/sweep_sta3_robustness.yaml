@@ -9,7 +9,7 @@ set:
   duration: 30.0
   controller.backend: compiled
 grid:
-  # k1 of both axes (the tuned value is 0.5)
+  # k1 of both axes (the tuned value is 1.0)
   controller.pitch.k1,controller.yaw.k1: [0.25, 0.5, 1.0, 2.0]
   # motor time constant tau_m, s (identified 0.15-0.16 s; the default is 0.155 s)
   plant.motor_lag: [0.05, 0.155, 0.3, 0.5]

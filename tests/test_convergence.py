@@ -1,7 +1,7 @@
 """Sliding-variable convergence of the tuned 3-STA on the twin (scenarios/sta3_tracking.yaml).
 
 Claim: under disturbances (14), with the default 0.155 s motor lag and the encoders'
-quantization, after each reference change |phi| falls below epsilon = 0.06 rad/s within
+quantization, after each reference change |phi| falls below epsilon = 0.03 rad/s within
 6 s and stays below it until the next change, on both axes, within +-24 V.
 """
 
@@ -30,7 +30,7 @@ def test_sta3_sliding_variable_reaches_the_band_after_each_reference_change_and_
     assert out.result.status == "ok"
     rec = out.result.recording
     eps = sc.controller.sliding_epsilon[0 if axis == "pitch" else 1]
-    assert eps == 0.06
+    assert eps == 0.03
     profile = getattr(sc.reference, axis).profile()
     changes = profile.change_times(sc.duration)
     assert len(changes) >= 4
