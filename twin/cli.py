@@ -70,6 +70,17 @@ def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
     return code
 
 
+def _make_out_dir(out_dir: Path) -> str | None:
+    """Create the output folder; the one-line problem if it cannot be, else None."""
+    if out_dir.exists() and not out_dir.is_dir():
+        return f"--out {out_dir}: expected a folder, found a file"
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        return f"--out {out_dir}: cannot create the folder ({err.strerror})"
+    return None
+
+
 def _progress_printer(duration: float):
     start = time.perf_counter()
     shown = [False]
@@ -119,12 +130,8 @@ def _cmd_run(args) -> int:
 
     scenario = load_scenario(args.scenario, sets=args.sets, seed=args.seed)
     out_dir = Path(args.out) if args.out else Path("runs") / scenario.name
-    if out_dir.exists() and not out_dir.is_dir():
-        return _fail(f"--out {out_dir}: expected a folder, found a file")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        return _fail(f"--out {out_dir}: cannot create the folder ({err.strerror})")
+    if (problem := _make_out_dir(out_dir)) is not None:
+        return _fail(problem)
     show, close = _progress_printer(scenario.duration)
     output = run_scenario(scenario, out_dir, driver=args.driver, progress=show)
     close()
@@ -202,12 +209,8 @@ def _cmd_compare(args) -> int:
     if args.workers is not None and args.workers < 1:
         return _fail(f"--workers: expected a positive number, got {args.workers}")
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
-    if out_dir.exists() and not out_dir.is_dir():
-        return _fail(f"--out {out_dir}: expected a folder, found a file")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        return _fail(f"--out {out_dir}: cannot create the folder ({err.strerror})")
+    if (problem := _make_out_dir(out_dir)) is not None:
+        return _fail(problem)
     total = spec.trials * len(spec.scenarios)
     done = [0]
 

@@ -63,6 +63,7 @@ import numpy as np
 from numba import cfunc, njit, types
 from numba.extending import intrinsic
 
+from twin import references
 from twin.callback import control_callback
 from twin.errors import CallbackSequenceError, NonFiniteStateError, ScenarioError
 from twin.model import SpecModifier, build_model
@@ -227,29 +228,8 @@ def _i64_ptr(typingctx, addr):
     return sig, codegen
 
 
-@njit(cache=True, error_model="numpy")
-def _transition(delta, tau, vmax, amax):
-    s = math.copysign(1.0, delta)
-    d = abs(delta)
-    ta = vmax / amax
-    if amax * ta * ta >= d:
-        ta = math.sqrt(d / amax)
-        vpk = amax * ta
-        tc = 0.0
-    else:
-        vpk = vmax
-        tc = (d - amax * ta * ta) / vmax
-    total = 2 * ta + tc
-    if tau <= 0:
-        return 0.0, 0.0, 0.0
-    if tau < ta:
-        return s * 0.5 * amax * tau * tau, s * amax * tau, s * amax
-    if tau < ta + tc:
-        return s * (0.5 * amax * ta * ta + vpk * (tau - ta)), s * vpk, 0.0
-    if tau < total:
-        rem = total - tau
-        return s * (d - 0.5 * amax * rem * rem), s * amax * rem, -s * amax
-    return delta, 0.0, 0.0
+# The rate- and acceleration-limited edge of twin.references, compiled from the same source.
+_transition = njit(cache=True, error_model="numpy")(references._transition)
 
 
 @njit(cache=True, error_model="numpy")
