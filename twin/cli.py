@@ -34,9 +34,6 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="aero2-twin", description="Quanser Aero 2 digital twin on MuJoCo.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    _add_sweep_parser(sub)  # defined below, with _cmd_sweep
-    _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
-
     run = sub.add_parser("run", help="run a scenario and write log.mcap, metrics.json, scenario.yaml")
     run.add_argument("scenario", help="scenario YAML file")
     run.add_argument("--out", default=None, help="output folder (default: runs/<scenario name>)")
@@ -62,6 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--trials", type=int, default=None, help="trials per controller (default: the file's, 8)")
     cmp_.add_argument("--out", default=None, help="output folder (default: runs/<compare name>)")
     cmp_.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+
+    _add_sweep_parser(sub)  # defined below, with _cmd_sweep
+    _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
     return p
 
 
