@@ -71,8 +71,14 @@ def test_compiled_runs_write_the_same_outputs_through_run_scenario(tmp_path):
     py = run_scenario(_scenario("python"), tmp_path / "py")
     cc = run_scenario(_scenario("compiled"), tmp_path / "cc")
     assert isinstance(make_simulation(_scenario("compiled")), CompiledSimulation)
-    for key in ("rmse_deg", "max_abs_error_deg", "control_effort", "saturation_fraction", "reaching_time_s"):
+    for key in ("rmse_deg", "max_abs_error_deg", "control_effort", "saturation_fraction"):
         assert cc.metrics[key] == pytest.approx(py.metrics[key], abs=1e-9), key
+    for axis, items in py.metrics["reaching_time_s"].items():  # lists of per-change dicts
+        assert len(cc.metrics["reaching_time_s"][axis]) == len(items)
+        for mine, ref in zip(cc.metrics["reaching_time_s"][axis], items):
+            for name, value in ref.items():
+                expected = value if value is None or isinstance(value, bool) else pytest.approx(value, abs=1e-9)
+                assert mine[name] == expected, (axis, name)
     assert (tmp_path / "cc" / "log.mcap").stat().st_size > 0
 
 
