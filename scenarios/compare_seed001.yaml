@@ -60,7 +60,7 @@ controllers:
     sliding_epsilon: [0.2, 0.2]
   sta3:
     type: sta3
-    pitch: {k1: 1.0, k2: 0.5, k3: 0.05}   # as scenarios/sta3_tracking.yaml
+    pitch: {k1: 1.0, k2: 0.5, k3: 0.05}   # as scenarios/sta3_tracking.yaml and sta3_smoothed.yaml
     yaw: {k1: 1.0, k2: 0.5, k3: 0.05}
     observer_poles: [-20.0, -21.0, -22.0, -23.0]
     sliding_epsilon: [0.03, 0.03]

@@ -1,11 +1,11 @@
-# The paper's task with gains tuned on the twin so that the sliding variables reach
-# |phi| < 0.03 rad/s in finite time after every reference change and stay there, within
-# +-24 V, with the default 0.155 s motor lag (k1 was chosen from the robustness map of
-# scenarios/sweep_sta3_robustness.yaml: larger k1 saturates the front motor). The square edges are rate- and
-# acceleration-limited (20 deg/s, 20 deg/s^2): 24 V gives only ~0.55 rad/s^2 of pitch
-# acceleration, so a raw square asks for more than the rotors can give.
+# The paper's task (square references on both axes, disturbances (14), 60 s) with gains
+# tuned on the twin so that after every step the sliding variables reach |phi| < 0.03
+# rad/s in finite time and stay there, within +-24 V, with the default 0.155 s motor lag.
+# k2 sets the size of the jump of phi at a step (k2 |step|^(2/3)), hence the voltage the
+# step asks for: 0.5 keeps a 30 deg step inside 24 V (Table 2's gains ask ~10x more).
+# scenarios/sta3_smoothed.yaml is the same with rate-limited edges.
 name: sta3_tracking
-description: tuned 3-STA + Luenberger observer tracking smoothed squares under eq. (14)
+description: tuned 3-STA + Luenberger observer tracking the paper's squares under eq. (14)
 duration: 60.0
 seed: 0
 physics: {timestep: 0.001, integrator: Euler}
@@ -14,8 +14,8 @@ plant:
   stiffness: gravity
   sensors: {pitch_counts_per_rev: 2880, yaw_counts_per_rev: 4096, noise_std_deg: 0.0}
 reference:
-  pitch: {type: smoothed_square, amplitude_deg: 15.0, period: 20.0, max_rate_deg_s: 20.0, max_accel_deg_s2: 20.0}
-  yaw: {type: smoothed_square, amplitude_deg: 30.0, period: 30.0, max_rate_deg_s: 20.0, max_accel_deg_s2: 20.0}
+  pitch: {type: square, amplitude_deg: 15.0, period: 20.0}   # as fellag2024_paper.yaml
+  yaw: {type: square, amplitude_deg: 30.0, period: 30.0}
 disturbances:   # eq. (14), applied to the motor voltages (V)
   - {type: sinusoid, axis: pitch, channel: voltage, amplitude: 0.2, frequency: 1.0, offset: 0.5}
   - {type: sinusoid, axis: yaw, channel: voltage, amplitude: 0.2, frequency: 1.0, offset: -1.0}

@@ -1,10 +1,10 @@
-# Robustness map of the tuned 3-STA (sta3_tracking.yaml): gains x motor lag x disturbance
+# Robustness map of the tuned 3-STA (sta3_smoothed.yaml): gains x motor lag x disturbance
 # amplitude, 4 x 4 x 4 = 64 runs of 30 s each on the compiled callback.
 #   aero2-twin sweep scenarios/sweep_sta3_robustness.yaml --out runs/sweep_sta3 --plot
 # draws runs/sweep_sta3/rmse_map.png (RMSE over the first two axes, mean over the third).
 name: sweep_sta3_robustness
 description: tuned 3-STA gains x motor lag x eq. (14) disturbance amplitude
-base: sta3_tracking.yaml
+base: sta3_smoothed.yaml
 set:
   duration: 30.0
   controller.backend: compiled
