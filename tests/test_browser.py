@@ -42,7 +42,7 @@ def test_chromium_screenshot_shows_the_3d_rig_and_a_plot(tmp_path):
     with LogViewer(load_replays([run]), port=free_port()) as viewer:
         viewer.set_time(2.0)
         viewer.refresh_panels()
-        for attempt in range(2):  # on a loaded machine the websocket may deliver after the shot
+        for attempt in range(3):  # on a loaded machine the websocket may deliver after the shot
             img = screenshot(viewer.url, tmp_path / "shot.png", tmp_path / f"profile{attempt}")
             scene = img[:, : int(W * 0.55)]   # left: the 3D canvas (the GUI panel floats on the right)
             panel = img[:, int(W * 0.6):]
