@@ -35,7 +35,14 @@ from twin.params import GRAVITY, PlantParams
 __all__ = ["MODELS_DIR", "SCENE_XML", "ROBOT_XML", "StiffnessMode", "Integrator", "build_spec",
            "build_model", "YAW_BODY_MASS", "YAW_BODY_INERTIA"]
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+def _models_dir() -> Path:
+    """models/ of the source tree, or its copy twin/models inside an installed wheel."""
+    here = Path(__file__).resolve().parent
+    installed = here / "models"
+    return installed if (installed / "aero2.xml").exists() else here.parent / "models"
+
+
+MODELS_DIR = _models_dir()
 SCENE_XML = MODELS_DIR / "scene.xml"
 ROBOT_XML = MODELS_DIR / "aero2.xml"
 
