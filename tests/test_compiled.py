@@ -91,11 +91,11 @@ def test_the_callback_is_removed_after_a_compiled_run():
 def test_a_law_without_compiled_form_is_a_one_line_error_naming_controller_backend():
     raw = small_scenario(duration=1.0)
     raw["controller"] = {"type": "pd", "backend": "compiled"}
-    sc = parse_scenario(raw)
-    assert sc.controller.type not in COMPILED_LAWS
-    with pytest.raises(ScenarioError) as err:
-        make_simulation(sc)
+    assert "pd" not in COMPILED_LAWS
+    with pytest.raises(ScenarioError) as err:  # at validation, before any output exists
+        parse_scenario(raw, "x.yaml")
     msg = str(err.value)
+    assert msg.startswith("x.yaml: ")
     assert "controller.backend" in msg and "sta3" in msg and "\n" not in msg
 
 

@@ -39,6 +39,15 @@ BAD = {
                        "reference.pitch.phase: unknown key"),
     "bad parameter": (small_scenario(plant={"overrides": {"Jz": 1.0}}), "plant.overrides.Jz: expected a parameter name"),
     "yaml syntax": ("name: x\nduration: [1, 2\n", "YAML syntax error at line"),
+    "unplaceable poles": (small_scenario(controller={"type": "sta3", "observer_poles": [-20, -20, -20, -20]}),
+                          "controller: cannot build the controller"),
+    "singular input block": (small_scenario(plant={"overrides": {"Kpp": 0.0, "Kpy": 0.0}}),
+                             "controller: cannot build the controller: the input block of B is singular"),
+    "inertia too small": (small_scenario(plant={"overrides": {"Jp": 1e-7}}), "plant.overrides: Jp/Jy too small"),
+    "log rate": (small_scenario(log={"rate": 300.0}), "log.rate: expected the controller rate (1000 Hz) divided"),
+    "unsafe name": (small_scenario(name="../../elsewhere"), "name: String should match pattern"),
+    "compiled without a compiled form": (small_scenario(controller={"type": "pd", "backend": "compiled"}),
+                                         "controller.backend: the compiled backend supports sta3 only"),
 }
 
 
@@ -77,6 +86,25 @@ def test_set_overrides_keys_and_seed_overrides_the_seed(tmp_path):
     assert sc.disturbances[0].amplitude == 0.3
     assert sc.plant.resolved_params().tau_m == 0.1
     assert sc.seed == 42
+
+
+def test_set_takes_exponent_numbers_that_yaml_reads_as_strings(tmp_path):
+    path = _write(tmp_path, small_scenario())
+    assert load_scenario(path, sets=["plant.overrides.Dp=2e-3"]).plant.overrides == {"Dp": 0.002}
+
+
+def test_compiled_backend_with_the_loop_driver_is_refused_before_writing(tmp_path, capsys):
+    path = _write(tmp_path, small_scenario(controller={"type": "sta3", "backend": "compiled"}))
+    assert main(["run", str(path), "--driver", "loop", "--out", str(tmp_path / "o")]) == 2
+    assert "compiled runs in the control callback only" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_default_log_rate_divides_the_controller_rate():
+    from twin.scenario import parse_scenario
+
+    sc = parse_scenario(small_scenario(controller={"type": "sta3", "rate": 250.0}))
+    assert sc.log.rate == 125.0 and sc.ticks_per_log == 2
 
 
 def test_bad_set_names_the_key(tmp_path, capsys):

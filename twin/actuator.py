@@ -100,7 +100,7 @@ class _Channel:
             (p00, p01), (p10, p11), q0, q1 = self.so
             z0, z1 = self.z
             self.z = [p00 * z0 + p01 * z1 + q0 * u, p10 * z0 + p11 * z1 + q1 * u]
-            u = self.z[0]  # output of the previous period's state: one-tick ZOH lag like a sampled servo
+            u = z0  # the servo's position now; the input held from now on moves it by the next tick
         return u
 
 

@@ -112,8 +112,8 @@ def _summary(metrics: dict, out_dir: Path) -> str:
         for a in ("pitch", "yaw"):
             items = reach.get(a, [])
             ok = [r for r in items if r["reaching_time_s"] is not None and r["stays"]]
-            worst = max((r["reaching_time_s"] for r in ok), default=float("nan"))
-            cells.append(f"{len(ok)}/{len(items)} (max {worst:.2f} s)")
+            worst = max((r["reaching_time_s"] for r in ok), default=None)
+            cells.append(f"{len(ok)}/{len(items)}" + (f" (max {worst:.2f} s)" if worst is not None else ""))
         rows.append((f"|phi| < eps reached & held", *cells))
     width = [max(len(r[i]) for r in rows) for i in range(3)]
     lines = [f"{r[0]:<{width[0]}}  {r[1]:>{width[1]}}  {r[2]:>{width[2]}}" for r in rows]
@@ -129,6 +129,9 @@ def _cmd_run(args) -> int:
     from twin.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, sets=args.sets, seed=args.seed)
+    if args.driver == "loop" and scenario.controller.backend == "compiled":
+        return _fail(f"{args.scenario}: controller.backend: compiled runs in the control callback only "
+                     "(drop --driver loop or use backend: python)")
     out_dir = Path(args.out) if args.out else Path("runs") / scenario.name
     if (problem := _make_out_dir(out_dir)) is not None:
         return _fail(problem)

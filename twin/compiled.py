@@ -110,7 +110,7 @@ long enough that the serial host work between Batch calls stays small."""
 
 def ring_ticks(scenario: Scenario, chunk_s: float = CHUNK_S) -> int:
     """Ticks per chunk K: a whole number of log periods, about ``chunk_s`` of simulation."""
-    every = max(1, int(round(scenario.controller.rate / scenario.log.rate)))
+    every = scenario.ticks_per_log
     per_log = every * scenario.control_period
     return every * max(1, int(round(chunk_s / per_log)))
 

@@ -30,9 +30,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from twin.callback import control_callback
 from twin.params import GRAVITY, PlantParams
 
-__all__ = ["MODELS_DIR", "SCENE_XML", "ROBOT_XML", "StiffnessMode", "Integrator", "build_spec",
+__all__ = ["MODELS_DIR", "SCENE_XML", "ROBOT_XML", "StiffnessMode", "Integrator", "build_spec", "check_params",
            "build_model", "YAW_BODY_MASS", "YAW_BODY_INERTIA"]
 
 def _models_dir() -> Path:
@@ -69,6 +70,12 @@ class Integrator(str, Enum):
 
 
 SpecModifier = Callable[[mujoco.MjSpec], None]
+
+
+def check_params(params: PlantParams, stiffness_mode: StiffnessMode | str = StiffnessMode.GRAVITY) -> None:
+    """Raise ``ValueError`` if ``params`` cannot make a model (checked before any run)."""
+    mode = StiffnessMode(stiffness_mode)
+    _arm_inertia(params, params.com_offset() if mode is StiffnessMode.GRAVITY else 0.0)
 
 
 def _arm_inertia(params: PlantParams, com_offset: float) -> np.ndarray:
@@ -151,5 +158,11 @@ def _set_motor(actuator, params: PlantParams, *, thrust: float, cross: float) ->
 
 
 def build_model(params: PlantParams, **kwargs) -> mujoco.MjModel:
-    """Compile :func:`build_spec` (same arguments) into an ``mjModel``."""
-    return build_spec(params, **kwargs).compile()
+    """Compile :func:`build_spec` (same arguments) into an ``mjModel``.
+
+    Compiling calls ``mjcb_control`` (MuJoCo runs a forward pass), so any installed
+    callback is set aside while the model compiles.
+    """
+    spec = build_spec(params, **kwargs)
+    with control_callback(None):
+        return spec.compile()

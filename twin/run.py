@@ -8,12 +8,12 @@ name, then rename), so a folder never holds a half-written file; a run that fail
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from twin.files import write_atomic
 from twin.log import write_log
 from twin.metrics import compute_metrics
 from twin.runtime import Driver, RunResult, Simulation
@@ -27,12 +27,6 @@ class RunOutput:
     result: RunResult
     metrics: dict
     out_dir: Path | None
-
-
-def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def metrics_of(result: RunResult, log_write_s: float | None = None) -> dict:
@@ -62,14 +56,14 @@ def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     sc = result.scenario
     text = scenario_to_yaml(sc)
-    _write_text(out / "scenario.yaml", text)
-    every = max(1, int(round(sc.controller.rate / sc.log.rate)))
+    write_atomic(out / "scenario.yaml", text)
+    every = sc.ticks_per_log
     t0 = time.perf_counter()
     write_log(out / "log.mcap", result.recording, every=every, scenario_yaml=text,
               status=result.status, error=result.error)
     log_s = time.perf_counter() - t0
     metrics = metrics_of(result, log_s)
-    _write_text(out / "metrics.json", json.dumps(metrics, indent=2))
+    write_atomic(out / "metrics.json", json.dumps(metrics, indent=2))
     return metrics
 
 

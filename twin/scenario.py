@@ -38,7 +38,7 @@ import yaml
 from pydantic import Field, NonNegativeFloat, PositiveFloat, ValidationError, model_validator
 
 from twin import references as refs
-from twin.controller_configs import ControllerConfig, StrictModel
+from twin.controller_configs import ControllerConfig, ControllerConfigBase, StrictModel
 from twin.actuator import ActuatorConfig
 from twin.disturbances import Sinusoid, StepDisturbance
 from twin.dummy_mass import DummyMassConfig
@@ -230,6 +230,9 @@ DisturbanceConfig = Annotated[Union[SinusoidDist, StepDist], Field(discriminator
 
 
 class LogConfig(StrictModel):
+    """MCAP message rate, Hz: the controller rate divided by a whole number. Left out, the
+    divisor nearest to 100 Hz (see :meth:`Scenario._default_log_rate`)."""
+
     rate: PositiveFloat = 100.0
 
 
@@ -240,7 +243,7 @@ class MetricsConfig(StrictModel):
 class Scenario(StrictModel):
     """A validated scenario (see the module docstring for the keys)."""
 
-    name: str
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")]  # also the default folder name
     description: str = ""
     duration: PositiveFloat
     seed: Annotated[int, Field(ge=0)] = 0
@@ -252,6 +255,19 @@ class Scenario(StrictModel):
     log: LogConfig = Field(default_factory=LogConfig)
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _default_log_rate(cls, raw: Any) -> Any:
+        """No ``log.rate``: the controller rate over the whole number nearest rate / 100 Hz."""
+        if not isinstance(raw, dict):
+            return raw
+        log, ctrl = raw.get("log", {}), raw.get("controller", {})
+        if isinstance(log, dict) and "rate" not in log and isinstance(ctrl, dict):
+            rate = ctrl.get("rate", ControllerConfigBase.model_fields["rate"].default)
+            if isinstance(rate, (int, float)) and not isinstance(rate, bool) and 0 < rate < math.inf:
+                raw = {**raw, "log": {**log, "rate": rate / max(1, round(rate / 100.0))}}
+        return raw
+
     @model_validator(mode="after")
     def _check(self) -> "Scenario":
         ratio = 1.0 / (self.controller.rate * self.physics.timestep)
@@ -259,8 +275,10 @@ class Scenario(StrictModel):
             raise _KeyedError("controller.rate", (
                 f"expected a control period (1/rate = {1 / self.controller.rate:g} s) that is a whole "
                 f"multiple of physics.timestep ({self.physics.timestep:g} s)"))
-        if self.log.rate > self.controller.rate:
-            raise _KeyedError("log.rate", f"expected at most the controller rate ({self.controller.rate:g} Hz)")
+        per_log = self.controller.rate / self.log.rate
+        if per_log < 1 - 1e-9 or abs(per_log - round(per_log)) > 1e-9 * per_log:
+            raise _KeyedError("log.rate", f"expected the controller rate ({self.controller.rate:g} Hz) divided "
+                                          "by a whole number")
         actuator_problem = self.plant.actuator.check(self.controller.rate)
         if actuator_problem:
             raise _KeyedError("plant.actuator", actuator_problem)
@@ -275,6 +293,11 @@ class Scenario(StrictModel):
     @property
     def control_period(self) -> float:
         return self.steps_per_tick * self.physics.timestep
+
+    @property
+    def ticks_per_log(self) -> int:
+        """Control ticks per MCAP message (a whole number, checked at validation)."""
+        return int(round(self.controller.rate / self.log.rate))
 
     @property
     def n_ticks(self) -> int:
@@ -312,7 +335,7 @@ def parse_scenario(raw: Any, source: str = "<scenario>") -> Scenario:
     if not isinstance(raw, dict):
         raise ScenarioError(source, "", "expected a mapping of scenario keys at the top level")
     try:
-        return Scenario.model_validate(raw)
+        scenario = Scenario.model_validate(raw)
     except ValidationError as err:
         first = err.errors()[0]
         key = _format_loc(tuple(first["loc"]), raw)
@@ -330,6 +353,29 @@ def parse_scenario(raw: Any, source: str = "<scenario>") -> Scenario:
             msg = "unknown key"
         return_msg = msg if len(msg) < 300 else msg[:297] + "..."
         raise ScenarioError(source, key, return_msg) from None
+    check_buildable(scenario, source)
+    return scenario
+
+
+def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
+    """Build what a run builds from the numbers (plant inertias, observer gains, the voltage
+    map; the compiled form when asked for) so that bad numbers are a one-line
+    ScenarioError at validation, not a failure once the output folder exists."""
+    from twin.model import check_params
+
+    params = scenario.plant.resolved_params()
+    try:
+        check_params(params, scenario.plant.stiffness)
+    except ValueError as err:
+        raise ScenarioError(source, "plant.overrides", str(err)) from None
+    try:
+        scenario.controller.build(params.linear_model(), scenario.control_period, params.v_max)
+    except ValueError as err:
+        raise ScenarioError(source, "controller", f"cannot build the controller: {err}") from None
+    if getattr(scenario.controller, "backend", "python") == "compiled":
+        from twin.compiled import check_compilable
+
+        check_compilable(scenario, source)
 
 
 def load_yaml(path: str | Path) -> Any:
@@ -360,6 +406,11 @@ def apply_set(raw: dict, assignment: str, source: str) -> dict:
         value = yaml.safe_load(text) if text.strip() else None
     except yaml.YAMLError:
         raise ScenarioError(source, path, f"cannot parse the value {text!r} of --set") from None
+    if isinstance(value, str):  # YAML 1.1 reads 1e-9 (no dot) as a string: take it as the number
+        try:
+            value = float(value) if math.isfinite(float(value)) else value
+        except ValueError:
+            pass
     out = copy.deepcopy(raw)
     node: Any = out
     for i, key in enumerate(keys):
