@@ -15,8 +15,8 @@ reference:
   pitch: {type: square, amplitude_deg: 15.0, period: 20.0}
   yaw: {type: square, amplitude_deg: 30.0, period: 30.0}
 disturbances:   # eq. (14), applied to the motor voltages (V)
-  - {type: sinusoid, axis: pitch, channel: voltage, amplitude: 0.2, frequency: 1.0, offset: 0.5}
-  - {type: sinusoid, axis: yaw, channel: voltage, amplitude: 0.2, frequency: 1.0, offset: -1.0}
+  - {type: sinusoid, axis: pitch, channel: voltage, amplitude: 0.2, omega_rad_s: 1.0, offset: 0.5}
+  - {type: sinusoid, axis: yaw, channel: voltage, amplitude: 0.2, omega_rad_s: 1.0, offset: -1.0}
 controller:
   type: sta3
   rate: 1000.0

@@ -10,8 +10,8 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 
 EQ14 = [
-    {"type": "sinusoid", "axis": "pitch", "channel": "voltage", "amplitude": 0.2, "frequency": 1.0, "offset": 0.5},
-    {"type": "sinusoid", "axis": "yaw", "channel": "voltage", "amplitude": 0.2, "frequency": 1.0, "offset": -1.0},
+    {"type": "sinusoid", "axis": "pitch", "channel": "voltage", "amplitude": 0.2, "omega_rad_s": 1.0, "offset": 0.5},
+    {"type": "sinusoid", "axis": "yaw", "channel": "voltage", "amplitude": 0.2, "omega_rad_s": 1.0, "offset": -1.0},
 ]
 
 

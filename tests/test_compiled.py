@@ -39,7 +39,7 @@ CASES = {
         "reference": {"pitch": SINE, "yaw": {"type": "constant", "value_deg": 3.0}},
         "disturbances": [{"type": "step", "axis": "yaw", "channel": "torque", "time": 0.4, "value": 0.002},
                          {"type": "sinusoid", "axis": "pitch", "channel": "torque", "amplitude": 0.001,
-                          "frequency": 3.0}]},
+                          "omega_rad_s": 3.0}]},
     "noise_no_lag_spring": {"plant": {"motor_lag": 0.0, "stiffness": "spring",
                                       "sensors": {"noise_std_deg": 0.05},
                                       "initial": {"pitch_deg": 3.0, "yaw_rate_deg_s": 5.0}}},

@@ -1,6 +1,6 @@
 """Additive disturbance profiles, per axis, on the motor voltage (V) or as a joint torque (N m).
 
-* ``sinusoid``: ``amplitude sin(frequency t + phase) + offset`` (frequency in rad/s);
+* ``sinusoid``: ``amplitude sin(omega t + phase) + offset`` (scenario keys ``omega_rad_s``, ``phase_rad``);
   eq. (14) of Fellag & Belhocine (2024) is two of these:
   ``d_theta = 0.2 sin t + 0.5`` and ``d_psi = 0.2 sin t - 1``. The paper gives no unit;
   the shipped scenarios apply them to the motor voltages (V).

@@ -203,16 +203,18 @@ class ReferencesConfig(StrictModel):
 # ---- disturbances -------------------------------------------------------------------
 
 class SinusoidDist(StrictModel):
+    """``amplitude sin(omega_rad_s t + phase_rad) + offset`` (V or N m by channel)."""
+
     type: Literal["sinusoid"]
     axis: Literal["pitch", "yaw"]
     channel: Literal["voltage", "torque"] = "voltage"
     amplitude: float = 0.0
-    frequency: NonNegativeFloat = 0.0
-    phase: float = 0.0
+    omega_rad_s: NonNegativeFloat = 0.0
+    phase_rad: float = 0.0
     offset: float = 0.0
 
     def build(self) -> Sinusoid:
-        return Sinusoid(self.axis, self.channel, self.amplitude, self.frequency, self.phase, self.offset)
+        return Sinusoid(self.axis, self.channel, self.amplitude, self.omega_rad_s, self.phase_rad, self.offset)
 
 
 class StepDist(StrictModel):
