@@ -83,16 +83,13 @@ class BarrierGain:
         self.phase = 0
         self.Ma = self.m0
         self.M = min(self.m0, self.m_max)
-        self.t_switch = math.nan
         self._s_prev: float | None = None
-        self._t = 0.0
 
     def value(self, s: float) -> float:
         """M for the current s (switches to phase b the first time |s| <= eps/2)."""
         a = abs(s)
         if self.phase == 0 and a <= 0.5 * self.eps:
             self.phase = 1
-            self.t_switch = self._t
         if self.phase == 0:
             m = self.Ma
         elif a >= self.eps:
@@ -109,7 +106,6 @@ class BarrierGain:
         if self.phase == 0 and not frozen and self._s_prev is not None:
             self.Ma = min(self.Ma + self.m_bar * abs(s - self._s_prev), self.m_max)
         self._s_prev = s
-        self._t += period
 
 
 class BarrierSMCAxis:

@@ -18,6 +18,7 @@ from controllers.axis_law import AxisLawController
 from controllers.pd import PDAxis, PDGains
 from controllers.pi_observer import axis_poles
 from controllers.smc_barrier import BarrierGains, BarrierSMCAxis
+from controllers.pi_observer_smc import pi_observer_smc
 from controllers.sta import StaAxis, StaGains
 from controllers.sta3 import PAPER_GAINS, Sta3Controller, Sta3Gains
 
@@ -164,8 +165,9 @@ class PiObserverSmcConfig(_AxisLawConfig):
     yaw: BarrierGainsConfig = Field(default_factory=lambda: BarrierGainsConfig(eps=0.05))
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        laws = [BarrierSMCAxis(g.gains()) for g in (self.pitch, self.yaw)]
-        return self._frame(model, laws, period, v_max, h_feedback=self.h_feedback and self.observer == "pi")
+        return pi_observer_smc(model, pitch=self.pitch.gains(), yaw=self.yaw.gains(), poles=self.poles,
+                               observer=self.observer, h_feedback=self.h_feedback, period=period,
+                               v_max=v_max, x0=self.initial_estimate)
 
 
 class StaGainsConfig(StrictModel):
