@@ -10,10 +10,12 @@ import pytest
 
 from twin import log as twin_log
 from twin.actuator import ActuatorConfig, ActuatorStage, NotchConfig, SecondOrderConfig
-from twin.dummy_mass import DEFAULT_MASS, DummyMassConfig, dummy_mass_modifier
+from twin.dummy_mass import DEFAULT_MASS, QUAT_COLUMNS, DummyMassConfig, dummy_mass_modifier
 from twin.errors import ScenarioError
 from twin.model import build_model
 from twin.params import get_params
+from twin.recording import Recording
+from twin.replay import load_replay
 from twin.run import run_scenario
 from twin.runtime import Simulation
 from twin.scenario import parse_scenario
@@ -41,7 +43,8 @@ def test_the_dummy_mass_adds_its_mass_on_a_ball_joint_and_is_visible():
 
 
 def test_the_dummy_mass_swings_under_a_pitch_step_and_is_logged(tmp_path):
-    raw = small_scenario(duration=3.0, plant={"dummy_mass": {"initial_swing_deg": 0.0, "random_azimuth": False}})
+    plant = {"dummy_mass": {"initial_swing_deg": 0.0, "random_azimuth": False}}
+    raw = small_scenario(duration=3.0, plant=plant)
     out = run_scenario(parse_scenario(raw), tmp_path)
     rec = out.result.recording
     assert out.result.status == "ok"
@@ -50,9 +53,54 @@ def test_the_dummy_mass_swings_under_a_pitch_step_and_is_logged(tmp_path):
     # the pitch step sets it swinging; hung 1 cm below the pivot (the default) the arm's slow
     # step (~0.4 rad/s^2) moves the attach point only millimetres, so the swing is small
     assert swing.max() > 0.005
+    # baselines: without the pitch step (the yaw step and the voltage disturbances kept) it
+    # swings less; with neither steps nor disturbances the arm stays put and it does not swing
+    def max_swing(**overrides) -> float:
+        raw = small_scenario(duration=3.0, plant=plant, **overrides)
+        return float((run_scenario(parse_scenario(raw)).result.recording["dummy.swing"] * R2D).max())
+
+    hold = {"type": "constant", "value_deg": 0.0}
+    assert max_swing(reference={"pitch": hold, "yaw": raw["reference"]["yaw"]}) < 0.9 * swing.max()
+    assert max_swing(reference={"pitch": hold, "yaw": hold}, disturbances=[]) < 1e-6
     data = twin_log.read(tmp_path / "log.mcap")
     np.testing.assert_array_equal(data["dummy.swing"], rec["dummy.swing"][::10])
     assert np.all(np.isfinite(data["dummy.x"]))
+
+
+def test_the_replay_swings_the_dummy_mass_as_logged(tmp_path):
+    raw = small_scenario(duration=2.0, plant={"dummy_mass": {"initial_swing_deg": 30.0, "random_azimuth": False}})
+    run_scenario(parse_scenario(raw), tmp_path)
+    replay = load_replay(tmp_path)
+    data = mujoco.MjData(replay.model)
+    site = replay.model.site("dummy_mass").id
+    logged = np.column_stack([replay.log[c] for c in ("dummy.x", "dummy.y", "dummy.z")])
+    for k in (0, 37, 100, len(replay.t) - 1):  # at the logged ticks: the logged position
+        replay.pose(data, float(replay.t[k]))
+        np.testing.assert_allclose(data.site_xpos[site], logged[k], atol=1e-9)
+    assert abs(logged[0, 0] - 0.06) < 1e-3  # 30 deg towards +x: 12 cm x sin 30 deg (not hanging straight)
+    for t in (0.255, 1.3725):  # between ticks: within the interpolation error
+        replay.pose(data, t)
+        expected = [replay.value_at(c, t) for c in ("dummy.x", "dummy.y", "dummy.z")]
+        np.testing.assert_allclose(data.site_xpos[site], expected, atol=2e-4)
+        assert np.linalg.norm(data.qpos[replay.model.joint("dummy_mass_swing").qposadr[0]:][:4]) \
+            == pytest.approx(1.0)
+
+
+def test_a_log_without_the_ball_joint_columns_still_replays_with_the_mass_at_rest(tmp_path):
+    raw = small_scenario(duration=1.0, plant={"dummy_mass": {"initial_swing_deg": 30.0, "random_azimuth": False}})
+    run_scenario(parse_scenario(raw), tmp_path)
+    log = twin_log.read(tmp_path / "log.mcap")
+    rec = log.recording
+    keep = [c for c in rec.columns if c not in QUAT_COLUMNS]
+    old = Recording.from_arrays(keep, np.column_stack([rec[c] for c in keep]))
+    twin_log.write_log(tmp_path / "old.mcap", old, every=1, scenario_yaml=log.scenario_yaml)
+    replay = load_replay(tmp_path / "old.mcap")
+    assert replay.ball_quat_at(0.5) is None
+    data = mujoco.MjData(replay.model)
+    replay.pose(data, 0.5)  # as before the columns: the joint at its rest pose, hanging straight
+    assert replay.angles_at(0.5)[0] == data.qpos[replay.idx.pitch_qpos]
+    adr = replay.model.joint("dummy_mass_swing").qposadr[0]
+    np.testing.assert_array_equal(data.qpos[adr:adr + 4], [1.0, 0.0, 0.0, 0.0])
 
 
 def test_initial_swing_is_set_and_its_azimuth_is_drawn_from_the_seed():

@@ -30,10 +30,26 @@ def test_mp4_has_the_expected_frame_count_and_size(run_dir, tmp_path, capsys):
     assert "20 frames 320x240" in capsys.readouterr().out
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(out))
     assert frames == frame_count(load_replay(run_dir).duration, fps=20, speed=2) == 20
-    first = imageio.get_reader(out).get_data(0)
+    first = first_frame(out)
     assert first.shape == (240, 320, 3)
-    assert first[:40, :120].mean() < first[120:, :].mean() + 60  # dark overlay box top-left
     assert first.std() > 10  # a scene, not a blank frame
+    assert not list(tmp_path.glob("*.partial.mp4"))
+
+
+def first_frame(path) -> np.ndarray:
+    with imageio.get_reader(path) as reader:
+        return reader.get_data(0).astype(float)
+
+
+def test_the_overlay_is_a_dark_box_with_light_text_top_left(run_dir, tmp_path):
+    size = ["--width", "320", "--height", "240", "--camera", "front", "--fps", "1"]
+    assert main(["render", str(run_dir), "--out", str(tmp_path / "on.mp4"), *size]) == 0
+    assert main(["render", str(run_dir), "--out", str(tmp_path / "off.mp4"), *size, "--no-overlay"]) == 0
+    on, off = first_frame(tmp_path / "on.mp4"), first_frame(tmp_path / "off.mp4")  # both at t = 0
+    box_on, box_off = on[:40, :120].mean(axis=2), off[:40, :120].mean(axis=2)
+    assert np.median(box_on) < 0.7 * np.median(box_off)              # the box darkens the scene
+    assert (box_on > 200).sum() > 100 and (box_off > 200).sum() < 10  # white text on it
+    assert np.abs(on[120:] - off[120:]).mean() < 3                    # the rest is the same scene
 
 
 @pytest.mark.parametrize("args, message", [
@@ -48,6 +64,36 @@ def test_bad_render_arguments_give_one_line(run_dir, tmp_path, capsys, args, mes
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("aero2-twin: error: ") and message in err[0]
+
+
+@pytest.mark.parametrize("where", ["under_a_file", "is_a_folder"])
+def test_an_unwritable_output_path_gives_one_line(run_dir, tmp_path, capsys, where):
+    (tmp_path / "file").write_text("not a folder")
+    (tmp_path / "dir.mp4").mkdir()
+    out = tmp_path / ("file/x.mp4" if where == "under_a_file" else "dir.mp4")
+    assert main(["render", str(run_dir), "--out", str(out), "--width", "64", "--height", "48", "--fps", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("aero2-twin: error: --out ")
+    assert not list(tmp_path.rglob("*.partial.mp4")) and (tmp_path / "dir.mp4").is_dir()
+
+
+def test_ctrl_c_while_rendering_removes_the_partial_file_and_exits_130(run_dir, tmp_path, capsys, monkeypatch):
+    from twin.replay import Replay
+
+    pose, calls = Replay.pose, []
+
+    def interrupted(self, data, t):
+        calls.append(t)
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        pose(self, data, t)
+
+    monkeypatch.setattr(Replay, "pose", interrupted)
+    out = tmp_path / "v.mp4"
+    assert main(["render", str(run_dir), "--out", str(out), "--width", "64", "--height", "48", "--fps", "20"]) == 130
+    assert len(calls) == 4
+    assert capsys.readouterr().err.strip().splitlines() == ["aero2-twin: error: interrupted"]
+    assert list(tmp_path.iterdir()) == []  # neither the video nor its .partial.mp4
 
 
 def test_gl_fallback_says_so_and_failure_names_the_packages(monkeypatch):

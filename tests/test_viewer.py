@@ -96,3 +96,31 @@ def test_live_page_tracks_its_reference_slider_and_disturbance():
         assert live.paused and "end of the scenario" in live.message
         live.reset()
         assert live.t == 0.0 and not live.paused
+
+
+def port_is_free(port: int) -> bool:
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+        return True
+
+
+@pytest.mark.parametrize("which", ["log", "live"])
+def test_a_viewer_that_fails_while_building_stops_its_server(two_runs, monkeypatch, which):
+    import twin.viewer as viewer_mod
+    import twin.viewer_live as live_mod
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("scene failed")
+
+    port = free_port()
+    with pytest.raises(RuntimeError, match="scene failed"):
+        if which == "log":
+            monkeypatch.setattr(viewer_mod, "Aero2Scene", boom)
+            LogViewer(load_replays(two_runs[:1]), port=port)
+        else:
+            monkeypatch.setattr(live_mod, "ViserMujocoScene", boom)
+            live_mod.LiveViewer(parse_scenario(small_scenario(duration=1.0)), port=port, start=False)
+    assert port_is_free(port)  # the server was stopped, not left listening

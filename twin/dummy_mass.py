@@ -15,8 +15,10 @@ Composed into the ``MjSpec`` in code (:func:`dummy_mass_modifier`): a body
 contacts) and a site ``dummy_mass`` at the mass. The initial swing tilts the rod by
 ``initial_swing_deg`` towards the azimuth ``azimuth_deg`` (0 = in the pitch plane,
 towards the front rotor), drawn uniformly from the scenario seed when ``random_azimuth``.
-The run logs the mass position (world frame) and the swing angle from the vertical on
-``/aero2/dummy_mass``.
+The run logs the mass position (world frame), the swing angle from the vertical and the
+ball joint's orientation (its four ``qpos`` entries, w x y z, the rod's frame in the arm's)
+on ``/aero2/dummy_mass``; the replay sets that orientation, so the mass swings in renders
+and the viewer as it did in the run.
 """
 
 from __future__ import annotations
@@ -30,11 +32,14 @@ from pydantic import Field, NonNegativeFloat, PositiveFloat
 from twin.controller_configs import StrictModel
 from twin.uncertainty import STREAM_DUMMY_MASS, stream
 
-__all__ = ["DummyMassConfig", "dummy_mass_modifier", "DummyMass", "DEFAULT_MASS"]
+__all__ = ["DummyMassConfig", "dummy_mass_modifier", "DummyMass", "DEFAULT_MASS", "JOINT", "QUAT_COLUMNS"]
 
 DEFAULT_MASS = 0.010 / 0.120 * 1.07
 """kg: seed 001's 10 g on 120 g, scaled to the Aero 2's 1.07 kg body (vendor)."""
 SPHERE_RADIUS = 0.015  # m, visual and inertia of the "point" mass
+JOINT = "dummy_mass_swing"
+QUAT_COLUMNS = ("dummy.qw", "dummy.qx", "dummy.qy", "dummy.qz")
+"""Recording columns of the ball joint's quaternion (its ``qpos`` entries, w x y z)."""
 
 
 class DummyMassConfig(StrictModel):
@@ -57,7 +62,7 @@ def dummy_mass_modifier(cfg: DummyMassConfig):
         body.ipos = [0.0, 0.0, -cfg.length]
         body.inertia = [0.4 * cfg.mass * SPHERE_RADIUS ** 2] * 3
         body.explicitinertial = True
-        joint = body.add_joint(name="dummy_mass_swing", type=mujoco.mjtJoint.mjJNT_BALL)
+        joint = body.add_joint(name=JOINT, type=mujoco.mjtJoint.mjJNT_BALL)
         joint.damping[0] = cfg.damping
         for geom_kwargs in (
             dict(name="dummy_mass_rod", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
@@ -78,13 +83,13 @@ def dummy_mass_modifier(cfg: DummyMassConfig):
 
 
 class DummyMass:
-    """Runtime handle: sets the initial swing, reads position and swing angle."""
+    """Runtime handle: sets the initial swing, reads position, swing angle and joint orientation."""
 
-    columns = ("dummy.x", "dummy.y", "dummy.z", "dummy.swing")
+    columns = ("dummy.x", "dummy.y", "dummy.z", "dummy.swing") + QUAT_COLUMNS
 
     def __init__(self, cfg: DummyMassConfig, model: mujoco.MjModel, seed: int) -> None:
         self.cfg = cfg
-        j = model.joint("dummy_mass_swing")
+        j = model.joint(JOINT)
         self.qpos_adr = int(j.qposadr[0])
         self.site = model.site("dummy_mass").id
         self.body = model.body("dummy_mass").id
@@ -100,10 +105,13 @@ class DummyMass:
     def reset(self, data: mujoco.MjData) -> None:
         data.qpos[self.qpos_adr:self.qpos_adr + 4] = self.quat0
 
-    def sample(self, data: mujoco.MjData) -> tuple[float, float, float, float]:
-        """(x, y, z) of the mass in the world (m) and its swing from the vertical (rad)."""
+    def sample(self, data: mujoco.MjData) -> tuple[float, ...]:
+        """The row of :attr:`columns`: (x, y, z) of the mass in the world (m), its swing from
+        the vertical (rad) and the ball joint's quaternion (w, x, y, z; needs ``mj_kinematics``
+        of this ``qpos`` for the first four)."""
         p = data.site_xpos[self.site]
         o = data.xpos[self.body]
         d = p - o
         swing = math.acos(max(-1.0, min(1.0, -d[2] / math.sqrt(d @ d))))
-        return float(p[0]), float(p[1]), float(p[2]), swing
+        a = self.qpos_adr
+        return (float(p[0]), float(p[1]), float(p[2]), swing, *data.qpos[a:a + 4].tolist())

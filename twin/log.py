@@ -12,8 +12,9 @@ topic                   fields (SI units: rad, rad/s, V, N m)
 ``/aero2/control``      commanded, applied (saturated) volts and motor lag states
 ``/aero2/controller``   the law's other signals (phi, P, v, gains ... per axis)
 ``/aero2/disturbance``  ``voltage_pitch, voltage_yaw, torque_pitch, torque_yaw``
-``/aero2/dummy_mass``   the dummy mass's world ``x, y, z`` (m) and ``swing`` from the
-                        vertical (rad); only with ``plant.dummy_mass``
+``/aero2/dummy_mass``   the dummy mass's world ``x, y, z`` (m), ``swing`` from the
+                        vertical (rad) and its ball joint's quaternion ``qw, qx, qy,
+                        qz`` (the replay's pose); only with ``plant.dummy_mass``
 ======================  =========================================================
 
 Every message also carries ``t`` (s). The resolved scenario is embedded twice: as the

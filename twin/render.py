@@ -15,6 +15,7 @@ that works (:func:`select_gl_backend`).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import subprocess
@@ -161,7 +162,8 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
 
     Args:
         replay: the run.
-        out: the .mp4 path (its folder must exist); written beside and renamed when complete.
+        out: the .mp4 path (its folder must exist); written beside and renamed when complete
+            (the partial file is removed on any failure, Ctrl-C included, and the error re-raised).
         fps: frames per second of the video (> 0).
         width, height: frame size in pixels (even, at least 16: H.264 with 4:2:0 chroma).
         camera: a camera name of the scene (``front``, ``side``, ``iso``, ``top``).
@@ -190,8 +192,12 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
         raise RenderError(f"--camera: expected one of {', '.join(cameras)}, got {camera!r}")
     if out.suffix.lower() != ".mp4":
         raise RenderError(f"--out {out}: expected a .mp4 file name")
+    if out.parent.exists() and not out.parent.is_dir():
+        raise RenderError(f"--out {out}: {out.parent} is not a folder")
     if not out.parent.is_dir():
         raise RenderError(f"--out {out}: folder {out.parent} does not exist")
+    if out.is_dir():
+        raise RenderError(f"--out {out}: is a folder (expected a .mp4 file name)")
     if not os.access(out.parent, os.W_OK):
         raise RenderError(f"--out {out}: folder {out.parent} is not writable")
     backend = select_gl_backend(warn=warn)
@@ -220,8 +226,11 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
                 writer.append_data(frame)
                 if progress:
                     progress(k + 1, n)
-    except (OSError, RuntimeError) as err:
-        tmp.unlink(missing_ok=True)
-        raise RenderError(f"rendering {out} failed: {err}") from None
-    os.replace(tmp, out)
+        os.replace(tmp, out)
+    except BaseException as err:  # Ctrl-C included: no half-written video is left behind
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        if isinstance(err, (OSError, RuntimeError)):
+            raise RenderError(f"rendering {out} failed: {err}") from None
+        raise
     return RenderStats(out, n, width, height, fps, time.perf_counter() - t0, backend)

@@ -3,7 +3,10 @@
 The sinks take ``LOG_OR_RUN_DIR``: a run folder (``DIR/log.mcap``) or an MCAP file. The
 model is rebuilt from the scenario embedded in the log (so a run with extra bodies, a
 dummy mass for instance, is drawn with them), and the pose at any time is interpolated
-linearly between the logged ticks. Sinks never step the physics: they only set
+linearly between the logged ticks: the pitch and yaw angles and, when the log has them
+(``dummy.qw .. dummy.qz``), the dummy mass's ball-joint quaternion (normalised linear
+interpolation; a log written before those columns leaves the joint where ``mjData`` has it,
+at rest for a fresh one). Sinks never step the physics: they only set
 ``qpos`` and call ``mj_kinematics`` and ``mj_camlight`` on their own ``mjData``.
 """
 
@@ -17,6 +20,7 @@ import mujoco
 import numpy as np
 import yaml
 
+from twin.dummy_mass import JOINT as DUMMY_JOINT, QUAT_COLUMNS as DUMMY_QUAT
 from twin.errors import ScenarioError
 from twin.log import LogData, read
 from twin.naming import JointIndices, joint_indices
@@ -62,9 +66,14 @@ class Replay:
     model: mujoco.MjModel = field(repr=False)
     sliding_names: tuple[str, ...] = ()
     idx: JointIndices = field(init=False, repr=False)
+    _ball: tuple[int, np.ndarray] | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         self.idx = joint_indices(self.model)
+        names = {self.model.joint(j).name for j in range(self.model.njnt)}
+        if DUMMY_JOINT in names and all(c in self.log.recording for c in DUMMY_QUAT):
+            adr = int(self.model.joint(DUMMY_JOINT).qposadr[0])
+            self._ball = adr, np.column_stack([self.log[c] for c in DUMMY_QUAT])
 
     @property
     def t(self) -> np.ndarray:
@@ -99,12 +108,38 @@ class Replay:
         """True (pitch, yaw) at time ``t``, rad."""
         return self.value_at("state.pitch", t), self.value_at("state.yaw", t)
 
+    def ball_quat_at(self, t: float) -> np.ndarray | None:
+        """The dummy mass's ball-joint quaternion (w, x, y, z) at ``t``: normalised linear
+        interpolation between the logged ticks (clamped to the logged range); None when the
+        log has no such columns or the samples there are not finite."""
+        if self._ball is None:
+            return None
+        quats, times = self._ball[1], self.t
+        if len(times) == 1 or t <= times[0]:
+            q = quats[0].copy()
+        elif t >= times[-1]:
+            q = quats[-1].copy()
+        else:
+            i = int(np.searchsorted(times, t, side="right")) - 1
+            a = (t - times[i]) / (times[i + 1] - times[i])
+            q0, q1 = quats[i], quats[i + 1]
+            q = (1.0 - a) * q0 + a * (q1 if q0 @ q1 >= 0.0 else -q1)  # q and -q: the same rotation
+        norm = float(np.sqrt(q @ q))
+        if not (np.isfinite(norm) and norm > 1e-9):
+            return None
+        return q / norm
+
     def pose(self, data: mujoco.MjData, t: float) -> None:
         """Put ``data`` (of :attr:`model`) in the recorded pose at ``t``: kinematics and the
         camera and light poses (``mj_camlight``), nothing that steps or calls a control callback."""
         pitch, yaw = self.angles_at(t)
         data.qpos[self.idx.pitch_qpos] = pitch
         data.qpos[self.idx.yaw_qpos] = yaw
+        if self._ball is not None:
+            q = self.ball_quat_at(t)
+            if q is not None:
+                adr = self._ball[0]
+                data.qpos[adr:adr + 4] = q
         mujoco.mj_kinematics(self.model, data)
         mujoco.mj_camlight(self.model, data)
 

@@ -52,19 +52,24 @@ class LogViewer:
             raise ValueError("LogViewer: expected at least one run")
         self.replays = list(replays)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        self.server.gui.configure_theme(control_width="large", show_share_button=False, dark_mode=False)
-        set_default_camera(self.server)
-        self.scene = Aero2Scene(self.server, self.replays)
-        self._lock = threading.RLock()
-        self.playing = False
-        self._panels_dirty = True
-        self._last_panels = 0.0
         self._stop = threading.Event()
-        self._build_gui()
-        self._load_panels()
-        self.refresh_panels()
-        self._thread = threading.Thread(target=self._loop, name="aero2-viewer-playback", daemon=True)
-        self._thread.start()
+        try:
+            self.server.gui.configure_theme(control_width="large", show_share_button=False, dark_mode=False)
+            set_default_camera(self.server)
+            self.scene = Aero2Scene(self.server, self.replays)
+            self._lock = threading.RLock()
+            self.playing = False
+            self._panels_dirty = True
+            self._last_panels = 0.0
+            self._build_gui()
+            self._load_panels()
+            self.refresh_panels()
+            self._thread = threading.Thread(target=self._loop, name="aero2-viewer-playback", daemon=True)
+            self._thread.start()
+        except BaseException:  # not served if not built: free the port (Ctrl-C included)
+            self._stop.set()
+            self.server.stop()
+            raise
 
     # -- properties -------------------------------------------------------------------
 

@@ -109,17 +109,22 @@ class LiveViewer:
         self.paused = False
         self.message = ""
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        self.server.gui.configure_theme(control_width="large", show_share_button=False)
-        set_default_camera(self.server)
-        self.mj_scene = ViserMujocoScene(self.server, self.sim.model, num_envs=1)
-        self.mj_scene.camera_tracking_enabled = False
-        self._build_gui()
-        self.reset()
         self._stop = threading.Event()
         self._thread = None
-        if start:
-            self._thread = threading.Thread(target=self._loop, name="aero2-live", daemon=True)
-            self._thread.start()
+        try:
+            self.server.gui.configure_theme(control_width="large", show_share_button=False)
+            set_default_camera(self.server)
+            self.mj_scene = ViserMujocoScene(self.server, self.sim.model, num_envs=1)
+            self.mj_scene.camera_tracking_enabled = False
+            self._build_gui()
+            self.reset()
+            if start:
+                self._thread = threading.Thread(target=self._loop, name="aero2-live", daemon=True)
+                self._thread.start()
+        except BaseException:  # not served if not built: free the port (Ctrl-C included)
+            self._stop.set()
+            self.server.stop()
+            raise
 
     @property
     def url(self) -> str:
