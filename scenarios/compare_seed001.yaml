@@ -45,6 +45,13 @@ controllers:
     yaw: {lam: 1.5, mu: 0.2, alpha0: 0.4, alpha_min: 0.3, alpha_max: 2.0, omega1: 0.5, gamma1: 2.0,
           eps_b: 0.05, lambda_b: 0.01, eta: 0.1}
     sliding_epsilon: [0.2, 0.2]
+  adaptive_sta_narrow:   # the same with a 4x narrower band mu: here the gain does adapt
+    type: adaptive_sta
+    pitch: {lam: 1.5, mu: 0.05, alpha0: 0.4, alpha_min: 0.3, alpha_max: 2.0, omega1: 0.5, gamma1: 2.0,
+            eps_b: 0.05, lambda_b: 0.01, eta: 0.1}
+    yaw: {lam: 1.5, mu: 0.05, alpha0: 0.4, alpha_min: 0.3, alpha_max: 2.0, omega1: 0.5, gamma1: 2.0,
+          eps_b: 0.05, lambda_b: 0.01, eta: 0.1}
+    sliding_epsilon: [0.05, 0.05]
   proposed:
     type: pi_observer_smc
     observer: pi
