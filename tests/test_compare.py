@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 import yaml
 
+from twin import compare as cmp
 from twin.cli import main
 from twin.compare import METRIC_KEYS, dominant_frequency, load_compare, run_compare
 
@@ -65,12 +69,12 @@ def test_dominant_frequency_finds_an_oscillation_in_the_error():
     assert dominant_frequency(t, e, 0.5, 50.0) == pytest.approx(3.5, abs=0.1)
 
 
-def test_the_shipped_compare_files_are_valid():
-    spec = load_compare("scenarios/compare_seed001.yaml")
+def test_the_shipped_compare_files_are_valid(scenarios_dir):
+    spec = load_compare(scenarios_dir / "compare_seed001.yaml")
     assert spec.trials == 8 and {"pd", "smc_barrier", "adaptive_sta", "proposed", "sta", "sta3"} <= set(spec.scenarios)
     plant = spec.scenarios["proposed"].plant
     assert plant.dummy_mass is not None and plant.uncertainty.percent == 20.0
-    se = load_compare("scenarios/self_excitation.yaml")
+    se = load_compare(scenarios_dir / "self_excitation.yaml")
     assert {s.controller.observer for s in se.scenarios.values()} == {"none", "p", "pi"}
     assert se.scenarios["pi_observer"].plant.actuator.active
 
@@ -86,6 +90,8 @@ def test_the_shipped_compare_files_are_valid():
     ({"name": "x", "base": {**BASE, "duration": -1}, "controllers": CONTROLLERS}, "cmp.yaml: base.duration"),
     ({"name": "x", "base": "missing.yaml", "controllers": CONTROLLERS}, "missing.yaml: file not found"),
     ({"name": "x", "base": BASE, "trials": 0, "controllers": CONTROLLERS}, "cmp.yaml: trials"),
+    ({"name": "x", "base": BASE, "controllers": {"c": {"type": "sta3", "backend": "compiled"}}},
+     "cmp.yaml: base.plant.dummy_mass: the compiled backend has no dummy mass"),
 ])
 def test_bad_compare_files_are_rejected_with_one_line_and_nothing_written(tmp_path, capsys, doc, where):
     path = _write(tmp_path, doc)
@@ -104,3 +110,87 @@ def test_a_bad_compare_file_exits_non_zero_without_a_traceback(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.strip().endswith("controllers.pd.gain: unknown key")
     assert not (tmp_path / "o").exists()
+
+
+# ---- review fixes: failed trials, Ctrl-C, the compiled backend ----
+
+def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tmp_path, monkeypatch, capsys):
+    path = _write(tmp_path, {"name": "tiny_cmp", "base": BASE, "trials": 2, "controllers": CONTROLLERS})
+    spec = load_compare(path)
+    pd = spec.scenarios["pd"]
+    # a scenario that the worker cannot use (it raises there, a ValueError), the other runs
+    bad_ctrl = pd.controller.model_copy(update={"pitch": pd.controller.pitch.model_copy(update={"kp": -1.0})})
+    spec.scenarios["pd"] = pd.model_copy(update={"controller": bad_ctrl})
+    monkeypatch.setattr(cmp, "load_compare", lambda *a, **k: spec)
+    out = tmp_path / "out"
+    assert main(["compare", str(path), "--out", str(out), "--workers", "2"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("aero2-twin: error: ") and "2 run(s) failed" in err
+    summary = json.loads((out / "comparison.json").read_text())
+    c = summary["controllers"]
+    assert (c["pd"]["n_ok"], c["pd"]["n_failed"], c["proposed"]["n_ok"]) == (0, 2, 2)
+    assert all(t["status"] == "failed" and "kp" in t["error"] for t in c["pd"]["trials"])
+    assert c["pd"]["metrics"]["rmse_deg.pitch"]["mean"] is None
+    rows = {r["controller"]: r for r in csv.DictReader((out / "comparison.csv").open())}
+    assert (rows["pd"]["n_ok"], rows["pd"]["n_failed"], rows["proposed"]["n_ok"]) == ("0", "2", "2")
+    rec = json.loads((out / "runs" / "pd" / "trial_0" / "metrics.json").read_text())
+    assert rec["status"] == "failed" and "kp" in rec["error"]
+    for name in ("boxplots.png", "errors.png"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
+    import twin.run
+    from twin.compiled import CompiledSimulation
+    from twin.runtime import Simulation
+
+    base = {k: v for k, v in BASE.items() if k != "plant"} | {"plant": {"uncertainty": {"percent": 20.0}}}
+    sta3 = {"type": "sta3", "pitch": {"k1": 0.5, "k2": 0.5, "k3": 0.05}, "yaw": {"k1": 0.5, "k2": 0.5, "k3": 0.05}}
+    path = _write(tmp_path, {"name": "backends", "base": base, "trials": 1,
+                             "controllers": {"py": sta3, "compiled": {**sta3, "backend": "compiled"}}})
+    spec = load_compare(path)
+    built = []
+    real = twin.run.make_simulation
+    monkeypatch.setattr(twin.run, "make_simulation", lambda sc: built.append(real(sc)) or built[-1])
+    for label in ("py", "compiled"):  # in this process, to see the Simulation the worker builds
+        task = {"label": label, "trial": 0, "scenario": spec.scenarios[label].model_dump(mode="json"),
+                "out_dir": str(tmp_path / label), "min_hz": 0.5, "max_hz": 50.0}
+        assert cmp._trial(task)["status"] == "ok"
+    assert [type(s) for s in built] == [Simulation, CompiledSimulation]
+    summary = run_compare(spec, tmp_path / "out", workers=2)   # and in the worker processes
+    py, comp = (summary["controllers"][k]["trials"][0] for k in ("py", "compiled"))
+    assert py["status"] == comp["status"] == "ok" and py["uncertainty"] == comp["uncertainty"] != {}
+    assert comp["values"]["rmse_deg.pitch"] == pytest.approx(py["values"]["rmse_deg.pitch"], rel=1e-6)
+
+
+def _group(pid: int) -> list[str]:
+    ps = subprocess.run(["ps", "-ww", "-o", "stat=,args=", "-g", str(pid)], capture_output=True, text=True)
+    return [line.strip() for line in ps.stdout.splitlines() if line.strip() and not line.strip().startswith("Z")]
+
+
+@pytest.mark.parametrize("after_s", [0.3, 5.0])  # workers still importing; workers simulating
+def test_ctrl_c_during_compare_stops_the_workers_with_one_line(tmp_path, after_s):
+    base = {**BASE, "duration": 600.0}
+    path = _write(tmp_path, {"name": "long", "base": base, "trials": 2, "controllers": CONTROLLERS})
+    proc = subprocess.Popen([sys.executable, "-m", "twin", "compare", str(path), "--out", str(tmp_path / "o"),
+                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 30
+    while sum("spawn_main" in line for line in _group(proc.pid)) < 2:
+        assert time.monotonic() < deadline and proc.poll() is None, "the two workers did not start"
+        time.sleep(0.02)
+    time.sleep(after_s)
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
+    try:
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert err.strip().splitlines()[-1] == "aero2-twin: error: interrupted"
+    for _ in range(20):  # no worker left running in the group (zombies wait to be reaped)
+        if not (alive := _group(proc.pid)):
+            break
+        time.sleep(0.5)
+    assert not alive

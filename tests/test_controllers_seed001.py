@@ -6,11 +6,13 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from conftest import ROOT, SCENARIOS
 from controllers.adaptive_sta import AdaptiveStaAxis, AdaptiveStaGains
 from controllers.linear_model import aero2_linear_model
 from controllers.pi_observer import POLE_SETS, AxisObserver, AxisObserverPair, axis_poles
@@ -113,8 +115,8 @@ def test_adaptive_sta_gain_grows_outside_the_band_and_shrinks_inside_it():
 
 
 def _shipped_controllers():
-    spec = load_compare("scenarios/compare_seed001.yaml")
-    se = load_compare("scenarios/self_excitation.yaml")
+    spec = load_compare(SCENARIOS / "compare_seed001.yaml")   # not relative: collected from any folder
+    se = load_compare(SCENARIOS / "self_excitation.yaml")
     out = {k: v.controller.model_dump(mode="json") for k, v in spec.scenarios.items()}
     out.update({f"self_excitation.{k}": v.controller.model_dump(mode="json") for k, v in se.scenarios.items()})
     for name in ("nominal", "very_fast"):
@@ -123,6 +125,14 @@ def _shipped_controllers():
 
 
 SHIPPED = _shipped_controllers()
+
+
+def test_this_file_collects_from_any_working_directory(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
+                          "--rootdir", str(ROOT), str(Path(__file__).resolve())],
+                         cwd=tmp_path, capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert "test_each_shipped_law_stabilises" in res.stdout
 
 
 @pytest.mark.parametrize("label", sorted(SHIPPED))

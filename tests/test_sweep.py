@@ -153,3 +153,86 @@ def test_shipped_robustness_sweep_has_at_least_64_runs_and_goes_to_batch(scenari
     assert len(runs) >= 64
     assert sw.compilable(runs)
     assert len({json.dumps(r.params, sort_keys=True) for r in runs}) == len(runs)
+
+
+# ---- review fixes: categorical axes, axis validation, Ray shutdown, shared error wording ----
+
+def test_rmse_map_takes_a_categorical_axis_with_its_values_as_ticks(tmp_path):
+    records = []
+    for i, (stiffness, k1) in enumerate((s, k) for s in ("gravity", "spring") for k in (1.0, 0.5, 2.0)):
+        records.append({"sweep": {"run": i, "trial": 0, "seed": 1,
+                                  "params": {"plant.stiffness": stiffness, "controller.pitch.k1": k1}},
+                        "status": "ok" if i != 4 else "failed", "error": None, "wall_s": 0.1, "simulated_s": 1.0,
+                        "metrics": {"rmse_deg": {"pitch": 0.1 * i, "yaw": 0.2 * i}}})
+    table = sw.write_table(tmp_path, records)
+    assert sw.axis_values(["gravity", "spring", "gravity"]) == (["gravity", "spring"], ["gravity", "spring"])
+    assert sw.axis_values(["1.0", "0.5", "2.0"]) == (["0.5", "1.0", "2.0"], ["0.5", "1", "2"])
+    for x, y in (("plant.stiffness", "controller.pitch.k1"), ("controller.pitch.k1", "plant.stiffness"),
+                 ("plant.stiffness", None)):
+        png = sw.plot_rmse_map(table, tmp_path / "map.png", x=x, y=y)
+        assert png.stat().st_size > 0
+        png.unlink()
+
+
+@pytest.mark.parametrize("section, where", [
+    ({"grid": {"controller.pitch.kk1": [0.5, 1.0]}}, "grid.controller.pitch.kk1: unknown key"),
+    ({"grid": {"controller.pitch.k1,controller.yaw.kk1": [0.5]}},
+     "grid.controller.pitch.k1,controller.yaw.kk1: unknown key"),
+    ({"grid": {"plant.motor_lag": [0.1, -1.0]}}, "grid.plant.motor_lag: Input should be greater than or equal to 0"),
+    ({"set": {"durration": 2.0}}, "set.durration: unknown key"),
+    ({"random": {"axes": {"plant.overrides.Dpp": {"uniform": [0.1, 0.2]}}}},
+     "random.axes.plant.overrides.Dpp: expected a parameter name"),
+])
+def test_a_wrong_key_path_or_value_in_an_axis_is_one_line_naming_the_sweep_file_and_the_axis(
+        tmp_path, capsys, section, where):
+    spec = {"name": "bad", "scenario": small_scenario(duration=1.0, metrics={"settle_window": 0.2}), "trials": 1,
+            **section}
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    with pytest.raises(ScenarioError, match="^" + str(path).replace(".", r"\.") + ": "):
+        sw.load_sweep(path)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"bad.yaml: {where}" in err
+
+
+def test_an_error_in_the_base_scenario_names_the_base(tmp_path):
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(small_scenario(durashun=1.0)))
+    path = tmp_path / "sw.yaml"
+    path.write_text(yaml.safe_dump({"name": "s", "base": "base.yaml", "trials": 2}))
+    with pytest.raises(ScenarioError, match=r"base\.yaml: durashun: unknown key$"):
+        sw.load_sweep(path)
+    path.write_text(yaml.safe_dump({"name": "s", "scenario": small_scenario(durashun=1.0), "trials": 2}))
+    with pytest.raises(ScenarioError, match=r"sw\.yaml: scenario\.durashun: unknown key$"):
+        sw.load_sweep(path)
+
+
+@pytest.mark.parametrize("extra, message", [
+    ({"trials": 0}, "trials: Input should be greater than or equal to 1, got 0"),
+    ({"random": {"axes": {"plant.overrides.Dp": {"normal": [1.0]}}}},
+     "random.axes.plant.overrides.Dp.normal: List should have at least 2 items after validation, not 1, got [1.0]"),
+    ({"random": {"axes": {"plant.overrides.Dp": {"gauss": [1.0, 2.0]}}}},
+     "random.axes.plant.overrides.Dp: expected {uniform: [low, high]} or {normal: [mean, std]}, got"),
+])
+def test_sweep_file_errors_are_worded_as_scenario_errors(tmp_path, extra, message):
+    with pytest.raises(ScenarioError) as err:
+        sw.load_sweep(_sweep_file(tmp_path, **extra))
+    assert f"tiny.yaml: {message}" in str(err.value) and "_Normal" not in str(err.value)
+
+
+@pytest.mark.skipif(not HAS_RAY, reason="ray is not installed (pip install 'aero2-twin[cluster]')")
+def test_the_local_ray_a_sweep_starts_is_shut_down_also_on_ctrl_c(tmp_path, monkeypatch):
+    import ray
+
+    assert not ray.is_initialized()
+    summary = sw.run_sweep(_sweep_file(tmp_path, trials=1), tmp_path / "a", backend="ray", workers=2,
+                           progress=False)
+    assert summary.ran == 4 and not ray.is_initialized()
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ray, "wait", interrupted)
+    summary = sw.run_sweep(_sweep_file(tmp_path, trials=1), tmp_path / "b", backend="ray", workers=2,
+                           progress=False)
+    assert summary.interrupted and not ray.is_initialized()

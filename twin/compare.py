@@ -15,11 +15,16 @@ A compare file names a base scenario and the controllers to compare::
 Trial ``i`` of every controller runs the base scenario with ``seed = base seed + i``, so
 the uncertainty draw, the noise and the dummy mass's initial swing differ between trials
 and are the same for every controller within a trial (common random numbers). Each
-trial runs in a worker process (``mjcb_control`` is process-global), ``--workers`` at once.
+trial runs in a worker process (``mjcb_control`` is process-global), ``--workers`` at once,
+on the Simulation of each controller's ``backend`` (``python`` or ``compiled``). A trial
+that fails (a law that cannot be built, non-finite state, a worker that dies) is recorded
+with status ``failed`` and its error, and the others go on; the statistics are over the
+trials that finished. Ctrl-C stops the workers and raises KeyboardInterrupt.
 
 Outputs in DIR (each written atomically):
 
-* ``runs/<label>/trial_<i>/``: log.mcap, metrics.json, scenario.yaml of every run;
+* ``runs/<label>/trial_<i>/``: log.mcap, metrics.json, scenario.yaml of every run (a trial
+  that raised: metrics.json with its status and error only);
 * ``comparison.json``: per controller, mean and standard deviation (sample, ddof = 1;
   0 for one trial) over the trials that finished of ``rmse_deg.{pitch,yaw}``,
   ``control_effort``, ``max_abs_voltage.{front,back}``, ``saturation_fraction.{front,back}``,
@@ -44,6 +49,7 @@ import math
 import multiprocessing
 import os
 import re
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +60,7 @@ from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_v
 
 from twin.controller_configs import StrictModel
 from twin.errors import ScenarioError
+from twin.files import write_atomic
 from twin.scenario import Scenario, _format_loc, _KeyedError, load_yaml, parse_scenario
 
 __all__ = ["CompareSpec", "load_compare", "run_compare", "METRIC_KEYS", "dominant_frequency"]
@@ -106,9 +113,25 @@ class CompareSpec:
     source: str
 
 
-def _validation_error(err: ValidationError, raw: Any, source: str) -> ScenarioError:
+def _drop_union_tags(loc: tuple, raw: Any) -> tuple:
+    """``loc`` without the member tags pydantic inserts for unions (a name that is no key
+    of the mapping at that level); :func:`twin.scenario._format_loc` drops the rest."""
+    out, node = [], raw
+    for n, item in enumerate(loc):
+        if isinstance(node, dict) and isinstance(item, str) and item not in node and n < len(loc) - 1 \
+                and node.get("type") != item:
+            continue
+        out.append(item)
+        node = node.get(item) if isinstance(node, dict) else (
+            node[item] if isinstance(node, list) and isinstance(item, int) and item < len(node) else None)
+    return tuple(out)
+
+
+def validation_error(err: ValidationError, raw: Any, source: str) -> ScenarioError:
+    """The one-line ScenarioError of a pydantic error, worded as :func:`twin.scenario.parse_scenario`
+    words it (key path without union tags; ``, got ...`` after the expectation)."""
     first = err.errors()[0]
-    key = _format_loc(tuple(first["loc"]), raw)
+    key = _format_loc(_drop_union_tags(tuple(first["loc"]), raw), raw)
     ctx_err = first.get("ctx", {}).get("error")
     if isinstance(ctx_err, _KeyedError):
         key, msg = ".".join(p for p in (key, ctx_err.key) if p), ctx_err.message
@@ -130,7 +153,7 @@ def load_compare(path: str | Path, *, trials: int | None = None) -> CompareSpec:
     try:
         spec = CompareFile.model_validate(raw)
     except ValidationError as err:
-        raise _validation_error(err, raw, source) from None
+        raise validation_error(err, raw, source) from None
     if trials is not None and trials < 1:
         raise ScenarioError(source, "--trials", f"expected a positive number of trials, got {trials}")
     if isinstance(spec.base, str):
@@ -145,7 +168,7 @@ def load_compare(path: str | Path, *, trials: int | None = None) -> CompareSpec:
     for label, ctrl in spec.controllers.items():
         merged = {**base_raw, "controller": ctrl}
         try:
-            scenarios[label] = parse_scenario(merged, base_source)
+            scenarios[label] = parse_scenario(merged, base_source)  # builds it too (compiled form included)
         except ScenarioError as err:
             if err.key == "controller" or err.key.startswith("controller."):
                 raise ScenarioError(source, f"controllers.{label}{err.key[len('controller'):]}",
@@ -171,18 +194,54 @@ def dominant_frequency(t: np.ndarray, e: np.ndarray, min_hz: float, max_hz: floa
     return float(f[band][int(np.argmax(spec[band]))])
 
 
+def _failed_trial(task: dict, error: str) -> dict:
+    return {"label": task["label"], "trial": task["trial"], "seed": task["scenario"].get("seed"),
+            "status": "failed", "error": error, "values": dict.fromkeys(METRIC_KEYS),
+            "uncertainty": None, "dummy_mass_azimuth_deg": None, "series": None}
+
+
+def _error_line(err: BaseException) -> str:
+    return (f"{type(err).__name__}: {err}".splitlines() or [type(err).__name__])[0]
+
+
+def _worker_init() -> None:
+    """Pool workers leave Ctrl-C to the parent, which stops them (no tracebacks from them)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _trial(task: dict) -> dict:
-    """Worker: run one trial, write its outputs, return its summary (runs in a child process)."""
+    """Worker: run one trial, write its outputs, return its summary (runs in a child process).
+
+    An exception (a law that cannot be built, a model that does not compile, ...) is
+    recorded as a failed trial: its folder gets a metrics.json with status and error.
+    """
     import mujoco
 
-    from twin.run import write_outputs
-    from twin.runtime import Simulation
+    try:
+        return _run_trial(task)
+    except Exception as err:  # noqa: BLE001 - a failing trial is recorded, the study goes on
+        res = _failed_trial(task, _error_line(err))
+        try:
+            out = Path(task["out_dir"])
+            out.mkdir(parents=True, exist_ok=True)
+            write_atomic(out / "metrics.json", json.dumps(
+                {"scenario": task["scenario"].get("name"), "status": "failed", "error": res["error"]}, indent=2))
+        except OSError:
+            pass
+        return res
+    finally:
+        mujoco.set_mjcb_control(None)  # a reused worker starts clean
+
+
+def _run_trial(task: dict) -> dict:
+    from twin.run import make_simulation, write_outputs
 
     scenario = parse_scenario(task["scenario"], task["label"])
-    sim = Simulation(scenario)
+    sim = make_simulation(scenario)  # controller.backend: python or compiled
     result = sim.run()
     metrics = write_outputs(result, task["out_dir"])
-    mujoco.set_mjcb_control(None)  # a reused worker starts clean
     rec = result.recording
     t = rec["t"]
     after = t >= scenario.metrics.settle_window
@@ -199,16 +258,17 @@ def _trial(task: dict) -> dict:
     series = {"t": t[::every].tolist(),
               "pitch": ((rec["state.pitch"] - rec["ref.pitch"]) * R2D)[::every].tolist(),
               "yaw": ((rec["state.yaw"] - rec["ref.yaw"]) * R2D)[::every].tolist()}
+    uncertainty = getattr(sim, "uncertainty_factors", None)
+    if uncertainty is None:  # the compiled Simulation: the same draw as twin.runtime makes
+        from twin.uncertainty import draw_factors
+
+        unc = scenario.plant.uncertainty
+        uncertainty = draw_factors(unc, scenario.seed) if unc else {}
+    dummy = getattr(sim, "dummy_mass", None)
     return {"label": task["label"], "trial": task["trial"], "seed": scenario.seed, "status": result.status,
-            "error": result.error, "values": values, "uncertainty": sim.uncertainty_factors,
-            "dummy_mass_azimuth_deg": math.degrees(sim.dummy_mass.azimuth) if sim.dummy_mass else None,
+            "error": result.error, "values": values, "uncertainty": uncertainty,
+            "dummy_mass_azimuth_deg": math.degrees(dummy.azimuth) if dummy else None,
             "series": series}
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 def _stats(xs: list[float]) -> dict[str, float | None]:
@@ -216,6 +276,46 @@ def _stats(xs: list[float]) -> dict[str, float | None]:
         return {"mean": None, "std": None}
     a = np.asarray(xs, dtype=float)
     return {"mean": float(a.mean()), "std": float(a.std(ddof=1)) if a.size > 1 else 0.0}
+
+
+def _run_trials(tasks: list[dict], n_workers: int, progress: Callable[[dict], None] | None) -> list[dict]:
+    """Every task's summary; a worker that dies is a failed trial. On Ctrl-C (or any error
+    here) the workers are stopped before the exception goes on."""
+    import signal
+
+    results: list[dict] = []
+    ctx = multiprocessing.get_context("spawn")
+    pool = cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_worker_init)
+    try:
+        # the workers start with SIGINT ignored (kept across exec, so also while they import);
+        # the pool spawns them in submit()
+        old = signal.getsignal(signal.SIGINT)
+        mask = threading.current_thread() is threading.main_thread() and old is not None
+        if mask:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            futures = {pool.submit(_trial, task): task for task in tasks}
+        finally:
+            if mask:
+                signal.signal(signal.SIGINT, old)
+        for fut in cf.as_completed(futures):
+            try:
+                res = fut.result()
+            except Exception as err:  # noqa: BLE001 - the worker process died: record and go on
+                res = _failed_trial(futures[fut], _error_line(err))
+            results.append(res)
+            if progress:
+                progress(res)
+        pool.shutdown(wait=True)
+    except BaseException:
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:  # a running trial cannot be cancelled: stop its worker
+            proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)
+        raise
+    return results
 
 
 def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None = None,
@@ -234,14 +334,7 @@ def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None =
     for task in tasks:
         Path(task["out_dir"]).mkdir(parents=True, exist_ok=True)
     n_workers = max(1, min(workers or (os.cpu_count() or 1), len(tasks)))
-    results: list[dict] = []
-    ctx = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
-        for fut in cf.as_completed([pool.submit(_trial, task) for task in tasks]):
-            res = fut.result()
-            results.append(res)
-            if progress:
-                progress(res)
+    results = _run_trials(tasks, n_workers, progress)
     results.sort(key=lambda r: (labels.index(r["label"]), r["trial"]))
 
     summary: dict[str, Any] = {"name": spec.name, "description": spec.description, "source": spec.source,
@@ -258,7 +351,7 @@ def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None =
                                           "dummy_mass_azimuth_deg")} for r in mine],
         }
     out.mkdir(parents=True, exist_ok=True)
-    _write_atomic(out / "comparison.json", json.dumps(summary, indent=2).encode())
+    write_atomic(out / "comparison.json", json.dumps(summary, indent=2).encode())
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["controller", "type", "n_ok", "n_failed"] + [f"{k}_{s}" for k in METRIC_KEYS for s in ("mean", "std")])
@@ -266,7 +359,7 @@ def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None =
         w.writerow([label, c["type"], c["n_ok"], c["n_failed"]] +
                    ["" if c["metrics"][k][s] is None else f"{c['metrics'][k][s]:.6g}"
                     for k in METRIC_KEYS for s in ("mean", "std")])
-    _write_atomic(out / "comparison.csv", buf.getvalue().encode())
+    write_atomic(out / "comparison.csv", buf.getvalue().encode())
     _plots(results, labels, out)
     return summary
 
@@ -290,7 +383,7 @@ def _plots(results: list[dict], labels: list[str], out: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
-    _write_atomic(out / "boxplots.png", buf.getvalue())
+    write_atomic(out / "boxplots.png", buf.getvalue())
 
     fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
     for ax, axis in zip(axes, ("pitch", "yaw")):
@@ -313,4 +406,4 @@ def _plots(results: list[dict], labels: list[str], out: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
-    _write_atomic(out / "errors.png", buf.getvalue())
+    write_atomic(out / "errors.png", buf.getvalue())

@@ -27,15 +27,22 @@ Backends (every one gives the same results table):
 * ``local``: a process pool of N workers, one run per task with the scenario's own
   ``controller.backend``; the callback is set and cleared inside each task.
 * ``ray``: the same tasks as Ray remote functions; ``address`` joins a cluster, none
-  starts a local one with N CPUs. Optional extra: ``pip install 'aero2-twin[cluster]'``.
+  starts a local one with N CPUs (shut down when the sweep ends, on errors and Ctrl-C
+  too). Optional extra: ``pip install 'aero2-twin[cluster]'``.
 
 Outputs in DIR: ``runs/<id>/metrics.json`` per run (its parameters, status, error, wall
 time and every metric; with ``logs`` also log.mcap and scenario.yaml), ``results.csv``
 (one row per run), ``sweep.json`` (what the run list was made from). Each file is
 written atomically; results.csv is rebuilt from the metrics.json files, so after Ctrl-C
-DIR holds exactly the runs that finished. A run that fails (invalid values, a model that
-cannot be built, non-finite state) is recorded with status ``failed`` and its error;
-``resume`` skips every run already recorded and runs only the missing ones.
+DIR holds exactly the runs that finished. Every run's scenario is validated when the file
+is loaded (``aero2-twin validate`` too): a key path or value that a scenario refuses is a
+one-line :class:`~twin.errors.ScenarioError` naming the sweep file and the axis (``grid.KEY``,
+``random.axes.KEY``, ``set.KEY``) before anything runs. A run that fails once running (a
+model that cannot be built, non-finite state) is recorded with status ``failed`` and its
+error; ``resume`` skips every run already recorded and runs only the missing ones.
+
+The ``--plot`` map takes numeric axes (ticks in increasing order) and categorical ones
+(``plant.stiffness: [gravity, spring]``: one tick per value, in file order).
 """
 
 from __future__ import annotations
@@ -54,14 +61,15 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 import yaml
-from pydantic import Field, ValidationError
+from pydantic import Discriminator, Field, Tag, ValidationError
 
 from twin.controller_configs import StrictModel
 from twin.errors import ScenarioError
+from twin.files import write_atomic
 from twin.scenario import apply_set, load_yaml, parse_scenario
 
 __all__ = ["SweepSpec", "SweepRun", "load_sweep", "run_sweep", "SweepSummary", "plot_rmse_map",
@@ -83,9 +91,24 @@ class _Normal(StrictModel):
     normal: list[float] = Field(min_length=2, max_length=2)
 
 
+def _distribution(value: Any) -> str | None:
+    for name in ("uniform", "normal"):
+        if isinstance(value, dict) and name in value or isinstance(value, (_Uniform, _Normal)) \
+                and hasattr(value, name):
+            return f"_{name}"  # a tag that is no key of the file: dropped from error key paths
+    return None
+
+
+_Distribution = Annotated[
+    Union[Annotated[_Uniform, Tag("_uniform")], Annotated[_Normal, Tag("_normal")]],
+    Discriminator(_distribution, custom_error_type="distribution",
+                  custom_error_message="expected {uniform: [low, high]} or {normal: [mean, std]}"),
+]
+
+
 class _Random(StrictModel):
     seed: int = Field(default=0, ge=0)
-    axes: dict[str, _Uniform | _Normal] = Field(default_factory=dict)
+    axes: dict[str, _Distribution] = Field(default_factory=dict)
 
 
 class SweepSpec(StrictModel):
@@ -136,17 +159,18 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, list[SweepRun]]:
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as err:
-        first = err.errors()[0]
-        key = ".".join(str(p) for p in first["loc"])
-        msg = {"missing": "required key is missing", "extra_forbidden": "unknown key"}.get(first["type"], first["msg"])
-        raise ScenarioError(source, key, msg) from None
+        from twin.compare import validation_error  # the wording of twin.scenario.parse_scenario
+
+        raise validation_error(err, raw, source) from None
     if (spec.base is None) == (spec.scenario is None):
         raise ScenarioError(source, "base", "expected exactly one of base (a scenario file) or scenario (inline)")
     if spec.base is not None:
+        base_source, base_prefix = str(path.parent / spec.base), ""
         base = load_yaml(path.parent / spec.base)
         if not isinstance(base, dict):
-            raise ScenarioError(str(path.parent / spec.base), "", "expected a scenario mapping")
+            raise ScenarioError(base_source, "", "expected a scenario mapping")
     else:
+        base_source, base_prefix = source, "scenario."
         base = copy.deepcopy(spec.scenario)
     for key, value in spec.set.items():
         base = _assign(base, key, value, source)
@@ -176,7 +200,34 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, list[SweepRun]]:
             seed = base_seed + trial
             run_raw = {**run_raw, "seed": seed, "name": f"{base.get('name', spec.name)}_{i:05d}"}
             runs.append(SweepRun(i, trial, seed, params, run_raw))
+    axes = ([f"random.axes.{k}" for k in (spec.random.axes if spec.random else {})][::-1]
+            + [f"grid.{k}" for k in spec.grid][::-1] + [f"set.{k}" for k in spec.set][::-1])
+    for run in runs:  # every run's scenario: a key path or value the scenario refuses is an error here
+        try:
+            parse_scenario(run.raw, source)
+        except ScenarioError as err:
+            raise _axis_error(err, axes, run, source, base_source, base_prefix) from None
     return spec, runs
+
+
+def _axis_error(err: ScenarioError, axes: list[str], run: SweepRun, source: str, base_source: str,
+                base_prefix: str) -> ScenarioError:
+    """``err`` (of one run's scenario) as one line naming the sweep axis that set the key
+    (last assignment first), else the run's values, else the base scenario."""
+    key = err.key
+
+    def paths(axis: str) -> list[str]:
+        return [p.strip() for p in axis.split(".", 2 if axis.startswith("random.") else 1)[-1].split(",")]
+
+    for below in (True, False):  # the key set by an axis (or below it), then a key above an axis
+        for axis in axes:
+            for p in paths(axis):
+                if (below and (key == p or key.startswith(p + "."))) or (not below and p.startswith(key + ".")):
+                    return ScenarioError(source, axis, err.expected if key == p else f"{key}: {err.expected}")
+    if run.params:
+        values = ", ".join(f"{k} = {v!r}" for k, v in run.params.items())
+        return ScenarioError(source, key, f"{err.expected} (run {run.id}: {values})")
+    return ScenarioError(base_source, f"{base_prefix}{key}" if key else base_prefix.rstrip("."), err.expected)
 
 
 def _product(lists: list[list[Any]]) -> list[tuple]:
@@ -192,12 +243,6 @@ def fingerprint(runs: Sequence[SweepRun]) -> str:
 
 
 # ---- one run -------------------------------------------------------------------------
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
 
 def _record(run: SweepRun, status: str, error: str | None, wall_s: float, metrics: dict | None,
             simulated_s: float) -> dict:
@@ -227,7 +272,7 @@ def _finish(run: SweepRun, result, out_dir: Path | None, logs: bool) -> dict:
     rec = _record(run, result.status, result.error, result.wall_s, metrics, simulated)
     if run_dir is not None:
         run_dir.mkdir(parents=True, exist_ok=True)
-        _write_atomic(run_dir / "metrics.json", json.dumps(rec, indent=2))
+        write_atomic(run_dir / "metrics.json", json.dumps(rec, indent=2))
     return rec
 
 
@@ -236,7 +281,7 @@ def _failed(run: SweepRun, err: BaseException, out_dir: Path | None) -> dict:
     if out_dir is not None:
         run_dir = out_dir / "runs" / run.id
         run_dir.mkdir(parents=True, exist_ok=True)
-        _write_atomic(run_dir / "metrics.json", json.dumps(rec, indent=2))
+        write_atomic(run_dir / "metrics.json", json.dumps(rec, indent=2))
     return rec
 
 
@@ -363,7 +408,7 @@ def write_table(out_dir: Path, records: Sequence[dict]) -> Path:
     for row in rows:
         w.writerow([_cell(row.get(c)) for c in columns])
     path = out_dir / "results.csv"
-    _write_atomic(path, buf.getvalue())
+    write_atomic(path, buf.getvalue())
     return path
 
 
@@ -487,7 +532,7 @@ def run_sweep(path: str | Path, out_dir: str | Path, *, backend: Backend | None 
         if old.get("fingerprint") != fp:
             raise ScenarioError(source, "--resume", f"{out} holds another run list (the sweep file changed)")
     out.mkdir(parents=True, exist_ok=True)
-    _write_atomic(manifest, json.dumps({"name": spec.name, "file": source, "fingerprint": fp,
+    write_atomic(manifest, json.dumps({"name": spec.name, "file": source, "fingerprint": fp,
                                         "runs": len(runs)}, indent=2))
     for stale in out.glob("runs/*/*.partial"):  # left by a worker killed mid-write
         stale.unlink()
@@ -603,17 +648,20 @@ def _sweep_ray(todo: list[SweepRun], out: Path, logs: bool, workers: int, addres
         import ray
     except ImportError:
         raise ScenarioError("--backend ray", "", RAY_MISSING) from None
+    started = False  # a local Ray this sweep started: shut down at the end, errors and Ctrl-C included
     if not ray.is_initialized():
         if address:
             ray.init(address=address, log_to_driver=False)
         else:
             root = str(Path(__file__).resolve().parent.parent)
             path = os.pathsep.join([root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
+            started = True
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
                      runtime_env={"env_vars": {"PYTHONPATH": path}})
-    remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)
-    pending = {remote.remote(run, str(out), logs): run for run in todo}
+    pending: dict = {}
     try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)
+        pending = {remote.remote(run, str(out), logs): run for run in todo}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
@@ -625,11 +673,36 @@ def _sweep_ray(todo: list[SweepRun], out: Path, logs: bool, workers: int, addres
                 on_record(rec)
     except BaseException:
         for ref in pending:
-            ray.cancel(ref, force=True)
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:  # noqa: BLE001 - Ray going down: the shutdown below stops the rest
+                pass
         raise
+    finally:
+        if started:
+            ray.shutdown()
 
 
 # ---- the RMSE map --------------------------------------------------------------------
+
+def axis_values(cells: Sequence[str]) -> tuple[list[str], list[str]]:
+    """(distinct values, tick labels) of one parameter column: numbers in increasing order
+    (labels ``%g``), else categories (``gravity``, ``spring``, ...) in the order they first occur."""
+    values = list(dict.fromkeys(cells))
+
+    def number(v: str) -> float | None:
+        try:
+            f = float(v)
+        except ValueError:
+            return None
+        return f if math.isfinite(f) else None
+
+    nums = [number(v) for v in values]
+    if values and all(n is not None for n in nums):
+        order = sorted(range(len(values)), key=lambda i: nums[i])
+        return [values[i] for i in order], [f"{nums[i]:g}" for i in order]
+    return values, [v if v else "(none)" for v in values]
+
 
 def plot_rmse_map(results_csv: str | Path, out_png: str | Path, *, x: str | None = None,
                   y: str | None = None) -> Path:
@@ -656,8 +729,9 @@ def plot_rmse_map(results_csv: str | Path, out_png: str | Path, *, x: str | None
         except ValueError:
             return float("nan")
 
-    xs = sorted({num(r[x]) for r in rows})
-    ys = sorted({num(r[y]) for r in rows}) if y else [0.0]
+    xs, xlabels = axis_values([r[x] for r in rows])
+    ys, ylabels = axis_values([r[y] for r in rows]) if y else ([""], [""])
+    xi, yi = {v: j for j, v in enumerate(xs)}, {v: i for i, v in enumerate(ys)}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     for ax, axis in zip(axes, ("pitch", "yaw")):
         grid = np.full((len(ys), len(xs)), np.nan)
@@ -666,14 +740,14 @@ def plot_rmse_map(results_csv: str | Path, out_png: str | Path, *, x: str | None
             v = num(r.get(f"rmse_deg.{axis}", ""))
             if r["status"] != "ok" or not math.isfinite(v):
                 continue
-            key = (ys.index(num(r[y])) if y else 0, xs.index(num(r[x])))
+            key = (yi[r[y]] if y else 0, xi[r[x]])
             sums.setdefault(key, []).append(v)
         for (i, j), vals in sums.items():
             grid[i, j] = float(np.mean(vals))
         cmap = plt.get_cmap("viridis").with_extremes(bad="lightgrey")
         im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap)
-        ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
-        ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys] if y else [""])
+        ax.set_xticks(range(len(xs)), xlabels)
+        ax.set_yticks(range(len(ys)), ylabels)
         ax.set_xlabel(x)
         ax.set_ylabel(y or "")
         for (i, j), vals in sums.items():
