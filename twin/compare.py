@@ -61,7 +61,7 @@ from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_v
 from twin.controller_configs import StrictModel
 from twin.errors import ScenarioError
 from twin.files import write_atomic
-from twin.scenario import Scenario, _format_loc, _KeyedError, load_yaml, parse_scenario
+from twin.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validation_error
 
 __all__ = ["CompareSpec", "load_compare", "run_compare", "METRIC_KEYS", "dominant_frequency"]
 
@@ -111,37 +111,6 @@ class CompareSpec:
     scenarios: dict[str, Scenario]
     spectrum: SpectrumConfig
     source: str
-
-
-def _drop_union_tags(loc: tuple, raw: Any) -> tuple:
-    """``loc`` without the member tags pydantic inserts for unions (a name that is no key
-    of the mapping at that level); :func:`twin.scenario._format_loc` drops the rest."""
-    out, node = [], raw
-    for n, item in enumerate(loc):
-        if isinstance(node, dict) and isinstance(item, str) and item not in node and n < len(loc) - 1 \
-                and node.get("type") != item:
-            continue
-        out.append(item)
-        node = node.get(item) if isinstance(node, dict) else (
-            node[item] if isinstance(node, list) and isinstance(item, int) and item < len(node) else None)
-    return tuple(out)
-
-
-def validation_error(err: ValidationError, raw: Any, source: str) -> ScenarioError:
-    """The one-line ScenarioError of a pydantic error, worded as :func:`twin.scenario.parse_scenario`
-    words it (key path without union tags; ``, got ...`` after the expectation)."""
-    first = err.errors()[0]
-    key = _format_loc(_drop_union_tags(tuple(first["loc"]), raw), raw)
-    ctx_err = first.get("ctx", {}).get("error")
-    if isinstance(ctx_err, _KeyedError):
-        key, msg = ".".join(p for p in (key, ctx_err.key) if p), ctx_err.message
-    elif first["type"] == "missing":
-        msg = "required key is missing"
-    elif first["type"] == "extra_forbidden":
-        msg = "unknown key"
-    else:
-        msg = first["msg"] + (f", got {first['input']!r}" if "input" in first else "")
-    return ScenarioError(source, key, msg if len(msg) < 300 else msg[:297] + "...")
 
 
 def load_compare(path: str | Path, *, trials: int | None = None) -> CompareSpec:

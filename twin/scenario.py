@@ -48,7 +48,7 @@ from twin.params import PARAMETER_SETS, PlantParams, get_params
 from twin.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
 from twin.uncertainty import UncertaintyConfig
 
-__all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario_to_yaml"]
+__all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario_to_yaml", "validation_error"]
 
 D2R = math.pi / 180.0
 
@@ -332,6 +332,37 @@ def _format_loc(loc: tuple, raw: Any) -> str:
     return ".".join(parts)
 
 
+def _drop_union_tags(loc: tuple, raw: Any) -> tuple:
+    """``loc`` without the member tags pydantic inserts for unions (a name that is no key
+    of the mapping at that level); :func:`_format_loc` drops the rest."""
+    out, node = [], raw
+    for n, item in enumerate(loc):
+        if isinstance(node, dict) and isinstance(item, str) and item not in node and n < len(loc) - 1 \
+                and node.get("type") != item:
+            continue
+        out.append(item)
+        node = node.get(item) if isinstance(node, dict) else (
+            node[item] if isinstance(node, list) and isinstance(item, int) and item < len(node) else None)
+    return tuple(out)
+
+
+def validation_error(err: ValidationError, raw: Any, source: str) -> ScenarioError:
+    """The one-line ScenarioError of a pydantic error (scenario, compare and sweep files):
+    the key path of the file without union tags, what was expected, ``, got ...``."""
+    first = err.errors()[0]
+    key = _format_loc(_drop_union_tags(tuple(first["loc"]), raw), raw)
+    ctx_err = first.get("ctx", {}).get("error")
+    if isinstance(ctx_err, _KeyedError):
+        key, msg = ".".join(p for p in (key, ctx_err.key) if p), ctx_err.message
+    elif first["type"] == "missing":
+        msg = "required key is missing"
+    elif first["type"] == "extra_forbidden":
+        msg = "unknown key"
+    else:
+        msg = first["msg"] + (f", got {first['input']!r}" if "input" in first else "")
+    return ScenarioError(source, key, msg if len(msg) < 300 else msg[:297] + "...")
+
+
 def parse_scenario(raw: Any, source: str = "<scenario>") -> Scenario:
     """Validate a YAML-loaded mapping into a :class:`Scenario` (raises ScenarioError)."""
     if not isinstance(raw, dict):
@@ -339,22 +370,7 @@ def parse_scenario(raw: Any, source: str = "<scenario>") -> Scenario:
     try:
         scenario = Scenario.model_validate(raw)
     except ValidationError as err:
-        first = err.errors()[0]
-        key = _format_loc(tuple(first["loc"]), raw)
-        ctx_err = first.get("ctx", {}).get("error")
-        if isinstance(ctx_err, _KeyedError):
-            key = ".".join(p for p in (key, ctx_err.key) if p)
-            msg = ctx_err.message
-        else:
-            msg = first["msg"]
-            if "input" in first and first["type"] not in ("missing", "extra_forbidden"):
-                msg += f", got {first['input']!r}"
-        if first["type"] == "missing":
-            msg = "required key is missing"
-        elif first["type"] == "extra_forbidden":
-            msg = "unknown key"
-        return_msg = msg if len(msg) < 300 else msg[:297] + "..."
-        raise ScenarioError(source, key, return_msg) from None
+        raise validation_error(err, raw, source) from None
     check_buildable(scenario, source)
     return scenario
 

@@ -70,7 +70,7 @@ from pydantic import Discriminator, Field, Tag, ValidationError
 from twin.controller_configs import StrictModel
 from twin.errors import ScenarioError
 from twin.files import write_atomic
-from twin.scenario import apply_set, load_yaml, parse_scenario
+from twin.scenario import apply_set, load_yaml, parse_scenario, validation_error
 
 __all__ = ["SweepSpec", "SweepRun", "load_sweep", "run_sweep", "SweepSummary", "plot_rmse_map",
            "execute_run", "BACKENDS", "RAY_MISSING"]
@@ -159,8 +159,6 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, list[SweepRun]]:
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as err:
-        from twin.compare import validation_error  # the wording of twin.scenario.parse_scenario
-
         raise validation_error(err, raw, source) from None
     if (spec.base is None) == (spec.scenario is None):
         raise ScenarioError(source, "base", "expected exactly one of base (a scenario file) or scenario (inline)")
