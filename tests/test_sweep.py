@@ -236,3 +236,22 @@ def test_the_local_ray_a_sweep_starts_is_shut_down_also_on_ctrl_c(tmp_path, monk
     summary = sw.run_sweep(_sweep_file(tmp_path, trials=1), tmp_path / "b", backend="ray", workers=2,
                            progress=False)
     assert summary.interrupted and not ray.is_initialized()
+
+
+def test_a_random_draw_out_of_range_fails_only_its_own_run(tmp_path):
+    """k1 ~ normal(0.2, 0.3): some draws are negative (refused by the scenario); those runs
+    are recorded as failed with the reason, the others run."""
+    base = small_scenario(duration=1.0, metrics={"settle_window": 0.2})
+    base["controller"]["backend"] = "compiled"
+    spec = {"name": "draws", "scenario": base, "trials": 6,
+            "random": {"seed": 1, "axes": {"controller.pitch.k1": {"normal": [0.2, 0.3]}}}}
+    path = tmp_path / "draws.yaml"
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    _spec, runs = sw.load_sweep(path)
+    negative = {r.index for r in runs if r.params["controller.pitch.k1"] <= 0}
+    assert 0 < len(negative) < len(runs)
+    sw.run_sweep(path, tmp_path / "out", backend="local", workers=1)
+    rows = _table(tmp_path / "out")
+    failed = {int(r["run"]) for r in rows if r["status"] == "failed"}
+    assert failed == negative
+    assert all("greater than 0" in r["error"] for r in rows if r["status"] == "failed")

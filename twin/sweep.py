@@ -35,9 +35,11 @@ time and every metric; with ``logs`` also log.mcap and scenario.yaml), ``results
 (one row per run), ``sweep.json`` (what the run list was made from). Each file is
 written atomically; results.csv is rebuilt from the metrics.json files, so after Ctrl-C
 DIR holds exactly the runs that finished. Every run's scenario is validated when the file
-is loaded (``aero2-twin validate`` too): a key path or value that a scenario refuses is a
-one-line :class:`~twin.errors.ScenarioError` naming the sweep file and the axis (``grid.KEY``,
-``random.axes.KEY``, ``set.KEY``) before anything runs. A run that fails once running (a
+is loaded (``aero2-twin validate`` too): a key path the scenario does not know, or a value
+written in the file (``grid``, ``set``) that it refuses, is a one-line
+:class:`~twin.errors.ScenarioError` naming the sweep file and the axis before anything runs;
+a random draw out of range fails only its own run (unless every draw does), recorded like
+the failures below. A run that fails once running (a
 model that cannot be built, non-finite state) is recorded with status ``failed`` and its
 error; ``resume`` skips every run already recorded and runs only the missing ones.
 
@@ -200,11 +202,17 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, list[SweepRun]]:
             runs.append(SweepRun(i, trial, seed, params, run_raw))
     axes = ([f"random.axes.{k}" for k in (spec.random.axes if spec.random else {})][::-1]
             + [f"grid.{k}" for k in spec.grid][::-1] + [f"set.{k}" for k in spec.set][::-1])
-    for run in runs:  # every run's scenario: a key path or value the scenario refuses is an error here
+    drawn_errors = []
+    for run in runs:  # every run's scenario: a key path or a written value it refuses is an error here
         try:
             parse_scenario(run.raw, source)
         except ScenarioError as err:
-            raise _axis_error(err, axes, run, source, base_source, base_prefix) from None
+            named = _axis_error(err, axes, run, source, base_source, base_prefix)
+            if not named.key.startswith("random.axes."):
+                raise named from None
+            drawn_errors.append(named)  # a random draw out of range fails only its own run...
+    if drawn_errors and len(drawn_errors) == len(runs):
+        raise drawn_errors[0]  # ...unless no draw at all is valid: then the axis itself is wrong
     return spec, runs
 
 
