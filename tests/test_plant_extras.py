@@ -110,7 +110,7 @@ def test_initial_swing_is_set_and_its_azimuth_is_drawn_from_the_seed():
         mujoco.mj_kinematics(s.model, s.data)
         return s, s.dummy_mass.sample(s.data)
 
-    (s1, a), (s2, b), (s3, c) = sim(1), sim(1), sim(2)
+    (s1, a), (_s2, b), (s3, _c) = sim(1), sim(1), sim(2)
     assert a[3] * R2D == pytest.approx(8.0)
     assert a == b and s1.dummy_mass.azimuth != s3.dummy_mass.azimuth
 

@@ -24,7 +24,7 @@ import math
 from collections import deque
 
 import numpy as np
-from pydantic import Field, NonNegativeFloat, PositiveFloat
+from pydantic import NonNegativeFloat, PositiveFloat
 from scipy.linalg import expm
 
 from twin.controller_configs import StrictModel

@@ -114,7 +114,7 @@ def _summary(metrics: dict, out_dir: Path) -> str:
             ok = [r for r in items if r["reaching_time_s"] is not None and r["stays"]]
             worst = max((r["reaching_time_s"] for r in ok), default=None)
             cells.append(f"{len(ok)}/{len(items)}" + (f" (max {worst:.2f} s)" if worst is not None else ""))
-        rows.append((f"|phi| < eps reached & held", *cells))
+        rows.append(("|phi| < eps reached & held", *cells))
     width = [max(len(r[i]) for r in rows) for i in range(3)]
     lines = [f"{r[0]:<{width[0]}}  {r[1]:>{width[1]}}  {r[2]:>{width[2]}}" for r in rows]
     lines.append(f"control effort {metrics['control_effort']:.1f} V, simulated {metrics['simulated_s']:.1f} s "

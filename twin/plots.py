@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
 
 from twin.replay import Replay
 

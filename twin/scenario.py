@@ -43,7 +43,6 @@ from twin.actuator import ActuatorConfig
 from twin.disturbances import Sinusoid, StepDisturbance
 from twin.dummy_mass import DummyMassConfig
 from twin.errors import ScenarioError
-from twin.model import Integrator, StiffnessMode
 from twin.params import PARAMETER_SETS, PlantParams, get_params
 from twin.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
 from twin.uncertainty import UncertaintyConfig

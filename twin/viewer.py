@@ -27,10 +27,10 @@ import viser
 from twin.replay import Replay, load_replays
 from twin.viewer_panels import Panel, panels_for
 from twin.viewer_scene import Aero2Scene, set_default_camera
+from twin.viewer_server import DEFAULT_HOST, ServedPage, serve_until_interrupt
 
 __all__ = ["LogViewer", "serve_logs", "SPEEDS", "DEFAULT_HOST"]
 
-DEFAULT_HOST = "127.0.0.1"
 SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "4", "8")
 """Playback speeds offered (simulated seconds per wall-clock second)."""
 FRAME_HZ = 30.0
@@ -38,7 +38,7 @@ PANEL_HZ = 8.0
 R2D = 180.0 / math.pi
 
 
-class LogViewer:
+class LogViewer(ServedPage):
     """A viser server showing ``replays``; a context manager that stops the server.
 
     Args:
@@ -72,10 +72,6 @@ class LogViewer:
             raise
 
     # -- properties -------------------------------------------------------------------
-
-    @property
-    def url(self) -> str:
-        return f"http://{self.server.get_host()}:{self.server.get_port()}"
 
     @property
     def selected(self) -> Replay:
@@ -204,21 +200,6 @@ class LogViewer:
                     return
                 raise
 
-    # -- lifetime ---------------------------------------------------------------------
-
-    def close(self) -> None:
-        """Stop playback and the server."""
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        self.server.stop()
-
-    def __enter__(self) -> "LogViewer":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
 def serve_logs(paths: Sequence[str | Path], *, host: str = DEFAULT_HOST, port: int = 8080,
                echo: Callable[[str], None] = print) -> None:
     """Load the logs, serve them until Ctrl-C, then stop cleanly.
@@ -227,10 +208,4 @@ def serve_logs(paths: Sequence[str | Path], *, host: str = DEFAULT_HOST, port: i
         ScenarioError: a path that is not a log or run folder.
     """
     replays = load_replays(paths)
-    with LogViewer(replays, host=host, port=port) as viewer:
-        echo(f"aero2-twin view: {len(replays)} run(s) at {viewer.url}  (Ctrl-C to stop)")
-        try:
-            while True:
-                time.sleep(0.5)
-        except KeyboardInterrupt:
-            echo("stopping the viewer")
+    serve_until_interrupt(LogViewer(replays, host=host, port=port), f"aero2-twin view: {len(replays)} run(s)", echo)

@@ -28,7 +28,7 @@ from mjviser import ViserMujocoScene
 from twin.errors import NonFiniteStateError
 from twin.runtime import Simulation
 from twin.scenario import Scenario
-from twin.viewer import DEFAULT_HOST
+from twin.viewer_server import DEFAULT_HOST, ServedPage, serve_until_interrupt
 from twin.viewer_panels import Panel, panels_for
 from twin.viewer_scene import set_default_camera
 
@@ -85,7 +85,7 @@ class LiveDisturbance:
         return out
 
 
-class LiveViewer:
+class LiveViewer(ServedPage):
     """The live page for ``scenario``; a context manager that stops the thread and server.
 
     Args:
@@ -125,10 +125,6 @@ class LiveViewer:
             self._stop.set()
             self.server.stop()
             raise
-
-    @property
-    def url(self) -> str:
-        return f"http://{self.server.get_host()}:{self.server.get_port()}"
 
     @property
     def t(self) -> float:
@@ -216,18 +212,6 @@ class LiveViewer:
                         self.advance(min(due, 0.5))
                 self.refresh()
 
-    def close(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-        self.server.stop()
-
-    def __enter__(self) -> "LiveViewer":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
 
 def serve_live(scenario_path: str | Path, *, sets: list[str] = (), host: str = DEFAULT_HOST, port: int = 8080,
                echo: Callable[[str], None] = print) -> None:
@@ -235,10 +219,4 @@ def serve_live(scenario_path: str | Path, *, sets: list[str] = (), host: str = D
     from twin.scenario import load_scenario
 
     scenario = load_scenario(scenario_path, sets=list(sets))
-    with LiveViewer(scenario, host=host, port=port) as live:
-        echo(f"aero2-twin view --live: {scenario.name} at {live.url}  (Ctrl-C to stop)")
-        try:
-            while True:
-                time.sleep(0.5)
-        except KeyboardInterrupt:
-            echo("stopping the viewer")
+    serve_until_interrupt(LiveViewer(scenario, host=host, port=port), f"aero2-twin view --live: {scenario.name}", echo)
