@@ -43,9 +43,9 @@ def test_sta3_sliding_variable_reaches_the_band_after_each_reference_change_and_
     assert len(items) == len(changes)
     for item in items:
         assert item["stays"], f"{axis}: |phi| not back in the band before the next change after {item['change_s']} s"
-        assert item["reaching_time_s"] <= REACH_WITHIN_S[name], item
+        assert item["settled_time_s"] <= REACH_WITHIN_S[name], item
     # every change throws phi out of the band, so the check is not vacuous
-    assert all(item["reaching_time_s"] > 0 for item in items[1:])
+    assert all(item["settled_time_s"] > 0 for item in items[1:])
 
 
 @pytest.mark.parametrize("name", sorted(REACH_WITHIN_S))

@@ -111,8 +111,8 @@ def _summary(metrics: dict, out_dir: Path) -> str:
         cells = []
         for a in ("pitch", "yaw"):
             items = reach.get(a, [])
-            ok = [r for r in items if r["reaching_time_s"] is not None and r["stays"]]
-            worst = max((r["reaching_time_s"] for r in ok), default=None)
+            ok = [r for r in items if r["stays"]]
+            worst = max((r["settled_time_s"] for r in ok), default=None)
             cells.append(f"{len(ok)}/{len(items)}" + (f" (max {worst:.2f} s)" if worst is not None else ""))
         rows.append(("|phi| < eps reached & held", *cells))
     width = [max(len(r[i]) for r in rows) for i in range(3)]

@@ -10,9 +10,9 @@ All errors in degrees at the edges (``*_deg``); volts for inputs.
 * ``saturation_fraction``: {front, back}: fraction of ticks whose command plus voltage
   disturbance exceeded the amplifier limit.
 * ``chattering``: {front, back}: total variation of u_applied per second, V/s.
-* ``reaching_time_s``: per axis, per reference change: the time after the change from
-  which |phi| < epsilon holds until the next change (null if it does not), and the first
-  time |phi| dipped below epsilon (see :func:`reaching_times`).
+* ``reaching_time_s``: per axis, per reference change: the first time |phi| < epsilon
+  after the change (s after it), and the time from which it then stays below epsilon
+  until the next change (``settled_time_s``; see :func:`reaching_times`).
 * ``estimation_rmse``: observer error per state (deg, deg/s), when the law has ``xhat``.
 """
 
@@ -35,10 +35,10 @@ def reaching_times(t: np.ndarray, phi: np.ndarray, eps: float, changes: list[flo
                    end: float) -> list[dict]:
     """Per reference change c (until the next change n):
 
-    * ``first_below_s``: first time after c with |phi| < eps (s after c);
-    * ``reaching_time_s``: time after c from which |phi| < eps holds until n (finite-time
+    * ``reaching_time_s``: first time after c with |phi| < eps (s after c), null if never;
+    * ``settled_time_s``: time after c from which |phi| < eps holds until n (finite-time
       convergence to the band and staying there), null if |phi| >= eps at the end;
-    * ``stays``: whether ``reaching_time_s`` exists.
+    * ``stays``: whether ``settled_time_s`` exists.
     """
     out = []
     bounds = list(changes) + [end]
@@ -56,7 +56,7 @@ def reaching_times(t: np.ndarray, phi: np.ndarray, eps: float, changes: list[flo
             reach = None
         else:
             reach = float(tt[outside[-1] + 1] - c)
-        out.append({"change_s": float(c), "first_below_s": first, "reaching_time_s": reach,
+        out.append({"change_s": float(c), "reaching_time_s": first, "settled_time_s": reach,
                     "stays": reach is not None})
     return out
 

@@ -365,7 +365,7 @@ def _flatten(prefix: str, value: Any, out: dict) -> None:
             _flatten(f"{prefix}.{k}" if prefix else str(k), v, out)
     elif isinstance(value, list):
         if prefix.startswith("reaching_time_s."):
-            held = [r["reaching_time_s"] for r in value if r.get("stays")]
+            held = [r["settled_time_s"] for r in value if r.get("stays")]
             out[f"{prefix}.held_fraction"] = len(held) / len(value) if value else None
             out[f"{prefix}.max"] = max(held) if held else None
         else:
