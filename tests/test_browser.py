@@ -3,7 +3,9 @@ viewer of a short run, and its screenshot shows the 3D scene and a plot (pixels 
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import subprocess
 
 import numpy as np
@@ -24,10 +26,25 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-ne
 W, H = 960, 640
 
 
-def screenshot(url: str, path, profile) -> np.ndarray:
-    """RGB pixels of ``url`` as headless Chromium draws it, (H, W, 3)."""
-    subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", f"--window-size={W},{H}",
-                    f"--screenshot={path}", url], check=True, capture_output=True, timeout=150)
+def screenshot(url: str, path, profile, *, timeout: float = 60.0) -> np.ndarray | None:
+    """RGB pixels of ``url`` as headless Chromium draws it, (H, W, 3); None if Chromium hung
+    (it occasionally never ends its virtual-time budget on a live websocket page): its whole
+    process group is then killed, so no browser is left behind."""
+    proc = subprocess.Popen([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", f"--window-size={W},{H}",
+                             f"--screenshot={path}", url], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        return None
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # renderer/GPU children of a finished browser
+        except ProcessLookupError:
+            pass
+    assert proc.returncode == 0, f"chromium exited with {proc.returncode}"
     with Image.open(path) as img:
         return np.asarray(img.convert("RGB")).astype(int)
 
@@ -42,8 +59,12 @@ def test_chromium_screenshot_shows_the_3d_rig_and_a_plot(tmp_path):
     with LogViewer(load_replays([run]), port=free_port()) as viewer:
         viewer.set_time(2.0)
         viewer.refresh_panels()
-        for attempt in range(3):  # on a loaded machine the websocket may deliver after the shot
-            img = screenshot(viewer.url, tmp_path / "shot.png", tmp_path / f"profile{attempt}")
+        img = None
+        for attempt in range(4):  # on a loaded machine the websocket may deliver after the shot
+            shot = screenshot(viewer.url, tmp_path / "shot.png", tmp_path / f"profile{attempt}")
+            if shot is None:
+                continue  # Chromium hung: try again with a fresh profile
+            img = shot
             scene = img[:, : int(W * 0.55)]   # left: the 3D canvas (the GUI panel floats on the right)
             panel = img[:, int(W * 0.6):]
             # the rotor guards (material "guard", rgb 0.05 0.25 0.7) and the near-black base plate
@@ -51,6 +72,7 @@ def test_chromium_screenshot_shows_the_3d_rig_and_a_plot(tmp_path):
             dark = scene.max(axis=2) < 60
             if blue.sum() > 500 and near(panel, (31, 119, 180)).sum() > 50:
                 break
+    assert img is not None, "headless Chromium hung on every attempt"
     assert img.shape == (H, W, 3)
     assert blue.sum() > 500, f"no rotor guards in the 3D view ({blue.sum()} blue pixels)"
     assert dark.sum() > 500, f"no base plate in the 3D view ({dark.sum()} dark pixels)"
