@@ -70,8 +70,9 @@ def test_chromium_screenshot_shows_the_3d_rig_and_a_plot(tmp_path):
             # the rotor guards (material "guard", rgb 0.05 0.25 0.7) and the near-black base plate
             blue = (scene[..., 2] > 120) & (scene[..., 0] < 70) & (scene[..., 2] - scene[..., 0] > 80)
             dark = scene.max(axis=2) < 60
-            if blue.sum() > 500 and near(panel, (31, 119, 180)).sum() > 50:
-                break
+            if blue.sum() > 500 and dark.sum() > 500 and near(panel, (31, 119, 180)).sum() > 50 \
+                    and near(panel, (214, 39, 40)).sum() > 30:
+                break  # a page still loading its scene or panels gets another shot
     assert img is not None, "headless Chromium hung on every attempt"
     assert img.shape == (H, W, 3)
     assert blue.sum() > 500, f"no rotor guards in the 3D view ({blue.sum()} blue pixels)"
