@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from controllers.base import sign
+from controllers.base import check_gains, sign
 
 __all__ = ["AdaptiveStaGains", "AdaptiveStaAxis"]
 
@@ -47,12 +47,8 @@ class AdaptiveStaGains:
     eta: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("lam", "mu", "alpha0", "alpha_min", "alpha_max", "omega1", "gamma1", "eps_b", "eta"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-        if not (math.isfinite(self.lambda_b) and self.lambda_b >= 0):
-            raise ValueError(f"lambda_b: expected a finite number >= 0, got {self.lambda_b!r}")
+        check_gains(self, positive=("lam", "mu", "alpha0", "alpha_min", "alpha_max", "omega1", "gamma1",
+                                    "eps_b", "eta"), nonnegative=("lambda_b",))
         if not self.alpha_min <= self.alpha0 <= self.alpha_max:
             raise ValueError("alpha0: expected alpha_min <= alpha0 <= alpha_max")
 

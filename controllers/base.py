@@ -16,9 +16,10 @@ dominate the physics step.
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, runtime_checkable
 
-__all__ = ["Controller", "Reference", "sign"]
+__all__ = ["Controller", "Reference", "sign", "check_gains"]
 
 Reference = tuple[float, float, float, float, float, float]
 """(theta_d, psi_d, theta_d', psi_d', theta_d'', psi_d''): rad, rad/s, rad/s^2."""
@@ -41,3 +42,14 @@ class Controller(Protocol):
 def sign(x: float) -> float:
     """sign(x) with sign(0) = 0."""
     return float((x > 0.0) - (x < 0.0))
+
+
+def check_gains(obj: object, *, positive: tuple[str, ...] = (), nonnegative: tuple[str, ...] = ()) -> None:
+    """Raise ``ValueError`` naming the first attribute of ``obj`` that is not a finite number
+    > 0 (``positive``) or >= 0 (``nonnegative``): the check every gain dataclass runs."""
+    for names, ok, what in ((positive, lambda v: v > 0, "a positive finite number"),
+                            (nonnegative, lambda v: v >= 0, "a finite number >= 0")):
+        for name in names:
+            value = getattr(obj, name)
+            if not (math.isfinite(value) and ok(value)):
+                raise ValueError(f"{name}: expected {what}, got {value!r}")

@@ -12,8 +12,9 @@ well inside the 0.155 s motor lag (see the scenarios).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from controllers.base import check_gains
 
 __all__ = ["PDGains", "PDAxis"]
 
@@ -26,10 +27,7 @@ class PDGains:
     kd: float
 
     def __post_init__(self) -> None:
-        for name in ("kp", "kd"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name}: expected a finite gain >= 0, got {value!r}")
+        check_gains(self, nonnegative=("kp", "kd"))
 
 
 class PDAxis:

@@ -33,10 +33,9 @@ the config defaults: classical 0.1 rad/s, adaptive STA band mu 0.2, proposed 0.0
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from controllers.base import sign
+from controllers.base import check_gains, sign
 
 __all__ = ["BarrierGains", "BarrierGain", "BarrierSMCAxis"]
 
@@ -62,14 +61,7 @@ class BarrierGains:
     m_max: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("lam", "eps", "m_scale", "m_max"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-        for name in ("m_bar", "m0"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
+        check_gains(self, positive=("lam", "eps", "m_scale", "m_max"), nonnegative=("m_bar", "m0"))
 
 
 class BarrierGain:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from controllers.base import sign
+from controllers.base import check_gains, sign
 
 __all__ = ["StaGains", "StaAxis"]
 
@@ -33,10 +33,7 @@ class StaGains:
     k2: float
 
     def __post_init__(self) -> None:
-        for name in ("lam", "k1", "k2"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: expected a positive finite gain, got {value!r}")
+        check_gains(self, positive=("lam", "k1", "k2"))
 
 
 class StaAxis:

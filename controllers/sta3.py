@@ -28,7 +28,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from controllers.base import Reference, sign
+from controllers.base import Reference, check_gains, sign
 from controllers.linear_model import LinearModel
 from controllers.luenberger import LuenbergerObserver
 from controllers.voltage_map import VoltageMap
@@ -45,10 +45,7 @@ class Sta3Gains:
     k3: float
 
     def __post_init__(self) -> None:
-        for name in ("k1", "k2", "k3"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: expected a positive finite gain, got {value!r}")
+        check_gains(self, positive=("k1", "k2", "k3"))
 
 
 PAPER_GAINS = {"pitch": Sta3Gains(2.0, 12.0, 1.0), "yaw": Sta3Gains(2.0, 10.0, 1.0)}
