@@ -19,9 +19,9 @@ import mujoco
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from twin.compiled import CompiledSimulation, compile_info  # noqa: E402
-from twin.runtime import Simulation  # noqa: E402
-from twin.scenario import load_scenario  # noqa: E402
+from twin.sim.compiled import CompiledSimulation, compile_info  # noqa: E402
+from twin.sim.runtime import Simulation  # noqa: E402
+from twin.config.scenario import load_scenario  # noqa: E402
 
 
 def main() -> None:

@@ -19,9 +19,9 @@ from pathlib import Path
 
 import mujoco
 
-from twin.run import write_outputs
-from twin.runtime import Simulation
-from twin.scenario import load_scenario
+from twin.sim.run import write_outputs
+from twin.sim.runtime import Simulation
+from twin.config.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "fellag2024_paper.yaml"

@@ -25,8 +25,8 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from twin.compiled import compile_info  # noqa: E402
-from twin.sweep import run_sweep  # noqa: E402
+from twin.sim.compiled import compile_info  # noqa: E402
+from twin.analysis.sweep import run_sweep  # noqa: E402
 
 
 def main() -> None:
@@ -65,9 +65,9 @@ def main() -> None:
     elif not args.no_ray:
         print("ray not installed (pip install 'aero2-twin[cluster]'): skipped")
     # the Batch alone: run_batch on the parsed scenarios, no metrics, no files
-    from twin.batch import run_batch
-    from twin.sweep import load_sweep, single_threaded_blas
-    from twin.scenario import parse_scenario
+    from twin.sim.batch import run_batch
+    from twin.analysis.sweep import load_sweep, single_threaded_blas
+    from twin.config.scenario import parse_scenario
 
     single_threaded_blas()
     scs = [parse_scenario(r.raw) for r in load_sweep(path)[1]]

@@ -29,11 +29,11 @@ from scipy.integrate import solve_ivp
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from twin.compiled import CompiledSimulation, compile_info  # noqa: E402
-from twin.disturbances import DisturbanceSet  # noqa: E402
-from twin.runtime import Simulation  # noqa: E402
-from twin.scenario import load_scenario  # noqa: E402
-from twin.sensors import Encoders  # noqa: E402
+from twin.sim.compiled import CompiledSimulation, compile_info  # noqa: E402
+from twin.plant.disturbances import DisturbanceSet  # noqa: E402
+from twin.sim.runtime import Simulation  # noqa: E402
+from twin.config.scenario import load_scenario  # noqa: E402
+from twin.plant.sensors import Encoders  # noqa: E402
 
 R2D = 180.0 / math.pi
 

@@ -14,10 +14,10 @@ from PIL import Image
 
 from conftest import small_scenario
 from test_viewer import free_port
-from twin.replay import load_replays
-from twin.run import run_scenario
-from twin.scenario import parse_scenario
-from twin.viewer import LogViewer
+from twin.io.replay import load_replays
+from twin.sim.run import run_scenario
+from twin.config.scenario import parse_scenario
+from twin.apps.viewer import LogViewer
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",

@@ -13,9 +13,9 @@ import time
 import pytest
 import yaml
 
-from twin import compare as cmp
-from twin.cli import main
-from twin.compare import METRIC_KEYS, dominant_frequency, load_compare, run_compare
+from twin.analysis import compare as cmp
+from twin.apps.cli import main
+from twin.analysis.compare import METRIC_KEYS, dominant_frequency, load_compare, run_compare
 
 import numpy as np
 
@@ -140,9 +140,9 @@ def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tm
 
 
 def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
-    import twin.run
-    from twin.compiled import CompiledSimulation
-    from twin.runtime import Simulation
+    import twin.sim.run
+    from twin.sim.compiled import CompiledSimulation
+    from twin.sim.runtime import Simulation
 
     base = {k: v for k, v in BASE.items() if k != "plant"} | {"plant": {"uncertainty": {"percent": 20.0}}}
     sta3 = {"type": "sta3", "pitch": {"k1": 0.5, "k2": 0.5, "k3": 0.05}, "yaw": {"k1": 0.5, "k2": 0.5, "k3": 0.05}}
@@ -150,8 +150,8 @@ def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
                              "controllers": {"py": sta3, "compiled": {**sta3, "backend": "compiled"}}})
     spec = load_compare(path)
     built = []
-    real = twin.run.make_simulation
-    monkeypatch.setattr(twin.run, "make_simulation", lambda sc: built.append(real(sc)) or built[-1])
+    real = twin.sim.run.make_simulation
+    monkeypatch.setattr(twin.sim.run, "make_simulation", lambda sc: built.append(real(sc)) or built[-1])
     for label in ("py", "compiled"):  # in this process, to see the Simulation the worker builds
         task = {"label": label, "trial": 0, "scenario": spec.scenarios[label].model_dump(mode="json"),
                 "out_dir": str(tmp_path / label), "min_hz": 0.5, "max_hz": 50.0}

@@ -1,4 +1,4 @@
-"""The compiled control callback (twin/compiled.py) and the Batch backend (twin/batch.py).
+"""The compiled control callback (twin/sim/compiled.py) and the Batch backend (twin/sim/batch.py).
 
 Tolerance of the agreement claims: every recorded column (true state, measurements,
 references, commands, applied voltages, motor states, disturbances, estimates, phi, P,
@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 
 from conftest import small_scenario
-from twin.batch import run_batch
-from twin.compiled import (COMPILED_LAWS, CompiledSimulation, callback_pointer, compile_info,
+from twin.sim.batch import run_batch
+from twin.sim.compiled import (COMPILED_LAWS, CompiledSimulation, callback_pointer, compile_info,
                            locate_offsets)
-from twin.errors import ScenarioError
-from twin.run import make_simulation, run_scenario
-from twin.runtime import Simulation
-from twin.scenario import parse_scenario
+from twin.config.errors import ScenarioError
+from twin.sim.run import make_simulation, run_scenario
+from twin.sim.runtime import Simulation
+from twin.config.scenario import parse_scenario
 
 TOL = 1e-9
 

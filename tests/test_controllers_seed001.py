@@ -17,9 +17,9 @@ from controllers.adaptive_sta import AdaptiveStaAxis, AdaptiveStaGains
 from controllers.linear_model import aero2_linear_model
 from controllers.pi_observer import POLE_SETS, AxisObserver, AxisObserverPair, axis_poles
 from controllers.smc_barrier import BarrierGain
-from twin.compare import load_compare
-from twin.run import run_scenario
-from twin.scenario import parse_scenario
+from twin.analysis.compare import load_compare
+from twin.sim.run import run_scenario
+from twin.config.scenario import parse_scenario
 
 TABLE1 = dict(Jp=0.0232, Jy=0.0238, Dp=0.0020, Dy=0.0019, Ksp=0.0074,
               Kpp=0.0032, Kpy=0.0014, Kyp=-0.0032, Kyy=0.0061, Dt=0.1674)

@@ -9,9 +9,9 @@ import yaml
 from mcap.reader import make_reader
 
 from conftest import small_scenario
-from twin import log as twin_log
-from twin.run import run_scenario
-from twin.scenario import parse_scenario
+from twin.io import log as twin_log
+from twin.sim.run import run_scenario
+from twin.config.scenario import parse_scenario
 
 
 def test_mcap_round_trip_returns_the_recorded_arrays_at_the_log_rate(tmp_path):

@@ -6,10 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from twin.linearize import linearize
-from twin.model import ROBOT_XML, SCENE_XML, build_model
-from twin.naming import joint_indices
-from twin.params import PARAMETER_SETS, get_params
+from twin.plant.linearize import linearize
+from twin.plant.model import ROBOT_XML, SCENE_XML, build_model
+from twin.plant.naming import joint_indices
+from twin.plant.params import PARAMETER_SETS, get_params
 
 
 def _step_randomly(model: mujoco.MjModel, seconds: float = 2.0) -> mujoco.MjData:

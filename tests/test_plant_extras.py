@@ -8,18 +8,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from twin import log as twin_log
-from twin.actuator import ActuatorConfig, ActuatorStage, NotchConfig, SecondOrderConfig
-from twin.dummy_mass import DEFAULT_MASS, QUAT_COLUMNS, DummyMassConfig, dummy_mass_modifier
-from twin.errors import ScenarioError
-from twin.model import build_model
-from twin.params import get_params
-from twin.recording import Recording
-from twin.replay import load_replay
-from twin.run import run_scenario
-from twin.runtime import Simulation
-from twin.scenario import parse_scenario
-from twin.uncertainty import UncertaintyConfig, draw_factors
+from twin.io import log as twin_log
+from twin.plant.actuator import ActuatorConfig, ActuatorStage, NotchConfig, SecondOrderConfig
+from twin.plant.dummy_mass import DEFAULT_MASS, QUAT_COLUMNS, DummyMassConfig, dummy_mass_modifier
+from twin.config.errors import ScenarioError
+from twin.plant.model import build_model
+from twin.plant.params import get_params
+from twin.sim.recording import Recording
+from twin.io.replay import load_replay
+from twin.sim.run import run_scenario
+from twin.sim.runtime import Simulation
+from twin.config.scenario import parse_scenario
+from twin.plant.uncertainty import UncertaintyConfig, draw_factors
 
 from conftest import small_scenario
 

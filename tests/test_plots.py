@@ -7,9 +7,9 @@ import pytest
 from PIL import Image
 
 from conftest import SCENARIOS
-from twin.cli import main
-from twin.plots import FIGURES, make_figures
-from twin.replay import load_replay
+from twin.apps.cli import main
+from twin.analysis.plots import FIGURES, make_figures
+from twin.io.replay import load_replay
 
 
 @pytest.fixture(scope="module")

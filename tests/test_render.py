@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from conftest import small_scenario
-from twin.cli import main
-from twin.render import RenderError, frame_count, select_gl_backend
-from twin.replay import load_replay
-from twin.run import run_scenario
-from twin.scenario import parse_scenario
+from twin.apps.cli import main
+from twin.apps.render import RenderError, frame_count, select_gl_backend
+from twin.io.replay import load_replay
+from twin.sim.run import run_scenario
+from twin.config.scenario import parse_scenario
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +78,7 @@ def test_an_unwritable_output_path_gives_one_line(run_dir, tmp_path, capsys, whe
 
 
 def test_ctrl_c_while_rendering_removes_the_partial_file_and_exits_130(run_dir, tmp_path, capsys, monkeypatch):
-    from twin.replay import Replay
+    from twin.io.replay import Replay
 
     pose, calls = Replay.pose, []
 
@@ -97,7 +97,7 @@ def test_ctrl_c_while_rendering_removes_the_partial_file_and_exits_130(run_dir, 
 
 
 def test_gl_fallback_says_so_and_failure_names_the_packages(monkeypatch):
-    import twin.render as render
+    import twin.apps.render as render
 
     monkeypatch.setattr(render, "_chosen", None)
     monkeypatch.setattr(render, "_install", lambda backend: None)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from conftest import small_scenario
-from twin.callback import control_callback
-from twin.runtime import Simulation
-from twin.scenario import parse_scenario
+from twin.sim.callback import control_callback
+from twin.sim.runtime import Simulation
+from twin.config.scenario import parse_scenario
 
 
 def _sim(**overrides) -> Simulation:

@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from conftest import SCENARIOS, small_scenario
-from twin.cli import main
-from twin.scenario import load_scenario
+from twin.apps.cli import main
+from twin.config.scenario import load_scenario
 
 
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.name)
@@ -101,7 +101,7 @@ def test_compiled_backend_with_the_loop_driver_is_refused_before_writing(tmp_pat
 
 
 def test_default_log_rate_divides_the_controller_rate():
-    from twin.scenario import parse_scenario
+    from twin.config.scenario import parse_scenario
 
     sc = parse_scenario(small_scenario(controller={"type": "sta3", "rate": 250.0}))
     assert sc.log.rate == 125.0 and sc.ticks_per_log == 2
@@ -130,7 +130,7 @@ def test_run_writes_log_metrics_and_resolved_scenario(tmp_path, capsys):
 
 
 def test_a_failed_run_exits_non_zero_and_keeps_a_readable_log(tmp_path, capsys):
-    from twin.log import read
+    from twin.io.log import read
 
     # an absurd torque kick at 1 s drives the state to a non-finite value
     raw = small_scenario(duration=5.0, disturbances=[

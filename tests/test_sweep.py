@@ -1,4 +1,4 @@
-"""Sweeps (twin/sweep.py): run list, backends, results table, failures, resume, Ctrl-C."""
+"""Sweeps (twin/analysis/sweep.py): run list, backends, results table, failures, resume, Ctrl-C."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from conftest import small_scenario
-from twin import sweep as sw
-from twin.cli import main
-from twin.errors import ScenarioError
+from twin.analysis import sweep as sw
+from twin.apps.cli import main
+from twin.config.errors import ScenarioError
 
 HAS_RAY = importlib.util.find_spec("ray") is not None
 # wall time differs between backends and runs; everything else must be identical

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from conftest import small_scenario
-from twin.errors import ScenarioError
-from twin.replay import load_replay, load_replays, resolve_log
-from twin.run import run_scenario
-from twin.scenario import parse_scenario
-from twin.viewer import LogViewer
+from twin.config.errors import ScenarioError
+from twin.io.replay import load_replay, load_replays, resolve_log
+from twin.sim.run import run_scenario
+from twin.config.scenario import parse_scenario
+from twin.apps.viewer import LogViewer
 
 
 def free_port() -> int:
@@ -80,7 +80,7 @@ def test_a_path_that_is_not_a_log_is_one_clear_error(tmp_path):
 
 
 def test_live_page_tracks_its_reference_slider_and_disturbance():
-    from twin.viewer_live import LiveViewer
+    from twin.apps.viewer_live import LiveViewer
 
     scenario = parse_scenario(small_scenario(duration=6.0, disturbances=[]))
     with LiveViewer(scenario, port=free_port(), start=False) as live:
@@ -109,8 +109,8 @@ def port_is_free(port: int) -> bool:
 
 @pytest.mark.parametrize("which", ["log", "live"])
 def test_a_viewer_that_fails_while_building_stops_its_server(two_runs, monkeypatch, which):
-    import twin.viewer as viewer_mod
-    import twin.viewer_live as live_mod
+    import twin.apps.viewer as viewer_mod
+    import twin.apps.viewer_live as live_mod
 
     def boom(*args, **kwargs):
         raise RuntimeError("scene failed")

@@ -13,11 +13,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from twin.files import write_atomic
-from twin.log import write_log
-from twin.metrics import compute_metrics
-from twin.runtime import Driver, RunResult, Simulation
-from twin.scenario import Scenario, scenario_to_yaml
+from twin.io.files import write_atomic
+from twin.io.log import write_log
+from twin.analysis.metrics import compute_metrics
+from twin.sim.runtime import Driver, RunResult, Simulation
+from twin.config.scenario import Scenario, scenario_to_yaml
 
 __all__ = ["RunOutput", "make_simulation", "run_scenario", "write_outputs"]
 
@@ -68,9 +68,9 @@ def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
 
 
 def make_simulation(scenario: Scenario):
-    """The Simulation of ``controller.backend``: Python (twin.runtime) or compiled (twin.compiled)."""
+    """The Simulation of ``controller.backend``: Python (twin.sim.runtime) or compiled (twin.sim.compiled)."""
     if getattr(scenario.controller, "backend", "python") == "compiled":
-        from twin.compiled import CompiledSimulation
+        from twin.sim.compiled import CompiledSimulation
 
         return CompiledSimulation(scenario)
     return Simulation(scenario)

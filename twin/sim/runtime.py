@@ -16,7 +16,7 @@ Two drivers give the same trajectory to the last bit (both call the same tick):
 * ``loop``: no callback; Python calls the tick, then ``mj_step`` ``steps_per_tick`` times.
 
 If the state or a command becomes non-finite the run stops with
-:class:`~twin.errors.NonFiniteStateError`; what was recorded up to then is kept in the
+:class:`~twin.config.errors.NonFiniteStateError`; what was recorded up to then is kept in the
 result (``status = "failed"``), as it is on Ctrl-C (``status = "interrupted"``).
 """
 
@@ -32,17 +32,17 @@ import mujoco
 import numpy as np
 
 from controllers.base import Controller
-from twin.actuator import ActuatorStage
-from twin.callback import control_callback
-from twin.disturbances import DisturbanceSet
-from twin.dummy_mass import DummyMass, dummy_mass_modifier
-from twin.errors import CallbackSequenceError, NonFiniteStateError
-from twin.model import SpecModifier, build_model
-from twin.naming import joint_indices
-from twin.recording import Recording
-from twin.scenario import Scenario
-from twin.sensors import Encoders
-from twin.uncertainty import STREAM_RATE_NOISE, draw_factors, perturb, stream
+from twin.plant.actuator import ActuatorStage
+from twin.sim.callback import control_callback
+from twin.plant.disturbances import DisturbanceSet
+from twin.plant.dummy_mass import DummyMass, dummy_mass_modifier
+from twin.config.errors import CallbackSequenceError, NonFiniteStateError
+from twin.plant.model import SpecModifier, build_model
+from twin.plant.naming import joint_indices
+from twin.sim.recording import Recording
+from twin.config.scenario import Scenario
+from twin.plant.sensors import Encoders
+from twin.plant.uncertainty import STREAM_RATE_NOISE, draw_factors, perturb, stream
 
 __all__ = ["Simulation", "RunResult", "Driver"]
 

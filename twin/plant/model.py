@@ -1,7 +1,7 @@
 """Build the Aero 2 ``mjModel`` from the MJCF plus a parameter set (MjSpec).
 
 The XML in ``models/`` fixes the structure (bodies, joints, sites, actuators); this
-module writes every physical number from a :class:`~twin.params.PlantParams`, so that a
+module writes every physical number from a :class:`~twin.plant.params.PlantParams`, so that a
 scenario overrides any parameter without editing XML. The mapping (also in
 ``models/README.md``):
 
@@ -30,17 +30,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from twin.callback import control_callback
-from twin.params import GRAVITY, PlantParams
+from twin.sim.callback import control_callback
+from twin.plant.params import GRAVITY, PlantParams
 
 __all__ = ["MODELS_DIR", "SCENE_XML", "ROBOT_XML", "StiffnessMode", "Integrator", "build_spec", "check_params",
            "build_model", "YAW_BODY_MASS", "YAW_BODY_INERTIA"]
 
 def _models_dir() -> Path:
     """models/ of the source tree, or its copy twin/models inside an installed wheel."""
-    here = Path(__file__).resolve().parent
-    installed = here / "models"
-    return installed if (installed / "aero2.xml").exists() else here.parent / "models"
+    package = Path(__file__).resolve().parent.parent  # twin/
+    installed = package / "models"
+    return installed if (installed / "aero2.xml").exists() else package.parent / "models"
 
 
 MODELS_DIR = _models_dir()

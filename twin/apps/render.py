@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.replay import Replay
+from twin.io.replay import Replay
 
 __all__ = ["RenderError", "RenderStats", "select_gl_backend", "render_video", "frame_count",
            "overlay_text", "GL_BACKENDS"]

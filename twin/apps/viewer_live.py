@@ -25,12 +25,12 @@ import numpy as np
 import viser
 from mjviser import ViserMujocoScene
 
-from twin.errors import NonFiniteStateError
-from twin.runtime import Simulation
-from twin.scenario import Scenario
-from twin.viewer_server import DEFAULT_HOST, ServedPage, serve_until_interrupt
-from twin.viewer_panels import Panel, panels_for
-from twin.viewer_scene import set_default_camera
+from twin.config.errors import NonFiniteStateError
+from twin.sim.runtime import Simulation
+from twin.config.scenario import Scenario
+from twin.apps.viewer_server import DEFAULT_HOST, ServedPage, serve_until_interrupt
+from twin.apps.viewer_panels import Panel, panels_for
+from twin.apps.viewer_scene import set_default_camera
 
 __all__ = ["LiveReference", "LiveDisturbance", "LiveViewer", "serve_live", "REF_OMEGA", "WINDOW_S"]
 
@@ -216,7 +216,7 @@ class LiveViewer(ServedPage):
 def serve_live(scenario_path: str | Path, *, sets: list[str] = (), host: str = DEFAULT_HOST, port: int = 8080,
                echo: Callable[[str], None] = print) -> None:
     """Serve the live page of the scenario file until Ctrl-C."""
-    from twin.scenario import load_scenario
+    from twin.config.scenario import load_scenario
 
     scenario = load_scenario(scenario_path, sets=list(sets))
     serve_until_interrupt(LiveViewer(scenario, host=host, port=port), f"aero2-twin view --live: {scenario.name}", echo)

@@ -1,7 +1,7 @@
 """What the two viser pages share: the server's URL, its background loop, a clean stop.
 
-:class:`ServedPage` is the base of :class:`twin.viewer.LogViewer` and
-:class:`twin.viewer_live.LiveViewer`; :func:`serve_until_interrupt` keeps one open until
+:class:`ServedPage` is the base of :class:`twin.apps.viewer.LogViewer` and
+:class:`twin.apps.viewer_live.LiveViewer`; :func:`serve_until_interrupt` keeps one open until
 Ctrl-C. Servers bind to loopback unless a host is asked for.
 """
 

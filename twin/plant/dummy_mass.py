@@ -29,8 +29,8 @@ import mujoco
 import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat
 
-from twin.controller_configs import StrictModel
-from twin.uncertainty import STREAM_DUMMY_MASS, stream
+from twin.config.strict import StrictModel
+from twin.plant.uncertainty import STREAM_DUMMY_MASS, stream
 
 __all__ = ["DummyMassConfig", "dummy_mass_modifier", "DummyMass", "DEFAULT_MASS", "JOINT", "QUAT_COLUMNS"]
 

@@ -20,11 +20,11 @@ import mujoco
 import numpy as np
 import yaml
 
-from twin.dummy_mass import JOINT as DUMMY_JOINT, QUAT_COLUMNS as DUMMY_QUAT
-from twin.errors import ScenarioError
-from twin.log import LogData, read
-from twin.naming import JointIndices, joint_indices
-from twin.scenario import Scenario, parse_scenario
+from twin.plant.dummy_mass import JOINT as DUMMY_JOINT, QUAT_COLUMNS as DUMMY_QUAT
+from twin.config.errors import ScenarioError
+from twin.io.log import LogData, read
+from twin.plant.naming import JointIndices, joint_indices
+from twin.config.scenario import Scenario, parse_scenario
 
 __all__ = ["Replay", "resolve_log", "load_replay", "load_replays"]
 
@@ -53,7 +53,7 @@ class Replay:
     Attributes:
         path: the MCAP file.
         label: a short name for menus and legends.
-        log: the arrays (columns as in :mod:`twin.recording`, SI units).
+        log: the arrays (columns as in :mod:`twin.sim.recording`, SI units).
         scenario: the resolved scenario of the run.
         model: the MuJoCo model rebuilt from the scenario.
         sliding_names: the controller's sliding-variable signals (``ctrl.<name>`` columns).
@@ -150,7 +150,7 @@ def load_replay(path: str | Path, *, label: str | None = None) -> Replay:
     Raises:
         ScenarioError: no log there, or a file that is not a log of this twin.
     """
-    from twin.runtime import Simulation  # the model and controller as the run built them
+    from twin.sim.runtime import Simulation  # the model and controller as the run built them
 
     file = resolve_log(path)
     try:

@@ -35,7 +35,7 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
-from twin.recording import Recording
+from twin.sim.recording import Recording
 
 __all__ = ["TOPICS", "OPTIONAL_TOPICS", "write_log", "read", "LogData", "topic_columns"]
 

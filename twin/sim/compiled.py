@@ -2,7 +2,7 @@
 
 MuJoCo accepts a C function pointer as ``mjcb_control``. This module compiles one
 (``void cb(const mjModel* m, mjData* d)``) that does, inside the physics step, exactly
-what :class:`twin.runtime.Simulation` does in Python on every control tick: encoders
+what :class:`twin.sim.runtime.Simulation` does in Python on every control tick: encoders
 (quantization, streamed noise), references, disturbances, the law, saturation, and one
 recording row. It holds *no* state of its own: everything a run remembers or is
 configured with lives in that run's ``mjData.userdata`` (size set by the model builder,
@@ -15,7 +15,7 @@ Laws with a compiled form: ``sta3`` only (observer + third-order super-twisting,
 either channel (at most :data:`MAX_DISTURBANCES`). Plant: any parameter set, overrides,
 motor lag, stiffness mode, encoders (quantization and noise), ``plant.uncertainty``;
 not the actuator stage nor the dummy mass. Anything else is a one-line
-:class:`~twin.errors.ScenarioError` on ``controller.backend``.
+:class:`~twin.config.errors.ScenarioError` on ``controller.backend``.
 
 ``mjData.userdata`` layout (float64 slots; integers stored exactly as floats)::
 
@@ -25,11 +25,11 @@ not the actuator stage nor the dummy mass. Anything else is a one-line
     [REF, ...)           per axis: kind + 7 parameters
     [DIST, ...)          MAX_DISTURBANCES x (kind, slot, 6 parameters)
     [NOISE, +2K)         encoder noise of the current chunk (written by Python per chunk)
-    [NOISE+2K, +K*ncol)  ring of the last K recording rows (columns of twin.recording)
+    [NOISE+2K, +K*ncol)  ring of the last K recording rows (columns of twin.sim.recording)
 
 The host steps ``K`` control ticks at a time (K: a whole number of log periods, about
-:data:`CHUNK_S`) and copies the ring into the :class:`~twin.recording.Recording` between chunks,
-so the result is the same :class:`~twin.runtime.RunResult` as the Python path.
+:data:`CHUNK_S`) and copies the ring into the :class:`~twin.sim.recording.Recording` between chunks,
+so the result is the same :class:`~twin.sim.runtime.RunResult` as the Python path.
 
 Field offsets of ``mjData`` (time, qpos, qvel, act, ctrl, qfrc_applied, userdata) and of
 ``mjModel.nuserdata`` are located once per process: the raw struct is scanned for the
@@ -63,14 +63,14 @@ import numpy as np
 from numba import cfunc, njit, types
 from numba.extending import intrinsic
 
-from twin import references
-from twin.callback import control_callback
-from twin.errors import CallbackSequenceError, NonFiniteStateError, ScenarioError
-from twin.model import SpecModifier, build_model
-from twin.naming import joint_indices
-from twin.recording import PLANT_COLUMNS, Recording
-from twin.runtime import RunResult
-from twin.scenario import Scenario
+from twin.plant import references
+from twin.sim.callback import control_callback
+from twin.config.errors import CallbackSequenceError, NonFiniteStateError, ScenarioError
+from twin.plant.model import SpecModifier, build_model
+from twin.plant.naming import joint_indices
+from twin.sim.recording import PLANT_COLUMNS, Recording
+from twin.sim.runtime import RunResult
+from twin.config.scenario import Scenario
 
 __all__ = ["COMPILED_LAWS", "MAX_DISTURBANCES", "CompiledSimulation", "RunPlan", "callback_pointer",
            "check_compilable", "compile_info", "locate_offsets", "MjDataOffsets", "ring_ticks"]
@@ -228,13 +228,13 @@ def _i64_ptr(typingctx, addr):
     return sig, codegen
 
 
-# The rate- and acceleration-limited edge of twin.references, compiled from the same source.
+# The rate- and acceleration-limited edge of twin.plant.references, compiled from the same source.
 _transition = njit(cache=True, error_model="numpy")(references._transition)
 
 
 @njit(cache=True, error_model="numpy")
 def _reference(ud, base, t):
-    """(r, r', r'') of the profile at ud[base:base+8] (mirrors twin.references)."""
+    """(r, r', r'') of the profile at ud[base:base+8] (mirrors twin.plant.references)."""
     kind = ud[base]
     p0, p1, p2, p3, p4 = ud[base + 1], ud[base + 2], ud[base + 3], ud[base + 4], ud[base + 5]
     if kind == 0.0:  # constant(value)
@@ -279,7 +279,7 @@ def _sign(x):
 
 @njit(cache=True, error_model="numpy")
 def _sta3_tick(ud, qpos, qvel, act, ctrl, qfrc, k):
-    """One control tick of the observer + 3-STA (mirrors twin.runtime and controllers.sta3)."""
+    """One control tick of the observer + 3-STA (mirrors twin.sim.runtime and controllers.sta3)."""
     T = ud[H_T]
     t = k * T
     ip, iy, vp, vy = int(ud[H_IP]), int(ud[H_IY]), int(ud[H_VP]), int(ud[H_VY])
@@ -335,7 +335,7 @@ def _sta3_tick(ud, qpos, qvel, act, ctrl, qfrc, k):
         ud[H_STATUS] = STATUS_NONFINITE_OUTPUT
         ud[H_FAIL_T] = t
         return
-    # disturbances (twin/disturbances.py), summed per slot
+    # disturbances (twin/plant/disturbances.py), summed per slot
     ds0, ds1, ds2, ds3 = 0.0, 0.0, 0.0, 0.0
     for j in range(int(ud[H_NDIST])):
         b = DIST + 8 * j
@@ -376,7 +376,7 @@ def _sta3_tick(ud, qpos, qvel, act, ctrl, qfrc, k):
 
 @njit(cache=True, error_model="numpy")
 def _control(m, d, o_time, o_qpos, o_qvel, o_act, o_ctrl, o_qfrc, o_ud, o_nud):
-    """The body of mjcb_control: clock (RK4-aware call counting, as twin.runtime) + tick."""
+    """The body of mjcb_control: clock (RK4-aware call counting, as twin.sim.runtime) + tick."""
     if _i64_ptr(m)[o_nud // 8] < NOISE:
         return  # not a twin model (no room for the layout)
     dp = _i64_ptr(d)
@@ -470,18 +470,18 @@ def check_compilable(scenario: Scenario, source: str = "<scenario>") -> None:
 
 def plant_params(scenario: Scenario):
     """(nominal, simulated) parameters: ``plant.uncertainty`` perturbs the simulated set
-    exactly as twin.runtime does; the controller keeps the nominal one."""
+    exactly as twin.sim.runtime does; the controller keeps the nominal one."""
     nominal = scenario.plant.resolved_params()
     unc = getattr(scenario.plant, "uncertainty", None)
     if not unc:
         return nominal, nominal
-    from twin.uncertainty import draw_factors, perturb
+    from twin.plant.uncertainty import draw_factors, perturb
 
     return nominal, perturb(nominal, draw_factors(unc, scenario.seed))
 
 
 def _pack_reference(ud: np.ndarray, base: int, profile) -> None:
-    from twin import references as refs
+    from twin.plant import references as refs
 
     if isinstance(profile, refs.Constant):
         vals = (0, profile.value)
@@ -501,7 +501,7 @@ def _pack_reference(ud: np.ndarray, base: int, profile) -> None:
 class RunPlan:
     """One run prepared for the compiled callback: model, initial userdata, recording.
 
-    Used by :class:`CompiledSimulation` (one MjData) and :mod:`twin.batch` (a row of a
+    Used by :class:`CompiledSimulation` (one MjData) and :mod:`twin.sim.batch` (a row of a
     Batch): ``load`` writes the initial state and userdata of the run into arrays of its
     MjData or Batch row; ``before_chunk``/``after_chunk`` stream noise in and rows out.
     """
@@ -536,7 +536,7 @@ class RunPlan:
                 model_cache[ckey] = self.controller
         self.n_ticks = scenario.n_ticks
         spec = scenario.plant.sensors.spec()
-        rng = np.random.default_rng(scenario.seed)  # as twin.sensors.Encoders
+        rng = np.random.default_rng(scenario.seed)  # as twin.plant.sensors.Encoders
         self.noise = (rng.standard_normal((self.n_ticks, 2)) * spec.noise_std) if spec.noise_std > 0 else None
         self.columns = PLANT_COLUMNS + tuple(f"ctrl.{c}" for c in self.controller.signal_names)
         self.recording: Recording | None = None  # allocated by load(), or handed in there
@@ -598,7 +598,7 @@ class RunPlan:
         """Initial state of the scenario (after a reset) and the run's userdata.
 
         ``buffer``: an (n_ticks, ncols) float array to record into (reused between runs
-        by twin.batch); by default the recording gets its own on the first load.
+        by twin.sim.batch); by default the recording gets its own on the first load.
         """
         if buffer is not None:
             self.recording = Recording.from_arrays(self.columns, buffer)
@@ -655,7 +655,7 @@ class RunPlan:
 
 class CompiledSimulation:
     """The twin for one scenario with the compiled callback: same API and result as
-    :class:`twin.runtime.Simulation` (``driver`` must be ``callback``)."""
+    :class:`twin.sim.runtime.Simulation` (``driver`` must be ``callback``)."""
 
     def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
                  source: str = "<scenario>", model_cache: dict | None = None) -> None:

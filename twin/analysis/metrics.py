@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from twin.recording import Recording
+from twin.sim.recording import Recording
 
 __all__ = ["compute_metrics", "reaching_times"]
 

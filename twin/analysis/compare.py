@@ -35,7 +35,7 @@ Outputs in DIR (each written atomically):
 * ``boxplots.png``: RMSE per axis and control effort per controller (as seed 001 Fig. 9);
 * ``errors.png``: mean +- 1 std over trials of the tracking error in time (as Fig. 8).
 
-Bad input (file, key path, expectation) raises :class:`~twin.errors.ScenarioError`
+Bad input (file, key path, expectation) raises :class:`~twin.config.errors.ScenarioError`
 before anything is written.
 """
 
@@ -58,10 +58,10 @@ from typing import Any
 import numpy as np
 from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_validator
 
-from twin.controller_configs import StrictModel
-from twin.errors import ScenarioError
-from twin.files import write_atomic
-from twin.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validation_error
+from twin.config.strict import StrictModel
+from twin.config.errors import ScenarioError
+from twin.io.files import write_atomic
+from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validation_error
 
 __all__ = ["CompareSpec", "load_compare", "run_compare", "METRIC_KEYS", "dominant_frequency"]
 
@@ -205,7 +205,7 @@ def _trial(task: dict) -> dict:
 
 
 def _run_trial(task: dict) -> dict:
-    from twin.run import make_simulation, write_outputs
+    from twin.sim.run import make_simulation, write_outputs
 
     scenario = parse_scenario(task["scenario"], task["label"])
     sim = make_simulation(scenario)  # controller.backend: python or compiled
@@ -228,8 +228,8 @@ def _run_trial(task: dict) -> dict:
               "pitch": ((rec["state.pitch"] - rec["ref.pitch"]) * R2D)[::every].tolist(),
               "yaw": ((rec["state.yaw"] - rec["ref.yaw"]) * R2D)[::every].tolist()}
     uncertainty = getattr(sim, "uncertainty_factors", None)
-    if uncertainty is None:  # the compiled Simulation: the same draw as twin.runtime makes
-        from twin.uncertainty import draw_factors
+    if uncertainty is None:  # the compiled Simulation: the same draw as twin.sim.runtime makes
+        from twin.plant.uncertainty import draw_factors
 
         unc = scenario.plant.uncertainty
         uncertainty = draw_factors(unc, scenario.seed) if unc else {}

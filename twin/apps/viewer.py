@@ -2,12 +2,12 @@
 
 Layout of the page:
 
-* the 3D scene (:mod:`twin.viewer_scene`): the selected run drawn by mjviser from its own
+* the 3D scene (:mod:`twin.apps.viewer_scene`): the selected run drawn by mjviser from its own
   MJCF, the other runs as translucent ghosts at the same time;
 * **Run**: a selector over the logs given on the command line;
 * **Timeline**: a time slider (s), play/pause, one-log-tick steps back and forward, a
   playback speed, and a readout of time, angles (deg) and voltages (V);
-* uPlot panels (:mod:`twin.viewer_panels`) with a marker at the current time.
+* uPlot panels (:mod:`twin.apps.viewer_panels`) with a marker at the current time.
 
 The server binds ``127.0.0.1`` unless another host is asked for, prints its URL, opens
 no browser and stops on Ctrl-C. Playback runs on one daemon thread at ``FRAME_HZ``;
@@ -24,10 +24,10 @@ from pathlib import Path
 
 import viser
 
-from twin.replay import Replay, load_replays
-from twin.viewer_panels import Panel, panels_for
-from twin.viewer_scene import Aero2Scene, set_default_camera
-from twin.viewer_server import DEFAULT_HOST, ServedPage, serve_until_interrupt
+from twin.io.replay import Replay, load_replays
+from twin.apps.viewer_panels import Panel, panels_for
+from twin.apps.viewer_scene import Aero2Scene, set_default_camera
+from twin.apps.viewer_server import DEFAULT_HOST, ServedPage, serve_until_interrupt
 
 __all__ = ["LogViewer", "serve_logs", "SPEEDS", "DEFAULT_HOST"]
 

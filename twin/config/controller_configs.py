@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, NonNegativeFloat, PositiveFloat, model_validator
+from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
+from twin.config.strict import StrictModel
 from controllers.base import Controller
 from controllers.linear_model import LinearModel
 from controllers.adaptive_sta import AdaptiveStaAxis, AdaptiveStaGains
@@ -26,12 +27,6 @@ __all__ = ["StrictModel", "ControllerConfigBase", "Sta3Config", "ControllerConfi
            "PDConfig", "SmcBarrierConfig", "StaConfig", "AdaptiveStaConfig", "PiObserverSmcConfig"]
 
 
-class StrictModel(BaseModel):
-    """Unknown keys, wrong types and non-finite numbers are errors."""
-
-    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False, frozen=True)
-
-
 class ControllerConfigBase(StrictModel):
     """Settings every law shares.
 
@@ -43,7 +38,7 @@ class ControllerConfigBase(StrictModel):
 
     rate: PositiveFloat = 1000.0
     sliding_epsilon: list[PositiveFloat] = Field(default=[0.02, 0.02], min_length=2, max_length=2)
-    backend: Literal["python", "compiled"] = "python"  # compiled: twin/compiled.py (sta3 only)
+    backend: Literal["python", "compiled"] = "python"  # compiled: twin/sim/compiled.py (sta3 only)
 
 
 class Sta3GainsConfig(StrictModel):

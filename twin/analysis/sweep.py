@@ -23,7 +23,7 @@ backend, the worker count or which runs were already done.
 Backends (every one gives the same results table):
 
 * ``batch``: one process, ``mujoco.batch.Batch`` on N threads with the compiled
-  callback (:mod:`twin.batch`); the default when every run's law has a compiled form.
+  callback (:mod:`twin.sim.batch`); the default when every run's law has a compiled form.
 * ``local``: a process pool of N workers, one run per task with the scenario's own
   ``controller.backend``; the callback is set and cleared inside each task.
 * ``ray``: the same tasks as Ray remote functions; ``address`` joins a cluster, none
@@ -37,7 +37,7 @@ written atomically; results.csv is rebuilt from the metrics.json files, so after
 DIR holds exactly the runs that finished. Every run's scenario is validated when the file
 is loaded (``aero2-twin validate`` too): a key path the scenario does not know, or a value
 written in the file (``grid``, ``set``) that it refuses, is a one-line
-:class:`~twin.errors.ScenarioError` naming the sweep file and the axis before anything runs;
+:class:`~twin.config.errors.ScenarioError` naming the sweep file and the axis before anything runs;
 a random draw out of range fails only its own run (unless every draw does), recorded like
 the failures below. A run that fails once running (a
 model that cannot be built, non-finite state) is recorded with status ``failed`` and its
@@ -69,10 +69,10 @@ import numpy as np
 import yaml
 from pydantic import Discriminator, Field, Tag, ValidationError
 
-from twin.controller_configs import StrictModel
-from twin.errors import ScenarioError
-from twin.files import write_atomic
-from twin.scenario import apply_set, load_yaml, parse_scenario, validation_error
+from twin.config.strict import StrictModel
+from twin.config.errors import ScenarioError
+from twin.io.files import write_atomic
+from twin.config.scenario import apply_set, load_yaml, parse_scenario, validation_error
 
 __all__ = ["SweepSpec", "SweepRun", "load_sweep", "run_sweep", "SweepSummary", "plot_rmse_map",
            "execute_run", "BACKENDS", "RAY_MISSING"]
@@ -260,7 +260,7 @@ def _record(run: SweepRun, status: str, error: str | None, wall_s: float, metric
 
 def _finish(run: SweepRun, result, out_dir: Path | None, logs: bool) -> dict:
     """metrics.json record of a finished RunResult (written unless interrupted)."""
-    from twin.run import metrics_of, write_outputs
+    from twin.sim.run import metrics_of, write_outputs
 
     if result.status == "interrupted":
         return _record(run, "interrupted", result.error, result.wall_s, None, 0.0)
@@ -332,14 +332,14 @@ def execute_run(run: SweepRun, out_dir: str | None, logs: bool = False) -> dict:
     """
     import mujoco
 
-    from twin.run import make_simulation
+    from twin.sim.run import make_simulation
 
     out = Path(out_dir) if out_dir is not None else None
     single_threaded_blas()
     try:
         scenario = parse_scenario(run.raw, f"run {run.id}")
         if scenario.controller.backend == "compiled":
-            from twin.compiled import CompiledSimulation
+            from twin.sim.compiled import CompiledSimulation
 
             if len(_WORKER_CACHE) > 64:
                 _WORKER_CACHE.clear()
@@ -498,7 +498,7 @@ def default_workers() -> int:
 
 def compilable(runs: Sequence[SweepRun]) -> bool:
     """Whether every (valid) run has a compiled form, i.e. can go to the batch backend."""
-    from twin.compiled import check_compilable
+    from twin.sim.compiled import check_compilable
 
     for run in runs:
         try:
@@ -599,7 +599,7 @@ def _scan_records(out: Path, runs: Sequence[SweepRun]) -> dict[int, dict]:
 
 def _sweep_batch(todo: list[SweepRun], out: Path, logs: bool, nthread: int, on_record,
                  progress: Callable[[float], None] | None = None) -> None:
-    from twin.batch import run_batch
+    from twin.sim.batch import run_batch
 
     valid: list[tuple[SweepRun, Any]] = []
     for run in todo:
@@ -625,7 +625,7 @@ def _sweep_local(todo: list[SweepRun], out: Path, logs: bool, workers: int, on_r
     if ctx.get_start_method() == "fork" and any(
             isinstance(run.raw.get("controller"), dict) and run.raw["controller"].get("backend") == "compiled"
             for run in todo):
-        from twin.compiled import callback_pointer
+        from twin.sim.compiled import callback_pointer
 
         callback_pointer()  # built once here, inherited by the forked workers
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
@@ -659,7 +659,7 @@ def _sweep_ray(todo: list[SweepRun], out: Path, logs: bool, workers: int, addres
         if address:
             ray.init(address=address, log_to_driver=False)
         else:
-            root = str(Path(__file__).resolve().parent.parent)
+            root = str(Path(__file__).resolve().parents[2])
             path = os.pathsep.join([root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
             started = True
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,

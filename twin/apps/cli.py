@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.errors import ScenarioError
+from twin.config.errors import ScenarioError
 
 __all__ = ["main", "build_parser"]
 
@@ -55,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     lin.add_argument("--json", action="store_true", help="print JSON")
 
     cmp_ = sub.add_parser("compare", help="repeated trials of several controllers: comparison.json/.csv, plots")
-    cmp_.add_argument("file", help="compare YAML file (base scenario + controllers), see twin/compare.py")
+    cmp_.add_argument("file", help="compare YAML file (base scenario + controllers), see twin/analysis/compare.py")
     cmp_.add_argument("--trials", type=int, default=None, help="trials per controller (default: the file's, 8)")
     cmp_.add_argument("--out", default=None, help="output folder (default: runs/<compare name>)")
     cmp_.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
@@ -125,8 +125,8 @@ def _summary(metrics: dict, out_dir: Path) -> str:
 
 
 def _cmd_run(args) -> int:
-    from twin.run import run_scenario
-    from twin.scenario import load_scenario
+    from twin.sim.run import run_scenario
+    from twin.config.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, sets=args.sets, seed=args.seed)
     if args.driver == "loop" and scenario.controller.backend == "compiled":
@@ -140,7 +140,7 @@ def _cmd_run(args) -> int:
     close()
     print(f"{scenario.name}: {output.result.status}")
     if scenario.controller.backend == "compiled":
-        from twin.compiled import compile_info
+        from twin.sim.compiled import compile_info
 
         info = compile_info()
         print(f"compiled callback: kernel {info['kernel_s']:.2f} s "
@@ -158,18 +158,18 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from twin.scenario import load_scenario, load_yaml, scenario_to_yaml
+    from twin.config.scenario import load_scenario, load_yaml, scenario_to_yaml
 
     raw = load_yaml(args.scenario)
     if isinstance(raw, dict) and "controllers" in raw and "base" in raw and not args.sets:
-        from twin.compare import load_compare  # a compare file (aero2-twin compare)
+        from twin.analysis.compare import load_compare  # a compare file (aero2-twin compare)
 
         spec = load_compare(args.scenario)
         print(f"{args.scenario}: valid compare file ({len(spec.scenarios)} controllers x {spec.trials} trials)")
         return 0
     if isinstance(raw, dict) and ("base" in raw or "scenario" in raw) and \
             any(k in raw for k in ("grid", "random", "trials")) and not args.sets:
-        from twin.sweep import compilable, load_sweep  # a sweep file (aero2-twin sweep)
+        from twin.analysis.sweep import compilable, load_sweep  # a sweep file (aero2-twin sweep)
 
         spec, runs = load_sweep(args.scenario)
         print(f"{args.scenario}: valid sweep file ({len(runs)} runs; default backend "
@@ -177,7 +177,7 @@ def _cmd_validate(args) -> int:
         return 0
     scenario = load_scenario(args.scenario, sets=args.sets)
     if scenario.controller.backend == "compiled":
-        from twin.compiled import check_compilable
+        from twin.sim.compiled import check_compilable
 
         check_compilable(scenario, args.scenario)  # one line: what has no compiled form
     if not args.quiet:
@@ -188,8 +188,8 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_linearize(args) -> int:
-    from twin.linearize import linearize
-    from twin.params import PARAMETER_SETS, get_params
+    from twin.plant.linearize import linearize
+    from twin.plant.params import PARAMETER_SETS, get_params
 
     if args.params not in PARAMETER_SETS:
         return _fail(f"--params: expected one of {sorted(PARAMETER_SETS)}, got {args.params!r}")
@@ -206,7 +206,7 @@ def _cmd_linearize(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from twin.compare import load_compare, run_compare
+    from twin.analysis.compare import load_compare, run_compare
 
     spec = load_compare(args.file, trials=args.trials)
     if args.workers is not None and args.workers < 1:
@@ -247,7 +247,7 @@ def _cmd_compare(args) -> int:
 
 def _add_sweep_parser(sub) -> None:
     sw = sub.add_parser("sweep", help="many runs of a base scenario over grid/random axes: results.csv")
-    sw.add_argument("file", help="sweep YAML file (base scenario + axes), see twin/sweep.py")
+    sw.add_argument("file", help="sweep YAML file (base scenario + axes), see twin/analysis/sweep.py")
     sw.add_argument("--out", default=None, help="output folder (default: runs/<sweep name>)")
     sw.add_argument("--backend", choices=("batch", "local", "ray"), default=None,
                     help="batch: mujoco.batch threads, compiled laws only (default when possible); "
@@ -261,7 +261,7 @@ def _add_sweep_parser(sub) -> None:
 
 
 def _cmd_sweep(args) -> int:
-    from twin.sweep import load_sweep, plot_rmse_map, run_sweep
+    from twin.analysis.sweep import load_sweep, plot_rmse_map, run_sweep
 
     spec, runs = load_sweep(args.file)
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
@@ -318,13 +318,13 @@ def _check_port(port: int) -> None:
 def _cmd_view(args) -> int:
     _check_port(args.port)
     if args.live:
-        from twin.viewer_live import serve_live
+        from twin.apps.viewer_live import serve_live
 
         if len(args.paths) != 1:
             return _fail("view --live: expected one scenario YAML file")
         serve_live(args.paths[0], sets=args.sets, host=args.host, port=args.port)
         return 0
-    from twin.viewer import serve_logs
+    from twin.apps.viewer import serve_logs
 
     serve_logs(args.paths, host=args.host, port=args.port)
     return 0
@@ -334,8 +334,8 @@ def _cmd_render(args) -> int:
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco's GL modules load
-    from twin.render import RenderError, render_video
-    from twin.replay import load_replay
+    from twin.apps.render import RenderError, render_video
+    from twin.io.replay import load_replay
 
     replay = load_replay(args.path)
     start = time.perf_counter()
@@ -363,8 +363,8 @@ def _cmd_render(args) -> int:
 
 
 def _plot_run(path, out_dir, fmt: str) -> int:
-    from twin.plots import write_figures
-    from twin.replay import load_replay, resolve_log
+    from twin.analysis.plots import write_figures
+    from twin.io.replay import load_replay, resolve_log
 
     replay = load_replay(path)
     out = Path(out_dir) if out_dir else resolve_log(path).parent / "plots"

@@ -27,7 +27,7 @@ import numpy as np
 from pydantic import NonNegativeFloat, PositiveFloat
 from scipy.linalg import expm
 
-from twin.controller_configs import StrictModel
+from twin.config.strict import StrictModel
 
 __all__ = ["SecondOrderConfig", "NotchConfig", "ActuatorConfig", "ActuatorStage"]
 

@@ -16,8 +16,8 @@ import dataclasses
 import numpy as np
 from pydantic import Field, model_validator
 
-from twin.controller_configs import StrictModel
-from twin.params import PlantParams
+from twin.config.strict import StrictModel
+from twin.plant.params import PlantParams
 
 __all__ = ["UncertaintyConfig", "PERTURBABLE", "draw_factors", "perturb", "stream"]
 

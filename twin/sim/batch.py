@@ -6,12 +6,12 @@ model (``Batch.set_models``), compiled from one spec with that run's parameters,
 plant uncertainty, motor lag and the like are per-simulation. Everything the controller
 remembers and every per-run setting (gains, references, disturbances) is in that
 simulation's ``userdata`` row, which the Batch saves and restores around every call;
-the one compiled callback (:mod:`twin.compiled`) serves them all.
+the one compiled callback (:mod:`twin.sim.compiled`) serves them all.
 
 The host steps every simulation one chunk at a time (a whole number of log periods,
-:data:`twin.compiled.CHUNK_S`) and, between chunks, copies the recording rows out of the bound
-``userdata`` arrays, so each run ends with the same :class:`~twin.runtime.RunResult` as
-:class:`~twin.compiled.CompiledSimulation` gives on its own (bit-identical: the Batch is
+:data:`twin.sim.compiled.CHUNK_S`) and, between chunks, copies the recording rows out of the bound
+``userdata`` arrays, so each run ends with the same :class:`~twin.sim.runtime.RunResult` as
+:class:`~twin.sim.compiled.CompiledSimulation` gives on its own (bit-identical: the Batch is
 bit-identical to a loop over one MjData per simulation). A simulation that fails
 (non-finite state, MuJoCo error) is recorded with its error and leaves the others
 stepping.
@@ -31,11 +31,11 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from twin.callback import control_callback
-from twin.compiled import RunPlan, callback_pointer
-from twin.errors import CallbackSequenceError, NonFiniteStateError
-from twin.runtime import RunResult
-from twin.scenario import Scenario
+from twin.sim.callback import control_callback
+from twin.sim.compiled import RunPlan, callback_pointer
+from twin.config.errors import CallbackSequenceError, NonFiniteStateError
+from twin.sim.runtime import RunResult
+from twin.config.scenario import Scenario
 
 __all__ = ["run_batch", "BATCH_MAX_SIMS"]
 
@@ -61,7 +61,7 @@ def run_batch(scenarios: Sequence[Scenario], *, nthread: int = 0, max_sims: int 
     """Run every scenario with the compiled callback on Batches of ``nthread`` threads.
 
     Args:
-        scenarios: scenarios with a compiled form (``twin.compiled.check_compilable``).
+        scenarios: scenarios with a compiled form (``twin.sim.compiled.check_compilable``).
         nthread: Batch threads (0: all CPUs).
         max_sims: simulations per Batch at most (default: 4 per thread, at least 8, at
             most :data:`BATCH_MAX_SIMS`); bounds the recordings held at once.

@@ -24,7 +24,7 @@ import math
 from pathlib import Path
 
 
-from twin.replay import Replay
+from twin.io.replay import Replay
 
 __all__ = ["FIGURES", "make_figures", "write_figures", "FORMATS"]
 

@@ -8,22 +8,22 @@ Top-level keys (unknown keys are errors)::
     seed: 0                    # seeds noise and random draws
     physics: {timestep: 0.001, integrator: Euler}
     plant:
-      params: fellag2024       # a set of twin/params.py
+      params: fellag2024       # a set of twin/plant/params.py
       overrides: {Dp: 0.0021}  # any PlantParams field but tau_m
       motor_lag: 0.155         # tau_m, s (default: the set's); 0 = no lag
       stiffness: gravity       # or spring
       sensors: {pitch_counts_per_rev: 2880, yaw_counts_per_rev: 4096, noise_std_deg: 0.0}
       initial: {pitch_deg: 0, yaw_deg: 0, pitch_rate_deg_s: 0, yaw_rate_deg_s: 0}
-      dummy_mass: {mass: 0.089, length: 0.12, attach: [0, 0, -0.01], ...}   # twin/dummy_mass.py
-      uncertainty: {percent: 20, parameters: [Dp, Ksp, Kpp, ...]}          # twin/uncertainty.py
-      actuator: {delay: 0.028, notch: {...}, second_order: {...}}          # twin/actuator.py
+      dummy_mass: {mass: 0.089, length: 0.12, attach: [0, 0, -0.01], ...}   # twin/plant/dummy_mass.py
+      uncertainty: {percent: 20, parameters: [Dp, Ksp, Kpp, ...]}          # twin/plant/uncertainty.py
+      actuator: {delay: 0.028, notch: {...}, second_order: {...}}          # twin/plant/actuator.py
     reference: {pitch: {...}, yaw: {...}}     # see ReferenceConfig
     disturbances: [ {...}, ... ]             # see DisturbanceConfig
-    controller: {type: sta3, ...}            # see twin/controller_configs.py
+    controller: {type: sta3, ...}            # see twin/config/controller_configs.py
     log: {rate: 100}                         # Hz of the MCAP messages
     metrics: {settle_window: 5.0}            # s excluded from the RMSE after t = 0
 
-Every error is raised as :class:`~twin.errors.ScenarioError` with one line:
+Every error is raised as :class:`~twin.config.errors.ScenarioError` with one line:
 ``FILE: key.path: what was expected``.
 """
 
@@ -37,15 +37,16 @@ from typing import Annotated, Any, Literal, Union
 import yaml
 from pydantic import Field, NonNegativeFloat, PositiveFloat, ValidationError, model_validator
 
-from twin import references as refs
-from twin.controller_configs import ControllerConfig, ControllerConfigBase, StrictModel
-from twin.actuator import ActuatorConfig
-from twin.disturbances import Sinusoid, StepDisturbance
-from twin.dummy_mass import DummyMassConfig
-from twin.errors import ScenarioError
-from twin.params import PARAMETER_SETS, PlantParams, get_params
-from twin.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
-from twin.uncertainty import UncertaintyConfig
+from twin.plant import references as refs
+from twin.config.controller_configs import ControllerConfig, ControllerConfigBase
+from twin.config.strict import StrictModel
+from twin.plant.actuator import ActuatorConfig
+from twin.plant.disturbances import Sinusoid, StepDisturbance
+from twin.plant.dummy_mass import DummyMassConfig
+from twin.config.errors import ScenarioError
+from twin.plant.params import PARAMETER_SETS, PlantParams, get_params
+from twin.plant.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
+from twin.plant.uncertainty import UncertaintyConfig
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario_to_yaml", "validation_error"]
 
@@ -81,9 +82,9 @@ class PlantConfig(StrictModel):
     stiffness: Literal["gravity", "spring"] = "gravity"
     sensors: SensorsConfig = Field(default_factory=SensorsConfig)
     initial: InitialConfig = Field(default_factory=InitialConfig)
-    dummy_mass: DummyMassConfig | None = None        # twin/dummy_mass.py
-    uncertainty: UncertaintyConfig | None = None     # twin/uncertainty.py
-    actuator: ActuatorConfig = Field(default_factory=ActuatorConfig)  # twin/actuator.py
+    dummy_mass: DummyMassConfig | None = None        # twin/plant/dummy_mass.py
+    uncertainty: UncertaintyConfig | None = None     # twin/plant/uncertainty.py
+    actuator: ActuatorConfig = Field(default_factory=ActuatorConfig)  # twin/plant/actuator.py
 
     @model_validator(mode="after")
     def _check(self) -> "PlantConfig":
@@ -378,7 +379,7 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
     """Build what a run builds from the numbers (plant inertias, observer gains, the voltage
     map; the compiled form when asked for) so that bad numbers are a one-line
     ScenarioError at validation, not a failure once the output folder exists."""
-    from twin.model import check_params
+    from twin.plant.model import check_params
 
     params = scenario.plant.resolved_params()
     try:
@@ -390,7 +391,7 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
     except ValueError as err:
         raise ScenarioError(source, "controller", f"cannot build the controller: {err}") from None
     if getattr(scenario.controller, "backend", "python") == "compiled":
-        from twin.compiled import check_compilable
+        from twin.sim.compiled import check_compilable
 
         check_compilable(scenario, source)
 

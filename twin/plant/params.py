@@ -3,7 +3,7 @@
 Each set is a frozen :class:`PlantParams`. ``fellag2024`` (the default) is Table 1 of
 Fellag & Belhocine, ICINCO 2024; numbers the paper does not give come from the vendor's
 material, each with its source beside it. A scenario overrides any field by name
-(``plant.overrides``) without editing XML; :func:`twin.model.build_model` turns a set
+(``plant.overrides``) without editing XML; :func:`twin.plant.model.build_model` turns a set
 into an ``mjModel``.
 """
 

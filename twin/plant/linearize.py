@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from twin.params import PlantParams
-from twin.model import StiffnessMode, build_model
-from twin.naming import joint_indices
+from twin.plant.params import PlantParams
+from twin.plant.model import StiffnessMode, build_model
+from twin.plant.naming import joint_indices
 
 __all__ = ["Linearization", "linearize", "max_relative_difference"]
 

@@ -19,7 +19,7 @@ import viser
 from mjviser import ViserMujocoScene
 from mjviser.conversions import is_fixed_body, merge_geoms
 
-from twin.replay import Replay
+from twin.io.replay import Replay
 
 __all__ = ["Aero2Scene", "GHOST_COLORS", "set_default_camera"]
 
