@@ -109,6 +109,11 @@ class AxisObserver:
         self.z = [angle, rate, 0.0][: self.n]
 
     @property
+    def discrete(self) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...], tuple[float, ...]]:
+        """(Ad, bw, ly) of the exact discretisation: ``z <- Ad z + bw w + ly y``."""
+        return self._ad, self._bw, self._ly
+
+    @property
     def disturbance(self) -> float:
         """dhat, rad/s^2 (0 for the P observer)."""
         return self.z[2] if self.integral else 0.0

@@ -391,7 +391,7 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
     except ValueError as err:
         raise ScenarioError(source, "controller", f"cannot build the controller: {err}") from None
     if getattr(scenario.controller, "backend", "python") == "compiled":
-        from twin.sim.compiled import check_compilable
+        from twin.sim.capabilities import check_compilable
 
         check_compilable(scenario, source)
 

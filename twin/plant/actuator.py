@@ -16,12 +16,17 @@ in front of MuJoCo's first-order motor lag::
 
 The controllers know none of it (they keep the nominal model). With no option set the
 stage is the identity and the run is the foundation's to the last bit.
+
+One source for both simulation backends: the stage's numbers pack into
+:data:`ACT_PAR_SIZE` slots (:func:`actuator_params`), each channel's state into
+:data:`ACT_STATE_SIZE` slots plus its delay line, and :func:`actuator_step` advances
+both channels with scalar arithmetic (``twin.sim.kernels`` compiles it);
+:class:`ActuatorStage` runs the same function on its own array.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 
 import numpy as np
 from pydantic import NonNegativeFloat, PositiveFloat
@@ -29,7 +34,13 @@ from scipy.linalg import expm
 
 from twin.config.strict import StrictModel
 
-__all__ = ["SecondOrderConfig", "NotchConfig", "ActuatorConfig", "ActuatorStage"]
+__all__ = ["SecondOrderConfig", "NotchConfig", "ActuatorConfig", "ActuatorStage", "actuator_params",
+           "actuator_step", "ACT_PAR_SIZE", "ACT_STATE_SIZE"]
+
+ACT_PAR_SIZE = 14
+"""n_delay, notch on, b0 b1 b2 a1 a2 (normalised by a0), second order on, Phi (2x2), Gamma (2)."""
+ACT_STATE_SIZE = 8
+"""Per channel: delay-line position, notch x[k-1] x[k-2] y[k-1] y[k-2], servo (z, z'), delay-line start."""
 
 
 class SecondOrderConfig(StrictModel):
@@ -60,48 +71,54 @@ class ActuatorConfig(StrictModel):
         return None
 
 
-class _Channel:
-    def __init__(self, cfg: ActuatorConfig, T: float) -> None:
-        self.n_delay = int(round(cfg.delay / T))
-        self.notch = None
-        if cfg.notch is not None:
-            w0 = 2 * math.pi * cfg.notch.frequency_hz
-            k = w0 / math.tan(w0 * T / 2)          # pre-warped bilinear transform
-            b0, b1, b2 = k * k + w0 * w0, 2 * (w0 * w0 - k * k), k * k + w0 * w0
-            a0, a1, a2 = k * k + k * w0 / cfg.notch.q + w0 * w0, 2 * (w0 * w0 - k * k), \
-                k * k - k * w0 / cfg.notch.q + w0 * w0
-            self.notch = (b0 / a0, b1 / a0, b2 / a0, a1 / a0, a2 / a0)
-        self.so = None
-        if cfg.second_order is not None:
-            wn, z = cfg.second_order.omega_n, cfg.second_order.zeta
-            M = np.zeros((3, 3))
-            M[:2, :2] = [[0.0, 1.0], [-wn * wn, -2 * z * wn]]
-            M[1, 2] = wn * wn
-            E = expm(M * T)
-            self.so = (tuple(map(float, E[0, :2])), tuple(map(float, E[1, :2])), float(E[0, 2]), float(E[1, 2]))
-        self.reset(0.0)
+def actuator_params(cfg: ActuatorConfig, period: float) -> list[float]:
+    """The stage's :data:`ACT_PAR_SIZE` numbers at the controller period (s), shared by both channels."""
+    out = [float(int(round(cfg.delay / period))), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    if cfg.notch is not None:
+        w0 = 2 * math.pi * cfg.notch.frequency_hz
+        k = w0 / math.tan(w0 * period / 2)          # pre-warped bilinear transform
+        b0, b1, b2 = k * k + w0 * w0, 2 * (w0 * w0 - k * k), k * k + w0 * w0
+        a0, a1, a2 = k * k + k * w0 / cfg.notch.q + w0 * w0, 2 * (w0 * w0 - k * k), \
+            k * k - k * w0 / cfg.notch.q + w0 * w0
+        out[1:7] = [1.0, b0 / a0, b1 / a0, b2 / a0, a1 / a0, a2 / a0]
+    if cfg.second_order is not None:  # exact zero-order hold
+        wn, z = cfg.second_order.omega_n, cfg.second_order.zeta
+        M = np.zeros((3, 3))
+        M[:2, :2] = [[0.0, 1.0], [-wn * wn, -2 * z * wn]]
+        M[1, 2] = wn * wn
+        E = expm(M * period)
+        out[7:14] = [1.0, float(E[0, 0]), float(E[0, 1]), float(E[1, 0]), float(E[1, 1]), float(E[0, 2]),
+                     float(E[1, 2])]
+    return out
 
-    def reset(self, u0: float) -> None:
-        self.buf = deque([u0] * self.n_delay)
-        self.nx = [u0, u0, u0, u0]  # notch: x[k-1], x[k-2], y[k-1], y[k-2]
-        self.z = [u0, 0.0]
 
-    def step(self, u: float) -> float:
-        if self.n_delay:
-            self.buf.append(u)
-            u = self.buf.popleft()
-        if self.notch is not None:
-            b0, b1, b2, a1, a2 = self.notch
-            x1, x2, y1, y2 = self.nx
-            y = b0 * u + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
-            self.nx = [u, x1, y, y1]
-            u = y
-        if self.so is not None:
-            (p00, p01), (p10, p11), q0, q1 = self.so
-            z0, z1 = self.z
-            self.z = [p00 * z0 + p01 * z1 + q0 * u, p10 * z0 + p11 * z1 + q1 * u]
-            u = z0  # the servo's position now; the input held from now on moves it by the next tick
-        return u
+def _channel_step(a, p: int, s: int, u: float) -> float:
+    """One channel over one tick: delay line, notch, servo (state at ``a[s:]``, parameters at ``a[p:]``)."""
+    n = int(a[p])
+    if n > 0:  # the input of n ticks ago
+        line, pos = int(a[s + 7]), int(a[s])
+        out = a[line + pos]
+        a[line + pos] = u
+        a[s] = float((pos + 1) % n)
+        u = out
+    if a[p + 1] != 0.0:
+        x1, x2, y1, y2 = a[s + 1], a[s + 2], a[s + 3], a[s + 4]
+        y = a[p + 2] * u + a[p + 3] * x1 + a[p + 4] * x2 - a[p + 5] * y1 - a[p + 6] * y2
+        a[s + 1], a[s + 2], a[s + 3], a[s + 4] = u, x1, y, y1
+        u = y
+    if a[p + 7] != 0.0:
+        z0, z1 = a[s + 5], a[s + 6]
+        a[s + 5] = a[p + 8] * z0 + a[p + 9] * z1 + a[p + 12] * u
+        a[s + 6] = a[p + 10] * z0 + a[p + 11] * z1 + a[p + 13] * u
+        u = z0  # the servo's position now; the input held from now on moves it by the next tick
+    return u
+
+
+def actuator_step(a, p: int, s: int, v_max: float, u0: float, u1: float) -> tuple[float, float]:
+    """Both channels (states at ``a[s:]`` and ``a[s + ACT_STATE_SIZE:]``), clipped to +-v_max (V)."""
+    c0 = _channel_step(a, p, s, u0)
+    c1 = _channel_step(a, p, s + ACT_STATE_SIZE, u1)
+    return min(max(c0, -v_max), v_max), min(max(c1, -v_max), v_max)
 
 
 class ActuatorStage:
@@ -110,14 +127,16 @@ class ActuatorStage:
     def __init__(self, cfg: ActuatorConfig, period: float, v_max: float) -> None:
         self.cfg = cfg
         self.v_max = float(v_max)
-        self.channels = (_Channel(cfg, period), _Channel(cfg, period))
+        self._params = actuator_params(cfg, period)
+        self.reset()
 
     def reset(self) -> None:
-        for ch in self.channels:
-            ch.reset(0.0)
+        n = int(self._params[0])
+        a = np.zeros(ACT_PAR_SIZE + 2 * ACT_STATE_SIZE + 2 * n)
+        a[:ACT_PAR_SIZE] = self._params
+        for ch in (0, 1):
+            a[ACT_PAR_SIZE + ch * ACT_STATE_SIZE + 7] = ACT_PAR_SIZE + 2 * ACT_STATE_SIZE + ch * n
+        self._a = a
 
     def step(self, a0: float, a1: float) -> tuple[float, float]:
-        vm = self.v_max
-        c0 = self.channels[0].step(a0)
-        c1 = self.channels[1].step(a1)
-        return min(max(c0, -vm), vm), min(max(c1, -vm), vm)
+        return actuator_step(self._a, 0, ACT_PAR_SIZE, self.v_max, a0, a1)

@@ -32,7 +32,8 @@ from pydantic import Field, NonNegativeFloat, PositiveFloat
 from twin.config.strict import StrictModel
 from twin.plant.uncertainty import STREAM_DUMMY_MASS, stream
 
-__all__ = ["DummyMassConfig", "dummy_mass_modifier", "DummyMass", "DEFAULT_MASS", "JOINT", "QUAT_COLUMNS"]
+__all__ = ["DummyMassConfig", "dummy_mass_modifier", "DummyMass", "DEFAULT_MASS", "JOINT", "QUAT_COLUMNS",
+           "swing_angle"]
 
 DEFAULT_MASS = 0.010 / 0.120 * 1.07
 """kg: seed 001's 10 g on 120 g, scaled to the Aero 2's 1.07 kg body (vendor)."""
@@ -82,6 +83,12 @@ def dummy_mass_modifier(cfg: DummyMassConfig):
     return modify
 
 
+def swing_angle(px: float, py: float, pz: float, ox: float, oy: float, oz: float) -> float:
+    """Angle (rad) from the downward vertical of the rod from the joint (ox, oy, oz) to the mass (px, py, pz)."""
+    dx, dy, dz = px - ox, py - oy, pz - oz
+    return math.acos(max(-1.0, min(1.0, -dz / math.sqrt(dx * dx + dy * dy + dz * dz))))
+
+
 class DummyMass:
     """Runtime handle: sets the initial swing, reads position, swing angle and joint orientation."""
 
@@ -109,9 +116,7 @@ class DummyMass:
         """The row of :attr:`columns`: (x, y, z) of the mass in the world (m), its swing from
         the vertical (rad) and the ball joint's quaternion (w, x, y, z; needs ``mj_kinematics``
         of this ``qpos`` for the first four)."""
-        p = data.site_xpos[self.site]
-        o = data.xpos[self.body]
-        d = p - o
-        swing = math.acos(max(-1.0, min(1.0, -d[2] / math.sqrt(d @ d))))
+        p = data.site_xpos[self.site].tolist()
+        o = data.xpos[self.body].tolist()
         a = self.qpos_adr
-        return (float(p[0]), float(p[1]), float(p[2]), swing, *data.qpos[a:a + 4].tolist())
+        return (p[0], p[1], p[2], swing_angle(*p, *o), *data.qpos[a:a + 4].tolist())

@@ -3,6 +3,14 @@
 Every profile returns ``(r, r', r'')`` in rad, rad/s, rad/s^2 and lists the times at
 which it changes (for reaching-time metrics). Angles are given in degrees in the
 scenario file (keys ``*_deg``) and converted once at validation.
+
+One source for both simulation backends: each profile packs itself into a flat float
+vector (:meth:`Profile.pack`: ``[kind, p0, ..., p6]``, :data:`REF_SIZE` slots, plus a
+table of :meth:`Profile.table` values for waypoints) and :func:`sample` evaluates any
+packed profile with scalar arithmetic only, so that ``twin.sim.kernels`` compiles it
+with numba; ``profile(t)`` calls the same :func:`sample`. PCHIP waypoints are
+precomputed on the host into piecewise-cubic coefficients (scipy's, evaluated in
+scipy's order).
 """
 
 from __future__ import annotations
@@ -14,28 +22,54 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-__all__ = ["Profile", "Constant", "Step", "Square", "Sine", "SmoothedSquare", "Waypoints"]
+__all__ = ["Profile", "Constant", "Step", "Square", "Sine", "SmoothedSquare", "Waypoints", "sample",
+           "REF_SIZE", "REF_CONSTANT", "REF_STEP", "REF_SQUARE", "REF_SINE", "REF_SMOOTHED_SQUARE",
+           "REF_WAYPOINTS", "REF_HOST"]
 
 Sample = tuple[float, float, float]
 
+REF_SIZE = 8
+"""Slots of a packed profile: kind, then up to seven parameters."""
+REF_CONSTANT, REF_STEP, REF_SQUARE, REF_SINE, REF_SMOOTHED_SQUARE, REF_WAYPOINTS = 0.0, 1.0, 2.0, 3.0, 4.0, 5.0
+REF_HOST = -1.0
+"""Kind of a reference the host writes each tick (a live reference of the viewer)."""
+
 
 class Profile:
-    """Base of the reference profiles."""
+    """Base of the reference profiles: ``pack()`` gives the packed vector, ``profile(t)`` samples it."""
 
-    def __call__(self, t: float) -> Sample:  # pragma: no cover - interface
+    def pack(self, table_at: int = 0) -> list[float]:  # pragma: no cover - interface
+        """``[kind, parameters...]`` (:data:`REF_SIZE` slots); ``table_at``: where :meth:`table` will lie."""
         raise NotImplementedError
+
+    def table(self) -> list[float]:
+        """Extra values of the profile (waypoints only), placed at ``table_at`` of the same array."""
+        return []
+
+    def __call__(self, t: float) -> Sample:
+        packed = getattr(self, "_packed", None)
+        if packed is None:
+            packed = np.zeros(REF_SIZE + len(self.table()))
+            packed[:REF_SIZE] = _fill(self.pack(REF_SIZE))
+            packed[REF_SIZE:] = self.table()
+            object.__setattr__(self, "_packed", packed)
+        return sample(packed, 0, t)
 
     def change_times(self, duration: float) -> list[float]:
         """Times in [0, duration) at which the reference starts to change."""
         return []
 
 
+def _fill(values: list[float]) -> list[float]:
+    return [float(v) for v in values] + [0.0] * (REF_SIZE - len(values))
+
+
 @dataclass(frozen=True)
 class Constant(Profile):
     value: float  # rad
 
-    def __call__(self, t: float) -> Sample:
-        return self.value, 0.0, 0.0
+    def pack(self, table_at: int = 0) -> list[float]:
+        return _fill([REF_CONSTANT, self.value])
 
 
 @dataclass(frozen=True)
@@ -44,8 +78,8 @@ class Step(Profile):
     final: float    # rad
     time: float     # s
 
-    def __call__(self, t: float) -> Sample:
-        return (self.final if t >= self.time else self.initial), 0.0, 0.0
+    def pack(self, table_at: int = 0) -> list[float]:
+        return _fill([REF_STEP, self.initial, self.final, self.time])
 
     def change_times(self, duration: float) -> list[float]:
         return [self.time] if self.time < duration else []
@@ -59,9 +93,8 @@ class Square(Profile):
     period: float     # s
     offset: float = 0.0
 
-    def __call__(self, t: float) -> Sample:
-        high = (t % self.period) < 0.5 * self.period
-        return self.offset + (self.amplitude if high else -self.amplitude), 0.0, 0.0
+    def pack(self, table_at: int = 0) -> list[float]:
+        return _fill([REF_SQUARE, self.amplitude, self.period, self.offset])
 
     def change_times(self, duration: float) -> list[float]:
         return [float(x) for x in np.arange(0.0, duration, 0.5 * self.period)]
@@ -76,11 +109,8 @@ class Sine(Profile):
     phase: float = 0.0  # rad
     offset: float = 0.0
 
-    def __call__(self, t: float) -> Sample:
-        w = 2 * math.pi * self.frequency
-        a = w * t + self.phase
-        return (self.offset + self.amplitude * math.sin(a), self.amplitude * w * math.cos(a),
-                -self.amplitude * w * w * math.sin(a))
+    def pack(self, table_at: int = 0) -> list[float]:
+        return _fill([REF_SINE, self.amplitude, self.frequency, self.phase, self.offset])
 
 
 def _transition(delta: float, tau: float, vmax: float, amax: float) -> Sample:
@@ -131,18 +161,9 @@ class SmoothedSquare(Profile):
             return 2 * math.sqrt(d / self.max_accel)
         return 2 * ta + (d - self.max_accel * ta * ta) / self.max_rate
 
-    def __call__(self, t: float) -> Sample:
-        half = 0.5 * self.period
-        n = int(t // half)
-        tau = t - n * half
-        a = self.amplitude
-        if n == 0:
-            start, delta = self.offset, a
-        else:
-            sgn = 1.0 if n % 2 == 0 else -1.0
-            start, delta = self.offset - sgn * a, 2 * sgn * a
-        r, rd, rdd = _transition(delta, tau, self.max_rate, self.max_accel)
-        return start + r, rd, rdd
+    def pack(self, table_at: int = 0) -> list[float]:
+        return _fill([REF_SMOOTHED_SQUARE, self.amplitude, self.period, self.max_rate, self.max_accel,
+                      self.offset])
 
     def change_times(self, duration: float) -> list[float]:
         return [float(x) for x in np.arange(0.0, duration, 0.5 * self.period)]
@@ -150,26 +171,81 @@ class SmoothedSquare(Profile):
 
 class Waypoints(Profile):
     """Through (time s, angle rad) points: ``linear`` (rates piecewise constant) or
-    ``pchip`` (shape-preserving cubic, continuous rate). Held constant outside the points."""
+    ``pchip`` (shape-preserving cubic, continuous rate). Held constant outside the points.
+
+    Table: the n times, the n values, then for ``pchip`` the 4 x (n - 1) coefficients
+    of scipy's :class:`~scipy.interpolate.PchipInterpolator` (row k: power 3 - k).
+    """
 
     def __init__(self, times: Sequence[float], values: Sequence[float], interpolation: str = "linear"):
         self.times = np.asarray(times, dtype=float)
         self.values = np.asarray(values, dtype=float)
         self.interpolation = interpolation
-        self._pchip = PchipInterpolator(self.times, self.values) if interpolation == "pchip" else None
+        self._coefficients = PchipInterpolator(self.times, self.values).c if interpolation == "pchip" else None
 
-    def __call__(self, t: float) -> Sample:
-        ts = self.times
-        if t <= ts[0]:
-            return float(self.values[0]), 0.0, 0.0
-        if t >= ts[-1]:
-            return float(self.values[-1]), 0.0, 0.0
-        if self._pchip is not None:
-            p = self._pchip
-            return float(p(t)), float(p(t, 1)), float(p(t, 2))
-        i = int(np.searchsorted(ts, t, side="right")) - 1
-        slope = (self.values[i + 1] - self.values[i]) / (ts[i + 1] - ts[i])
-        return float(self.values[i] + slope * (t - ts[i])), float(slope), 0.0
+    def pack(self, table_at: int = 0) -> list[float]:
+        return _fill([REF_WAYPOINTS, table_at, len(self.times), 1.0 if self._coefficients is not None else 0.0])
+
+    def table(self) -> list[float]:
+        extra = [] if self._coefficients is None else self._coefficients.ravel().tolist()
+        return self.times.tolist() + self.values.tolist() + extra
 
     def change_times(self, duration: float) -> list[float]:
         return [float(t) for t in self.times[:-1] if t < duration]
+
+
+def _waypoints(a, base: int, n: int, pchip: float, t: float) -> Sample:
+    """(r, r', r'') of the waypoint table at ``a[base:]`` (see :class:`Waypoints`)."""
+    vals = base + n
+    if t <= a[base]:
+        return a[vals], 0.0, 0.0
+    if t >= a[base + n - 1]:
+        return a[vals + n - 1], 0.0, 0.0
+    lo, hi = 0, n - 1  # the segment i with times[i] <= t < times[i + 1] (bisection)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if a[base + mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    i = lo
+    s = t - a[base + i]
+    if pchip == 0.0:
+        slope = (a[vals + i + 1] - a[vals + i]) / (a[base + i + 1] - a[base + i])
+        return a[vals + i] + slope * s, slope, 0.0
+    m = n - 1  # coefficients c[k, i] at vals + n + k m + i; evaluated in scipy's order (evaluate_poly1)
+    c0, c1, c2, c3 = a[vals + n + i], a[vals + n + m + i], a[vals + n + 2 * m + i], a[vals + n + 3 * m + i]
+    r = c3 + c2 * s + c1 * (s * s) + c0 * (s * s * s)
+    rd = c2 * 1.0 * 1.0 + c1 * s * 2.0 + c0 * (s * s) * 3.0
+    rdd = c1 * 1.0 * 2.0 + c0 * s * 6.0
+    return r, rd, rdd
+
+
+def sample(a, base: int, t: float) -> Sample:
+    """(r, r', r'') at time t (s) of the profile packed at ``a[base:base + REF_SIZE]``."""
+    kind = a[base]
+    p0, p1, p2, p3, p4 = a[base + 1], a[base + 2], a[base + 3], a[base + 4], a[base + 5]
+    if kind == REF_CONSTANT:
+        return p0, 0.0, 0.0
+    if kind == REF_STEP:  # initial, final, time
+        return (p1 if t >= p2 else p0), 0.0, 0.0
+    if kind == REF_SQUARE:  # amplitude, period, offset
+        high = (t % p1) < 0.5 * p1
+        return p2 + (p0 if high else -p0), 0.0, 0.0
+    if kind == REF_SINE:  # amplitude, frequency (Hz), phase, offset
+        w = 2 * math.pi * p1
+        x = w * t + p2
+        return p3 + p0 * math.sin(x), p0 * w * math.cos(x), -p0 * w * w * math.sin(x)
+    if kind == REF_SMOOTHED_SQUARE:  # amplitude, period, max_rate, max_accel, offset
+        half = 0.5 * p1
+        n = int(t // half)
+        tau = t - n * half
+        if n == 0:
+            start, delta = p4, p0
+        else:
+            sgn = 1.0 if n % 2 == 0 else -1.0
+            start, delta = p4 - sgn * p0, 2 * sgn * p0
+        r, rd, rdd = _transition(delta, tau, p2, p3)
+        return start + r, rd, rdd
+    # waypoints: table position, number of points, pchip flag
+    return _waypoints(a, int(p0), int(p1), p2, t)

@@ -19,7 +19,7 @@ from pydantic import Field, model_validator
 from twin.config.strict import StrictModel
 from twin.plant.params import PlantParams
 
-__all__ = ["UncertaintyConfig", "PERTURBABLE", "draw_factors", "perturb", "stream"]
+__all__ = ["UncertaintyConfig", "PERTURBABLE", "draw_factors", "perturb", "perturbed_params", "stream"]
 
 PERTURBABLE = ("Jp", "Jy", "Dp", "Dy", "Ksp", "Kpp", "Kpy", "Kyp", "Kyy", "Dt", "mass", "tau_m")
 """Parameters a scenario may perturb (the amplifier limit is not model error)."""
@@ -59,3 +59,11 @@ def draw_factors(cfg: UncertaintyConfig, seed: int) -> dict[str, float]:
 def perturb(params: PlantParams, factors: dict[str, float]) -> PlantParams:
     """``params`` with each named field multiplied by its factor."""
     return dataclasses.replace(params, **{k: getattr(params, k) * f for k, f in factors.items()})
+
+
+def perturbed_params(nominal: PlantParams, cfg: UncertaintyConfig | None,
+                     seed: int) -> tuple[PlantParams, dict[str, float]]:
+    """(the simulated parameters, the factors drawn): the one uncertainty draw of a run
+    (every backend and the comparison tables call this); no ``cfg``: the nominal set."""
+    factors = draw_factors(cfg, seed) if cfg else {}
+    return perturb(nominal, factors), factors

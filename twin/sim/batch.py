@@ -8,9 +8,9 @@ remembers and every per-run setting (gains, references, disturbances) is in that
 simulation's ``userdata`` row, which the Batch saves and restores around every call;
 the one compiled callback (:mod:`twin.sim.compiled`) serves them all.
 
-The host steps every simulation one chunk at a time (a whole number of log periods,
-:data:`twin.sim.compiled.CHUNK_S`) and, between chunks, copies the recording rows out of the bound
-``userdata`` arrays, so each run ends with the same :class:`~twin.sim.runtime.RunResult` as
+The host steps every simulation one chunk at a time (:data:`twin.sim.compiled.CHUNK_S`);
+the kernel writes each run's rows straight into its recording (whose address is in
+the run's ``userdata``), so each run ends with the same :class:`~twin.sim.runtime.RunResult` as
 :class:`~twin.sim.compiled.CompiledSimulation` gives on its own (bit-identical: the Batch is
 bit-identical to a loop over one MjData per simulation). A simulation that fails
 (non-finite state, MuJoCo error) is recorded with its error and leaves the others
@@ -129,7 +129,7 @@ def _run_group(plans: list[RunPlan], ids: list[int], nthread: int, pointer, fini
     try:
         with control_callback(pointer):
             while active:
-                chunk = [plans[s].next_chunk(ud[s]) for s in active]
+                chunk = [plans[s].next_chunk() for s in active]
                 ticks = chunk[0]  # one structure: every active simulation is at the same tick
                 if ticks <= 0 or any(c != ticks for c in chunk):
                     break

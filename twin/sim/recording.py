@@ -18,6 +18,9 @@ prefix          signals                                         unit
 ``ctrl.``       the controller's own signals (estimates, phi,   law-specific
                 P, gains)
 ==============  ==============================================  ============
+
+The columns are declared once, in :mod:`twin.sim.kernels.layout` (``ROW``, ``row_columns``),
+which the kernel writes by.
 """
 
 from __future__ import annotations
@@ -26,19 +29,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from twin.sim.kernels.layout import PLANT_COLUMNS
+
 __all__ = ["Recording", "PLANT_COLUMNS"]
-
-PLANT_COLUMNS = (
-    "t",
-    "state.pitch", "state.yaw", "state.pitch_rate", "state.yaw_rate",
-    "meas.pitch", "meas.yaw",
-    "ref.pitch", "ref.yaw", "ref.pitch_rate", "ref.yaw_rate", "ref.pitch_accel", "ref.yaw_accel",
-    "u_cmd.front", "u_cmd.back",
-    "u_applied.front", "u_applied.back",
-    "act.front", "act.back",
-    "dist.voltage_pitch", "dist.voltage_yaw", "dist.torque_pitch", "dist.torque_yaw",
-)
-
 
 class Recording:
     """``data[:n]`` holds the ``n`` ticks recorded so far; ``columns`` names them: the plant

@@ -1,0 +1,265 @@
+"""The built-in laws as plain functions over one flat float64 array: the single source of the tick's law math.
+
+Every function here reads and writes slots of one array ``a`` (the run's
+``mjData.userdata`` in the twin) at base offsets it is given, using only scalar
+arithmetic and :mod:`math`, so that it runs as it is (plain Python) and compiled by
+numba (``twin.sim.kernels`` jit-compiles it for both simulation backends). No numpy,
+no MuJoCo. The operations and their order are those of the law classes
+(:mod:`controllers.sta3`, :mod:`controllers.axis_law` and the per-axis laws), so a
+kernel and its class give the same numbers to the last bit (checked by
+``tests/test_kernels.py``).
+
+Block layouts (offsets relative to the block's base; sizes ``*_SIZE``):
+
+* IO block (per tick): measurements ``y`` (angles, rad; then rates, rad/s, for laws
+  without observer), reference ``r = (theta_d, psi_d, theta_d', psi_d', theta_d'', psi_d'')``,
+  the law's output ``u`` (V, before limits) and its logged signals.
+* voltage map (:mod:`controllers.voltage_map`): ``B_lower^-1`` (4, row-major) then
+  ``A_lower`` (8): ``u = B_lower^-1 (a - A_lower x)``.
+* sta3 (:mod:`controllers.sta3`, Fellag & Belhocine 2024 eqs. 5-13): parameters
+  k1 k2 k3 per axis, the Luenberger observer's ``Ad`` (16), ``Bd`` (8), ``Ld`` (8);
+  state ``xhat`` (4), ``P`` (2), ``phi`` (2), ``v`` (2).
+* axis frame (:mod:`controllers.axis_law`): per-axis P/PI observers (seed 001 eqs.
+  20-21; per axis ``Ad`` 3x3, ``bw`` 3, ``ly`` 3, a P observer uses the leading 2x2),
+  ``B_lower`` and its inverse, the two per-axis laws' parameters and the flags (observer
+  kind, law kinds, h feedback); state: observer states (3 per axis), ``v``, ``h`` and
+  the two laws' states.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = [
+    "IO_Y", "IO_R", "IO_U", "IO_SIG", "IO_SIZE", "MAX_SIGNALS", "VMAP_INV", "VMAP_AL", "VMAP_SIZE",
+    "S3_K", "S3_AD", "S3_BD", "S3_LD", "S3_PAR_SIZE", "S3_X", "S3_P", "S3_PHI", "S3_V", "S3_STATE_SIZE",
+    "AX_OBS", "AX_OBS_STRIDE", "AX_B", "AX_BINV", "AX_LAW", "AX_LAW_STRIDE", "AX_FLAGS", "AX_PAR_SIZE",
+    "AX_Z", "AX_V", "AX_H", "AX_LS", "AX_LS_STRIDE", "AX_STATE_SIZE",
+    "OBS_NONE", "OBS_P", "OBS_PI", "LAW_PD", "LAW_STA", "LAW_ADAPTIVE_STA", "LAW_BARRIER",
+    "AXIS_LAW_SIGNALS", "sign", "volts", "sta3_update", "axis_frame_update", "axis_law_signals",
+]
+
+# ---- IO block -------------------------------------------------------------------------
+IO_Y, IO_R, IO_U, IO_SIG = 0, 4, 10, 12
+MAX_SIGNALS = 32
+IO_SIZE = IO_SIG + MAX_SIGNALS
+
+# ---- voltage map ----------------------------------------------------------------------
+VMAP_INV, VMAP_AL, VMAP_SIZE = 0, 4, 12
+
+# ---- sta3 -----------------------------------------------------------------------------
+S3_K, S3_AD, S3_BD, S3_LD, S3_PAR_SIZE = 0, 6, 22, 30, 38
+S3_X, S3_P, S3_PHI, S3_V, S3_STATE_SIZE = 0, 4, 6, 8, 10
+
+# ---- axis frame -----------------------------------------------------------------------
+AX_OBS, AX_OBS_STRIDE = 0, 15          # per axis: Ad 3x3 (row-major), bw 3, ly 3
+AX_B, AX_BINV = 30, 34                 # B_lower, B_lower^-1 (row-major)
+AX_LAW, AX_LAW_STRIDE = 38, 10         # per-axis law parameters
+AX_FLAGS = 58                          # observer kind, law kind pitch, law kind yaw, h feedback
+AX_PAR_SIZE = 62
+AX_Z, AX_V, AX_H, AX_LS, AX_LS_STRIDE = 0, 6, 8, 10, 6   # z: 3 per axis; law state per axis
+AX_STATE_SIZE = AX_LS + 2 * AX_LS_STRIDE
+
+OBS_NONE, OBS_P, OBS_PI = 0.0, 1.0, 2.0
+LAW_PD, LAW_STA, LAW_ADAPTIVE_STA, LAW_BARRIER = 1.0, 2.0, 3.0, 4.0
+
+AXIS_LAW_SIGNALS = {LAW_PD: ("s",), LAW_STA: ("s", "w"), LAW_ADAPTIVE_STA: ("s", "w", "alpha", "beta"),
+                    LAW_BARRIER: ("s", "M", "phase")}
+"""Per-axis signal names of each law kind (the order the kernels log them)."""
+# Per-axis law parameters (offsets in its AX_LAW block) and state (in its AX_LS block):
+#   pd:           kp kd                                        | s
+#   sta:          lam k1 k2                                    | s w
+#   adaptive_sta: lam mu alpha_min alpha_max rate eps_b lambda_b eta   | s w alpha
+#                 (rate = omega1 sqrt(gamma1 / 2))
+#   barrier:      lam eps m_bar m_scale m_max                  | s M phase Ma s_prev has_prev
+
+
+def sign(x):
+    """sign(x) with sign(0) = 0 (as :func:`controllers.base.sign`)."""
+    return float((x > 0.0) - (x < 0.0))
+
+
+def volts(a, vm, x0, x1, x2, x3, a0, a1):
+    """``u = B_lower^-1 (acc - A_lower x)`` (V) for the accelerations (a0, a1) rad/s^2 at state x."""
+    r0 = a0 - (a[vm + 4] * x0 + a[vm + 5] * x1 + a[vm + 6] * x2 + a[vm + 7] * x3)
+    r1 = a1 - (a[vm + 8] * x0 + a[vm + 9] * x1 + a[vm + 10] * x2 + a[vm + 11] * x3)
+    return a[vm] * r0 + a[vm + 1] * r1, a[vm + 2] * r0 + a[vm + 3] * r1
+
+
+def sta3_update(a, par, st, io, vm, period, v_max):
+    """One tick of the Luenberger observer + 3-STA (Fellag & Belhocine 2024, eqs. 5-13).
+
+    Per axis on the estimate: ``phi = z2 + k2 |z1|^(2/3) sign(z1)``,
+    ``v = -k1 |phi|^(1/2) sign(phi) + P``, ``P' = -k3 sign(phi)`` (frozen while either
+    command exceeds ``v_max``), ``u = B_lower^-1 (v + r'' - A_lower xhat)``; then the
+    observer ``xhat <- Ad xhat + Bd clip(u) + Ld y``. Writes u and the signals (xhat
+    used, phi, P, v) into the IO block.
+    """
+    x0, x1, x2, x3 = a[st + S3_X], a[st + S3_X + 1], a[st + S3_X + 2], a[st + S3_X + 3]
+    r = io + IO_R
+    z1 = x0 - a[r]
+    z2 = x2 - a[r + 2]
+    phi0 = z2 + a[par + 1] * math.copysign(abs(z1) ** (2.0 / 3.0), z1)
+    v0 = -a[par] * math.copysign(math.sqrt(abs(phi0)), phi0) + a[st + S3_P]
+    z1 = x1 - a[r + 1]
+    z2 = x3 - a[r + 3]
+    phi1 = z2 + a[par + 4] * math.copysign(abs(z1) ** (2.0 / 3.0), z1)
+    v1 = -a[par + 3] * math.copysign(math.sqrt(abs(phi1)), phi1) + a[st + S3_P + 1]
+    u0, u1 = volts(a, vm, x0, x1, x2, x3, v0 + a[r + 4], v1 + a[r + 5])
+    if -v_max <= u0 <= v_max and -v_max <= u1 <= v_max:  # anti-windup: integrate only unsaturated
+        a[st + S3_P] -= a[par + 2] * sign(phi0) * period
+        a[st + S3_P + 1] -= a[par + 5] * sign(phi1) * period
+    a[st + S3_PHI], a[st + S3_PHI + 1] = phi0, phi1
+    a[st + S3_V], a[st + S3_V + 1] = v0, v1
+    uc0 = min(max(u0, -v_max), v_max)
+    uc1 = min(max(u1, -v_max), v_max)
+    y0, y1 = a[io + IO_Y], a[io + IO_Y + 1]
+    for i in range(4):  # observer: xhat <- Ad xhat + Bd u + Ld y
+        ad = par + S3_AD + 4 * i
+        bd = par + S3_BD + 2 * i
+        ld = par + S3_LD + 2 * i
+        a[st + S3_X + i] = (a[ad] * x0 + a[ad + 1] * x1 + a[ad + 2] * x2 + a[ad + 3] * x3
+                            + a[bd] * uc0 + a[bd + 1] * uc1 + a[ld] * y0 + a[ld + 1] * y1)
+    sig = io + IO_SIG
+    a[sig], a[sig + 1], a[sig + 2], a[sig + 3] = x0, x1, x2, x3
+    a[sig + 4], a[sig + 5] = phi0, phi1
+    a[sig + 6], a[sig + 7] = a[st + S3_P], a[st + S3_P + 1]
+    a[sig + 8], a[sig + 9] = v0, v1
+    a[io + IO_U], a[io + IO_U + 1] = u0, u1
+    return u0, u1
+
+
+# ---- per-axis laws (controllers/pd.py, sta.py, adaptive_sta.py, smc_barrier.py) ----------
+
+def _axis_output(kind, a, p, s, e, e_rate):
+    """The law's closed-loop error acceleration v (rad/s^2) for the errors (e, e')."""
+    lam = a[p]
+    if kind == LAW_PD:
+        kp, kd = a[p], a[p + 1]
+        a[s] = e_rate + (kp / kd) * e if kd > 0 else e
+        return -kp * e - kd * e_rate
+    sv = e_rate + lam * e
+    a[s] = sv
+    if kind == LAW_STA:    # v = -lam e' - k1 |s|^(1/2) sign(s) + w
+        return -lam * e_rate - a[p + 1] * math.copysign(math.sqrt(abs(sv)), sv) + a[s + 1]
+    if kind == LAW_ADAPTIVE_STA:  # the STA with the adapted alpha
+        return -lam * e_rate - a[s + 2] * math.copysign(math.sqrt(abs(sv)), sv) + a[s + 1]
+    # barrier SMC, seed 001 eqs. (42)-(43): v = -lam e' - M(s) sign(s)
+    eps, m_scale, m_max = a[p + 1], a[p + 3], a[p + 4]
+    mag = abs(sv)
+    if a[s + 2] == 0.0 and mag <= 0.5 * eps:
+        a[s + 2] = 1.0  # phase b from the first time |s| <= eps/2
+    if a[s + 2] == 0.0:
+        m = a[s + 3]
+    elif mag >= eps:
+        m = m_max
+    else:
+        m = m_scale * mag / (eps - mag)
+    a[s + 1] = m if m < m_max else m_max
+    return -lam * e_rate - a[s + 1] * sign(sv)
+
+
+def _axis_advance(kind, a, p, s, period, frozen):
+    """Integrate the law's states over one period (not while ``frozen``: anti-windup)."""
+    if kind == LAW_STA:
+        if not frozen:
+            a[s + 1] -= a[p + 2] * sign(a[s]) * period
+    elif kind == LAW_ADAPTIVE_STA:
+        if frozen:
+            return
+        eps_b = a[p + 5]
+        beta = 2.0 * eps_b * a[s + 2] + a[p + 6] + 4.0 * eps_b ** 2
+        a[s + 1] -= beta * sign(a[s]) * period
+        if a[s + 2] > a[p + 2]:
+            da = a[p + 4] * sign(abs(a[s]) - a[p + 1])
+        else:
+            da = a[p + 7]
+        a[s + 2] = min(max(a[s + 2] + da * period, a[p + 2]), a[p + 3])
+    elif kind == LAW_BARRIER:  # Ma' = m_bar |s'| in phase a (backward difference of s)
+        sv = a[s]
+        if a[s + 2] == 0.0 and not frozen and a[s + 5] != 0.0:
+            a[s + 3] = min(a[s + 3] + a[p + 2] * abs(sv - a[s + 4]), a[p + 4])
+        a[s + 4] = sv
+        a[s + 5] = 1.0
+
+
+def axis_law_signals(kind, a, p, s, out):
+    """Write the law's logged signals (:data:`AXIS_LAW_SIGNALS`) at ``a[out:]``; returns their count."""
+    a[out] = a[s]
+    if kind == LAW_PD:
+        return 1
+    if kind == LAW_STA:
+        a[out + 1] = a[s + 1]
+        return 2
+    if kind == LAW_ADAPTIVE_STA:
+        eps_b = a[p + 5]
+        a[out + 1] = a[s + 1]
+        a[out + 2] = a[s + 2]
+        a[out + 3] = 2.0 * eps_b * a[s + 2] + a[p + 6] + 4.0 * eps_b ** 2
+        return 4
+    a[out + 1] = a[s + 1]
+    a[out + 2] = a[s + 2]
+    return 3
+
+
+def _axis_observer_step(a, p, z, n, w, y):
+    """One axis' P (n = 2) or PI (n = 3) observer over one period: z <- Ad z + bw w + ly y."""
+    z0, z1, z2 = a[z], a[z + 1], a[z + 2]
+    for i in range(n):
+        row = p + 3 * i
+        acc = a[row] * z0 + a[row + 1] * z1
+        if n == 3:
+            acc += a[row + 2] * z2
+        a[z + i] = acc + a[p + 9 + i] * w + a[p + 12 + i] * y
+
+
+def axis_frame_update(a, par, st, io, vm, period, v_max):
+    """One tick of :class:`controllers.axis_law.AxisLawController` (both axes).
+
+    State from the measurements (observer none) or the P/PI observers; per axis
+    ``v = law(e, e')``; ``u = B_lower^-1 (v + r'' - A_lower x)`` (+ h = -B_lower^-1 dhat with
+    the PI observer's h feedback, seed 001 eq. 42); the laws advance (frozen while either
+    command exceeds ``v_max``); the observers step with the clipped command.
+    """
+    obs = a[par + AX_FLAGS]
+    y = io + IO_Y
+    r = io + IO_R
+    if obs == OBS_NONE:
+        x0, x1, x2, x3 = a[y], a[y + 1], a[y + 2], a[y + 3]
+    else:
+        z = st + AX_Z
+        x0, x1, x2, x3 = a[z], a[z + 3], a[z + 1], a[z + 4]
+    k0, k1 = a[par + AX_FLAGS + 1], a[par + AX_FLAGS + 2]
+    p0, p1 = par + AX_LAW, par + AX_LAW + AX_LAW_STRIDE
+    s0, s1 = st + AX_LS, st + AX_LS + AX_LS_STRIDE
+    v0 = _axis_output(k0, a, p0, s0, x0 - a[r], x2 - a[r + 2])
+    v1 = _axis_output(k1, a, p1, s1, x1 - a[r + 1], x3 - a[r + 3])
+    a[st + AX_V], a[st + AX_V + 1] = v0, v1
+    u0, u1 = volts(a, vm, x0, x1, x2, x3, v0 + a[r + 4], v1 + a[r + 5])
+    if a[par + AX_FLAGS + 3] != 0.0:  # h = -B_lower^-1 dhat (V)
+        d0, d1 = a[st + AX_Z + 2], a[st + AX_Z + 5]
+        bi = par + AX_BINV
+        h0 = -(a[bi] * d0 + a[bi + 1] * d1)
+        h1 = -(a[bi + 2] * d0 + a[bi + 3] * d1)
+        a[st + AX_H], a[st + AX_H + 1] = h0, h1
+        u0 += h0
+        u1 += h1
+    frozen = not (-v_max <= u0 <= v_max and -v_max <= u1 <= v_max)
+    _axis_advance(k0, a, p0, s0, period, frozen)
+    _axis_advance(k1, a, p1, s1, period, frozen)
+    if obs != OBS_NONE:
+        n = 3 if obs == OBS_PI else 2
+        uc0 = min(max(u0, -v_max), v_max)
+        uc1 = min(max(u1, -v_max), v_max)
+        b = par + AX_B
+        _axis_observer_step(a, par + AX_OBS, st + AX_Z, n, a[b] * uc0 + a[b + 1] * uc1, a[y])
+        _axis_observer_step(a, par + AX_OBS + AX_OBS_STRIDE, st + AX_Z + 3, n, a[b + 2] * uc0 + a[b + 3] * uc1,
+                            a[y + 1])
+    sig = io + IO_SIG
+    a[sig], a[sig + 1], a[sig + 2], a[sig + 3] = x0, x1, x2, x3
+    a[sig + 4], a[sig + 5] = v0, v1
+    a[sig + 6], a[sig + 7] = a[st + AX_H], a[st + AX_H + 1]
+    n0 = axis_law_signals(k0, a, p0, s0, sig + 8)
+    axis_law_signals(k1, a, p1, s1, sig + 8 + n0)
+    a[io + IO_U], a[io + IO_U + 1] = u0, u1
+    return u0, u1

@@ -1,0 +1,27 @@
+"""What the compiled backend runs: the capability table the CLI and scenario validation read.
+
+Kept apart from :mod:`twin.sim.compiled` (numba, the C callback) so that validating a
+scenario imports neither numba nor the simulation host. Every built-in law compiles,
+with every plant feature (encoders and noise, rate sensors, motor lag, stiffness modes,
+parameter uncertainty, the actuator stage, the dummy mass) and every reference type
+(waypoints included), any number of disturbances.
+"""
+
+from __future__ import annotations
+
+from twin.config.errors import ScenarioError
+from twin.config.scenario import Scenario
+
+__all__ = ["COMPILED_LAWS", "check_compilable"]
+
+COMPILED_LAWS = ("sta3", "pd", "sta", "adaptive_sta", "smc_barrier", "pi_observer_smc")
+"""Controller types with a kernel (controllers/kernels.py): all the built-in laws."""
+
+
+def check_compilable(scenario: Scenario, source: str = "<scenario>") -> None:
+    """Raise a one-line ScenarioError unless the scenario has a compiled form."""
+    law = scenario.controller.type
+    if law not in COMPILED_LAWS:
+        raise ScenarioError(source, "controller.backend",
+                            f"the compiled backend supports {', '.join(COMPILED_LAWS)}, got type {law!r} "
+                            "(use backend: python)")

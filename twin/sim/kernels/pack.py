@@ -1,0 +1,228 @@
+"""Host side of the kernel: a run's initial userdata, packed by the names of :mod:`twin.sim.kernels.layout`.
+
+The law's numbers come from the validated controller config: the law object it builds
+(:mod:`controllers`) is read through public attributes only, and the voltage map from
+the nominal linear model. The plant's numbers come from the
+:class:`~twin.sim.instance.PlantInstance`. Addresses (recording, noise, and for the
+Python backend the arrays of mjData) are written by :func:`write_addresses` once a run's
+buffers exist.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers import kernels as lk
+from controllers.adaptive_sta import AdaptiveStaAxis
+from controllers.axis_law import AxisLawController
+from controllers.base import Controller
+from controllers.linear_model import LinearModel
+from controllers.pd import PDAxis
+from controllers.smc_barrier import BarrierSMCAxis
+from controllers.sta import StaAxis
+from controllers.sta3 import Sta3Controller
+from twin.plant.actuator import ACT_PAR_SIZE, ACT_STATE_SIZE, actuator_params
+from twin.plant.disturbances import DisturbanceSet
+from twin.plant.references import REF_HOST, REF_SIZE, Profile
+from twin.sim.kernels import layout as L
+
+__all__ = ["LawPack", "law_pack", "host_law_pack", "PackedRun", "pack_run", "tail_size", "write_addresses"]
+
+
+@dataclass(frozen=True)
+class LawPack:
+    """A law as the kernel runs it: kind (layout.LAW_*), parameters, initial state, names."""
+
+    kind: float
+    params: tuple[float, ...]
+    state: tuple[float, ...]
+    signal_names: tuple[str, ...]
+    sliding_names: tuple[str, ...]
+    rate_input: bool
+
+
+def _flat(m) -> list[float]:
+    return [float(v) for row in np.asarray(m) for v in row]
+
+
+def _axis_law(law) -> tuple[float, list[float], list[float]]:
+    """(kind, parameters, initial state) of one per-axis law object (its public gains ``g``)."""
+    g = law.g
+    if isinstance(law, PDAxis):
+        return lk.LAW_PD, [g.kp, g.kd], [0.0]
+    if isinstance(law, StaAxis):
+        return lk.LAW_STA, [g.lam, g.k1, g.k2], [0.0, 0.0]
+    if isinstance(law, AdaptiveStaAxis):
+        rate = g.omega1 * math.sqrt(g.gamma1 / 2.0)
+        return (lk.LAW_ADAPTIVE_STA, [g.lam, g.mu, g.alpha_min, g.alpha_max, rate, g.eps_b, g.lambda_b, g.eta],
+                [0.0, 0.0, g.alpha0])
+    if isinstance(law, BarrierSMCAxis):
+        return (lk.LAW_BARRIER, [g.lam, g.eps, g.m_bar, g.m_scale, g.m_max],
+                [0.0, min(g.m0, g.m_max), 0.0, g.m0, 0.0, 0.0])
+    raise TypeError(f"no kernel for the per-axis law {type(law).__name__}")
+
+
+def law_pack(config, model: LinearModel, period: float, v_max: float) -> LawPack:
+    """The kernel form of the built-in law of a ``controller`` config (twin.config.controller_configs)."""
+    ctrl = config.build(model, period, v_max)
+    x0 = [float(v) for v in config.initial_estimate]
+    if isinstance(ctrl, Sta3Controller):
+        gp, gy = ctrl.gains
+        obs = ctrl.observer
+        params = [gp.k1, gp.k2, gp.k3, gy.k1, gy.k2, gy.k3] + _flat(obs.Ad) + _flat(obs.Bd) + _flat(obs.Ld)
+        state = x0 + [0.0] * (lk.S3_STATE_SIZE - 4)
+        return LawPack(L.LAW_STA3, tuple(params), tuple(state), tuple(ctrl.signal_names),
+                       tuple(ctrl.sliding_names), False)
+    if isinstance(ctrl, AxisLawController):
+        params = [0.0] * lk.AX_PAR_SIZE
+        state = [0.0] * lk.AX_STATE_SIZE
+        obs = {"none": lk.OBS_NONE, "p": lk.OBS_P, "pi": lk.OBS_PI}[ctrl.observer_kind]
+        if ctrl.observer is not None:
+            for i, axis in enumerate(ctrl.observer.axes):
+                ad, bw, ly = axis.discrete
+                b = lk.AX_OBS + i * lk.AX_OBS_STRIDE
+                for r, row in enumerate(ad):
+                    params[b + 3 * r:b + 3 * r + len(row)] = row
+                params[b + 9:b + 9 + len(bw)] = bw
+                params[b + 12:b + 12 + len(ly)] = ly
+            state[lk.AX_Z:lk.AX_Z + 2] = [x0[0], x0[2]]
+            state[lk.AX_Z + 3:lk.AX_Z + 5] = [x0[1], x0[3]]
+        bl = model.input_block
+        params[lk.AX_B:lk.AX_B + 4] = _flat(bl)
+        params[lk.AX_BINV:lk.AX_BINV + 4] = _flat(np.linalg.inv(bl))
+        kinds = []
+        for i, law in enumerate(ctrl.laws):
+            kind, p, s = _axis_law(law)
+            kinds.append(kind)
+            b = lk.AX_LAW + i * lk.AX_LAW_STRIDE
+            params[b:b + len(p)] = p
+            b = lk.AX_LS + i * lk.AX_LS_STRIDE
+            state[b:b + len(s)] = s
+        params[lk.AX_FLAGS:lk.AX_FLAGS + 4] = [obs, kinds[0], kinds[1], 1.0 if ctrl.h_feedback else 0.0]
+        return LawPack(L.LAW_AXIS_FRAME, tuple(float(v) for v in params), tuple(state), tuple(ctrl.signal_names),
+                       tuple(ctrl.sliding_names), bool(ctrl.rate_input))
+    raise TypeError(f"no kernel for the controller {type(ctrl).__name__}")
+
+
+def host_law_pack(controller: Controller) -> LawPack:
+    """A Python controller of the host's (``update`` between the kernel's begin and end)."""
+    names = tuple(controller.signal_names)
+    if len(names) > lk.MAX_SIGNALS:
+        raise ValueError(f"a controller logs at most {lk.MAX_SIGNALS} signals, got {len(names)}")
+    return LawPack(L.LAW_HOST, (), (), names, tuple(controller.sliding_names),
+                   bool(getattr(controller, "rate_input", False)))
+
+
+def tail_size(reference_pitch: Profile, reference_yaw: Profile, disturbances: DisturbanceSet, n_delay: int) -> int:
+    """Slots after the fixed layout: the disturbances, the waypoint tables and the two delay lines."""
+    return len(disturbances.pack()) + len(reference_pitch.table()) + len(reference_yaw.table()) + 2 * n_delay
+
+
+@dataclass
+class PackedRun:
+    """A run's initial userdata (addresses not yet written) and its recording columns."""
+
+    userdata: np.ndarray
+    columns: tuple[str, ...]
+
+
+def pack_run(instance, law: LawPack, *, host_reference: tuple[bool, bool] = (False, False),
+             host_disturbances: bool = False) -> PackedRun:
+    """Pack the scenario of ``instance`` (a twin.sim.instance.PlantInstance) with ``law``.
+
+    ``host_reference`` (pitch, yaw) / ``host_disturbances``: the host writes these each
+    tick (the live viewer's references and slider disturbances).
+    """
+    sc, idx, m = instance.scenario, instance.idx, instance.model
+    ud = np.zeros(instance.nuserdata)
+    ud[L.MAGIC] = L.MAGIC_VALUE
+    ud[L.N_TICKS] = sc.n_ticks
+    ud[L.CALLS_PER_STEP] = 4 if sc.physics.integrator == "RK4" else 1
+    ud[L.STEPS_PER_TICK] = sc.steps_per_tick
+    ud[L.TIMESTEP] = m.opt.timestep
+    ud[L.PERIOD] = sc.control_period
+    ud[L.V_MAX] = instance.nominal.v_max
+    ud[L.UD["sizes"]] = (m.nq, m.nv, m.na, m.nu, m.nbody, m.nsite)
+    ud[L.UD["joints"]] = (idx.pitch_qpos, idx.yaw_qpos, idx.pitch_dof, idx.yaw_dof)
+    ud[L.UD["motors"]] = (idx.front_ctrl, idx.back_ctrl, *((idx.front_act, idx.back_act) if m.na > 0 else (-1, -1)))
+    spec = sc.plant.sensors.spec()
+    ud[L.UD["quanta"]] = [2 * math.pi / c if c else 0.0 for c in (spec.pitch_counts_per_rev, spec.yaw_counts_per_rev)]
+    ud[L.HAS_NOISE] = instance.encoder_noise is not None
+    ud[L.RATE_INPUT] = law.rate_input
+    ud[L.HAS_RATE_NOISE] = law.rate_input and instance.rate_noise is not None
+    ud[L.LAW] = law.kind
+    # the law
+    ud[L.VMAP:L.VMAP + 4] = _flat(np.linalg.inv(instance.linear_model.input_block))
+    ud[L.VMAP + 4:L.VMAP + 12] = _flat(instance.linear_model.axis_stiffness())
+    ud[L.LAW_PAR:L.LAW_PAR + len(law.params)] = law.params
+    ud[L.LAW_STATE:L.LAW_STATE + len(law.state)] = law.state
+    # references and the tail
+    tail = L.TAIL
+    for base, profile, host in ((L.REF_PITCH, instance.reference_pitch, host_reference[0]),
+                                (L.REF_YAW, instance.reference_yaw, host_reference[1])):
+        if host:
+            ud[base] = REF_HOST
+            continue
+        ud[base:base + REF_SIZE] = profile.pack(tail)
+        table = profile.table()
+        ud[tail:tail + len(table)] = table
+        tail += len(table)
+    # disturbances
+    dist = instance.disturbances
+    packed = dist.pack()
+    ud[tail:tail + len(packed)] = packed
+    ud[L.DIST_AT] = tail
+    tail += len(packed)
+    ud[L.N_DIST] = len(dist.items)
+    ud[L.HAS_TORQUE] = dist.has_torque
+    ud[L.HOST_DIST] = host_disturbances
+    # actuator stage
+    act = sc.plant.actuator
+    if act.active:
+        ud[L.HAS_STAGE] = 1.0
+        params = actuator_params(act, sc.control_period)
+        ud[L.ACT_PAR:L.ACT_PAR + ACT_PAR_SIZE] = params
+        n = int(params[0])
+        for ch in (0, 1):
+            ud[L.ACT_STATE + ch * ACT_STATE_SIZE + 7] = tail
+            tail += n
+    # dummy mass
+    dummy = instance.dummy_mass
+    if dummy is not None:
+        ud[L.UD["dummy"]] = (1.0, dummy.qpos_adr, dummy.site, dummy.body)
+    columns, at = L.row_columns(law.signal_names, rate_input=law.rate_input, actuator=act.active,
+                                dummy=dummy is not None)
+    ud[L.N_COLUMNS] = len(columns)
+    ud[L.N_SIGNALS] = len(law.signal_names)
+    ud[L.COL_CTRL], ud[L.COL_RATE], ud[L.COL_ACTUATOR], ud[L.COL_DUMMY] = at["ctrl"], at["rate"], at["actuator"], \
+        at["dummy"]
+    ud[L.SIZE] = tail
+    if tail > instance.nuserdata:  # pragma: no cover - sized by tail_size
+        raise ValueError("userdata too small for the run")
+    return PackedRun(ud, columns)
+
+
+def _address(a: np.ndarray | None) -> float:
+    if a is None:
+        return 0.0
+    if not (a.flags.c_contiguous and a.dtype == np.float64):
+        raise ValueError("kernel buffers must be C-contiguous float64 arrays")
+    addr = a.ctypes.data
+    if addr >= 2 ** 53:  # pragma: no cover - x86-64 and arm64 user addresses are below 2^48
+        raise ValueError("address beyond 2^53: cannot be stored exactly in a float64 slot")
+    return float(addr)
+
+
+def write_addresses(ud: np.ndarray, *, recording: np.ndarray, noise: np.ndarray | None,
+                    rate_noise: np.ndarray | None, data=None) -> None:
+    """Write the addresses (numpy's ``.ctypes.data``) of a run's buffers into its userdata; with
+    ``data`` (an MjData) also those of its qpos, qvel, act, ctrl, qfrc_applied, xpos and site_xpos."""
+    ud[L.PTR_REC] = _address(recording)
+    ud[L.PTR_NOISE] = _address(noise)
+    ud[L.PTR_RATE_NOISE] = _address(rate_noise)
+    if data is not None:
+        arrays = (data.qpos, data.qvel, data.act, data.ctrl, data.qfrc_applied, data.xpos, data.site_xpos)
+        ud[L.PTR_DATA:L.PTR_DATA + 7] = [_address(a) if a.size else 0.0 for a in arrays]

@@ -1,0 +1,129 @@
+"""Byte offsets of the ``mjData`` fields the C callback reads, from the struct declarations the bindings ship.
+
+``mujoco.introspect`` describes MuJoCo's public structs as its headers declare them
+(field order and C types); :func:`field_offsets` lays ``mjData`` out by the C rules
+(each field at the next multiple of its alignment, a struct aligned to its widest
+member) -- what a C compiler does with ``mjdata.h``. No memory is scanned. The result
+(and of ``mjModel.nuserdata``) is checked once per process by :func:`checked_offsets`: a probe C callback, run by
+``mj_forward`` on a small model, copies the words at those offsets, which must equal
+the addresses numpy reports for the bindings' arrays (``.ctypes.data``) and the time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+__all__ = ["FIELDS", "MjDataOffsets", "field_offsets", "checked_offsets"]
+
+FIELDS = ("time", "qpos", "qvel", "act", "ctrl", "qfrc_applied", "xpos", "site_xpos", "userdata")
+"""The fields the kernel's C callback uses (``time`` a double, the others pointers)."""
+
+_PRIMITIVE = {"mjtNum": 8, "double": 8, "float": 4, "mjtSize": 8, "size_t": 8, "uintptr_t": 8, "uint64_t": 8, "int64_t": 8, "int": 4,
+              "unsigned int": 4, "mjtBool": 1, "mjtByte": 1, "char": 1, "unsigned char": 1}
+
+
+@dataclass(frozen=True)
+class MjDataOffsets:
+    """Byte offsets in ``mjData`` of :data:`FIELDS`."""
+
+    time: int
+    qpos: int
+    qvel: int
+    act: int
+    ctrl: int
+    qfrc_applied: int
+    xpos: int
+    site_xpos: int
+    userdata: int
+    model_nuserdata: int   # in mjModel
+
+
+def _size_align(t) -> tuple[int, int]:
+    from mujoco.introspect import enums, structs
+
+    kind = type(t).__name__
+    if kind == "PointerType":
+        return 8, 8
+    if kind == "ArrayType":
+        size, align = _size_align(t.inner_type)
+        return size * math.prod(t.extents), align
+    if kind != "ValueType":
+        raise TypeError(f"unexpected declaration {t!r}")
+    if t.name in _PRIMITIVE:
+        n = _PRIMITIVE[t.name]
+        return n, n
+    if t.name in enums.ENUMS:
+        return 4, 4
+    if t.name in structs.STRUCTS:
+        return _struct_layout(t.name)[1:]
+    raise TypeError(f"unknown C type {t.name!r}")
+
+
+def _struct_layout(name: str) -> tuple[dict[str, int], int, int]:
+    """(field -> byte offset, sizeof, alignof) of a struct of ``mujoco.introspect``."""
+    from mujoco.introspect import structs
+
+    offsets, at, widest = {}, 0, 1
+    for f in structs.STRUCTS[name].fields:
+        size, align = _size_align(f.type)
+        at = -(-at // align) * align
+        offsets[f.name] = at
+        at += size
+        widest = max(widest, align)
+    return offsets, -(-at // widest) * widest, widest
+
+
+def field_offsets() -> MjDataOffsets:
+    """The offsets of :data:`FIELDS` in ``mjData`` as declared (module docstring)."""
+    offsets = _struct_layout("mjData")[0]
+    return MjDataOffsets(**{name: offsets[name] for name in FIELDS},
+                         model_nuserdata=_struct_layout("mjModel")[0]["nuserdata"])
+
+
+_PROBE_XML = """<mujoco><worldbody><body><joint name="a"/><geom size=".1" mass="1"/><site name="s"/>
+<body><joint name="b"/><geom size=".1" mass="1"/></body></body></worldbody>
+<actuator><general joint="a" dyntype="filter" dynprm="0.1"/><general joint="b" dyntype="filter" dynprm="0.1"/>
+</actuator><size nuserdata="3"/></mujoco>"""
+_CHECKED: MjDataOffsets | None = None
+
+
+def checked_offsets() -> MjDataOffsets:
+    """:func:`field_offsets`, checked against the bindings once per process (module docstring)."""
+    global _CHECKED
+    if _CHECKED is not None:
+        return _CHECKED
+    from numba import cfunc, types
+
+    from twin.sim.callback import control_callback
+    from twin.sim.kernels.jit import f64_at, i64_at
+
+    off = field_offsets()
+    words = np.zeros(len(FIELDS) + 1)
+    out = float(words.ctypes.data)
+    o = tuple(getattr(off, name) for name in FIELDS)
+    onu = off.model_nuserdata
+
+    @cfunc(types.void(types.intp, types.intp))
+    def probe(m, d):  # pragma: no cover - runs as C
+        w = f64_at(int(out), len(o) + 1)
+        w[0] = f64_at(d + o[0], 1)[0]
+        for i in range(1, len(o)):
+            w[i] = float(i64_at(d + o[i]))
+        w[len(o)] = float(i64_at(m + onu))
+
+    model = mujoco.MjModel.from_xml_string(_PROBE_XML)
+    data = mujoco.MjData(model)
+    data.time = 1234.5678125
+    with control_callback(probe.ctypes):
+        mujoco.mj_forward(model, data)
+    expected = [data.time] + [float(getattr(data, name).ctypes.data) for name in FIELDS[1:]] + [model.nuserdata]
+    for name, got, want in zip(FIELDS + ("mjModel.nuserdata",), words, expected):
+        if got != want:
+            raise RuntimeError(f"mjData.{name}: the declared layout (mujoco.introspect) does not match this "
+                               f"MuJoCo build (offset {getattr(off, name)}); the compiled backend cannot run")
+    _CHECKED = off
+    return off
