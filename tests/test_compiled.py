@@ -18,8 +18,9 @@ import pytest
 
 from conftest import small_scenario
 from twin.sim.batch import run_batch
-from twin.sim.compiled import (COMPILED_LAWS, CompiledSimulation, callback_pointer, compile_info,
-                           locate_offsets)
+from twin.sim.capabilities import COMPILED_LAWS
+from twin.sim.compiled import CompiledSimulation, callback_pointer, compile_info
+from twin.sim.mjdata_layout import checked_offsets, field_offsets
 from twin.config.errors import ScenarioError
 from twin.sim.run import make_simulation, run_scenario
 from twin.sim.runtime import Simulation
@@ -88,34 +89,29 @@ def test_the_callback_is_removed_after_a_compiled_run():
     assert mujoco.get_mjcb_control() is before
 
 
-def test_a_law_without_compiled_form_is_a_one_line_error_naming_controller_backend():
-    raw = small_scenario(duration=1.0)
-    raw["controller"] = {"type": "pd", "backend": "compiled"}
-    assert "pd" not in COMPILED_LAWS
-    with pytest.raises(ScenarioError) as err:  # at validation, before any output exists
-        parse_scenario(raw, "x.yaml")
-    msg = str(err.value)
-    assert msg.startswith("x.yaml: ")
-    assert "controller.backend" in msg and "sta3" in msg and "\n" not in msg
+def test_every_built_in_law_has_a_compiled_form():
+    from twin.config.controller_configs import ControllerConfig
+    from typing import get_args
+
+    union = get_args(get_args(ControllerConfig)[0])
+    types = {cls.model_fields["type"].annotation.__args__[0] for cls in union}
+    assert types == set(COMPILED_LAWS)
 
 
-def test_a_waypoint_reference_is_refused_by_the_compiled_backend():
-    wp = {"type": "waypoints", "points_deg": [[0.0, 0.0], [1.0, 5.0]]}
-    with pytest.raises(ScenarioError, match="reference.pitch.type"):
-        CompiledSimulation(_scenario("compiled", reference={"pitch": wp}))
+def test_a_waypoint_reference_runs_compiled_as_in_python():
+    wp = {"type": "waypoints", "points_deg": [[0.0, 0.0], [0.7, 5.0], [1.4, -2.0]], "interpolation": "pchip"}
+    py = Simulation(_scenario("python", reference={"pitch": wp})).run()
+    cc = CompiledSimulation(_scenario("compiled", reference={"pitch": wp})).run()
+    assert cc.status == py.status == "ok"
+    assert np.array_equal(cc.recording.data, py.recording.data)
+    assert np.ptp(cc.recording["ref.pitch_rate"]) > 0
 
 
-def test_field_offsets_are_located_once_aligned_and_read_the_right_fields():
-    off = locate_offsets()
-    assert off is locate_offsets()
-    assert all(v % 8 == 0 for v in vars(off).values())
+def test_mjdata_offsets_come_from_the_declared_layout_and_match_the_bindings():
+    off = checked_offsets()  # raises unless a probe callback reads the bindings' own pointers there
+    assert off is checked_offsets() and off == field_offsets()
     assert off.qpos < off.qvel < off.act < off.ctrl < off.qfrc_applied < off.userdata
-    sim = CompiledSimulation(_scenario("compiled", duration=0.4, metrics={"settle_window": 0.1}))
-    import ctypes
-
-    d = sim.data
-    assert ctypes.c_int64.from_address(d._address + off.userdata).value == d.userdata.ctypes.data
-    assert ctypes.c_int64.from_address(sim.model._address + off.model_nuserdata).value == sim.model.nuserdata
+    assert all(v % 8 == 0 for v in vars(off).values())
 
 
 def test_compilation_time_is_reported_and_the_kernel_is_cached_on_disk():

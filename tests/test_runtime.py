@@ -18,6 +18,20 @@ def _sim(**overrides) -> Simulation:
     return Simulation(parse_scenario(small_scenario(**overrides)))
 
 
+class _Wrapped:
+    """The scenario's law as a user's Python Controller, with ``update`` replaced."""
+
+    def __init__(self, sim: Simulation, update) -> None:
+        inner = sim.controller
+        self.signal_names, self.sliding_names = inner.signal_names, inner.sliding_names
+        self.reset, self.signals, self.inner_update = inner.reset, inner.signals, inner.update
+        self.update = lambda t, y, r: update(self, t, y, r)
+
+
+def _with_controller(sim: Simulation, update) -> Simulation:
+    return Simulation(sim.scenario, controller=_Wrapped(sim, update))
+
+
 @pytest.mark.parametrize("integrator", ["Euler", "RK4", "implicitfast"])
 def test_callback_and_explicit_loop_give_the_same_trajectory_to_the_last_bit(integrator):
     sim = _sim(physics={"timestep": 0.0005, "integrator": integrator},
@@ -31,10 +45,10 @@ def test_callback_and_explicit_loop_give_the_same_trajectory_to_the_last_bit(int
 
 
 def test_the_controller_acts_only_on_its_ticks_under_rk4():
-    sim = _sim(physics={"timestep": 0.001, "integrator": "RK4"}, controller={"type": "sta3", "rate": 250.0})
     calls = []
-    original = sim.controller.update
-    sim.controller.update = lambda t, y, r: (calls.append(t), original(t, y, r))[1]
+    sim = _with_controller(_sim(physics={"timestep": 0.001, "integrator": "RK4"},
+                                controller={"type": "sta3", "rate": 250.0}),
+                           lambda c, t, y, r: (calls.append(t), c.inner_update(t, y, r))[1])
     result = sim.run()
     assert result.status == "ok"
     assert len(calls) == sim.n_ticks == 750
@@ -42,15 +56,13 @@ def test_the_controller_acts_only_on_its_ticks_under_rk4():
 
 
 def test_the_previous_callback_is_restored_after_the_controller_raises():
-    sim = _sim()  # (compiling an MjSpec calls mjcb_control: build before installing one)
+    def boom(c, t, y, r):
+        raise RuntimeError("controller failure")
+
+    sim = _with_controller(_sim(), boom)  # (compiling an MjSpec calls mjcb_control: build before installing one)
     sentinel = lambda m, d: None
     mujoco.set_mjcb_control(sentinel)
     try:
-
-        def boom(t, y, r):
-            raise RuntimeError("controller failure")
-
-        sim.controller.update = boom
         with pytest.raises(RuntimeError, match="controller failure"):
             sim.run()
         assert mujoco.get_mjcb_control() is sentinel
@@ -65,14 +77,11 @@ def test_control_callback_context_restores_none():
 
 
 def test_a_non_finite_state_stops_the_run_and_keeps_the_recording():
-    sim = _sim(duration=2.0)
-    original = sim.controller.update
-
-    def blow_up(t, y, r):
-        u = original(t, y, r)
+    def blow_up(c, t, y, r):
+        u = c.inner_update(t, y, r)
         return (math.nan, u[1]) if t >= 1.0 else u
 
-    sim.controller.update = blow_up
+    sim = _with_controller(_sim(duration=2.0), blow_up)
     result = sim.run()
     assert result.status == "failed"
     assert "non-finite" in result.error

@@ -10,7 +10,6 @@ parameter uncertainty, the actuator stage, the dummy mass) and every reference t
 from __future__ import annotations
 
 from twin.config.errors import ScenarioError
-from twin.config.scenario import Scenario
 
 __all__ = ["COMPILED_LAWS", "check_compilable"]
 
@@ -18,8 +17,9 @@ COMPILED_LAWS = ("sta3", "pd", "sta", "adaptive_sta", "smc_barrier", "pi_observe
 """Controller types with a kernel (controllers/kernels.py): all the built-in laws."""
 
 
-def check_compilable(scenario: Scenario, source: str = "<scenario>") -> None:
-    """Raise a one-line ScenarioError unless the scenario has a compiled form."""
+def check_compilable(scenario, source: str = "<scenario>") -> None:
+    """Raise a one-line ScenarioError unless the scenario (a twin.config.scenario.Scenario, which
+    imports this module to validate) has a compiled form."""
     law = scenario.controller.type
     if law not in COMPILED_LAWS:
         raise ScenarioError(source, "controller.backend",

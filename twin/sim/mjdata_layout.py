@@ -63,8 +63,9 @@ def _size_align(t) -> tuple[int, int]:
     raise TypeError(f"unknown C type {t.name!r}")
 
 
-def _struct_layout(name: str) -> tuple[dict[str, int], int, int]:
-    """(field -> byte offset, sizeof, alignof) of a struct of ``mujoco.introspect``."""
+def _struct_layout(name: str, until: str | None = None) -> tuple[dict[str, int], int, int]:
+    """(field -> byte offset, sizeof, alignof) of a struct of ``mujoco.introspect``; with
+    ``until``, the offsets of the fields up to that one only."""
     from mujoco.introspect import structs
 
     offsets, at, widest = {}, 0, 1
@@ -72,6 +73,8 @@ def _struct_layout(name: str) -> tuple[dict[str, int], int, int]:
         size, align = _size_align(f.type)
         at = -(-at // align) * align
         offsets[f.name] = at
+        if f.name == until:
+            break
         at += size
         widest = max(widest, align)
     return offsets, -(-at // widest) * widest, widest
@@ -81,7 +84,7 @@ def field_offsets() -> MjDataOffsets:
     """The offsets of :data:`FIELDS` in ``mjData`` as declared (module docstring)."""
     offsets = _struct_layout("mjData")[0]
     return MjDataOffsets(**{name: offsets[name] for name in FIELDS},
-                         model_nuserdata=_struct_layout("mjModel")[0]["nuserdata"])
+                         model_nuserdata=_struct_layout("mjModel", until="nuserdata")[0]["nuserdata"])
 
 
 _PROBE_XML = """<mujoco><worldbody><body><joint name="a"/><geom size=".1" mass="1"/><site name="s"/>
