@@ -46,8 +46,8 @@ BAD = {
     "inertia too small": (small_scenario(plant={"overrides": {"Jp": 1e-7}}), "plant.overrides: Jp/Jy too small"),
     "log rate": (small_scenario(log={"rate": 300.0}), "log.rate: expected the controller rate (1000 Hz) divided"),
     "unsafe name": (small_scenario(name="../../elsewhere"), "name: String should match pattern"),
-    "compiled without a compiled form": (small_scenario(controller={"type": "pd", "backend": "compiled"}),
-                                         "controller.backend: the compiled backend supports sta3 only"),
+    "unknown backend": (small_scenario(controller={"type": "pd", "backend": "numba"}),
+                        "controller.backend: Input should be 'python' or 'compiled'"),
 }
 
 

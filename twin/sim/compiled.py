@@ -39,7 +39,7 @@ from twin.sim.instance import PlantInstance
 from twin.sim.kernels import layout as L
 from twin.sim.kernels.pack import LawPack, law_pack, pack_run, write_addresses
 from twin.sim.recording import Recording
-from twin.sim.runtime import RunResult, check_warnings, failure_of
+from twin.sim.runtime import RunResult, check_warnings, failure_of, ticks_done
 
 __all__ = ["COMPILED_LAWS", "CHUNK_S", "CompiledSimulation", "RunPlan", "callback_pointer", "check_compilable",
            "compile_info"]
@@ -152,6 +152,7 @@ class RunPlan:
             # rows past recording.n are never read: no need to fill them (np.full costs a pass)
             self.recording = Recording.from_arrays(self.columns, np.empty((self.n_ticks, len(self.columns))))
         self.instance.set_initial(qpos, qvel)
+        self.recording.buffer[:, L.R_T] = np.nan  # see twin.sim.runtime.ticks_done
         userdata[:] = self.packed.userdata
         write_addresses(userdata, recording=self.recording.buffer, noise=self.instance.encoder_noise,
                         rate_noise=self.instance.rate_noise)
@@ -164,12 +165,13 @@ class RunPlan:
 
     def after_chunk(self, userdata: np.ndarray, n: int) -> None:
         """Count the chunk's rows; raise on a failure the callback flagged."""
+        got = ticks_done(userdata, self.recording) - self.done
         if userdata[L.MAGIC] != L.MAGIC_VALUE:
-            t0 = self.done * self.scenario.control_period
+            self.done += got
+            self.recording.n = self.done
             raise NonFiniteStateError(
-                f"MuJoCo reset the simulation between t = {t0:.4f} s and "
-                f"{t0 + n * self.scenario.control_period:.4f} s (bad acceleration: non-finite state)")
-        got = int(userdata[L.TICK]) - self.done
+                f"MuJoCo reset the simulation at t = {self.done * self.scenario.control_period:.4f} s "
+                "(bad acceleration: non-finite state)")
         self.done += got
         self.recording.n = self.done
         failure = failure_of(userdata)

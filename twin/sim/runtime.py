@@ -51,7 +51,7 @@ from twin.sim.kernels import layout as L
 from twin.sim.kernels.pack import host_law_pack, law_pack, pack_run, write_addresses
 from twin.sim.recording import Recording
 
-__all__ = ["Simulation", "RunResult", "Driver", "failure_of", "check_warnings"]
+__all__ = ["Simulation", "RunResult", "Driver", "failure_of", "check_warnings", "ticks_done"]
 
 Driver = Literal["callback", "loop"]
 
@@ -82,6 +82,16 @@ def failure_of(ud: np.ndarray) -> Exception | None:
             f"control callback out of sequence: mjData.time {t:.6f} s "
             "(was mj_forward called on this data during the run?)")
     return None
+
+
+def ticks_done(ud: np.ndarray, recording: Recording) -> int:
+    """Rows the kernel has written: its tick count, or, if MuJoCo reset the simulation after a
+    bad acceleration (which zeroes userdata), the rows before the first one whose time is
+    still unset (the host sets the time column to NaN when it packs a run)."""
+    if ud[L.MAGIC] == L.MAGIC_VALUE:
+        return int(ud[L.TICK])
+    unset = np.flatnonzero(np.isnan(recording.buffer[:, L.R_T]))
+    return int(unset[0]) if unset.size else recording.buffer.shape[0]
 
 
 def check_warnings(data: mujoco.MjData) -> None:
@@ -144,6 +154,7 @@ class Simulation:
         d.userdata[:] = packed.userdata
         write_addresses(d.userdata, recording=self.recording.buffer, noise=inst.encoder_noise,
                         rate_noise=inst.rate_noise, data=d)
+        self.recording.buffer[:, L.R_T] = np.nan  # see ticks_done
         if self.host_controller is not None:
             self.host_controller.reset()
         self._host = self.host_controller is not None or any(host_ref) or host_dist
@@ -153,7 +164,7 @@ class Simulation:
     # -- the tick ---------------------------------------------------------------------
 
     def _raise_failure(self) -> None:
-        self.recording.n = int(self.data.userdata[L.TICK])
+        self.recording.n = ticks_done(self.data.userdata, self.recording)
         err = failure_of(self.data.userdata)
         if err is None:  # pragma: no cover - the kernel returns a status only with a failure
             raise AssertionError("the kernel returned a status without a failure")
@@ -232,7 +243,7 @@ class Simulation:
                         n = min(chunk, total_steps - done)
                         mujoco.mj_step(m, d, nstep=n)
                         done += n
-                        rec.n = int(ud[L.TICK])
+                        rec.n = ticks_done(ud, rec)
                         check_warnings(d)
                         if rec.n != min(self.n_ticks, -(-done // spt)):
                             raise CallbackSequenceError(
@@ -253,7 +264,7 @@ class Simulation:
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user"
         finally:
-            rec.n = int(ud[L.TICK])
+            rec.n = ticks_done(ud, rec)
         wall = time.perf_counter() - t0
         return RunResult(self.scenario, rec, status, error, wall, self.law.signal_names, self.law.sliding_names,
                          self.model)
@@ -276,6 +287,6 @@ class Simulation:
                     self._raise_failure()
                 mujoco.mj_step(m, d, nstep=spt)
         finally:
-            rec.n = int(ud[L.TICK])
+            rec.n = ticks_done(ud, rec)
         check_warnings(d)
         return n
