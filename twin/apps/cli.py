@@ -177,7 +177,7 @@ def _cmd_validate(args) -> int:
         return 0
     scenario = load_scenario(args.scenario, sets=args.sets)
     if scenario.controller.backend == "compiled":
-        from twin.sim.compiled import check_compilable
+        from twin.sim.capabilities import check_compilable
 
         check_compilable(scenario, args.scenario)  # one line: what has no compiled form
     if not args.quiet:
