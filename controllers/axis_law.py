@@ -68,11 +68,12 @@ class AxisLawController:
         period: controller period, s.
         v_max: amplifier limit, V.
         x0: initial estimate.
+        voltage_map: ``full`` or ``decoupled`` (:mod:`controllers.voltage_map`).
     """
 
     def __init__(self, model: LinearModel, laws: Sequence[AxisLaw], *, observer: ObserverKind = "none",
                  poles: str | Sequence[float] = "fast", h_feedback: bool = False, period: float,
-                 v_max: float, x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> None:
+                 v_max: float, x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0), voltage_map: str = "full") -> None:
         if observer not in ("none", "p", "pi"):
             raise ValueError(f"observer: expected 'none', 'p' or 'pi', got {observer!r}")
         if h_feedback and observer != "pi":
@@ -83,7 +84,7 @@ class AxisLawController:
             model, poles, integral=observer == "pi", period=period, x0=x0)
         self.rate_input = observer == "none"
         self.h_feedback = h_feedback
-        self.voltage_map = VoltageMap(model)
+        self.voltage_map = VoltageMap(model, voltage_map)
         self.period = float(period)
         self.v_max = float(v_max)
         per_axis = []

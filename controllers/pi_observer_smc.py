@@ -30,8 +30,8 @@ __all__ = ["pi_observer_smc"]
 def pi_observer_smc(model: LinearModel, *, pitch: BarrierGains, yaw: BarrierGains,
                     poles: str | Sequence[float] = "fast", observer: ObserverKind = "pi",
                     h_feedback: bool = True, period: float, v_max: float,
-                    x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> AxisLawController:
+                    x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0), voltage_map: str = "full") -> AxisLawController:
     """The proposed law (module docstring) as a :class:`~controllers.axis_law.AxisLawController`."""
     return AxisLawController(model, (BarrierSMCAxis(pitch), BarrierSMCAxis(yaw)), observer=observer,
                              poles=poles, h_feedback=h_feedback and observer == "pi", period=period,
-                             v_max=v_max, x0=x0)
+                             v_max=v_max, x0=x0, voltage_map=voltage_map)

@@ -11,14 +11,21 @@ cancels A's known terms, so on the model ``s' = v + lam e'``; eq. 42's ``+ h`` i
 volts by :class:`~controllers.axis_law.AxisLawController` when the PI observer is used.)
 
 The gain has two phases, eq. (43) (barrier function of Obeid, Fridman, Laghrouche &
-Harmouche, 2018)::
+Harmouche, "Barrier function-based adaptive sliding mode control", Automatica 2018)::
 
-    M = Ma,   Ma' = Mbar |s'|                      for 0 < t <= tbar
+    M = Ma,   Ma' = Mbar |s|                       for 0 < t <= tbar   (adapt: s, Obeid et al.)
+              Ma' = Mbar |s'|                                          (adapt: s_rate, seed 001 as printed)
     M = Mb = Mscale |s| / (eps - |s|)              for t >= tbar
 
 ``tbar`` is the first time ``|s| <= eps/2`` (seed 001: "the sliding manifold reaches a
-small neighborhood of zero, specifically within eps/2"). ``s'`` is the backward
-difference of s over one controller period. Eq. (43) is dimensionless; ``Mscale``
+small neighborhood of zero, specifically within eps/2"). Seed 001 prints the reaching
+law on ``|s'|``; from M(0) = 0 and a start off the surface with s not moving (e.g. at rest
+with an angle error) that gain never grows and the law stalls off the surface. Obeid et
+al.'s law, which seed 001 cites, grows the gain with ``|s|`` itself, so M increases for as
+long as |s| > eps/2 and the surface is reached from any start (once M exceeds the
+disturbance). The default is Obeid's (``adapt: s``, Mbar in 1/s^2); ``adapt: s_rate`` keeps
+the printed form (Mbar dimensionless, ``s'`` the backward difference of s over one
+controller period). Eq. (43) is dimensionless; ``Mscale``
 (rad/s^2) gives Mb the unit of v (seed 001's input is a normalised deflection, i.e.
 ``Mscale = 1`` in its units). Near ``s = 0`` the barrier acts like a boundary layer of
 slope ``Mscale / eps`` (no chattering); the barrier is infinite at ``|s| = eps``, so
@@ -37,7 +44,10 @@ from dataclasses import dataclass
 
 from controllers.base import check_gains, sign
 
-__all__ = ["BarrierGains", "BarrierGain", "BarrierSMCAxis"]
+__all__ = ["BarrierGains", "BarrierGain", "BarrierSMCAxis", "ADAPT_ON"]
+
+ADAPT_ON = ("s", "s_rate")
+"""What the reaching-phase gain integrates: |s| (Obeid et al. 2018) or |s'| (seed 001 as printed)."""
 
 
 @dataclass(frozen=True)
@@ -47,7 +57,8 @@ class BarrierGains:
     Attributes:
         lam: manifold slope, 1/s.
         eps: sliding region, rad/s.
-        m_bar: adaptation speed of phase a, 1/s (Ma' = m_bar |s'|, rad/s^2).
+        m_bar: adaptation speed of phase a: Ma' = m_bar |s| (``adapt = "s"``, 1/s^2) or
+            Ma' = m_bar |s'| (``adapt = "s_rate"``, dimensionless).
         m0: initial Ma, rad/s^2.
         m_scale: Mscale of phase b, rad/s^2.
         m_max: cap on M, rad/s^2.
@@ -59,16 +70,21 @@ class BarrierGains:
     m0: float = 0.0
     m_scale: float = 1.0
     m_max: float = 1.0
+    adapt: str = "s"
 
     def __post_init__(self) -> None:
         check_gains(self, positive=("lam", "eps", "m_scale", "m_max"), nonnegative=("m_bar", "m0"))
+        if self.adapt not in ADAPT_ON:
+            raise ValueError(f"adapt: expected one of {ADAPT_ON}, got {self.adapt!r}")
 
 
 class BarrierGain:
     """The two-phase gain M(s) of eq. (43) (module docstring); ``phase`` is 0 (a) or 1 (b)."""
 
-    def __init__(self, eps: float, m_bar: float, m0: float, m_scale: float, m_max: float) -> None:
+    def __init__(self, eps: float, m_bar: float, m0: float, m_scale: float, m_max: float,
+                 adapt: str = "s") -> None:
         self.eps, self.m_bar, self.m0, self.m_scale, self.m_max = eps, m_bar, m0, m_scale, m_max
+        self.on_rate = adapt == "s_rate"
         self.reset()
 
     def reset(self) -> None:
@@ -93,10 +109,13 @@ class BarrierGain:
         return self.M
 
     def advance(self, period: float, frozen: bool) -> None:
-        """Integrate Ma' = m_bar |s'| over one period (not while frozen, not in phase b)."""
+        """Integrate Ma' = m_bar |s| (or m_bar |s'|) over one period (not while frozen, not in phase b)."""
         s = self._s_now
-        if self.phase == 0 and not frozen and self._s_prev is not None:
-            self.Ma = min(self.Ma + self.m_bar * abs(s - self._s_prev), self.m_max)
+        if self.phase == 0 and not frozen:
+            if not self.on_rate:
+                self.Ma = min(self.Ma + self.m_bar * abs(s) * period, self.m_max)
+            elif self._s_prev is not None:
+                self.Ma = min(self.Ma + self.m_bar * abs(s - self._s_prev), self.m_max)
         self._s_prev = s
 
 
@@ -108,7 +127,7 @@ class BarrierSMCAxis:
 
     def __init__(self, gains: BarrierGains) -> None:
         self.g = gains
-        self.gain = BarrierGain(gains.eps, gains.m_bar, gains.m0, gains.m_scale, gains.m_max)
+        self.gain = BarrierGain(gains.eps, gains.m_bar, gains.m0, gains.m_scale, gains.m_max, gains.adapt)
         self.reset()
 
     def reset(self) -> None:

@@ -62,6 +62,7 @@ class Sta3Controller:
         period: controller period T, s.
         v_max: amplifier limit, V (for anti-windup and the observer's input).
         x0: initial estimate.
+        voltage_map: ``full`` or ``decoupled`` (:mod:`controllers.voltage_map`).
     """
 
     signal_names = ("xhat.pitch", "xhat.yaw", "xhat.pitch_rate", "xhat.yaw_rate",
@@ -70,9 +71,10 @@ class Sta3Controller:
 
     def __init__(self, model: LinearModel, *, pitch: Sta3Gains = PAPER_GAINS["pitch"],
                  yaw: Sta3Gains = PAPER_GAINS["yaw"], observer_poles: Sequence[float],
-                 period: float, v_max: float, x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> None:
+                 period: float, v_max: float, x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+                 voltage_map: str = "full") -> None:
         self.observer = LuenbergerObserver(model, observer_poles, period, x0)
-        self.voltage_map = VoltageMap(model)
+        self.voltage_map = VoltageMap(model, voltage_map)
         self.gains = (pitch, yaw)
         self.period = float(period)
         self.v_max = float(v_max)

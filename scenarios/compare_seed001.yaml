@@ -17,8 +17,11 @@ base:
   plant:
     params: fellag2024
     stiffness: gravity
+    # One sensor set for every law: the two encoders. Laws without an observer differentiate
+    # the encoder angles (50 Hz filtered difference); the observer laws estimate the rates
+    # from the same angles. (rate: measured would hand only the former a rate gyro.)
     sensors: {pitch_counts_per_rev: 2880, yaw_counts_per_rev: 4096, noise_std_deg: 0.0,
-              rate_noise_std_deg_s: 0.5}   # the rate input of the laws without an observer
+              rate: differentiated, rate_filter_hz: 50.0}
     dummy_mass: {length: 0.12, attach: [0.0, 0.0, -0.01], damping: 1.0e-4, initial_swing_deg: 10.0,
                  random_azimuth: true}     # mass: 0.010/0.120*1.07 kg by default
     uncertainty: {percent: 20.0, parameters: [Dp, Dy, Ksp, Kpp, Kpy, Kyp, Kyy, Jp, Jy, tau_m]}

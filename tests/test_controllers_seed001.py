@@ -80,7 +80,7 @@ def test_pi_observer_integral_state_removes_the_offset_a_constant_input_bias_lea
 
 def test_barrier_gain_switches_phase_when_s_first_reaches_half_eps_and_stays_finite():
     eps, T = 0.1, 0.001
-    g = BarrierGain(eps, m_bar=1.0, m0=0.05, m_scale=1.0, m_max=0.5)
+    g = BarrierGain(eps, m_bar=1.0, m0=0.05, m_scale=1.0, m_max=0.5, adapt="s_rate")
     s_values = np.concatenate([np.linspace(0.3, 0.0, 301), np.linspace(0.0, 0.3, 301), [5.0, 0.09]])
     phases, gains, ma = [], [], []
     for s in s_values:

@@ -27,7 +27,7 @@ Outputs in DIR (each written atomically):
   that raised: metrics.json with its status and error only);
 * ``comparison.json``: per controller, mean and standard deviation (sample, ddof = 1;
   0 for one trial) over the trials that finished of ``rmse_deg.{pitch,yaw}``,
-  ``control_effort``, ``max_abs_voltage.{front,back}``, ``saturation_fraction.{front,back}``,
+  ``control_effort.{front,back}``, ``control_effort_pooled``, ``max_abs_voltage.{front,back}``, ``saturation_fraction.{front,back}``,
   ``chattering.{front,back}`` and ``dominant_frequency_hz.{pitch,yaw}`` (the peak of the
   tracking error's Hann-windowed, detrended amplitude spectrum over t >= settle_window,
   within the spectrum band), plus every trial's values, its uncertainty draw and status;
@@ -66,7 +66,8 @@ from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenari
 __all__ = ["CompareSpec", "load_compare", "run_compare", "METRIC_KEYS", "dominant_frequency"]
 
 R2D = 180.0 / math.pi
-METRIC_KEYS = ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort", "max_abs_voltage.front",
+METRIC_KEYS = ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort.front", "control_effort.back",
+               "control_effort_pooled", "max_abs_voltage.front",
                "max_abs_voltage.back", "saturation_fraction.front", "saturation_fraction.back",
                "chattering.front", "chattering.back", "dominant_frequency_hz.pitch",
                "dominant_frequency_hz.yaw")
@@ -340,7 +341,7 @@ def _plots(results: list[dict], labels: list[str], out: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
-    for ax, key, title in zip(axes, ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort"),
+    for ax, key, title in zip(axes, ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort_pooled"),
                               ("pitch RMSE (deg)", "yaw RMSE (deg)", "control effort (V)")):
         data = [[r["values"][key] for r in results if r["label"] == lb and r["status"] == "ok"
                  and r["values"][key] is not None] for lb in labels]

@@ -4,8 +4,12 @@ All errors in degrees at the edges (``*_deg``); volts for inputs.
 
 * ``rmse_deg``, ``max_abs_error_deg``: tracking error true - reference per axis, over
   ``t >= settle_window_s`` (named in the file).
-* ``control_effort``: sqrt(sum over ticks and both motors of u_applied^2), V, as in
-  Park, Kim & Suk (seed 001); it grows with the run length and the control rate.
+* ``control_effort``: {front, back}: sqrt(sum over ticks of u^2) per motor, V, as in Park,
+  Kim & Suk (seed 001) ("the root of the sum of squared control inputs"), on the
+  *commanded* voltage u = clip(u_cmd, -v_max, v_max) -- what the law asks of the
+  amplifier, without the scenario's voltage disturbance; it grows with the run length
+  and the control rate.
+* ``control_effort_pooled``: the same over both motors together, sqrt(front^2 + back^2), V.
 * ``max_abs_voltage``: {front, back}, V (applied).
 * ``saturation_fraction``: {front, back}: fraction of ticks whose command plus voltage
   disturbance exceeded the amplifier limit.
@@ -76,7 +80,9 @@ def compute_metrics(rec: Recording, *, v_max: float, settle_window: float, slidi
         metrics["rmse_deg"][ax] = float(np.sqrt(np.mean(e**2))) if e.size else None
         metrics["max_abs_error_deg"][ax] = float(np.max(np.abs(e))) if e.size else None
     u = np.column_stack([rec[f"u_applied.{m}"] for m in MOTORS])
-    metrics["control_effort"] = float(np.sqrt(np.sum(u**2)))
+    commanded = np.clip(np.column_stack([rec[f"u_cmd.{m}"] for m in MOTORS]), -v_max, v_max)
+    metrics["control_effort"] = {m: float(np.sqrt(np.sum(commanded[:, i]**2))) for i, m in enumerate(MOTORS)}
+    metrics["control_effort_pooled"] = float(np.sqrt(np.sum(commanded**2)))
     metrics["max_abs_voltage"] = {m: float(np.max(np.abs(u[:, i]))) if n else 0.0 for i, m in enumerate(MOTORS)}
     wanted = np.column_stack([rec["u_cmd.front"] + rec["dist.voltage_pitch"],
                               rec["u_cmd.back"] + rec["dist.voltage_yaw"]])

@@ -117,7 +117,7 @@ def _summary(metrics: dict, out_dir: Path) -> str:
         rows.append(("|phi| < eps reached & held", *cells))
     width = [max(len(r[i]) for r in rows) for i in range(3)]
     lines = [f"{r[0]:<{width[0]}}  {r[1]:>{width[1]}}  {r[2]:>{width[2]}}" for r in rows]
-    lines.append(f"control effort {metrics['control_effort']:.1f} V, simulated {metrics['simulated_s']:.1f} s "
+    lines.append(f"control effort {metrics['control_effort_pooled']:.1f} V, simulated {metrics['simulated_s']:.1f} s "
                  f"in {metrics['wall_s']:.2f} s ({metrics['realtime_factor']:.0f}x real time), "
                  f"log written in {metrics['log_write_s']:.2f} s")
     lines.append(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
@@ -224,7 +224,7 @@ def _cmd_compare(args) -> int:
 
     summary = run_compare(spec, out_dir, workers=args.workers, progress=show)
     sys.stderr.write("\n")
-    cols = [("rmse_deg.pitch", "RMSE pitch", 3), ("rmse_deg.yaw", "RMSE yaw", 3), ("control_effort", "effort V", 0),
+    cols = [("rmse_deg.pitch", "RMSE pitch", 3), ("rmse_deg.yaw", "RMSE yaw", 3), ("control_effort_pooled", "effort V", 0),
             ("max_abs_voltage.front", "max|V| f", 1), ("saturation_fraction.front", "sat f", 3),
             ("chattering.front", "chat f V/s", 0), ("dominant_frequency_hz.pitch", "f_dom p Hz", 2),
             ("dominant_frequency_hz.yaw", "f_dom y Hz", 2)]

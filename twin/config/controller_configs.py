@@ -34,11 +34,15 @@ class ControllerConfigBase(StrictModel):
         rate: controller rate, Hz; the period 1/rate must be a multiple of the physics step.
         sliding_epsilon: per-axis band (pitch, yaw) of the sliding variable that counts as
             "reached" in the metrics and tests (units of the law's sliding variable).
+        voltage_map: ``full`` (invert B's input block, cancel A's known terms) or
+            ``decoupled`` (seed 000's per-axis design: diagonal gains only), see
+            controllers/voltage_map.py.
     """
 
     rate: PositiveFloat = 1000.0
     sliding_epsilon: list[PositiveFloat] = Field(default=[0.02, 0.02], min_length=2, max_length=2)
     backend: Literal["python", "compiled"] = "python"  # compiled: twin/sim/compiled.py (sta3 only)
+    voltage_map: Literal["full", "decoupled"] = "full"
 
 
 class Sta3GainsConfig(StrictModel):
@@ -68,7 +72,7 @@ class Sta3Config(ControllerConfigBase):
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
         return Sta3Controller(model, pitch=self.pitch.gains(), yaw=self.yaw.gains(),
                               observer_poles=self.observer_poles, period=period, v_max=v_max,
-                              x0=self.initial_estimate)
+                              x0=self.initial_estimate, voltage_map=self.voltage_map)
 
 
 # ---- seed 001's laws (Park, Kim & Suk): per-axis laws in the frame of controllers/axis_law.py --
@@ -104,7 +108,7 @@ class _AxisLawConfig(ControllerConfigBase):
     def _frame(self, model: LinearModel, laws, period: float, v_max: float, h_feedback: bool = False):
         return AxisLawController(model, laws, observer=self.observer, poles=self.poles,
                                  h_feedback=h_feedback, period=period, v_max=v_max,
-                                 x0=self.initial_estimate)
+                                 x0=self.initial_estimate, voltage_map=self.voltage_map)
 
 
 class PDGainsConfig(StrictModel):
@@ -133,9 +137,10 @@ class BarrierGainsConfig(StrictModel):
     m0: NonNegativeFloat = 0.0
     m_scale: PositiveFloat = 1.0
     m_max: PositiveFloat = 0.5
+    adapt: Literal["s", "s_rate"] = "s"   # reaching law Ma' = m_bar |s| (Obeid et al.) or |s'| (seed 001 as printed)
 
     def gains(self) -> BarrierGains:
-        return BarrierGains(self.lam, self.eps, self.m_bar, self.m0, self.m_scale, self.m_max)
+        return BarrierGains(self.lam, self.eps, self.m_bar, self.m0, self.m_scale, self.m_max, self.adapt)
 
 
 class SmcBarrierConfig(_AxisLawConfig):
@@ -162,7 +167,7 @@ class PiObserverSmcConfig(_AxisLawConfig):
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
         return pi_observer_smc(model, pitch=self.pitch.gains(), yaw=self.yaw.gains(), poles=self.poles,
                                observer=self.observer, h_feedback=self.h_feedback, period=period,
-                               v_max=v_max, x0=self.initial_estimate)
+                               v_max=v_max, x0=self.initial_estimate, voltage_map=self.voltage_map)
 
 
 class StaGainsConfig(StrictModel):

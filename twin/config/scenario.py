@@ -12,7 +12,8 @@ Top-level keys (unknown keys are errors)::
       overrides: {Dp: 0.0021}  # any PlantParams field but tau_m
       motor_lag: 0.155         # tau_m, s (default: the set's); 0 = no lag
       stiffness: gravity       # or spring
-      sensors: {pitch_counts_per_rev: 2880, yaw_counts_per_rev: 4096, noise_std_deg: 0.0}
+      sensors: {pitch_counts_per_rev: 2880, yaw_counts_per_rev: 4096, noise_std_deg: 0.0,
+                rate: measured, rate_noise_std_deg_s: 0.0, rate_filter_hz: 50.0}   # twin/plant/sensors.py
       initial: {pitch_deg: 0, yaw_deg: 0, pitch_rate_deg_s: 0, yaw_rate_deg_s: 0}
       dummy_mass: {mass: 0.089, length: 0.12, attach: [0, 0, -0.01], ...}   # twin/plant/dummy_mass.py
       uncertainty: {percent: 20, parameters: [Dp, Ksp, Kpp, ...]}          # twin/plant/uncertainty.py
@@ -63,6 +64,8 @@ class SensorsConfig(StrictModel):
     yaw_counts_per_rev: Annotated[int, Field(ge=0)] = YAW_COUNTS_PER_REV
     noise_std_deg: NonNegativeFloat = 0.0
     rate_noise_std_deg_s: NonNegativeFloat = 0.0  # on the measured rates of laws with observer: none
+    rate: Literal["measured", "differentiated"] = "measured"  # the rate input of laws with observer: none
+    rate_filter_hz: PositiveFloat = 50.0          # cut-off of the differentiator (rate: differentiated)
 
     def spec(self) -> EncoderSpec:
         return EncoderSpec(self.pitch_counts_per_rev, self.yaw_counts_per_rev, self.noise_std_deg * D2R)

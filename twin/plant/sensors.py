@@ -12,7 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["EncoderSpec", "Encoders", "PITCH_COUNTS_PER_REV", "YAW_COUNTS_PER_REV"]
+__all__ = ["EncoderSpec", "Encoders", "RateDifferentiator", "RATE_SOURCES", "PITCH_COUNTS_PER_REV",
+           "YAW_COUNTS_PER_REV"]
+
+RATE_SOURCES = ("measured", "differentiated")
+"""Where the rate input of a law without an observer comes from (``plant.sensors.rate``):
+``measured`` (a rate sensor: the true rate plus seeded noise) or ``differentiated``
+(:class:`RateDifferentiator` on the encoder angles, the information an observer law has)."""
 
 PITCH_COUNTS_PER_REV = 2880  # vendor Python API, Aero 2 pitch encoder
 YAW_COUNTS_PER_REV = 4096    # vendor Python API, Aero 2 yaw encoder
@@ -53,3 +59,30 @@ class Encoders:
             n = self._noise[k]
             return theta + n[0], psi + n[1]
         return theta, psi
+
+
+class RateDifferentiator:
+    """Rates (rad/s) from the encoder angles: backward difference through a first-order
+    low-pass of cut-off ``cutoff_hz``, exact for a difference held over the period::
+
+        r[k] = a r[k-1] + (1 - a) (y[k] - y[k-1]) / T,    a = exp(-2 pi cutoff_hz T)
+
+    The first call (and after :meth:`reset`) returns zero rates.
+    """
+
+    def __init__(self, period: float, cutoff_hz: float) -> None:
+        self.T = float(period)
+        self.a = math.exp(-2 * math.pi * cutoff_hz * period)
+        self.reset()
+
+    def reset(self) -> None:
+        self._prev: tuple[float, float] | None = None
+        self._r = [0.0, 0.0]
+
+    def step(self, y0: float, y1: float) -> tuple[float, float]:
+        if self._prev is not None:
+            a, b, T = self.a, 1.0 - self.a, self.T
+            p0, p1 = self._prev
+            self._r = [a * self._r[0] + b * (y0 - p0) / T, a * self._r[1] + b * (y1 - p1) / T]
+        self._prev = (y0, y1)
+        return self._r[0], self._r[1]

@@ -41,7 +41,7 @@ from twin.plant.model import SpecModifier, build_model
 from twin.plant.naming import joint_indices
 from twin.sim.recording import Recording
 from twin.config.scenario import Scenario
-from twin.plant.sensors import Encoders
+from twin.plant.sensors import Encoders, RateDifferentiator
 from twin.plant.uncertainty import STREAM_RATE_NOISE, draw_factors, perturb, stream
 
 __all__ = ["Simulation", "RunResult", "Driver"]
@@ -97,6 +97,8 @@ class Simulation:
         rate_std = plant.sensors.rate_noise_std_deg_s * D2R
         self.rate_noise = (stream(scenario.seed, STREAM_RATE_NOISE).standard_normal((self.n_ticks, 2))
                            * rate_std).tolist() if self.rate_input and rate_std > 0 else None
+        self.rate_diff = RateDifferentiator(scenario.control_period, plant.sensors.rate_filter_hz) \
+            if self.rate_input and plant.sensors.rate == "differentiated" else None
         self.actuator = ActuatorStage(plant.actuator, scenario.control_period, self.params.v_max) \
             if plant.actuator.active else None
         self.dummy_mass = DummyMass(plant.dummy_mass, self.model, scenario.seed) \
@@ -118,6 +120,8 @@ class Simulation:
         d.qvel[idx.pitch_dof] = ini.pitch_rate_deg_s * D2R
         d.qvel[idx.yaw_dof] = ini.yaw_rate_deg_s * D2R
         self.controller.reset()
+        if self.rate_diff is not None:
+            self.rate_diff.reset()
         if self.actuator is not None:
             self.actuator.reset()
         if self.dummy_mass is not None:
@@ -145,6 +149,7 @@ class Simulation:
         buf = rec.buffer
         isfinite = math.isfinite
         rate_in, rate_noise = self.rate_input, self.rate_noise
+        rate_diff = self.rate_diff.step if self.rate_diff is not None else None
         stage = self.actuator.step if self.actuator is not None else None
         dummy = self.dummy_mass.sample if self.dummy_mass is not None else None
         m = self.model
@@ -162,7 +167,9 @@ class Simulation:
             ry = ref_y(t)
             r = (rp[0], ry[0], rp[1], ry[1], rp[2], ry[2])
             y = measure(k, th, ps)
-            if rate_in:  # measured rates for laws without an observer
+            if rate_diff is not None:  # rates differentiated from the encoders (plant.sensors.rate)
+                y = (y[0], y[1], *rate_diff(y[0], y[1]))
+            elif rate_in:  # measured rates for laws without an observer
                 y = (y[0], y[1], thd + rate_noise[k][0], psd + rate_noise[k][1]) if rate_noise else \
                     (y[0], y[1], thd, psd)
             u0, u1 = controller.update(t, y, r)
