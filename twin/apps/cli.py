@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
 from twin.config.errors import ScenarioError
 
 __all__ = ["main", "build_parser"]
@@ -62,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_sweep_parser(sub)  # defined below, with _cmd_sweep
     _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
+    add_analyze_parser(sub)  # analyze stability|poles|limit-cycle: twin/apps/cli_analyze.py
     return p
 
 
@@ -383,6 +385,7 @@ def _cmd_plot(args) -> int:
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "linearize": _cmd_linearize, "compare": _cmd_compare}
 COMMANDS["sweep"] = _cmd_sweep
 COMMANDS.update(view=_cmd_view, render=_cmd_render, plot=_cmd_plot)
+COMMANDS["analyze"] = cmd_analyze
 
 
 def main(argv: Sequence[str] | None = None) -> int:
