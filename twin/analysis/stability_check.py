@@ -40,7 +40,7 @@ class TwinPoint:
 
 
 def check_scenario(axis: str, bandwidth_rad_s: float, controller: dict, *, actuator: str = "first_order",
-                   zeta: float = 0.5, duration: float = 40.0, offset_deg: float = 0.1,
+                   zeta: float = 0.5, duration: float = 40.0, offset_deg: float = 0.02,
                    params: str = "fellag2024") -> dict:
     """The scenario mapping of one sweep point (module docstring)."""
     plant: dict = {"params": params, "sensors": {"pitch_counts_per_rev": 0, "yaw_counts_per_rev": 0},
@@ -54,7 +54,7 @@ def check_scenario(axis: str, bandwidth_rad_s: float, controller: dict, *, actua
             "controller": controller, "metrics": {"settle_window": 0.0}}
 
 
-def growth_rate(t: np.ndarray, e: np.ndarray, *, window: float = 4.0, linear_max_rad: float = 0.02,
+def growth_rate(t: np.ndarray, e: np.ndarray, *, window: float = 2.0, linear_max_rad: float = 0.02,
                 floor_rad: float = 1e-9) -> float | None:
     """Slope (1/s) of log max|e| over consecutive ``window``-s windows after the first, using the
     windows before the first one above ``linear_max_rad`` and above ``floor_rad``; None with
