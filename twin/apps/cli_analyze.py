@@ -96,8 +96,8 @@ def _cmd_poles(args):
     from twin.analysis.poles import poles_figure, poles_report
 
     report = poles_report(workers=args.workers)
-    lines = [f"{k}: poles {v['poles']}, max |e| after 2 s {v['max_abs_error_after_2s_deg']['pitch']:.3f} / "
-             f"{v['max_abs_error_after_2s_deg']['yaw']:.3f} deg (pitch / yaw)" for k, v in report["sets"].items()]
+    lines = [f"{k}: poles {v['poles']}, max |e| over the last 1 s {v['max_abs_error_last_1s_deg']['pitch']:.3f} / "
+             f"{v['max_abs_error_last_1s_deg']['yaw']:.3f} deg (pitch / yaw)" for k, v in report["sets"].items()]
     return "poles", report, poles_figure(report), lines
 
 
