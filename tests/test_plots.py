@@ -32,7 +32,7 @@ def test_figures_have_labelled_axes_in_degrees_and_the_zoom_inset(run_dir):
     figs = make_figures(load_replay(run_dir))
     assert set(figs) == set(FIGURES)
     pitch = figs["fig4_pitch"].axes
-    assert [a.get_ylabel() for a in pitch] == ["pitch (deg)", "pitch rate (deg/s)", "third state P (deg/s²)"]
+    assert [a.get_ylabel() for a in pitch] == ["pitch (deg)", "pitch rate (deg/s)", "x5 = P + f (deg/s²)"]
     assert all(len(a.lines) >= 1 for a in pitch)
     volts = figs["fig6_voltages"].axes
     assert len(volts) == 2 and all(len(a.child_axes) == 1 for a in volts)  # each with its zoom inset

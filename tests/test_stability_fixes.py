@@ -94,3 +94,26 @@ def test_control_effort_is_per_motor_on_the_commanded_voltage():
     assert m["control_effort_pooled"] == pytest.approx(math.hypot(*m["control_effort"].values()), rel=1e-12)
     applied = math.sqrt(np.sum(rec["u_applied.front"] ** 2))
     assert abs(applied - m["control_effort"]["front"]) > 10.0   # the 3 V disturbance is not the law's effort
+
+
+@pytest.mark.parametrize("voltage_map", ["full", "decoupled"])
+def test_figs_4_5_plot_x5_equal_to_p_plus_the_uncancelled_drift(tmp_path, voltage_map):
+    from twin.analysis.plots import third_state
+    from twin.apps.cli import main
+    from twin.io.replay import load_replay
+
+    out = tmp_path / voltage_map
+    assert main(["run", str(SCENARIOS / "sta3_tracking.yaml"), "--out", str(out), "--set", "duration=3",
+                 "--set", "metrics.settle_window=1", "--set", f"controller.voltage_map={voltage_map}"]) == 0
+    r = load_replay(out)
+    x5, P = third_state(r, "pitch")
+    model = get_params("fellag2024").linear_model()
+    bl, al = model.input_block, model.axis_stiffness()
+    xhat = np.column_stack([r.log[f"ctrl.xhat.{n}"] for n in ("pitch", "yaw", "pitch_rate", "yaw_rate")])
+    u = np.clip(np.column_stack([r.log["u_cmd.front"], r.log["u_cmd.back"]]), -24, 24)
+    if voltage_map == "full":
+        unsat = np.all(np.abs(np.column_stack([r.log["u_cmd.front"], r.log["u_cmd.back"]])) < 24, axis=1)
+        np.testing.assert_allclose(x5[unsat], P[unsat], atol=1e-9)
+    else:
+        np.testing.assert_allclose(x5 - P, xhat @ al[0] + bl[0, 1] * u[:, 1], rtol=1e-9, atol=1e-12)
+        assert np.max(np.abs(x5 - P)) > 1e-3

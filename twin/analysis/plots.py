@@ -3,16 +3,21 @@
 =========  ==============================================================  ===========
 file       content (paper figure)                                          units
 =========  ==============================================================  ===========
-fig4_pitch pitch angle vs reference, pitch rate, third state P (Fig. 4)    deg, deg/s
-fig5_yaw   yaw angle vs reference, yaw rate, third state P (Fig. 5)        deg, deg/s
+fig4_pitch pitch angle vs reference, pitch rate, x5 = P + f (Fig. 4)      deg, deg/s
+fig5_yaw   yaw angle vs reference, yaw rate, x6 = P + f (Fig. 5)          deg, deg/s
 fig6       applied motor voltages with a zoomed inset 11-12 s (Fig. 6)     V
 fig7       measured vs estimated angles (Fig. 7)                           deg
 fig8       true vs estimated angular velocities (Fig. 8)                   deg/s
 =========  ==============================================================  ===========
 
-As in the paper, references are solid and responses dashed. The third state is the
-3-STA's integral term ``P`` (``ctrl.P.<axis>``, rad/s^2, drawn in deg/s^2); runs of laws
-without it get the first two panels only. The rig measures velocities by differencing
+As in the paper, references are solid and responses dashed. The third state is seed
+000's x5 (pitch) / x6 (yaw) of eqs. (12)-(13), ``P + f(xhat)``: the 3-STA's integral term
+``P`` (``ctrl.P.<axis>``) plus the model acceleration the voltage map did not cancel,
+``f = A_lower xhat + B_lower u - a`` with u the clipped command and a the acceleration it
+was mapped from (:func:`controllers.voltage_map.uncancelled_acceleration`: zero for
+``voltage_map: full`` while unsaturated, the drift and the other rotor's coupling for
+``decoupled``); rad/s^2 drawn in deg/s^2, P alone dotted. Runs of laws without P get the
+first two panels only. The rig measures velocities by differencing
 encoders; the twin plots its true joint velocities as the "measured" curve of Fig. 8
 and says so in the legend. The zoom window moves inside a shorter run. Degrees only
 here, at the edge. Uses matplotlib's non-interactive Agg backend.
@@ -26,7 +31,7 @@ from pathlib import Path
 
 from twin.io.replay import Replay
 
-__all__ = ["FIGURES", "make_figures", "write_figures", "FORMATS"]
+__all__ = ["FIGURES", "make_figures", "write_figures", "FORMATS", "third_state"]
 
 R2D = 180.0 / math.pi
 FORMATS = ("png", "pdf")
@@ -41,9 +46,27 @@ def _plt():
     return plt
 
 
+def third_state(r: Replay, axis: str):
+    """(x5 or x6 = P + f, P) of seed 000 eqs. (12)-(13) in rad/s^2 (module docstring), or None."""
+    import numpy as np
+
+    from controllers.voltage_map import uncancelled_acceleration
+
+    P = r.column(f"ctrl.P.{axis}")
+    if P is None:
+        return None
+    params = r.scenario.plant.resolved_params()
+    vm = params.v_max
+    xhat = np.column_stack([r.log[f"ctrl.xhat.{n}"] for n in ("pitch", "yaw", "pitch_rate", "yaw_rate")])
+    u = np.clip(np.column_stack([r.log["u_cmd.front"], r.log["u_cmd.back"]]), -vm, vm)
+    mode = getattr(r.scenario.controller, "voltage_map", "full")
+    f = uncancelled_acceleration(params.linear_model(), mode, xhat, u)[:, 0 if axis == "pitch" else 1]
+    return P + f, P
+
+
 def _axis_figure(plt, r: Replay, axis: str):
     t = r.t
-    third = r.column(f"ctrl.P.{axis}")
+    third = third_state(r, axis)
     n = 3 if third is not None else 2
     fig, axes = plt.subplots(n, 1, figsize=(7.0, 2.2 * n), sharex=True, layout="constrained")
     ax = axes[0]
@@ -58,8 +81,10 @@ def _axis_figure(plt, r: Replay, axis: str):
     ax.legend(loc="best", fontsize=8)
     if third is not None:
         ax = axes[2]
-        ax.plot(t, third * R2D, color="C2", lw=1.0, label=f"P ({axis})")
-        ax.set_ylabel("third state P (deg/s²)")
+        name = "x5" if axis == "pitch" else "x6"
+        ax.plot(t, third[0] * R2D, color="C2", lw=1.0, label=f"{name} = P + f ({axis})")
+        ax.plot(t, third[1] * R2D, ":", color="0.4", lw=0.8, label="P")
+        ax.set_ylabel(f"{name} = P + f (deg/s²)")
         ax.legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(f"{axis.capitalize()} trajectory tracking — {r.label}", fontsize=10)
