@@ -53,7 +53,22 @@ from scipy.signal import place_poles, ss2tf
 __all__ = ["AxisModel", "axis_models", "actuator_ss", "ACTUATORS", "observer_gains", "SlidingAnalysis",
            "analyze", "max_real_part", "critical_bandwidth", "zero_dynamics", "boundary_layer_poles"]
 
-ACTUATORS = ("first_order", "second_order")
+ACTUATORS = ("first_order", "second_order", "seed001_stage")
+
+SEED001_STAGE = {"delay": 0.028, "notch": {"frequency_hz": 12.5, "q": 1.0},
+                 "second_order": {"omega_n": 50.54, "zeta": 0.5}}
+"""The unmodeled stage of scenarios/self_excitation.yaml (seed 001's motor delay, flapping
+notch and servo), in front of the motor lag whose bandwidth ``seed001_stage`` sweeps."""
+
+
+def _pade(delay: float, n: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """(num, den) of the (n, n) Pade approximant of exp(-delay p)."""
+    from math import factorial
+
+    c = [factorial(2 * n - k) * factorial(n) / (factorial(2 * n) * factorial(k) * factorial(n - k)) * delay ** k
+         for k in range(n + 1)]
+    num = np.array([c[k] * (-1) ** k for k in range(n, -1, -1)])
+    return num, np.array(c[::-1])
 
 
 @dataclass(frozen=True)
@@ -79,8 +94,10 @@ def axis_models(model) -> tuple[AxisModel, AxisModel]:
 
 
 def actuator_ss(kind: str, bandwidth_rad_s: float, zeta: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Az, Bz, Cz) of eq. (18): ``first_order`` w/(p + w) (the Aero 2 motor, w = 1/tau_m) or
-    ``second_order`` w^2/(p^2 + 2 zeta w p + w^2) (seed 001's servo), unit DC gain."""
+    """(Az, Bz, Cz) of eq. (18), unit DC gain: ``first_order`` w/(p + w) (the Aero 2 motor,
+    w = 1/tau_m), ``second_order`` w^2/(p^2 + 2 zeta w p + w^2) (seed 001's servo), or
+    ``seed001_stage``: the motor w/(p + w) behind :data:`SEED001_STAGE` (servo, notch
+    (p^2 + w0^2)/(p^2 + (w0/q) p + w0^2), and the delay as its (3, 3) Pade approximant)."""
     w = float(bandwidth_rad_s)
     if not w > 0:
         raise ValueError(f"bandwidth: expected a positive number of rad/s, got {bandwidth_rad_s!r}")
@@ -89,6 +106,17 @@ def actuator_ss(kind: str, bandwidth_rad_s: float, zeta: float = 0.5) -> tuple[n
     if kind == "second_order":
         return (np.array([[0.0, 1.0], [-w * w, -2 * zeta * w]]), np.array([[0.0], [w * w]]),
                 np.array([[1.0, 0.0]]))
+    if kind == "seed001_stage":
+        from scipy.signal import tf2ss
+
+        so, nt = SEED001_STAGE["second_order"], SEED001_STAGE["notch"]
+        wn, w0 = so["omega_n"], 2 * np.pi * nt["frequency_hz"]
+        pn, pd = _pade(SEED001_STAGE["delay"])
+        num = np.polymul(np.polymul([w * wn * wn], [1.0, 0.0, w0 * w0]), pn)
+        den = np.polymul(np.polymul(np.polymul([1.0, w], [1.0, 2 * so["zeta"] * wn, wn * wn]),
+                                    [1.0, w0 / nt["q"], w0 * w0]), pd)
+        Az, Bz, Cz, _ = tf2ss(num, den)
+        return Az, Bz, Cz
     raise ValueError(f"actuator: expected one of {ACTUATORS}, got {kind!r}")
 
 

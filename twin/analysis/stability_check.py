@@ -4,7 +4,8 @@ For one axis at a time the twin starts ``offset_deg`` off the reference on that 
 other at rest), with no noise, no encoder quantization, no disturbance and the nominal
 plant, and runs the law for ``duration`` s with the actuator of the analysis: the motor
 lag ``tau_m = 1/w`` (``first_order``) or, with the motor lag off, the second-order stage
-of twin/plant/actuator.py at ``omega_n = w`` (``second_order``). The growth rate of the
+of twin/plant/actuator.py at ``omega_n = w`` (``second_order``), or the motor lag behind
+seed 001's delay, notch and servo (``seed001_stage``). The growth rate of the
 tracking error is fitted on its envelope (the maxima of |e| over ``window`` s windows,
 log-linear least squares) while it is small (below ``linear_max_rad``, the linear regime)
 and above ``floor_rad``; > 0 means the sliding motion is self-excited. The twin's critical
@@ -45,8 +46,12 @@ def check_scenario(axis: str, bandwidth_rad_s: float, controller: dict, *, actua
     """The scenario mapping of one sweep point (module docstring)."""
     plant: dict = {"params": params, "sensors": {"pitch_counts_per_rev": 0, "yaw_counts_per_rev": 0},
                    "initial": {f"{axis}_deg": offset_deg}}
-    if actuator == "first_order":
+    if actuator in ("first_order", "seed001_stage"):
         plant["motor_lag"] = 1.0 / bandwidth_rad_s
+        if actuator == "seed001_stage":
+            from twin.analysis.stability import SEED001_STAGE
+
+            plant["actuator"] = SEED001_STAGE
     else:
         plant["motor_lag"] = 0.0
         plant["actuator"] = {"second_order": {"omega_n": bandwidth_rad_s, "zeta": zeta}}
@@ -84,8 +89,8 @@ def run_point(raw: dict, axis: str) -> TwinPoint:
     result = Simulation(scenario).run()
     rec = result.recording
     t, e = rec["t"], rec[f"state.{axis}"] - rec[f"ref.{axis}"]
-    w = float(raw["plant"]["actuator"]["second_order"]["omega_n"]) if "actuator" in raw["plant"] \
-        else 1.0 / float(raw["plant"]["motor_lag"])
+    w = 1.0 / float(raw["plant"]["motor_lag"]) if raw["plant"]["motor_lag"] > 0 \
+        else float(raw["plant"]["actuator"]["second_order"]["omega_n"])
     if result.status != "ok":
         return TwinPoint(w, None, float("nan"), result.status)
     last = t >= t[-1] - 4.0

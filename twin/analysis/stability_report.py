@@ -152,7 +152,7 @@ def stability_figure(report: dict):
         if a["critical_bandwidth_rad_s"]:
             ax.axvline(a["critical_bandwidth_rad_s"], color="C0", lw=0.8, ls=":",
                        label=f"predicted {a['critical_bandwidth_rad_s']:.2f} rad/s")
-        if s.get("motor_bandwidth_rad_s") and s["actuator"] == "first_order":
+        if s.get("motor_bandwidth_rad_s") and s["actuator"] != "second_order":
             ax.axvline(s["motor_bandwidth_rad_s"], color="C3", lw=0.8, label="Aero 2 motor (1/tau_m)")
         ax.axhline(0.0, color="0.4", lw=0.8)
         lo = min(min(a["max_real_1_s"]), -3.0)

@@ -36,7 +36,9 @@ def add_analyze_parser(sub) -> None:
     st.add_argument("--law", default="pi_observer_smc", choices=("pi_observer_smc", "smc_barrier", "sta", "adaptive_sta"))
     st.add_argument("--observer", default="pi", choices=("none", "p", "pi"))
     st.add_argument("--poles", default="fast", help="nominal | fast | very_fast | slow | comma-separated per-axis poles")
-    st.add_argument("--actuator", default="first_order", choices=("first_order", "second_order"))
+    st.add_argument("--actuator", default="first_order", choices=("first_order", "second_order", "seed001_stage"),
+                    help="first_order: the motor lag of bandwidth w; second_order: a servo of bandwidth w (no motor "
+                         "lag); seed001_stage: the motor lag w behind seed 001's delay, notch and servo")
     st.add_argument("--eps", type=float, default=0.002,
                     help="sliding region of the twin's law, rad/s (boundary-layer gain 1/eps; default near-ideal)")
     st.add_argument("--lam", type=float, default=1.5, help="manifold slope, 1/s")
