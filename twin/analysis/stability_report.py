@@ -90,12 +90,17 @@ def stability_report(*, law: str = "pi_observer_smc", observer: str = "pi", pole
             return float(np.max(st.boundary_layer_poles(axis, gain=m_scale / eps, h_feedback=h_feedback,
                                                          bandwidth_rad_s=w, **kw).real))
 
+        def wo_zero(w: float, axis=axis, kw=kw) -> float:
+            z = st.analyze(axis, bandwidth_rad_s=w, **kw).wo_zeros
+            return float(np.max(z.real)) if z.size else -1.0
+
         wc = st.critical_bandwidth(ideal, *band)
         wb = st.critical_bandwidth(layer, *band)
         loci = [st.analyze(axis, bandwidth_rad_s=w, **kw) for w in grid]
         entry = {"critical_bandwidth_rad_s": wc, "critical_time_constant_s": 1.0 / wc if wc else None,
                  "boundary_layer_critical_bandwidth_rad_s": wb,
                  "wo_minimum_phase_everywhere": bool(all(a.minimum_phase for a in loci)),
+                 "wo_nonminimum_phase_below_rad_s": st.critical_bandwidth(wo_zero, *band),
                  "grid_rad_s": grid.tolist(), "max_real_1_s": [a.max_real for a in loci],
                  "boundary_layer_max_real_1_s": [layer(w) for w in grid],
                  "loci": [[[float(r.real), float(r.imag)] for r in a.poles] for a in loci],

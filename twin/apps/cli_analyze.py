@@ -87,8 +87,8 @@ def _cmd_stability(args) -> tuple[str, dict, object, list[str]]:
             tw.get("critical_bandwidth_rad_s")
         f = lambda v: "none" if v is None else f"{v:.3f}"  # noqa: E731
         lines.append(f"{axis}: critical bandwidth {f(wc)} rad/s (ideal sliding, eq. 39), {f(wb)} rad/s "
-                     f"(twin's law, boundary layer), twin {f(wt)} rad/s; W_o minimum phase on the whole range: "
-                     f"{a['wo_minimum_phase_everywhere']}")
+                     f"(twin's law, boundary layer), twin {f(wt)} rad/s; W_o (29) non-minimum phase below "
+                     f"{f(a['wo_nonminimum_phase_below_rad_s'])} rad/s")
     if "note" in report["settings"]:
         lines.append(report["settings"]["note"])
     return "stability", report, (stability_figure(report) if report["axes"] else None), lines
