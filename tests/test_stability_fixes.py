@@ -117,3 +117,16 @@ def test_figs_4_5_plot_x5_equal_to_p_plus_the_uncancelled_drift(tmp_path, voltag
     else:
         np.testing.assert_allclose(x5 - P, xhat @ al[0] + bl[0, 1] * u[:, 1], rtol=1e-9, atol=1e-12)
         assert np.max(np.abs(x5 - P)) > 1e-3
+
+
+def test_compiled_backend_runs_the_decoupled_map_as_the_python_one():
+    from twin.config.scenario import load_scenario
+
+    sets = ["duration=3", "metrics.settle_window=1", "controller.voltage_map=decoupled"]
+    py = Simulation(load_scenario(SCENARIOS / "sta3_tracking.yaml", sets=sets)).run().recording
+    from twin.sim.compiled import CompiledSimulation
+
+    sc = load_scenario(SCENARIOS / "sta3_tracking.yaml", sets=sets + ["controller.backend=compiled"])
+    cc = CompiledSimulation(sc).run().recording
+    for col in ("u_cmd.front", "u_cmd.back", "state.pitch", "state.yaw"):
+        np.testing.assert_allclose(cc[col], py[col], rtol=0, atol=1e-9)
