@@ -109,3 +109,24 @@ def test_the_twin_self_excites_below_the_predicted_bandwidth_and_not_above():
     below, above = twin_sweep("pitch", [0.8 * wc, 1.25 * wc], section, workers=1, duration=24.0)
     assert below.growth_rate_1_s > 0.05 and above.growth_rate_1_s < -0.05
     assert 0.8 * wc < zero_crossing([below, above]) < 1.25 * wc
+
+
+def test_analyze_stability_cli_json_and_bad_input(tmp_path, capsys):
+    import json
+
+    from twin.apps.cli import main
+
+    assert main(["analyze", "stability", "--no-twin", "--json", "--out", str(tmp_path / "a")]) == 0
+    report = json.loads(capsys.readouterr().out)
+    for axis in ("pitch", "yaw"):
+        assert report["axes"][axis]["critical_bandwidth_rad_s"] == pytest.approx(
+            st.critical_bandwidth(lambda w: st.analyze(AERO2_PITCH if axis == "pitch" else AERO2_YAW, lam=1.5,
+                                                       poles=(-1.0, -15.0, -16.0), integral=True,
+                                                       actuator="first_order", bandwidth_rad_s=w).max_real,
+                                  0.3, 300.0))
+    assert (tmp_path / "a" / "stability.png").stat().st_size > 10000
+    assert main(["analyze", "stability", "--no-twin", "--poles", "quick", "--out", str(tmp_path / "b")]) == 2
+    assert main(["analyze", "stability", "--no-twin", "--eps", "-1", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(e.startswith("aero2-twin: error: --") for e in err)
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()

@@ -51,7 +51,7 @@ from scipy.optimize import brentq
 from scipy.signal import place_poles, ss2tf
 
 __all__ = ["AxisModel", "axis_models", "actuator_ss", "ACTUATORS", "observer_gains", "SlidingAnalysis",
-           "analyze", "max_real_part", "critical_bandwidth", "zero_dynamics", "boundary_layer_poles"]
+           "analyze", "critical_bandwidth", "zero_dynamics", "boundary_layer_poles"]
 
 ACTUATORS = ("first_order", "second_order", "seed001_stage")
 
@@ -261,11 +261,6 @@ def boundary_layer_poles(axis: AxisModel, *, gain: float, h_feedback: bool, **kw
     if h_feedback and kw["integral"]:
         K[0, o + 2] = 1.0             # + h (eq. 42), h = -dhat in acceleration units
     return np.linalg.eigvals(M + Bc @ K)
-
-
-def max_real_part(fn: Callable[[float], np.ndarray], bandwidths: Sequence[float]) -> np.ndarray:
-    """max Re of ``fn(w)`` for each w."""
-    return np.array([float(np.max(np.real(fn(w)))) for w in bandwidths])
 
 
 def critical_bandwidth(fn: Callable[[float], float], lo: float, hi: float, *, n: int = 200) -> float | None:
