@@ -337,9 +337,9 @@ def limit_cycle_report(*, workers: int = 2, params: str = "fellag2024") -> dict:
 def limit_cycle_figure(report: dict):
     """Per case, the twin's oscillation over its last 5 s beside the predicted sinusoid
     (amplitude and frequency of harmonic balance, phase fitted to the twin)."""
-    from twin.analysis.plots import _plt
+    from twin.analysis.plots import agg_pyplot
 
-    plt = _plt()
+    plt = agg_pyplot()
     cases = report["cases"]
     fig, axs = plt.subplots(2, 2, figsize=(11.0, 6.5), layout="constrained")
     for ax, (name, c) in zip(axs.ravel(), cases.items()):

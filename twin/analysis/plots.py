@@ -31,7 +31,7 @@ from pathlib import Path
 
 from twin.io.replay import Replay
 
-__all__ = ["FIGURES", "make_figures", "write_figures", "FORMATS", "third_state"]
+__all__ = ["FIGURES", "make_figures", "write_figures", "FORMATS", "third_state", "agg_pyplot"]
 
 R2D = 180.0 / math.pi
 FORMATS = ("png", "pdf")
@@ -39,7 +39,8 @@ FIGURES = ("fig4_pitch", "fig5_yaw", "fig6_voltages", "fig7_angle_estimates", "f
 ZOOM = (11.0, 12.0)  # s, the zoomed section of the paper's Fig. 6
 
 
-def _plt():
+def agg_pyplot():
+    """matplotlib.pyplot on the non-interactive Agg backend (every figure of the twin)."""
     import matplotlib
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -150,7 +151,7 @@ def _estimate_figure(plt, r: Replay, *, rates: bool):
 
 def make_figures(replay: Replay) -> dict:
     """The five figures of ``replay`` as matplotlib Figures, keyed by :data:`FIGURES` names."""
-    plt = _plt()
+    plt = agg_pyplot()
     return {
         "fig4_pitch": _axis_figure(plt, replay, "pitch"),
         "fig5_yaw": _axis_figure(plt, replay, "yaw"),
@@ -169,7 +170,7 @@ def write_figures(replay: Replay, out_dir: str | Path, *, fmt: str = "png", dpi:
     """
     if fmt not in FORMATS:
         raise ValueError(f"format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
-    plt = _plt()
+    plt = agg_pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []

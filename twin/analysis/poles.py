@@ -74,9 +74,9 @@ def poles_report(*, compare: str | Path = DEFAULT_COMPARE, label: str = "pi_obse
 
 def poles_figure(report: dict):
     """Fig. 7: per pole set (columns) and axis (rows), e against e' with the sliding line."""
-    from twin.analysis.plots import _plt
+    from twin.analysis.plots import agg_pyplot
 
-    plt = _plt()
+    plt = agg_pyplot()
     sets = report["sets"]
     fig, axs = plt.subplots(2, len(sets), figsize=(3.2 * len(sets), 6.0), layout="constrained", squeeze=False)
     for col, (name, s) in enumerate(sets.items()):

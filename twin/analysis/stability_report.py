@@ -131,9 +131,9 @@ def stability_figure(report: dict):
     """Seed 001 Fig. 5 for the Aero 2: per axis, the largest real part of the roots of (39)
     against bandwidth (with the boundary-layer loop and the twin's growth rates), and the
     root loci coloured by bandwidth (W_o's zeros as crosses)."""
-    from twin.analysis.plots import _plt
+    from twin.analysis.plots import agg_pyplot
 
-    plt = _plt()
+    plt = agg_pyplot()
     from matplotlib.colors import LogNorm
 
     axes_data = report["axes"]

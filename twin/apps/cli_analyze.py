@@ -57,7 +57,7 @@ def add_analyze_parser(sub) -> None:
 
 
 def _write(out_dir: Path, name: str, report: dict, fig) -> list[str]:
-    from twin.analysis.plots import _plt
+    from twin.analysis.plots import agg_pyplot
     from twin.io.files import write_atomic
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -67,7 +67,7 @@ def _write(out_dir: Path, name: str, report: dict, fig) -> list[str]:
     try:
         fig.savefig(tmp, dpi=120)
     finally:
-        _plt().close(fig)
+        agg_pyplot().close(fig)
     tmp.replace(png)
     return [str(out_dir / f"{name}.json"), str(png)]
 
