@@ -130,3 +130,19 @@ def test_analyze_stability_cli_json_and_bad_input(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("aero2-twin: error: --") for e in err)
     assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()
+
+
+def test_analyze_poles_runs_the_four_sets_on_the_twin():
+    from twin.analysis.plots import agg_pyplot
+    from twin.analysis.poles import POLE_SET_NAMES, poles_figure, poles_report
+
+    report = poles_report(duration=1.0, workers=1)
+    assert list(report["sets"]) == list(POLE_SET_NAMES)
+    assert report["sets"]["slow"]["poles"] == [-1.0, -4.0, -5.0]
+    traces = [np.asarray(s["pitch"]["e_deg"]) for s in report["sets"].values()]
+    assert all(s["status"] == "ok" for s in report["sets"].values()) and len(traces[0]) == 100
+    assert traces[0][0] == pytest.approx(5.0, abs=1e-6)       # self_excitation.yaml starts 5 deg off
+    assert not np.allclose(traces[0], traces[2])              # the poles change the transient
+    fig = poles_figure(report)
+    assert len(fig.axes) == 8
+    agg_pyplot().close(fig)
