@@ -14,8 +14,9 @@ Block layouts (offsets relative to the block's base; sizes ``*_SIZE``):
 * IO block (per tick): measurements ``y`` (angles, rad; then rates, rad/s, for laws
   without observer), reference ``r = (theta_d, psi_d, theta_d', psi_d', theta_d'', psi_d'')``,
   the law's output ``u`` (V, before limits) and its logged signals.
-* voltage map (:mod:`controllers.voltage_map`): ``B_lower^-1`` (4, row-major) then
-  ``A_lower`` (8): ``u = B_lower^-1 (a - A_lower x)``.
+* voltage map (:mod:`controllers.voltage_map`, ``VoltageMap.matrices``): the inverse
+  input matrix (4, row-major) then the cancelled rows of A (8): ``u = inverse (a - cancelled x)``
+  (``full``: ``B_lower^-1`` and ``A_lower``; ``decoupled``: ``diag(B_lower)^-1`` and zeros).
 * sta3 (:mod:`controllers.sta3`, Fellag & Belhocine 2024 eqs. 5-13): parameters
   k1 k2 k3 per axis, the Luenberger observer's ``Ad`` (16), ``Bd`` (8), ``Ld`` (8);
   state ``xhat`` (4), ``P`` (2), ``phi`` (2), ``v`` (2).
@@ -36,6 +37,7 @@ __all__ = [
     "AX_OBS", "AX_OBS_STRIDE", "AX_B", "AX_BINV", "AX_LAW", "AX_LAW_STRIDE", "AX_FLAGS", "AX_PAR_SIZE",
     "AX_Z", "AX_V", "AX_H", "AX_LS", "AX_LS_STRIDE", "AX_STATE_SIZE",
     "OBS_NONE", "OBS_P", "OBS_PI", "LAW_PD", "LAW_STA", "LAW_ADAPTIVE_STA", "LAW_BARRIER",
+    "ADAPT_S", "ADAPT_S_RATE",
     "AXIS_LAW_SIGNALS", "sign", "volts", "sta3_update", "axis_frame_update", "axis_law_signals",
 ]
 
@@ -62,6 +64,7 @@ AX_STATE_SIZE = AX_LS + 2 * AX_LS_STRIDE
 
 OBS_NONE, OBS_P, OBS_PI = 0.0, 1.0, 2.0
 LAW_PD, LAW_STA, LAW_ADAPTIVE_STA, LAW_BARRIER = 1.0, 2.0, 3.0, 4.0
+ADAPT_S, ADAPT_S_RATE = 0.0, 1.0       # barrier reaching law: Ma' = m_bar |s| or m_bar |s'|
 
 AXIS_LAW_SIGNALS = {LAW_PD: ("s",), LAW_STA: ("s", "w"), LAW_ADAPTIVE_STA: ("s", "w", "alpha", "beta"),
                     LAW_BARRIER: ("s", "M", "phase")}
@@ -71,7 +74,7 @@ AXIS_LAW_SIGNALS = {LAW_PD: ("s",), LAW_STA: ("s", "w"), LAW_ADAPTIVE_STA: ("s",
 #   sta:          lam k1 k2                                    | s w
 #   adaptive_sta: lam mu alpha_min alpha_max rate eps_b lambda_b eta   | s w alpha
 #                 (rate = omega1 sqrt(gamma1 / 2))
-#   barrier:      lam eps m_bar m_scale m_max                  | s M phase Ma s_prev has_prev
+#   barrier:      lam eps m_bar m_scale m_max adapt            | s M phase Ma s_prev has_prev
 
 
 def sign(x):
@@ -175,10 +178,13 @@ def _axis_advance(kind, a, p, s, period, frozen):
         else:
             da = a[p + 7]
         a[s + 2] = min(max(a[s + 2] + da * period, a[p + 2]), a[p + 3])
-    elif kind == LAW_BARRIER:  # Ma' = m_bar |s'| in phase a (backward difference of s)
+    elif kind == LAW_BARRIER:  # phase a: Ma' = m_bar |s| (adapt s) or m_bar |s'| (s_rate: backward difference)
         sv = a[s]
-        if a[s + 2] == 0.0 and not frozen and a[s + 5] != 0.0:
-            a[s + 3] = min(a[s + 3] + a[p + 2] * abs(sv - a[s + 4]), a[p + 4])
+        if a[s + 2] == 0.0 and not frozen:
+            if a[p + 5] == ADAPT_S:
+                a[s + 3] = min(a[s + 3] + a[p + 2] * abs(sv) * period, a[p + 4])
+            elif a[s + 5] != 0.0:
+                a[s + 3] = min(a[s + 3] + a[p + 2] * abs(sv - a[s + 4]), a[p + 4])
         a[s + 4] = sv
         a[s + 5] = 1.0
 

@@ -83,3 +83,52 @@ def test_a_reference_the_host_replaces_is_what_the_law_tracks():
     rec = sim.run(driver="loop").recording
     np.testing.assert_array_equal(rec["ref.pitch"], 0.05 * rec["t"])
     assert np.all(rec["ref.pitch_rate"] == 0.05)
+
+
+# ---- issue 10's law and plant changes, on both backends ------------------------------------
+
+@pytest.mark.parametrize("adapt", ["s", "s_rate"])
+def test_the_barrier_gains_reaching_laws_run_the_same_on_both_backends(adapt):
+    """Ma' = m_bar |s| (adapt s) and m_bar |s'| (s_rate), without observer from a 3 deg start."""
+    law = {"type": "smc_barrier", "observer": "none", "pitch": {"adapt": adapt}, "yaw": {"adapt": adapt}}
+    cc, py, cls = _three_runs(law, plant={"initial": {"pitch_deg": 3.0}})
+    assert cc.status == py.status == cls.status == "ok"
+    assert np.array_equal(cc.recording.data, py.recording.data)
+    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    rec = py.recording
+    reaching = rec["ctrl.phase.pitch"] == 0.0
+    assert reaching[0] and np.ptp(rec["ctrl.M.pitch"][reaching]) > 0.0   # the phase-a gain adapted
+
+
+def test_the_two_reaching_laws_differ():
+    law = {"type": "smc_barrier", "observer": "none"}
+    runs = [CompiledSimulation(_scenario({**law, "pitch": {"adapt": a}, "yaw": {"adapt": a}}, "compiled",
+                                         plant={"initial": {"pitch_deg": 3.0}})).run() for a in ("s", "s_rate")]
+    assert not np.array_equal(runs[0].recording["ctrl.M.pitch"], runs[1].recording["ctrl.M.pitch"])
+
+
+@pytest.mark.parametrize("law", ["sta3", "pd", "pi_observer_smc"])
+def test_the_decoupled_voltage_map_runs_the_same_on_both_backends(law):
+    cc, py, cls = _three_runs({**LAWS[law], "voltage_map": "decoupled"})
+    assert cc.status == py.status == cls.status == "ok"
+    assert np.array_equal(cc.recording.data, py.recording.data)
+    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    full = CompiledSimulation(_scenario(LAWS[law], "compiled")).run()
+    assert not np.allclose(full.recording["u_cmd.front"], cc.recording["u_cmd.front"])  # the map is used
+
+
+@pytest.mark.parametrize("law", ["pd", "smc_barrier"])
+def test_rates_differentiated_from_the_encoders_run_the_same_on_both_backends(law):
+    sensors = {"rate": "differentiated", "rate_filter_hz": 30.0, "noise_std_deg": 0.02,
+               "rate_noise_std_deg_s": 0.5}   # the rate noise belongs to a rate sensor: unused here
+    cc, py, cls = _three_runs({**LAWS[law], "observer": "none"}, plant={"sensors": sensors})
+    assert cc.status == py.status == cls.status == "ok"
+    assert np.array_equal(cc.recording.data, py.recording.data)
+    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    rec = py.recording
+    assert rec["meas.pitch_rate"][0] == rec["meas.yaw_rate"][0] == 0.0   # no previous sample on tick 0
+    T = py.scenario.control_period
+    a = np.exp(-2 * np.pi * 30.0 * T)
+    # r[k] - a r[k-1] = (1 - a) (y[k] - y[k-1]) / T: the filter's equation on the recorded angles
+    np.testing.assert_allclose(rec["meas.pitch_rate"][1:] - a * rec["meas.pitch_rate"][:-1],
+                               (1 - a) * np.diff(rec["meas.pitch"]) / T, rtol=0, atol=1e-9)

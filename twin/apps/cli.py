@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
 from twin.config.errors import ScenarioError
 
 __all__ = ["main", "build_parser"]
@@ -62,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_sweep_parser(sub)  # defined below, with _cmd_sweep
     _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
+    add_analyze_parser(sub)  # analyze stability|poles|limit-cycle: twin/apps/cli_analyze.py
     return p
 
 
@@ -117,7 +119,7 @@ def _summary(metrics: dict, out_dir: Path) -> str:
         rows.append(("|phi| < eps reached & held", *cells))
     width = [max(len(r[i]) for r in rows) for i in range(3)]
     lines = [f"{r[0]:<{width[0]}}  {r[1]:>{width[1]}}  {r[2]:>{width[2]}}" for r in rows]
-    lines.append(f"control effort {metrics['control_effort']:.1f} V, simulated {metrics['simulated_s']:.1f} s "
+    lines.append(f"control effort {metrics['control_effort_pooled']:.1f} V, simulated {metrics['simulated_s']:.1f} s "
                  f"in {metrics['wall_s']:.2f} s ({metrics['realtime_factor']:.0f}x real time), "
                  f"log written in {metrics['log_write_s']:.2f} s")
     lines.append(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
@@ -224,7 +226,7 @@ def _cmd_compare(args) -> int:
 
     summary = run_compare(spec, out_dir, workers=args.workers, progress=show)
     sys.stderr.write("\n")
-    cols = [("rmse_deg.pitch", "RMSE pitch", 3), ("rmse_deg.yaw", "RMSE yaw", 3), ("control_effort", "effort V", 0),
+    cols = [("rmse_deg.pitch", "RMSE pitch", 3), ("rmse_deg.yaw", "RMSE yaw", 3), ("control_effort_pooled", "effort V", 0),
             ("max_abs_voltage.front", "max|V| f", 1), ("saturation_fraction.front", "sat f", 3),
             ("chattering.front", "chat f V/s", 0), ("dominant_frequency_hz.pitch", "f_dom p Hz", 2),
             ("dominant_frequency_hz.yaw", "f_dom y Hz", 2)]
@@ -383,6 +385,7 @@ def _cmd_plot(args) -> int:
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "linearize": _cmd_linearize, "compare": _cmd_compare}
 COMMANDS["sweep"] = _cmd_sweep
 COMMANDS.update(view=_cmd_view, render=_cmd_render, plot=_cmd_plot)
+COMMANDS["analyze"] = cmd_analyze
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -6,6 +6,8 @@ them. Default resolutions are those of the vendor's Python API for the Aero 2:
 
 :func:`quantize` is the encoder model of both simulation backends (``twin.sim.kernels``
 compiles it); the noise is drawn up front, one (n_ticks, 2) array per run.
+:func:`differentiate` gives the rates of a law without observer from those encoder
+angles when ``plant.sensors.rate`` is ``differentiated`` (both backends too).
 """
 
 from __future__ import annotations
@@ -16,7 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["EncoderSpec", "Encoders", "PITCH_COUNTS_PER_REV", "YAW_COUNTS_PER_REV", "quantize",
-           "encoder_noise"]
+           "encoder_noise", "RATE_SOURCES", "RATE_DIFF_SIZE", "rate_diff_params", "differentiate"]
+
+RATE_SOURCES = ("measured", "differentiated")
+"""Where the rate input of a law without an observer comes from (``plant.sensors.rate``):
+``measured`` (a rate sensor: the true rate plus seeded noise) or ``differentiated``
+(:func:`differentiate` on the encoder angles, the information an observer law has)."""
 
 PITCH_COUNTS_PER_REV = 2880  # vendor Python API, Aero 2 pitch encoder
 YAW_COUNTS_PER_REV = 4096    # vendor Python API, Aero 2 yaw encoder
@@ -76,3 +83,31 @@ class Encoders:
             n = self._noise[k]
             return theta + n[0], psi + n[1]
         return theta, psi
+
+
+# ---- rate differentiator (plant.sensors.rate: differentiated), a kernel piece ------------------
+# block at ``base``: a (filter pole), T (s), has_prev, y_prev pitch, yaw (rad), r pitch, yaw (rad/s)
+RATE_DIFF_SIZE = 7
+
+
+def rate_diff_params(period: float, cutoff_hz: float) -> list[float]:
+    """The initial block of :func:`differentiate`: ``a = exp(-2 pi cutoff_hz T)``, T, no previous sample."""
+    return [math.exp(-2 * math.pi * cutoff_hz * period), float(period), 0.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def differentiate(a, base, y0, y1):
+    """Rates (rad/s) from the encoder angles (y0, y1) (rad): backward difference through a
+    first-order low-pass of cut-off f_c, exact for a difference held over the period::
+
+        r[k] = a r[k-1] + (1 - a) (y[k] - y[k-1]) / T,    a = exp(-2 pi f_c T)
+
+    The first tick returns zero rates. Reads and advances the block ``a[base:base + RATE_DIFF_SIZE]``.
+    """
+    if a[base + 2] != 0.0:
+        c, T = a[base], a[base + 1]
+        b = 1.0 - c
+        a[base + 5] = c * a[base + 5] + b * (y0 - a[base + 3]) / T
+        a[base + 6] = c * a[base + 6] + b * (y1 - a[base + 4]) / T
+    a[base + 2] = 1.0
+    a[base + 3], a[base + 4] = y0, y1
+    return a[base + 5], a[base + 6]

@@ -10,7 +10,7 @@ Userdata, in order: the header (clock, sizes, indices, flags, the addresses of t
 arrays the kernel reads and writes), the per-tick IO block of the laws
 (:mod:`controllers.kernels`), the tick's plant values, the voltage map, the law's
 parameters and state, the two packed references, the disturbances, the actuator
-stage's parameters and states, then a variable tail (waypoint tables, delay lines)
+stage's parameters and states, the rate differentiator, then a variable tail (waypoint tables, delay lines)
 whose positions the header holds.
 
 Recording row: the plant columns of :data:`ROW` (fixed), then the law's signals
@@ -26,6 +26,7 @@ from controllers import kernels as laws
 from twin.plant.actuator import ACT_PAR_SIZE, ACT_STATE_SIZE
 from twin.plant.dummy_mass import QUAT_COLUMNS
 from twin.plant.references import REF_SIZE
+from twin.plant.sensors import RATE_DIFF_SIZE
 
 __all__ = ["Layout", "UD", "ROW", "PLANT_COLUMNS", "MAGIC_VALUE", "row_columns",
            "STATUS_OK", "STATUS_NONFINITE_STATE", "STATUS_NONFINITE_OUTPUT", "STATUS_SEQUENCE",
@@ -78,6 +79,7 @@ QUANTA = UD.add("quanta", 2)           # encoder steps pitch, yaw (rad; 0: none)
 HAS_NOISE = UD.add("has_noise")
 RATE_INPUT = UD.add("rate_input")      # the law takes measured rates
 HAS_RATE_NOISE = UD.add("has_rate_noise")
+HAS_RATE_DIFF = UD.add("has_rate_diff")  # the rates are differentiated from the encoders
 LAW = UD.add("law")
 HOST_DIST = UD.add("host_dist")        # disturbances written by the host each tick
 N_DIST = UD.add("n_dist")
@@ -106,6 +108,7 @@ REF_PITCH = UD.add("ref_pitch", REF_SIZE)
 REF_YAW = UD.add("ref_yaw", REF_SIZE)
 ACT_PAR = UD.add("actuator_params", ACT_PAR_SIZE)
 ACT_STATE = UD.add("actuator_state", 2 * ACT_STATE_SIZE)
+RATE_DIFF = UD.add("rate_diff", RATE_DIFF_SIZE)   # twin.plant.sensors.differentiate
 TAIL = UD.size                         # disturbances, waypoint tables, delay lines
 
 # ---- recording row ----------------------------------------------------------------------

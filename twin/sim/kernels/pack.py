@@ -27,6 +27,7 @@ from controllers.sta3 import Sta3Controller
 from twin.plant.actuator import ACT_PAR_SIZE, ACT_STATE_SIZE, actuator_params
 from twin.plant.disturbances import DisturbanceSet
 from twin.plant.references import REF_HOST, REF_SIZE, Profile
+from twin.plant.sensors import rate_diff_params
 from twin.sim.kernels import layout as L
 
 __all__ = ["LawPack", "law_pack", "host_law_pack", "PackedRun", "pack_run", "tail_size", "write_addresses"]
@@ -42,10 +43,18 @@ class LawPack:
     signal_names: tuple[str, ...]
     sliding_names: tuple[str, ...]
     rate_input: bool
+    voltage_map: tuple[float, ...] = ()
+    """The law's voltage map (controllers.kernels VMAP block: inverse, then cancelled rows); () for a host law."""
 
 
 def _flat(m) -> list[float]:
     return [float(v) for row in np.asarray(m) for v in row]
+
+
+def _voltage_map(ctrl) -> tuple[float, ...]:
+    """The VMAP block of a law object's voltage map (controllers.voltage_map.VoltageMap.matrices)."""
+    inv, al = ctrl.voltage_map.matrices
+    return tuple(_flat(inv) + _flat(al))
 
 
 def _axis_law(law) -> tuple[float, list[float], list[float]]:
@@ -60,7 +69,8 @@ def _axis_law(law) -> tuple[float, list[float], list[float]]:
         return (lk.LAW_ADAPTIVE_STA, [g.lam, g.mu, g.alpha_min, g.alpha_max, rate, g.eps_b, g.lambda_b, g.eta],
                 [0.0, 0.0, g.alpha0])
     if isinstance(law, BarrierSMCAxis):
-        return (lk.LAW_BARRIER, [g.lam, g.eps, g.m_bar, g.m_scale, g.m_max],
+        adapt = {"s": lk.ADAPT_S, "s_rate": lk.ADAPT_S_RATE}[g.adapt]
+        return (lk.LAW_BARRIER, [g.lam, g.eps, g.m_bar, g.m_scale, g.m_max, adapt],
                 [0.0, min(g.m0, g.m_max), 0.0, g.m0, 0.0, 0.0])
     raise TypeError(f"no kernel for the per-axis law {type(law).__name__}")
 
@@ -75,7 +85,7 @@ def law_pack(config, model: LinearModel, period: float, v_max: float) -> LawPack
         params = [gp.k1, gp.k2, gp.k3, gy.k1, gy.k2, gy.k3] + _flat(obs.Ad) + _flat(obs.Bd) + _flat(obs.Ld)
         state = x0 + [0.0] * (lk.S3_STATE_SIZE - 4)
         return LawPack(L.LAW_STA3, tuple(params), tuple(state), tuple(ctrl.signal_names),
-                       tuple(ctrl.sliding_names), False)
+                       tuple(ctrl.sliding_names), False, _voltage_map(ctrl))
     if isinstance(ctrl, AxisLawController):
         params = [0.0] * lk.AX_PAR_SIZE
         state = [0.0] * lk.AX_STATE_SIZE
@@ -103,7 +113,7 @@ def law_pack(config, model: LinearModel, period: float, v_max: float) -> LawPack
             state[b:b + len(s)] = s
         params[lk.AX_FLAGS:lk.AX_FLAGS + 4] = [obs, kinds[0], kinds[1], 1.0 if ctrl.h_feedback else 0.0]
         return LawPack(L.LAW_AXIS_FRAME, tuple(float(v) for v in params), tuple(state), tuple(ctrl.signal_names),
-                       tuple(ctrl.sliding_names), bool(ctrl.rate_input))
+                       tuple(ctrl.sliding_names), bool(ctrl.rate_input), _voltage_map(ctrl))
     raise TypeError(f"no kernel for the controller {type(ctrl).__name__}")
 
 
@@ -152,11 +162,14 @@ def pack_run(instance, law: LawPack, *, host_reference: tuple[bool, bool] = (Fal
     ud[L.UD["quanta"]] = [2 * math.pi / c if c else 0.0 for c in (spec.pitch_counts_per_rev, spec.yaw_counts_per_rev)]
     ud[L.HAS_NOISE] = instance.encoder_noise is not None
     ud[L.RATE_INPUT] = law.rate_input
-    ud[L.HAS_RATE_NOISE] = law.rate_input and instance.rate_noise is not None
+    differentiated = law.rate_input and sc.plant.sensors.rate == "differentiated"
+    ud[L.HAS_RATE_DIFF] = differentiated
+    ud[L.HAS_RATE_NOISE] = law.rate_input and not differentiated and instance.rate_noise is not None
+    if differentiated:
+        ud[L.UD["rate_diff"]] = rate_diff_params(sc.control_period, sc.plant.sensors.rate_filter_hz)
     ud[L.LAW] = law.kind
     # the law
-    ud[L.VMAP:L.VMAP + 4] = _flat(np.linalg.inv(instance.linear_model.input_block))
-    ud[L.VMAP + 4:L.VMAP + 12] = _flat(instance.linear_model.axis_stiffness())
+    ud[L.VMAP:L.VMAP + len(law.voltage_map)] = law.voltage_map
     ud[L.LAW_PAR:L.LAW_PAR + len(law.params)] = law.params
     ud[L.LAW_STATE:L.LAW_STATE + len(law.state)] = law.state
     # references and the tail

@@ -2,7 +2,7 @@
 
 Per control tick (period T = steps_per_tick x timestep), in this order::
 
-    true state (qpos, qvel) -> encoders (quantization + streamed noise) [+ measured rates]
+    true state (qpos, qvel) -> encoders (quantization + streamed noise) [+ measured or differentiated rates]
     references (theta_d, psi_d and their rates and accelerations)
     the law: u_cmd (V)                       (controllers.kernels, or the host's Controller)
     u_applied = clip(u_cmd + d_voltage, -v_max, v_max) -> actuator stage -> mjData.ctrl (held)
@@ -32,14 +32,14 @@ from twin.plant.actuator import actuator_step
 from twin.plant.disturbances import disturbance_sum
 from twin.plant.dummy_mass import swing_angle
 from twin.plant.references import REF_HOST, sample
-from twin.plant.sensors import quantize
+from twin.plant.sensors import differentiate, quantize
 from twin.sim.kernels.layout import (ACT_PAR, ACT_STATE, CALLS, CALLS_PER_STEP, COL_ACTUATOR, COL_CTRL,
-                                     COL_DUMMY, COL_RATE, DIST_AT, DUMMY, FAIL_T, HAS_NOISE, HAS_RATE_NOISE,
+                                     COL_DUMMY, COL_RATE, DIST_AT, DUMMY, FAIL_T, HAS_NOISE, HAS_RATE_DIFF, HAS_RATE_NOISE,
                                      HAS_STAGE, HAS_TORQUE, HOST_DIST, HOST_DIST_IO, IO, JOINTS, LAW,
                                      LAW_AXIS_FRAME, LAW_PAR, LAW_STA3, LAW_STATE, MAGIC, MAGIC_VALUE, MOTORS,
                                      N_COLUMNS, N_DIST, N_SIGNALS, N_TICKS, PERIOD, QUANTA, R_ACT, R_DIST,
-                                     R_MEAS, R_REF, R_STATE, R_T, R_U_APPLIED, R_U_CMD, RATE_INPUT, REF_PITCH,
-                                     REF_YAW, STATUS, STATUS_NONFINITE_OUTPUT, STATUS_NONFINITE_STATE,
+                                     R_MEAS, R_REF, R_STATE, R_T, R_U_APPLIED, R_U_CMD, RATE_DIFF, RATE_INPUT,
+                                     REF_PITCH, REF_YAW, STATUS, STATUS_NONFINITE_OUTPUT, STATUS_NONFINITE_STATE,
                                      STATUS_OK, STATUS_SEQUENCE, STEPS_PER_TICK, TICK, TICK_IO, TIMESTEP, V_MAX,
                                      VMAP)
 
@@ -90,8 +90,10 @@ def begin(ud, qpos, qvel, noise, rate_noise):
         y0 = y0 + noise[2 * k]
         y1 = y1 + noise[2 * k + 1]
     ud[y], ud[y + 1] = y0, y1
-    if ud[RATE_INPUT] != 0.0:  # measured rates, for laws without an observer
-        if ud[HAS_RATE_NOISE] != 0.0:
+    if ud[RATE_INPUT] != 0.0:  # rates, for laws without an observer
+        if ud[HAS_RATE_DIFF] != 0.0:  # differentiated from the encoder angles (plant.sensors.rate)
+            ud[y + 2], ud[y + 3] = differentiate(ud, RATE_DIFF, y0, y1)
+        elif ud[HAS_RATE_NOISE] != 0.0:  # measured: the true rate plus seeded noise
             ud[y + 2], ud[y + 3] = thd + rate_noise[2 * k], psd + rate_noise[2 * k + 1]
         else:
             ud[y + 2], ud[y + 3] = thd, psd
