@@ -12,21 +12,19 @@ and above ``floor_rad``; > 0 means the sliding motion is self-excited. The twin'
 bandwidth is where that growth rate crosses zero (log-linear interpolation between the
 sweep points), the counterpart of the largest real part of twin/analysis/stability.py.
 
-Runs go to a process pool (each worker sets and clears its own ``mjcb_control``); the
-laws of this analysis have no compiled form, so there is no batch backend to use.
+The sweep's runs go to one ``mujoco.batch.Batch`` (:func:`twin.sim.batch.run_batch`: the
+compiled tick on ``workers`` threads, bit-identical to a run of either backend alone).
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import math
-import multiprocessing
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TwinPoint", "check_scenario", "growth_rate", "run_point", "twin_sweep", "zero_crossing"]
+__all__ = ["TwinPoint", "check_scenario", "growth_rate", "twin_point", "twin_sweep", "zero_crossing"]
 
 
 @dataclass(frozen=True)
@@ -80,32 +78,31 @@ def growth_rate(t: np.ndarray, e: np.ndarray, *, window: float = 2.0, linear_max
     return float(np.polyfit(centres, logs, 1)[0])
 
 
-def run_point(raw: dict, axis: str) -> TwinPoint:
-    """Run one sweep point (in a worker) and fit its growth rate."""
-    from twin.config.scenario import parse_scenario
-    from twin.sim.runtime import Simulation
-
-    scenario = parse_scenario(raw, raw["name"])
-    result = Simulation(scenario).run()
-    rec = result.recording
-    t, e = rec["t"], rec[f"state.{axis}"] - rec[f"ref.{axis}"]
-    w = 1.0 / float(raw["plant"]["motor_lag"]) if raw["plant"]["motor_lag"] > 0 \
-        else float(raw["plant"]["actuator"]["second_order"]["omega_n"])
+def twin_point(result, axis: str, bandwidth_rad_s: float) -> TwinPoint:
+    """The sweep point of one run's result (a twin.sim.runtime.RunResult): its fitted growth rate."""
+    w = float(bandwidth_rad_s)
     if result.status != "ok":
         return TwinPoint(w, None, float("nan"), result.status)
+    rec = result.recording
+    t, e = rec["t"], rec[f"state.{axis}"] - rec[f"ref.{axis}"]
     last = t >= t[-1] - 4.0
     return TwinPoint(w, growth_rate(t, e), float(np.max(np.abs(e[last]))), "ok")
 
 
 def twin_sweep(axis: str, bandwidths: Sequence[float], controller: dict, *, actuator: str = "first_order",
                workers: int = 2, **kw) -> list[TwinPoint]:
-    """Run every bandwidth of ``bandwidths`` for ``axis`` in a process pool; points in order."""
+    """Run every bandwidth of ``bandwidths`` for ``axis`` on one Batch of ``workers`` threads; points in order."""
+    from twin.config.scenario import parse_scenario
+    from twin.sim.batch import run_batch
+
     raws = [check_scenario(axis, w, controller, actuator=actuator, **kw) for w in bandwidths]
-    if workers <= 1:
-        return [run_point(r, axis) for r in raws]
-    ctx = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        return list(pool.map(run_point, raws, [axis] * len(raws)))
+    results = run_batch([parse_scenario(r, r["name"]) for r in raws], nthread=max(1, workers))
+    points = []
+    for w, res in zip(bandwidths, results):
+        if isinstance(res, BaseException):
+            raise res
+        points.append(twin_point(res, axis, w))
+    return points
 
 
 def zero_crossing(points: Sequence[TwinPoint]) -> float | None:
