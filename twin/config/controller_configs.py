@@ -41,7 +41,7 @@ class ControllerConfigBase(StrictModel):
 
     rate: PositiveFloat = 1000.0
     sliding_epsilon: list[PositiveFloat] = Field(default=[0.02, 0.02], min_length=2, max_length=2)
-    backend: Literal["python", "compiled"] = "python"  # compiled: twin/sim/compiled.py (sta3 only)
+    backend: Literal["python", "compiled"] = "python"  # compiled: twin/sim/compiled.py (every law)
     voltage_map: Literal["full", "decoupled"] = "full"
 
 

@@ -2,9 +2,10 @@
 
 Kept apart from :mod:`twin.sim.compiled` (numba, the C callback) so that validating a
 scenario imports neither numba nor the simulation host. Every built-in law compiles,
-with every plant feature (encoders and noise, rate sensors, motor lag, stiffness modes,
-parameter uncertainty, the actuator stage, the dummy mass) and every reference type
-(waypoints included), any number of disturbances.
+with every plant feature (encoders and noise, rate sensors or rates differentiated from
+the encoders, motor lag, stiffness modes, parameter uncertainty, the actuator stage, the
+dummy mass), either voltage map and every reference type (waypoints included), any
+number of disturbances.
 """
 
 from __future__ import annotations
