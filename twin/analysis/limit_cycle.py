@@ -283,14 +283,15 @@ def predict(name: str, *, params: str = "fellag2024") -> list[LimitCycle]:
     return harmonic_balance(loop, sta3_df(STA3_GAINS["k1"], STA3_GAINS["k2"], STA3_GAINS["k3"]))
 
 
-def twin_oscillation(raw: dict, *, settle: float = 30.0) -> dict:
-    """Run a case on the twin; frequency and amplitude of the describing function's input
-    (s for the STA, z1 = xhat_pitch for the 3-STA) and of the pitch angle after ``settle`` s,
-    and the last 5 s of that input for the figure."""
-    from twin.config.scenario import parse_scenario
-    from twin.sim.runtime import Simulation
+def twin_oscillation(raw: dict, *, settle: float = 30.0, result=None) -> dict:
+    """Run a case on the twin (or take its ``result``, a twin.sim.runtime.RunResult); frequency and
+    amplitude of the describing function's input (s for the STA, z1 = xhat_pitch for the 3-STA)
+    and of the pitch angle after ``settle`` s, and the last 5 s of that input for the figure."""
+    if result is None:
+        from twin.config.scenario import parse_scenario
+        from twin.sim.runtime import Simulation
 
-    result = Simulation(parse_scenario(raw, raw["name"])).run()
+        result = Simulation(parse_scenario(raw, raw["name"])).run()
     rec = result.recording
     t = rec["t"]
     x = rec["ctrl.s.pitch"] if raw["controller"]["type"] == "sta" else rec["ctrl.xhat.pitch"] - rec["ref.pitch"]
@@ -305,15 +306,16 @@ def twin_oscillation(raw: dict, *, settle: float = 30.0) -> dict:
 def limit_cycle_report(*, workers: int = 2, params: str = "fellag2024") -> dict:
     """Every case: its predictions, the one compared (the stable cycle of largest amplitude:
     a run started outside it settles there), the twin's oscillation and the errors."""
-    import concurrent.futures as cf
-    import multiprocessing
+    from twin.config.scenario import parse_scenario
+    from twin.sim.batch import run_batch
 
     raws = {name: case_scenario(name, params=params) for name in CASES}
-    if workers > 1:
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            twins = dict(zip(raws, pool.map(twin_oscillation, raws.values())))
-    else:
-        twins = {k: twin_oscillation(r) for k, r in raws.items()}
+    results = run_batch([parse_scenario(r, r["name"]) for r in raws.values()], nthread=max(1, workers))
+    twins = {}
+    for (name, raw), res in zip(raws.items(), results):
+        if isinstance(res, BaseException):
+            raise res
+        twins[name] = twin_oscillation(raw, result=res)
     cases = {}
     for name in CASES:
         sols = predict(name, params=params)

@@ -5,15 +5,14 @@ SMC of scenarios/self_excitation.yaml, which puts seed 001's servo, delay and no
 front of the Aero 2's motor lag, trial 0); only the observer poles change: seed 001's
 nominal (-1, -9, -10), fast (-1, -15, -16) and very fast (-1, -21, -22) per axis, and the
 slow set (-1, -4, -5) this project found best (README, scenarios/self_excitation.yaml).
-Each run is one twin run of ``duration`` s in a process pool; the portrait is the true
+The four runs of ``duration`` s go to one ``mujoco.batch.Batch`` (the compiled tick,
+:func:`twin.sim.batch.run_batch`); the portrait is the true
 tracking error against its rate (deg, deg/s) with the sliding line e' = -lam e.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import math
-import multiprocessing
 from pathlib import Path
 
 import numpy as np
@@ -27,11 +26,8 @@ POLE_SET_NAMES = ("nominal", "fast", "very_fast", "slow")
 DEFAULT_COMPARE = Path(__file__).resolve().parents[2] / "scenarios" / "self_excitation.yaml"
 
 
-def _run(raw: dict) -> dict:
-    from twin.config.scenario import parse_scenario
-    from twin.sim.runtime import Simulation
-
-    result = Simulation(parse_scenario(raw, raw["name"])).run()
+def _portrait(result) -> dict:
+    """The phase portrait of one run's result (a twin.sim.runtime.RunResult), every 10th tick."""
     rec = result.recording
     out = {"status": result.status}
     for axis in ("pitch", "yaw"):
@@ -46,6 +42,8 @@ def poles_report(*, compare: str | Path = DEFAULT_COMPARE, label: str = "pi_obse
                  workers: int = 2) -> dict:
     """Run the four pole sets (module docstring); the JSON-ready report."""
     from twin.analysis.compare import load_compare
+    from twin.config.scenario import parse_scenario
+    from twin.sim.batch import run_batch
 
     spec = load_compare(compare)
     if label not in spec.scenarios:
@@ -58,11 +56,12 @@ def poles_report(*, compare: str | Path = DEFAULT_COMPARE, label: str = "pi_obse
         raw = {**base, "name": f"poles_{name}", "duration": duration, "metrics": {"settle_window": 0.0}}
         raw["controller"] = {**base["controller"], "poles": list(ANALYSIS_POLE_SETS[name])}
         raws[name] = raw
-    if workers > 1:
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            runs = dict(zip(raws, pool.map(_run, raws.values())))
-    else:
-        runs = {k: _run(r) for k, r in raws.items()}
+    results = run_batch([parse_scenario(r, r["name"]) for r in raws.values()], nthread=max(1, workers))
+    runs = {}
+    for name, res in zip(raws, results):
+        if isinstance(res, BaseException):
+            raise res
+        runs[name] = _portrait(res)
     lam = base["controller"]["pitch"]["lam"], base["controller"]["yaw"]["lam"]
     return {"compare": str(compare), "label": label, "duration_s": duration, "lam": list(lam),
             "sets": {name: {"poles": list(ANALYSIS_POLE_SETS[name]), "status": runs[name]["status"],
