@@ -33,15 +33,14 @@ from twin.plant.disturbances import disturbance_sum
 from twin.plant.dummy_mass import swing_angle
 from twin.plant.references import REF_HOST, sample
 from twin.plant.sensors import differentiate, quantize
-from twin.sim.kernels.layout import (ACT_PAR, ACT_STATE, CALLS, CALLS_PER_STEP, COL_ACTUATOR, COL_CTRL,
-                                     COL_DUMMY, COL_RATE, DIST_AT, DUMMY, FAIL_T, HAS_NOISE, HAS_RATE_DIFF, HAS_RATE_NOISE,
+from twin.sim.kernels.layout import (ACT_PAR, ACT_STATE, CALLS, CALLS_PER_STEP, COL_ACTUATOR, COL_CTRL, COL_DUMMY,
+                                     COL_RATE, DIST_AT, DUMMY, FAIL_T, HAS_NOISE, HAS_RATE_DIFF, HAS_RATE_NOISE,
                                      HAS_STAGE, HAS_TORQUE, HOST_DIST, HOST_DIST_IO, IO, JOINTS, LAW,
                                      LAW_AXIS_FRAME, LAW_PAR, LAW_STA3, LAW_STATE, MAGIC, MAGIC_VALUE, MOTORS,
-                                     N_COLUMNS, N_DIST, N_SIGNALS, N_TICKS, PERIOD, QUANTA, R_ACT, R_DIST,
-                                     R_MEAS, R_REF, R_STATE, R_T, R_U_APPLIED, R_U_CMD, RATE_DIFF, RATE_INPUT,
-                                     REF_PITCH, REF_YAW, STATUS, STATUS_NONFINITE_OUTPUT, STATUS_NONFINITE_STATE,
-                                     STATUS_OK, STATUS_SEQUENCE, STEPS_PER_TICK, TICK, TICK_IO, TIMESTEP, V_MAX,
-                                     VMAP)
+                                     N_COLUMNS, N_DIST, N_SIGNALS, N_TICKS, PERIOD, QUANTA, R_ACT, R_DIST, R_MEAS,
+                                     R_REF, R_STATE, R_T, R_U_APPLIED, R_U_CMD, RATE_DIFF, RATE_INPUT, REF_PITCH,
+                                     REF_YAW, STATUS, STATUS_NONFINITE_OUTPUT, STATUS_NONFINITE_STATE, STATUS_OK,
+                                     STATUS_SEQUENCE, STEPS_PER_TICK, TICK, TICK_IO, TIMESTEP, V_MAX, VMAP)
 
 __all__ = ["TICK_DUE", "control", "due", "begin", "law", "end", "tick"]
 
