@@ -13,9 +13,11 @@ import time
 import pytest
 import yaml
 
-from twin.analysis import compare as cmp
+import twin.config.compare_spec
+from twin.analysis.compare import run_compare
+from twin.analysis.compare_trials import METRIC_KEYS, Trial, dominant_frequency, run_trial
 from twin.apps.cli import main
-from twin.analysis.compare import METRIC_KEYS, dominant_frequency, load_compare, run_compare
+from twin.config.compare_spec import load_compare
 
 import numpy as np
 
@@ -121,7 +123,7 @@ def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tm
     # a scenario that the worker cannot use (it raises there, a ValueError), the other runs
     bad_ctrl = pd.controller.model_copy(update={"pitch": pd.controller.pitch.model_copy(update={"kp": -1.0})})
     spec.scenarios["pd"] = pd.model_copy(update={"controller": bad_ctrl})
-    monkeypatch.setattr(cmp, "load_compare", lambda *a, **k: spec)
+    monkeypatch.setattr(twin.config.compare_spec, "load_compare", lambda *a, **k: spec)
     out = tmp_path / "out"
     assert main(["compare", str(path), "--out", str(out), "--workers", "2"]) == 3
     err = capsys.readouterr().err.strip().splitlines()[-1]
@@ -153,9 +155,7 @@ def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
     real = twin.sim.run.make_simulation
     monkeypatch.setattr(twin.sim.run, "make_simulation", lambda sc: built.append(real(sc)) or built[-1])
     for label in ("py", "compiled"):  # in this process, to see the Simulation the worker builds
-        task = {"label": label, "trial": 0, "scenario": spec.scenarios[label].model_dump(mode="json"),
-                "out_dir": str(tmp_path / label), "min_hz": 0.5, "max_hz": 50.0}
-        assert cmp._trial(task)["status"] == "ok"
+        assert run_trial(Trial(label, 0, spec.scenarios[label], str(tmp_path / label), 0.5, 50.0))["status"] == "ok"
     assert [type(s) for s in built] == [Simulation, CompiledSimulation]
     summary = run_compare(spec, tmp_path / "out", workers=2)   # and in the worker processes
     py, comp = (summary["controllers"][k]["trials"][0] for k in ("py", "compiled"))
@@ -176,7 +176,7 @@ def test_ctrl_c_during_compare_stops_the_workers_with_one_line(tmp_path, after_s
                              "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.monotonic() + 30
-    while sum("spawn_main" in line for line in _group(proc.pid)) < 2:
+    while sum(" compare " in line for line in _group(proc.pid)) < 3:  # the command and its 2 forked workers
         assert time.monotonic() < deadline and proc.poll() is None, "the two workers did not start"
         time.sleep(0.02)
     time.sleep(after_s)

@@ -17,7 +17,7 @@ from controllers.adaptive_sta import AdaptiveStaAxis, AdaptiveStaGains
 from controllers.linear_model import aero2_linear_model
 from controllers.pi_observer import POLE_SETS, AxisObserver, AxisObserverPair, axis_poles
 from controllers.smc_barrier import BarrierGain
-from twin.analysis.compare import load_compare
+from twin.config.compare_spec import load_compare
 from twin.sim.run import run_scenario
 from twin.config.scenario import parse_scenario
 

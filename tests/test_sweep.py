@@ -1,4 +1,5 @@
-"""Sweeps (twin/analysis/sweep.py): run list, backends, results table, failures, resume, Ctrl-C."""
+"""Sweeps (twin/analysis/sweep*.py, twin/config/sweep_*.py): run list, executors, results table,
+failures, resume, Ctrl-C, --backend."""
 
 from __future__ import annotations
 
@@ -11,6 +12,10 @@ import yaml
 
 from conftest import small_scenario
 from twin.analysis import sweep as sw
+from twin.analysis import sweep_executors as ex
+from twin.analysis.sweep_plot import axis_values, plot_rmse_map
+from twin.analysis.sweep_table import read_table, write_table
+from twin.config.sweep_spec import load_sweep
 from twin.apps.cli import main
 from twin.config.errors import ScenarioError
 
@@ -39,14 +44,14 @@ def _sweep_file(tmp_path: Path, **extra) -> Path:
 
 
 def _table(out: Path) -> list[dict]:
-    cols, rows = sw.read_table(out / "results.csv")
+    cols, rows = read_table(out / "results.csv")
     return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
 
 
 def test_the_run_list_is_deterministic_with_grid_random_axes_and_trials(tmp_path):
     path = _sweep_file(tmp_path)
-    spec, runs = sw.load_sweep(path)
-    again = sw.load_sweep(path)[1]
+    spec, runs = load_sweep(path)
+    again = load_sweep(path)[1]
     assert len(runs) == 8 and [r.params for r in runs] == [r.params for r in again]
     assert [r.seed for r in runs[:2]] == [1, 2]  # trial t: base seed + t
     assert all(0.0018 <= r.params["plant.overrides.Dp"] <= 0.0022 for r in runs)
@@ -59,7 +64,7 @@ def test_every_backend_gives_the_same_results_table_and_records_the_failing_runs
     tables = {}
     for backend, n in configs:
         out = tmp_path / f"{backend}{n}"
-        summary = sw.run_sweep(path, out, backend=backend, workers=n, progress=False)
+        summary = sw.run_sweep(path, out, executor=backend, workers=n, progress=False)
         assert (summary.ran, summary.ok, summary.failed) == (8, 4, 4)
         tables[(backend, n)] = _table(out)
         assert len(list((out / "runs").glob("*/metrics.json"))) == 8
@@ -75,8 +80,8 @@ def test_every_backend_gives_the_same_results_table_and_records_the_failing_runs
 
 @pytest.mark.skipif(not HAS_RAY, reason="ray is not installed (pip install 'aero2-twin[cluster]')")
 def test_ray_backend_runs_on_a_local_ray_with_2_cpus(tmp_path):
-    summary = sw.run_sweep(_sweep_file(tmp_path), tmp_path / "ray", backend="ray", workers=2, progress=False)
-    assert summary.backend == "ray" and summary.ran == 8
+    summary = sw.run_sweep(_sweep_file(tmp_path), tmp_path / "ray", executor="ray", workers=2, progress=False)
+    assert summary.executor == "ray" and summary.ran == 8
 
 
 def test_ray_missing_says_how_to_get_it(tmp_path, monkeypatch):
@@ -91,21 +96,21 @@ def test_ray_missing_says_how_to_get_it(tmp_path, monkeypatch):
 
     monkeypatch.setattr(builtins, "__import__", fake)
     with pytest.raises(ScenarioError, match=r"pip install 'aero2-twin\[cluster\]'"):
-        sw.run_sweep(_sweep_file(tmp_path), tmp_path / "r", backend="ray", progress=False)
+        sw.run_sweep(_sweep_file(tmp_path), tmp_path / "r", executor="ray", progress=False)
 
 
 def test_resume_runs_only_the_missing_runs_and_gives_the_same_table(tmp_path):
     path = _sweep_file(tmp_path)
     out = tmp_path / "out"
-    sw.run_sweep(path, out, backend="batch", workers=2, progress=False)
+    sw.run_sweep(path, out, executor="batch", workers=2, progress=False)
     full = _table(out)
     for run_id in ("00001", "00004", "00006"):
         (out / "runs" / run_id / "metrics.json").unlink()
-    summary = sw.run_sweep(path, out, backend="local", workers=2, resume=True, progress=False)
+    summary = sw.run_sweep(path, out, executor="local", workers=2, resume=True, progress=False)
     assert (summary.ran, summary.skipped) == (3, 5)
     assert _table(out) == full
     with pytest.raises(ScenarioError, match="--resume"):
-        sw.run_sweep(path, out, backend="batch", progress=False)  # without --resume: refused
+        sw.run_sweep(path, out, executor="batch", progress=False)  # without --resume: refused
     changed = _sweep_file(tmp_path, trials=3)
     with pytest.raises(ScenarioError, match="another run list"):
         sw.run_sweep(changed, out, resume=True, progress=False)
@@ -114,7 +119,7 @@ def test_resume_runs_only_the_missing_runs_and_gives_the_same_table(tmp_path):
 def test_ctrl_c_leaves_the_folder_consistent_and_resume_completes_it(tmp_path, monkeypatch):
     path = _sweep_file(tmp_path)
     out = tmp_path / "out"
-    real = sw._finish
+    real = ex.finish
     calls = []
 
     def interrupting(run, result, out_dir, logs):
@@ -123,21 +128,21 @@ def test_ctrl_c_leaves_the_folder_consistent_and_resume_completes_it(tmp_path, m
             raise KeyboardInterrupt
         return real(run, result, out_dir, logs)
 
-    monkeypatch.setattr(sw, "_finish", interrupting)
-    summary = sw.run_sweep(path, out, backend="batch", workers=1, progress=False)
+    monkeypatch.setattr(ex, "finish", interrupting)
+    summary = sw.run_sweep(path, out, executor="batch", workers=1, progress=False)
     assert summary.interrupted
     recorded = sorted(p.parent.name for p in (out / "runs").glob("*/metrics.json"))
     rows = _table(out)
     assert [f"{int(r['run']):05d}" for r in rows] == recorded and 0 < len(rows) < 8
     assert not list(out.rglob("*.partial"))
-    monkeypatch.setattr(sw, "_finish", real)
-    done = sw.run_sweep(path, out, backend="batch", resume=True, progress=False)
+    monkeypatch.setattr(ex, "finish", real)
+    done = sw.run_sweep(path, out, executor="batch", resume=True, progress=False)
     assert done.ran == 8 - len(rows) and len(_table(out)) == 8
 
 
 def test_cli_sweep_writes_table_plot_and_exits_3_when_runs_failed(tmp_path, capsys):
     out = tmp_path / "cli"
-    code = main(["sweep", str(_sweep_file(tmp_path)), "--out", str(out), "--backend", "batch",
+    code = main(["sweep", str(_sweep_file(tmp_path)), "--out", str(out), "--executor", "batch",
                  "--workers", "2", "--plot", "--no-progress", "--logs"])
     assert code == 3
     text = capsys.readouterr()
@@ -149,9 +154,9 @@ def test_cli_sweep_writes_table_plot_and_exits_3_when_runs_failed(tmp_path, caps
 
 
 def test_shipped_robustness_sweep_has_at_least_64_runs_and_goes_to_batch(scenarios_dir):
-    spec, runs = sw.load_sweep(scenarios_dir / "sweep_sta3_robustness.yaml")
+    spec, runs = load_sweep(scenarios_dir / "sweep_sta3_robustness.yaml")
     assert len(runs) >= 64
-    assert sw.compilable(runs)
+    assert ex.compilable(runs)
     assert len({json.dumps(r.params, sort_keys=True) for r in runs}) == len(runs)
 
 
@@ -164,12 +169,12 @@ def test_rmse_map_takes_a_categorical_axis_with_its_values_as_ticks(tmp_path):
                                   "params": {"plant.stiffness": stiffness, "controller.pitch.k1": k1}},
                         "status": "ok" if i != 4 else "failed", "error": None, "wall_s": 0.1, "simulated_s": 1.0,
                         "metrics": {"rmse_deg": {"pitch": 0.1 * i, "yaw": 0.2 * i}}})
-    table = sw.write_table(tmp_path, records)
-    assert sw.axis_values(["gravity", "spring", "gravity"]) == (["gravity", "spring"], ["gravity", "spring"])
-    assert sw.axis_values(["1.0", "0.5", "2.0"]) == (["0.5", "1.0", "2.0"], ["0.5", "1", "2"])
+    table = write_table(tmp_path, records)
+    assert axis_values(["gravity", "spring", "gravity"]) == (["gravity", "spring"], ["gravity", "spring"])
+    assert axis_values(["1.0", "0.5", "2.0"]) == (["0.5", "1.0", "2.0"], ["0.5", "1", "2"])
     for x, y in (("plant.stiffness", "controller.pitch.k1"), ("controller.pitch.k1", "plant.stiffness"),
                  ("plant.stiffness", None)):
-        png = sw.plot_rmse_map(table, tmp_path / "map.png", x=x, y=y)
+        png = plot_rmse_map(table, tmp_path / "map.png", x=x, y=y)
         assert png.stat().st_size > 0
         png.unlink()
 
@@ -190,7 +195,7 @@ def test_a_wrong_key_path_or_value_in_an_axis_is_one_line_naming_the_sweep_file_
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     with pytest.raises(ScenarioError, match="^" + str(path).replace(".", r"\.") + ": "):
-        sw.load_sweep(path)
+        load_sweep(path)
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"bad.yaml: {where}" in err
@@ -201,10 +206,10 @@ def test_an_error_in_the_base_scenario_names_the_base(tmp_path):
     path = tmp_path / "sw.yaml"
     path.write_text(yaml.safe_dump({"name": "s", "base": "base.yaml", "trials": 2}))
     with pytest.raises(ScenarioError, match=r"base\.yaml: durashun: unknown key$"):
-        sw.load_sweep(path)
+        load_sweep(path)
     path.write_text(yaml.safe_dump({"name": "s", "scenario": small_scenario(durashun=1.0), "trials": 2}))
     with pytest.raises(ScenarioError, match=r"sw\.yaml: scenario\.durashun: unknown key$"):
-        sw.load_sweep(path)
+        load_sweep(path)
 
 
 @pytest.mark.parametrize("extra, message", [
@@ -216,7 +221,7 @@ def test_an_error_in_the_base_scenario_names_the_base(tmp_path):
 ])
 def test_sweep_file_errors_are_worded_as_scenario_errors(tmp_path, extra, message):
     with pytest.raises(ScenarioError) as err:
-        sw.load_sweep(_sweep_file(tmp_path, **extra))
+        load_sweep(_sweep_file(tmp_path, **extra))
     assert f"tiny.yaml: {message}" in str(err.value) and "_Normal" not in str(err.value)
 
 
@@ -225,7 +230,7 @@ def test_the_local_ray_a_sweep_starts_is_shut_down_also_on_ctrl_c(tmp_path, monk
     import ray
 
     assert not ray.is_initialized()
-    summary = sw.run_sweep(_sweep_file(tmp_path, trials=1), tmp_path / "a", backend="ray", workers=2,
+    summary = sw.run_sweep(_sweep_file(tmp_path, trials=1), tmp_path / "a", executor="ray", workers=2,
                            progress=False)
     assert summary.ran == 4 and not ray.is_initialized()
 
@@ -233,7 +238,7 @@ def test_the_local_ray_a_sweep_starts_is_shut_down_also_on_ctrl_c(tmp_path, monk
         raise KeyboardInterrupt
 
     monkeypatch.setattr(ray, "wait", interrupted)
-    summary = sw.run_sweep(_sweep_file(tmp_path, trials=1), tmp_path / "b", backend="ray", workers=2,
+    summary = sw.run_sweep(_sweep_file(tmp_path, trials=1), tmp_path / "b", executor="ray", workers=2,
                            progress=False)
     assert summary.interrupted and not ray.is_initialized()
 
@@ -247,10 +252,10 @@ def test_a_random_draw_out_of_range_fails_only_its_own_run(tmp_path):
             "random": {"seed": 1, "axes": {"controller.pitch.k1": {"normal": [0.2, 0.3]}}}}
     path = tmp_path / "draws.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
-    _spec, runs = sw.load_sweep(path)
+    _spec, runs = load_sweep(path)
     negative = {r.index for r in runs if r.params["controller.pitch.k1"] <= 0}
     assert 0 < len(negative) < len(runs)
-    sw.run_sweep(path, tmp_path / "out", backend="local", workers=1)
+    sw.run_sweep(path, tmp_path / "out", executor="local", workers=1)
     rows = _table(tmp_path / "out")
     failed = {int(r["run"]) for r in rows if r["status"] == "failed"}
     assert failed == negative

@@ -43,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--driver", choices=("callback", "loop"), default="callback",
                      help="controller in mjcb_control (default) or an explicit loop")
     run.add_argument("--plot", action="store_true", help="also write seed 000's Figs. 4-8 to OUT/plots/")
+    _add_backend_flag(run)
 
     val = sub.add_parser("validate", help="check a scenario file and print its resolved form")
     val.add_argument("scenario")
@@ -55,14 +56,20 @@ def build_parser() -> argparse.ArgumentParser:
     lin.add_argument("--json", action="store_true", help="print JSON")
 
     cmp_ = sub.add_parser("compare", help="repeated trials of several controllers: comparison.json/.csv, plots")
-    cmp_.add_argument("file", help="compare YAML file (base scenario + controllers), see twin/analysis/compare.py")
+    cmp_.add_argument("file", help="compare YAML file (base scenario + controllers), see twin/config/compare_spec.py")
     cmp_.add_argument("--trials", type=int, default=None, help="trials per controller (default: the file's, 8)")
     cmp_.add_argument("--out", default=None, help="output folder (default: runs/<compare name>)")
     cmp_.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    _add_backend_flag(cmp_)
 
     _add_sweep_parser(sub)  # defined below, with _cmd_sweep
     _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
     return p
+
+
+def _add_backend_flag(parser) -> None:
+    parser.add_argument("--backend", choices=("python", "compiled"), default=None,
+                        help="controller.backend of every run (default: the file's)")
 
 
 def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
@@ -128,7 +135,8 @@ def _cmd_run(args) -> int:
     from twin.sim.run import run_scenario
     from twin.config.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, sets=args.sets, seed=args.seed)
+    backend = [f"controller.backend={args.backend}"] if args.backend else []
+    scenario = load_scenario(args.scenario, sets=[*args.sets, *backend], seed=args.seed)
     if args.driver == "loop" and scenario.controller.backend == "compiled":
         return _fail(f"{args.scenario}: controller.backend: compiled runs in the control callback only "
                      "(drop --driver loop or use backend: python)")
@@ -162,18 +170,18 @@ def _cmd_validate(args) -> int:
 
     raw = load_yaml(args.scenario)
     if isinstance(raw, dict) and "controllers" in raw and "base" in raw and not args.sets:
-        from twin.analysis.compare import load_compare  # a compare file (aero2-twin compare)
+        from twin.config.compare_spec import load_compare  # a compare file (aero2-twin compare)
 
         spec = load_compare(args.scenario)
         print(f"{args.scenario}: valid compare file ({len(spec.scenarios)} controllers x {spec.trials} trials)")
         return 0
     if isinstance(raw, dict) and ("base" in raw or "scenario" in raw) and \
             any(k in raw for k in ("grid", "random", "trials")) and not args.sets:
-        from twin.analysis.sweep import compilable, load_sweep  # a sweep file (aero2-twin sweep)
+        from twin.analysis.sweep import default_executor  # a sweep file (aero2-twin sweep)
+        from twin.config.sweep_spec import load_sweep
 
         spec, runs = load_sweep(args.scenario)
-        print(f"{args.scenario}: valid sweep file ({len(runs)} runs; default backend "
-              f"{'batch' if compilable(runs) else 'local'})")
+        print(f"{args.scenario}: valid sweep file ({len(runs)} runs; default executor {default_executor(runs)})")
         return 0
     scenario = load_scenario(args.scenario, sets=args.sets)
     if scenario.controller.backend == "compiled":
@@ -206,9 +214,10 @@ def _cmd_linearize(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from twin.analysis.compare import load_compare, run_compare
+    from twin.analysis.compare import run_compare
+    from twin.config.compare_spec import load_compare
 
-    spec = load_compare(args.file, trials=args.trials)
+    spec = load_compare(args.file, trials=args.trials, backend=args.backend)
     if args.workers is not None and args.workers < 1:
         return _fail(f"--workers: expected a positive number, got {args.workers}")
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
@@ -247,11 +256,12 @@ def _cmd_compare(args) -> int:
 
 def _add_sweep_parser(sub) -> None:
     sw = sub.add_parser("sweep", help="many runs of a base scenario over grid/random axes: results.csv")
-    sw.add_argument("file", help="sweep YAML file (base scenario + axes), see twin/analysis/sweep.py")
+    sw.add_argument("file", help="sweep YAML file (base scenario + axes), see twin/config/sweep_spec.py")
     sw.add_argument("--out", default=None, help="output folder (default: runs/<sweep name>)")
-    sw.add_argument("--backend", choices=("batch", "local", "ray"), default=None,
+    sw.add_argument("--executor", choices=("batch", "local", "ray"), default=None,
                     help="batch: mujoco.batch threads, compiled laws only (default when possible); "
                          "local: process pool; ray: Ray tasks")
+    _add_backend_flag(sw)
     sw.add_argument("--workers", type=int, default=None, help="threads / processes / Ray CPUs (default: cores)")
     sw.add_argument("--address", default=None, help="Ray cluster address (default: start a local Ray)")
     sw.add_argument("--resume", action="store_true", help="keep the runs already in --out, run the missing ones")
@@ -261,15 +271,18 @@ def _add_sweep_parser(sub) -> None:
 
 
 def _cmd_sweep(args) -> int:
-    from twin.analysis.sweep import load_sweep, plot_rmse_map, run_sweep
+    from twin.analysis.sweep import run_sweep
+    from twin.analysis.sweep_plot import plot_rmse_map
+    from twin.config.sweep_spec import load_sweep
 
-    spec, runs = load_sweep(args.file)
+    loaded = load_sweep(args.file, backend=args.backend)
+    spec = loaded[0]
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
     if args.workers is not None and args.workers < 1:
         return _fail(f"--workers: expected a positive number, got {args.workers}")
-    summary = run_sweep(args.file, out_dir, backend=args.backend, workers=args.workers, address=args.address,
-                        resume=args.resume, logs=args.logs, progress=not args.no_progress)
-    print(f"{spec.name}: {summary.n_runs} runs on {summary.backend} ({summary.workers} workers): "
+    summary = run_sweep(args.file, out_dir, executor=args.executor, workers=args.workers, address=args.address,
+                        resume=args.resume, logs=args.logs, progress=not args.no_progress, loaded=loaded)
+    print(f"{spec.name}: {summary.n_runs} runs on {summary.executor} ({summary.workers} workers): "
           f"{summary.ran} ran ({summary.ok} ok, {summary.failed} failed), {summary.skipped} already done")
     if summary.ran:
         print(f"simulated {summary.simulated_s:.0f} s in {summary.wall_s:.2f} s "

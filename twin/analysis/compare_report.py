@@ -1,0 +1,115 @@
+"""The outputs of a comparison from its trial summaries: comparison.json/.csv, boxplots.png, errors.png.
+
+* ``comparison.json``: per controller, mean and standard deviation (sample, ddof = 1;
+  0 for one trial) over the trials that finished of every METRIC_KEYS value, plus every
+  trial's values, its uncertainty draw and status;
+* ``comparison.csv``: the same means and deviations, one row per controller;
+* ``boxplots.png``: RMSE per axis and control effort per controller (as seed 001 Fig. 9);
+* ``errors.png``: mean +- 1 std over trials of the tracking error in time (as Fig. 8).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from twin.analysis.compare_trials import METRIC_KEYS
+from twin.config.compare_spec import CompareSpec
+from twin.io.files import write_atomic
+
+__all__ = ["summary_of", "write_report"]
+
+_TRIAL_KEYS = ("trial", "seed", "status", "error", "values", "uncertainty", "dummy_mass_azimuth_deg")
+
+
+def _stats(xs: list[float]) -> dict[str, float | None]:
+    if not xs:
+        return {"mean": None, "std": None}
+    a = np.asarray(xs, dtype=float)
+    return {"mean": float(a.mean()), "std": float(a.std(ddof=1)) if a.size > 1 else 0.0}
+
+
+def summary_of(spec: CompareSpec, results: list[dict]) -> dict[str, Any]:
+    """comparison.json's content from the trial summaries (in label, trial order)."""
+    labels = list(spec.scenarios)
+    summary: dict[str, Any] = {"name": spec.name, "description": spec.description, "source": spec.source,
+                               "trials": spec.trials, "base_seed": spec.scenarios[labels[0]].seed,
+                               "metric_keys": list(METRIC_KEYS), "controllers": {}}
+    for label in labels:
+        mine = [r for r in results if r["label"] == label]
+        ok = [r for r in mine if r["status"] == "ok"]
+        summary["controllers"][label] = {
+            "type": spec.scenarios[label].controller.type,
+            "n_ok": len(ok), "n_failed": len(mine) - len(ok),
+            "metrics": {k: _stats([r["values"][k] for r in ok if r["values"][k] is not None]) for k in METRIC_KEYS},
+            "trials": [{k: r[k] for k in _TRIAL_KEYS} for r in mine],
+        }
+    return summary
+
+
+def write_report(summary: dict, results: list[dict], out: Path) -> None:
+    """Write comparison.json, comparison.csv, boxplots.png and errors.png into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(out / "comparison.json", json.dumps(summary, indent=2).encode())
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["controller", "type", "n_ok", "n_failed"] + [f"{k}_{s}" for k in METRIC_KEYS for s in ("mean", "std")])
+    for label, c in summary["controllers"].items():
+        w.writerow([label, c["type"], c["n_ok"], c["n_failed"]] +
+                   ["" if c["metrics"][k][s] is None else f"{c['metrics'][k][s]:.6g}"
+                    for k in METRIC_KEYS for s in ("mean", "std")])
+    write_atomic(out / "comparison.csv", buf.getvalue().encode())
+    _plots(results, list(summary["controllers"]), out)
+
+
+def _png(fig) -> bytes:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _plots(results: list[dict], labels: list[str], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
+    for ax, key, title in zip(axes, ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort"),
+                              ("pitch RMSE (deg)", "yaw RMSE (deg)", "control effort (V)")):
+        data = [[r["values"][key] for r in results if r["label"] == lb and r["status"] == "ok"
+                 and r["values"][key] is not None] for lb in labels]
+        ax.boxplot([d if d else [np.nan] for d in data])
+        ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30, ha="right")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    write_atomic(out / "boxplots.png", _png(fig))
+
+    fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
+    for ax, axis in zip(axes, ("pitch", "yaw")):
+        for lb in labels:
+            runs = [r["series"] for r in results if r["label"] == lb and r["status"] == "ok"]
+            if not runs:
+                continue
+            n = min(len(s["t"]) for s in runs)
+            t = np.asarray(runs[0]["t"][:n])
+            e = np.asarray([s[axis][:n] for s in runs])
+            mean, std = e.mean(axis=0), e.std(axis=0)
+            line, = ax.plot(t, mean, lw=1.0, label=lb)
+            ax.fill_between(t, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
+        ax.set_ylabel(f"{axis} error (deg)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
+    axes[-1].set_xlabel("t (s)")
+    fig.suptitle("tracking error: mean +- 1 std over trials")
+    fig.tight_layout()
+    write_atomic(out / "errors.png", _png(fig))

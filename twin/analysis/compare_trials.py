@@ -1,0 +1,180 @@
+"""The trials of a comparison: run them, write each run's outputs, summarise each one.
+
+Trial ``i`` of every controller runs the base scenario with ``seed = base seed + i``, so
+the uncertainty draw, the noise and the dummy mass's initial swing differ between trials
+and are the same for every controller within a trial (common random numbers).
+
+Execution (:func:`run_trials`), on the worker pool of :mod:`twin.sim.pool`:
+
+* every scenario compiles (:func:`twin.sim.compiled.check_compilable`): the trials are
+  dealt into shards, and each worker steps its shard on ``mujoco.batch`` (one thread:
+  the workers are the parallelism) and writes its logs, so stepping and log writing
+  are both spread over the workers;
+* otherwise one trial per task, each on its controller's ``backend`` Simulation.
+
+A trial that fails (a law that cannot be built, non-finite state, a worker that dies)
+is a summary with status ``failed`` and its error (its folder gets a metrics.json with
+both); the others go on.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from twin.config.scenario import Scenario
+from twin.io.files import write_atomic
+from twin.sim.pool import error_line, run_pool
+
+__all__ = ["Trial", "METRIC_KEYS", "dominant_frequency", "run_trial", "run_trials", "all_compile", "summarise"]
+
+R2D = 180.0 / math.pi
+METRIC_KEYS = ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort", "max_abs_voltage.front",
+               "max_abs_voltage.back", "saturation_fraction.front", "saturation_fraction.back",
+               "chattering.front", "chattering.back", "dominant_frequency_hz.pitch",
+               "dominant_frequency_hz.yaw")
+
+OnSummary = Callable[[dict], None]
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One run of the study: controller label, trial index, its scenario (seed set), output folder."""
+
+    label: str
+    trial: int
+    scenario: Scenario
+    out_dir: str
+    min_hz: float
+    max_hz: float
+
+
+def dominant_frequency(t: np.ndarray, e: np.ndarray, min_hz: float, max_hz: float) -> float | None:
+    """Frequency (Hz) of the largest peak of e's detrended, Hann-windowed amplitude spectrum in the band."""
+    from scipy.signal import detrend
+
+    if len(e) < 16 or not np.all(np.isfinite(e)):
+        return None
+    dt = float(t[1] - t[0])
+    x = detrend(e) * np.hanning(len(e))
+    spec = np.abs(np.fft.rfft(x))
+    f = np.fft.rfftfreq(len(e), dt)
+    band = (f >= min_hz) & (f <= max_hz)
+    if not band.any():
+        return None
+    return float(f[band][int(np.argmax(spec[band]))])
+
+
+def failed_summary(trial: Trial, error: str) -> dict:
+    """The summary of a trial that did not finish; its folder gets a metrics.json saying why."""
+    try:
+        out = Path(trial.out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(out / "metrics.json", json.dumps(
+            {"scenario": trial.scenario.name, "status": "failed", "error": error}, indent=2))
+    except OSError:
+        pass
+    return {"label": trial.label, "trial": trial.trial, "seed": trial.scenario.seed, "status": "failed",
+            "error": error, "values": dict.fromkeys(METRIC_KEYS), "uncertainty": None,
+            "dummy_mass_azimuth_deg": None, "series": None}
+
+
+def summarise(trial: Trial, result) -> dict:
+    """Write the run's outputs (log.mcap, metrics.json, scenario.yaml) and summarise it:
+    the METRIC_KEYS values, the uncertainty draw, the dummy mass's azimuth and the
+    tracking error at the log rate (for the error plot)."""
+    from twin.plant.dummy_mass import DummyMass
+    from twin.plant.uncertainty import draw_factors
+    from twin.sim.run import write_outputs
+
+    scenario = trial.scenario
+    metrics = write_outputs(result, trial.out_dir)
+    rec = result.recording
+    t = rec["t"]
+    after = t >= scenario.metrics.settle_window
+    values: dict[str, float | None] = {}
+    for key in METRIC_KEYS:
+        group, _, sub = key.partition(".")
+        if group == "dominant_frequency_hz":
+            e = (rec[f"state.{sub}"] - rec[f"ref.{sub}"])[after] * R2D
+            values[key] = dominant_frequency(t[after], e, trial.min_hz, trial.max_hz)
+        else:
+            v = metrics[group][sub] if sub else metrics[group]
+            values[key] = None if v is None else float(v)
+    every = scenario.ticks_per_log
+    series = {"t": t[::every].tolist(),
+              "pitch": ((rec["state.pitch"] - rec["ref.pitch"]) * R2D)[::every].tolist(),
+              "yaw": ((rec["state.yaw"] - rec["ref.yaw"]) * R2D)[::every].tolist()}
+    plant = scenario.plant
+    dummy = DummyMass(plant.dummy_mass, result.model, scenario.seed) if plant.dummy_mass is not None else None
+    return {"label": trial.label, "trial": trial.trial, "seed": scenario.seed, "status": result.status,
+            "error": result.error, "values": values,
+            "uncertainty": draw_factors(plant.uncertainty, scenario.seed) if plant.uncertainty else {},
+            "dummy_mass_azimuth_deg": math.degrees(dummy.azimuth) if dummy else None, "series": series}
+
+
+def run_trial(trial: Trial) -> dict:
+    """Worker task: run one trial on its controller's backend Simulation, write, summarise."""
+    from twin.sim.run import make_simulation
+
+    try:
+        return summarise(trial, make_simulation(trial.scenario).run())
+    except Exception as err:  # noqa: BLE001 - a failing trial is recorded, the study goes on
+        return failed_summary(trial, error_line(err))
+
+
+def run_shard(shard: list[Trial]) -> list[dict]:
+    """Worker task: step a shard of compiled trials on one mujoco.batch (one thread), write, summarise."""
+    from twin.sim.batch import run_batch
+
+    out: list[dict] = []
+
+    def handle(i: int, res) -> None:
+        try:
+            out.append(failed_summary(shard[i], error_line(res)) if isinstance(res, BaseException)
+                       else summarise(shard[i], res))
+        except Exception as err:  # noqa: BLE001
+            out.append(failed_summary(shard[i], error_line(err)))
+
+    run_batch([t.scenario for t in shard], nthread=1, on_result=handle)
+    return out
+
+
+def all_compile(scenarios) -> bool:
+    """Whether every scenario has a compiled form (then the trials go to mujoco.batch)."""
+    from twin.config.errors import ScenarioError
+    from twin.sim.compiled import check_compilable
+
+    try:
+        for sc in scenarios:
+            check_compilable(sc)
+    except ScenarioError:
+        return False
+    return True
+
+
+def run_trials(trials: list[Trial], workers: int, on_summary: OnSummary, *, batch: bool) -> None:
+    """Run every trial on ``workers`` processes; ``on_summary`` gets each trial's summary
+    (in this process) as it arrives. ``batch``: every scenario compiles (see the module
+    docstring). Ctrl-C stops the workers and raises KeyboardInterrupt."""
+    if not batch:
+        run_pool(run_trial, trials, workers, on_result=on_summary,
+                 on_crash=lambda trial, err: on_summary(failed_summary(trial, error_line(err))))
+        return
+    from twin.sim.compiled import callback_pointer
+
+    callback_pointer()  # built once here, inherited by the forked workers
+    n_shards = min(len(trials), 4 * workers)  # several per worker: progress, and the load evens out
+    shards = [trials[i::n_shards] for i in range(n_shards)]
+
+    def crashed(shard: list[Trial], err: BaseException) -> None:
+        for trial in shard:
+            on_summary(failed_summary(trial, error_line(err)))
+
+    run_pool(run_shard, shards, workers, on_result=lambda summaries: [on_summary(s) for s in summaries],
+             on_crash=crashed)

@@ -1,0 +1,161 @@
+"""Where a sweep's runs execute; every executor gives the same records.
+
+* ``batch``: one process, ``mujoco.batch.Batch`` on N threads with the compiled callback
+  (:mod:`twin.sim.batch`); the default when every run's scenario has a compiled form
+  (:func:`twin.sim.compiled.check_compilable`).
+* ``local``: the worker pool of :mod:`twin.sim.pool`, N processes, one run per task with
+  the run's own ``controller.backend``.
+* ``ray``: the same tasks as Ray remote functions; ``address`` joins a cluster, none
+  starts a local one with N CPUs (shut down when the sweep ends, on errors and Ctrl-C
+  too). Optional extra: ``pip install 'aero2-twin[cluster]'``.
+
+Each executor calls ``on_record`` with every run's record (:mod:`twin.analysis.sweep_records`)
+as the run ends, in the calling process.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Literal
+
+from twin.analysis.sweep_records import failed, finish
+from twin.config.errors import ScenarioError
+from twin.config.sweep_runs import SweepRun
+from twin.sim.pool import error_line, run_clean, run_pool
+
+__all__ = ["Executor", "EXECUTORS", "RAY_MISSING", "compilable", "execute_run", "run_on"]
+
+Executor = Literal["batch", "local", "ray"]
+EXECUTORS = ("batch", "local", "ray")
+RAY_MISSING = ("the ray executor needs Ray, an optional extra: pip install 'aero2-twin[cluster]' "
+               "(or pip install 'ray>=2.9')")
+
+OnRecord = Callable[[dict], None]
+
+_MODEL_CACHE: dict = {}
+"""Compiled models and law numbers a reused worker keeps from earlier tasks (read-only)."""
+
+
+def compilable(runs: Sequence[SweepRun]) -> bool:
+    """Whether every valid run has a compiled form, i.e. can go to the batch executor."""
+    from twin.sim.compiled import check_compilable
+
+    for run in runs:
+        if run.scenario is None:
+            continue  # recorded as failed by any executor
+        try:
+            check_compilable(run.scenario)
+        except ScenarioError:
+            return False
+    return True
+
+
+def execute_run(run: SweepRun, out_dir: str | None, logs: bool = False) -> dict:
+    """One task of the ``local`` and ``ray`` executors: simulate one run, write its record."""
+    from twin.sim.run import make_simulation
+
+    out = Path(out_dir) if out_dir is not None else None
+    if run.scenario is None:
+        return failed(run, run.invalid or "invalid scenario", out)
+    try:
+        scenario = run.scenario
+        if scenario.controller.backend == "compiled":
+            from twin.sim.compiled import CompiledSimulation
+
+            if len(_MODEL_CACHE) > 64:
+                _MODEL_CACHE.clear()
+            sim = CompiledSimulation(scenario, source=f"run {run.id}", model_cache=_MODEL_CACHE)
+        else:
+            sim = make_simulation(scenario)
+        return finish(run, sim.run(), out, logs)
+    except Exception as err:  # noqa: BLE001 - a failing run is recorded, the sweep goes on
+        return failed(run, error_line(err), out)
+
+
+def _task(args: tuple) -> dict:
+    return execute_run(*args)
+
+
+def run_on(executor: Executor, todo: list[SweepRun], out: Path, *, logs: bool, workers: int,
+           address: str | None, on_record: OnRecord, progress: Callable[[float], None] | None) -> None:
+    """Run ``todo`` on ``executor``; ``progress`` (the simulated fraction) is the batch's."""
+    if executor == "batch":
+        _batch(todo, out, logs, workers, on_record, progress)
+    elif executor == "local":
+        _local(todo, out, logs, workers, on_record)
+    else:
+        _ray(todo, out, logs, workers, address, on_record)
+
+
+def _batch(todo: list[SweepRun], out: Path, logs: bool, nthread: int, on_record: OnRecord,
+           progress: Callable[[float], None] | None) -> None:
+    from twin.sim.batch import run_batch
+
+    valid = []
+    for run in todo:
+        if run.scenario is None:
+            on_record(failed(run, run.invalid or "invalid scenario", out))
+        else:
+            valid.append(run)
+
+    def handle(i: int, res) -> None:
+        if isinstance(res, BaseException):
+            on_record(failed(valid[i], error_line(res), out))
+        else:
+            on_record(finish(valid[i], res, out, logs))
+
+    if valid:
+        run_batch([r.scenario for r in valid], nthread=nthread, on_result=handle, progress=progress, recycle=True)
+
+
+def _local(todo: list[SweepRun], out: Path, logs: bool, workers: int, on_record: OnRecord) -> None:
+    if any(r.scenario is not None and r.scenario.controller.backend == "compiled" for r in todo):
+        from twin.sim.compiled import callback_pointer
+
+        callback_pointer()  # built once here, inherited by forked workers
+    tasks = [(run, str(out), logs) for run in todo]
+    run_pool(_task, tasks, workers, on_result=on_record,
+             on_crash=lambda task, err: on_record(failed(task[0], error_line(err), out)))
+
+
+def _ray(todo: list[SweepRun], out: Path, logs: bool, workers: int, address: str | None,
+         on_record: OnRecord) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise ScenarioError("--executor ray", "", RAY_MISSING) from None
+    started = False  # a local Ray this sweep started: shut down at the end, errors and Ctrl-C included
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            root = str(Path(__file__).resolve().parents[2])
+            path = os.pathsep.join([root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
+            started = True
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": {"PYTHONPATH": path}})
+    pending: dict = {}
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(run_clean)
+        pending = {remote.remote(_task, (run, str(out), logs)): run for run in todo}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                run = pending.pop(ref)
+                try:
+                    rec = ray.get(ref)
+                except Exception as err:  # noqa: BLE001 - a task died: record and go on
+                    rec = failed(run, error_line(err), out)
+                on_record(rec)
+    except BaseException:
+        for ref in pending:
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:  # noqa: BLE001 - Ray going down: the shutdown below stops the rest
+                pass
+        raise
+    finally:
+        if started:
+            ray.shutdown()

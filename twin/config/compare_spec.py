@@ -1,0 +1,116 @@
+"""The compare file (``aero2-twin compare FILE``): its format, validation and loading.
+
+A compare file names a base scenario and the controllers to compare::
+
+    name: compare_seed001
+    description: ...
+    base: compare_seed001_base.yaml     # a scenario file (relative to this file) or an inline mapping;
+                                        # its `controller` key, if any, is replaced
+    trials: 8                           # default 8; --trials overrides
+    spectrum: {min_hz: 0.5, max_hz: 50} # band searched for the error's dominant frequency
+    controllers:                        # label -> a scenario `controller` section
+      pd: {type: pd, pitch: {kp: 2.25, kd: 3.0}, yaw: {kp: 2.25, kd: 3.0}}
+      proposed: {type: pi_observer_smc, poles: fast}
+
+Bad input (file, key path, expectation) raises :class:`~twin.config.errors.ScenarioError`.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_validator
+
+from twin.config.errors import ScenarioError
+from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validation_error
+from twin.config.strict import StrictModel
+
+__all__ = ["SpectrumConfig", "CompareSpec", "load_compare"]
+
+_LABEL = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+class SpectrumConfig(StrictModel):
+    """The band (Hz) searched for the tracking error's dominant frequency."""
+
+    min_hz: PositiveFloat = 0.5
+    max_hz: PositiveFloat = 50.0
+
+    @model_validator(mode="after")
+    def _check(self) -> "SpectrumConfig":
+        if self.max_hz <= self.min_hz:
+            raise _KeyedError("max_hz", "expected more than min_hz")
+        return self
+
+
+class _CompareFile(StrictModel):
+    name: str
+    description: str = ""
+    base: str | dict[str, Any]
+    trials: PositiveInt = 8
+    spectrum: SpectrumConfig = Field(default_factory=SpectrumConfig)
+    controllers: dict[str, dict[str, Any]] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _check(self) -> "_CompareFile":
+        for label in self.controllers:
+            if not _LABEL.match(label):
+                raise _KeyedError(f"controllers.{label}",
+                                  "expected a label of letters, digits, '_', '.', '-' (it names a folder)")
+        return self
+
+
+@dataclass(frozen=True)
+class CompareSpec:
+    """A validated compare file: one scenario per controller label (seed = the base seed)."""
+
+    name: str
+    description: str
+    trials: int
+    scenarios: dict[str, Scenario]
+    spectrum: SpectrumConfig
+    source: str
+
+
+def load_compare(path: str | Path, *, trials: int | None = None,
+                 backend: Literal["python", "compiled"] | None = None) -> CompareSpec:
+    """Read and validate a compare file and its base scenario (raises ScenarioError).
+
+    ``trials`` (``--trials``) replaces the file's; ``backend`` (``--backend``) sets
+    ``controller.backend`` of every controller (a law without a compiled form is then a
+    one-line error naming it)."""
+    source = str(path)
+    raw = load_yaml(path)
+    if not isinstance(raw, dict):
+        raise ScenarioError(source, "", "expected a mapping of compare keys at the top level")
+    try:
+        spec = _CompareFile.model_validate(raw)
+    except ValidationError as err:
+        raise validation_error(err, raw, source) from None
+    if trials is not None and trials < 1:
+        raise ScenarioError(source, "--trials", f"expected a positive number of trials, got {trials}")
+    if isinstance(spec.base, str):
+        base_path = Path(path).parent / spec.base
+        base_raw = load_yaml(base_path)
+        base_source, prefix = str(base_path), ""
+        if not isinstance(base_raw, dict):
+            raise ScenarioError(base_source, "", "expected a mapping of scenario keys at the top level")
+    else:
+        base_raw, base_source, prefix = spec.base, source, "base."
+    scenarios = {}
+    for label, ctrl in spec.controllers.items():
+        if backend is not None:
+            ctrl = {**ctrl, "backend": backend}
+        merged = {**base_raw, "controller": ctrl}
+        try:
+            scenarios[label] = parse_scenario(merged, base_source)  # builds it too (compiled form included)
+        except ScenarioError as err:
+            if err.key == "controller" or err.key.startswith("controller."):
+                raise ScenarioError(source, f"controllers.{label}{err.key[len('controller'):]}",
+                                    err.expected) from None
+            raise ScenarioError(err.source, f"{prefix}{err.key}" if err.key else prefix.rstrip("."),
+                                err.expected) from None
+    return CompareSpec(spec.name, spec.description, trials or spec.trials, scenarios, spec.spectrum, source)

@@ -1,0 +1,134 @@
+"""The sweep file: its format, validation and loading (``aero2-twin sweep FILE``).
+
+Sweep file (YAML; unknown keys are errors)::
+
+    name: sweep_sta3_robustness
+    base: sta3_tracking.yaml        # a scenario file, relative to this file (or `scenario: {...}`)
+    set: {duration: 30.0}           # optional overrides of the base, key.path: value
+    grid:                           # every combination, in file order (last axis fastest)
+      controller.pitch.k1,controller.yaw.k1: [0.25, 0.5, 1.0]   # one axis, several keys
+      plant.motor_lag: [0.10, 0.155, 0.20]
+    random:                         # optional draws per run, reproducible from `seed`
+      seed: 7
+      axes:
+        plant.overrides.Dp: {uniform: [0.0018, 0.0022]}
+        plant.overrides.Jp: {normal: [0.0232, 0.0010]}     # mean, standard deviation
+    trials: 2                       # runs per grid point; trial t uses scenario seed + t
+
+Key paths are those of ``aero2-twin run --set`` (list items by index:
+``disturbances.0.amplitude``). :func:`load_sweep` validates the file, then expands it into
+its run list (:mod:`twin.config.sweep_runs`), validating every run's scenario: a key path
+the scenario does not know, or a value written in the file (``grid``, ``set``) that it
+refuses, is a one-line :class:`~twin.config.errors.ScenarioError` naming the sweep file and
+the axis before anything runs; a random draw out of range fails only its own run (unless
+every draw does).
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+from pydantic import Discriminator, Field, Tag, ValidationError
+
+from twin.config.errors import ScenarioError
+from twin.config.scenario import load_yaml, validation_error
+from twin.config.strict import StrictModel
+from twin.config.sweep_runs import SweepRun, assign, expand_runs
+
+__all__ = ["SweepSpec", "load_sweep", "ControllerBackend"]
+
+ControllerBackend = Literal["python", "compiled"]
+
+
+class _Uniform(StrictModel):
+    uniform: list[float] = Field(min_length=2, max_length=2)
+
+    def draw(self, rng: np.random.Generator) -> float:
+        return float(rng.uniform(*self.uniform))
+
+
+class _Normal(StrictModel):
+    normal: list[float] = Field(min_length=2, max_length=2)  # mean, standard deviation
+
+    def draw(self, rng: np.random.Generator) -> float:
+        return float(rng.normal(*self.normal))
+
+
+def _distribution(value: Any) -> str | None:
+    for name in ("uniform", "normal"):
+        if isinstance(value, dict) and name in value or isinstance(value, (_Uniform, _Normal)) \
+                and hasattr(value, name):
+            return f"_{name}"  # a tag that is no key of the file: dropped from error key paths
+    return None
+
+
+_Distribution = Annotated[
+    Union[Annotated[_Uniform, Tag("_uniform")], Annotated[_Normal, Tag("_normal")]],
+    Discriminator(_distribution, custom_error_type="distribution",
+                  custom_error_message="expected {uniform: [low, high]} or {normal: [mean, std]}"),
+]
+
+
+class _Random(StrictModel):
+    seed: int = Field(default=0, ge=0)
+    axes: dict[str, _Distribution] = Field(default_factory=dict)
+
+
+class SweepSpec(StrictModel):
+    """A validated sweep file (see the module docstring)."""
+
+    name: str
+    description: str = ""
+    base: str | None = None
+    scenario: dict[str, Any] | None = None
+    set: dict[str, Any] = Field(default_factory=dict)
+    grid: dict[str, list[Any]] = Field(default_factory=dict)
+    random: _Random | None = None
+    trials: int = Field(default=1, ge=1)
+
+
+def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
+               ) -> tuple[SweepSpec, list[SweepRun]]:
+    """Validate a sweep file and expand it into its deterministic run list.
+
+    ``backend`` (``--backend``) sets ``controller.backend`` of every run, as a ``set``
+    entry written first would (a law without a compiled form is then a one-line error).
+    """
+    path = Path(path)
+    source = str(path)
+    raw = load_yaml(path)
+    if not isinstance(raw, dict):
+        raise ScenarioError(source, "", "expected a mapping of sweep keys at the top level")
+    try:
+        spec = SweepSpec.model_validate(raw)
+    except ValidationError as err:
+        raise validation_error(err, raw, source) from None
+    if (spec.base is None) == (spec.scenario is None):
+        raise ScenarioError(source, "base", "expected exactly one of base (a scenario file) or scenario (inline)")
+    if spec.base is not None:
+        base_source, base_prefix = str(path.parent / spec.base), ""
+        base = load_yaml(path.parent / spec.base)
+        if not isinstance(base, dict):
+            raise ScenarioError(base_source, "", "expected a scenario mapping")
+    else:
+        base_source, base_prefix = source, "scenario."
+        base = copy.deepcopy(spec.scenario)
+    sets = dict(spec.set)
+    if backend is not None:
+        base = assign(base, "controller.backend", backend, "--backend")
+        sets.pop("controller.backend", None)  # the command line wins over the file
+    for key, value in sets.items():
+        base = assign(base, key, value, source)
+    for key, values in spec.grid.items():
+        if not values:
+            raise ScenarioError(source, f"grid.{key}", "expected a non-empty list of values")
+    base_seed = base.get("seed", 0)
+    if not isinstance(base_seed, int) or base_seed < 0:
+        raise ScenarioError(source, "seed", "expected a non-negative integer seed in the base scenario")
+    runs = expand_runs(spec.name, base, grid=spec.grid, random_seed=spec.random.seed if spec.random else 0,
+                       random_axes=dict(spec.random.axes) if spec.random else {}, trials=spec.trials,
+                       set_keys=list(sets), source=source, base_source=base_source, base_prefix=base_prefix)
+    return spec, runs

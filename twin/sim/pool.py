@@ -1,0 +1,151 @@
+"""The worker-process pool of ``compare`` and ``sweep``: start, Ctrl-C, teardown, written once.
+
+``mujoco.set_mjcb_control`` is process-global, so runs with a Python callback go to
+worker processes, one run per task:
+
+* start method: ``fork`` where the platform has it (the workers inherit the imported
+  modules and the compiled callback: no per-worker import or numba cache load), else
+  ``spawn``;
+* Ctrl-C: the workers start with SIGINT ignored (the parent ignores it while it starts
+  them, and the initializer again), so a terminal's Ctrl-C reaches only the parent,
+  which stops them: no traceback from a worker;
+* every task ends with the control callback cleared, so a reused worker starts clean;
+* teardown: on an exception in the parent (Ctrl-C included) the queued tasks are
+  cancelled and the workers terminated and joined before the exception goes on; a worker
+  that dies is reported (``on_crash``) with every task it left unfinished.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import signal
+import threading
+from collections.abc import Callable, Iterable
+from typing import Any, TypeVar
+
+__all__ = ["run_pool", "run_clean", "error_line", "default_workers", "single_threaded_blas", "start_method"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+_BLAS_LIMITED = [False]
+
+
+def default_workers() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def start_method() -> str:
+    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+
+
+def single_threaded_blas() -> None:
+    """Limit the OpenBLAS builds loaded by numpy and scipy to one thread (once per process).
+
+    A law's set-up calls LAPACK on 4x4 matrices (pole placement, expm); OpenBLAS threads
+    then spin-wait on the other cores and steal them from the workers stepping physics
+    (measured here: two workers at half speed each). Best effort, via ctypes.
+    """
+    if _BLAS_LIMITED[0]:
+        return
+    _BLAS_LIMITED[0] = True
+    import ctypes
+
+    import scipy.linalg  # noqa: F401 - load scipy's OpenBLAS now, so that the limit reaches it
+
+    try:
+        with open("/proc/self/maps") as f:
+            libs = {line.split()[-1] for line in f if "openblas" in line.lower() and line.split()[-1].startswith("/")}
+    except OSError:  # pragma: no cover - not Linux
+        return
+    for path in libs:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("openblas_set_num_threads", "scipy_openblas_set_num_threads",
+                     "openblas_set_num_threads64_", "scipy_openblas_set_num_threads64_"):
+            fn = getattr(lib, name, None)
+            if fn is not None:
+                fn(1)
+
+
+def error_line(err: BaseException) -> str:
+    """``Type: message``, first line only: how a failed task is recorded."""
+    return (f"{type(err).__name__}: {err}".splitlines() or [type(err).__name__])[0]
+
+
+def _worker_init() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the workers
+    single_threaded_blas()
+
+
+def run_clean(fn: Callable[[Any], Any], arg: Any) -> Any:
+    """``fn(arg)``, then the control callback cleared: one task of a reused worker
+    (this pool's, or another's such as Ray's)."""
+    import mujoco
+
+    try:
+        return fn(arg)
+    finally:
+        mujoco.set_mjcb_control(None)  # a reused worker starts clean
+
+
+def _new_pool(workers: int) -> cf.ProcessPoolExecutor:
+    ctx = multiprocessing.get_context(start_method())
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+
+
+def _submit_all(pool: cf.ProcessPoolExecutor, fn, items: list) -> dict:
+    """Submit every item with SIGINT ignored meanwhile: the pool starts its workers here,
+    and they inherit the ignored signal (kept across exec, so also while spawned ones import)."""
+    old = signal.getsignal(signal.SIGINT)
+    mask = threading.current_thread() is threading.main_thread() and old is not None
+    if mask:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        return {pool.submit(run_clean, fn, item): item for item in items}
+    finally:
+        if mask:
+            signal.signal(signal.SIGINT, old)
+
+
+def _stop(pool: cf.ProcessPoolExecutor) -> None:
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:  # a task already running in a worker cannot be cancelled: stop the worker
+        proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)
+
+
+def run_pool(fn: Callable[[T], R], items: Iterable[T], workers: int, *, on_result: Callable[[R], None],
+             on_crash: Callable[[T, BaseException], None]) -> None:
+    """Run ``fn(item)`` for every item on ``workers`` processes; ``on_result`` gets each
+    return value as it arrives (in the parent), ``on_crash`` each item whose worker died
+    (a dead worker breaks the pool: the tasks not finished then fail too) or whose result
+    could not come back. ``fn`` must be a module-level function."""
+    todo = list(items)
+    if not todo:
+        return
+    single_threaded_blas()  # before the fork: the workers inherit the limit
+    pool = _new_pool(max(1, min(workers, len(todo))))
+    try:
+        futures = _submit_all(pool, fn, todo)
+        for fut in cf.as_completed(futures):
+            try:
+                res = fut.result()
+            except Exception as err:  # noqa: BLE001 - the worker died: record and go on
+                on_crash(futures[fut], err)
+                continue
+            on_result(res)
+        pool.shutdown(wait=True)
+    except BaseException:
+        _stop(pool)
+        raise
