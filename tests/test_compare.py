@@ -194,3 +194,42 @@ def test_ctrl_c_during_compare_stops_the_workers_with_one_line(tmp_path, after_s
             break
         time.sleep(0.5)
     assert not alive
+
+
+# ---- issue 8: --backend, the batch executor ----
+
+STA3 = {"type": "sta3", "pitch": {"k1": 0.5, "k2": 0.5, "k3": 0.05}, "yaw": {"k1": 0.5, "k2": 0.5, "k3": 0.05}}
+
+
+def test_compare_goes_to_the_batch_when_every_law_compiles_and_matches_the_python_callbacks(tmp_path):
+    base = {k: v for k, v in BASE.items() if k != "plant"} | {"plant": {"uncertainty": {"percent": 20.0}}}
+    path = _write(tmp_path, {"name": "b", "base": base, "trials": 3,
+                             "controllers": {"a": STA3, "b": {**STA3, "pitch": {"k1": 1.0, "k2": 0.5, "k3": 0.05}}}})
+    runs = {}
+    for backend in ("python", "compiled"):
+        out = tmp_path / backend
+        assert main(["compare", str(path), "--out", str(out), "--workers", "2", "--backend", backend]) == 0
+        runs[backend] = json.loads((out / "comparison.json").read_text())
+        for label in ("a", "b"):
+            for i in range(3):
+                assert (out / "runs" / label / f"trial_{i}" / "log.mcap").stat().st_size > 0
+    assert (runs["python"]["executor"], runs["compiled"]["executor"]) == ("pool", "batch")
+    for label in ("a", "b"):
+        py, comp = (runs[b]["controllers"][label]["trials"] for b in ("python", "compiled"))
+        for tp, tc in zip(py, comp):
+            assert tp["status"] == tc["status"] == "ok" and tp["uncertainty"] == tc["uncertainty"] != {}
+            for key in METRIC_KEYS:
+                assert tc["values"][key] == pytest.approx(tp["values"][key], rel=1e-9, abs=1e-12), key
+
+
+def test_backend_flag_of_run_sets_the_controller_backend(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump({**{k: v for k, v in BASE.items() if k != "plant"}, "controller": STA3}))
+    assert main(["run", str(path), "--out", str(tmp_path / "r"), "--backend", "compiled"]) == 0
+    assert yaml.safe_load((tmp_path / "r" / "scenario.yaml").read_text())["controller"]["backend"] == "compiled"
+    assert "compiled callback: kernel" in capsys.readouterr().out
+    path.write_text(yaml.safe_dump({**{k: v for k, v in BASE.items() if k != "plant"},
+                                    "controller": {**STA3, "backend": "compiled"}}))
+    assert main(["run", str(path), "--out", str(tmp_path / "r2"), "--backend", "python"]) == 0
+    assert yaml.safe_load((tmp_path / "r2" / "scenario.yaml").read_text())["controller"]["backend"] == "python"
+    assert "compiled callback" not in capsys.readouterr().out

@@ -260,3 +260,39 @@ def test_a_random_draw_out_of_range_fails_only_its_own_run(tmp_path):
     failed = {int(r["run"]) for r in rows if r["status"] == "failed"}
     assert failed == negative
     assert all("greater than 0" in r["error"] for r in rows if r["status"] == "failed")
+
+
+# ---- issue 8: one parse per run, --backend, the executor choice ----
+
+def test_each_run_is_parsed_once_and_the_executors_parse_none(tmp_path, monkeypatch):
+    import twin.config.sweep_runs as runs_mod
+
+    calls = []
+    real = runs_mod.parse_scenario
+    monkeypatch.setattr(runs_mod, "parse_scenario", lambda raw, src: calls.append(src) or real(raw, src))
+    path = _sweep_file(tmp_path)
+    loaded = load_sweep(path)
+    assert len(calls) == len(loaded[1]) == 8 and all(r.scenario is not None for r in loaded[1])
+    import twin.config.scenario as scenario_mod
+
+    monkeypatch.setattr(scenario_mod, "parse_scenario", lambda *a, **k: pytest.fail("parsed again"))
+    summary = sw.run_sweep(path, tmp_path / "out", executor="batch", workers=1, progress=False, loaded=loaded)
+    assert summary.ran == 8 and len(calls) == 8
+
+
+def test_backend_python_runs_the_sweep_on_python_callbacks_with_the_same_table(tmp_path, capsys):
+    path = _sweep_file(tmp_path, trials=1)
+    compiled = sw.run_sweep(path, tmp_path / "c", progress=False)
+    python = sw.run_sweep(path, tmp_path / "p", backend="python", workers=2, progress=False)
+    assert (compiled.executor, python.executor) == ("batch", "local")
+    assert all(r.scenario.controller.backend == "python" for r in load_sweep(path, backend="python")[1])
+    a, b = _table(tmp_path / "c"), _table(tmp_path / "p")
+    assert [r["status"] for r in a] == [r["status"] for r in b] and len(a) == 4
+    for ra, rb in zip(a, b):
+        if ra["status"] == "ok":
+            for key in ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort"):
+                assert float(rb[key]) == pytest.approx(float(ra[key]), rel=1e-9, abs=1e-12), key
+    with pytest.raises(ScenarioError, match="--executor: batch runs the compiled callback only"):
+        sw.run_sweep(path, tmp_path / "x", executor="batch", backend="python", progress=False)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "cli"), "--backend", "python", "--no-progress"]) == 3
+    assert "4 runs on local" in capsys.readouterr().out

@@ -26,7 +26,8 @@ from pathlib import Path
 from typing import Any
 
 from twin.analysis.compare_report import summary_of, write_report
-from twin.analysis.compare_trials import Trial, all_compile, run_trials
+from twin.analysis.batchable import batchable
+from twin.analysis.compare_trials import Trial, run_trials
 from twin.config.compare_spec import CompareSpec
 from twin.sim.pool import default_workers
 
@@ -43,7 +44,7 @@ def trials_of(spec: CompareSpec, out: Path) -> list[Trial]:
 def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None = None,
                 progress: Callable[[dict], None] | None = None) -> dict:
     """Run every controller's trials in worker processes and write the outputs (module
-    docstring); on mujoco.batch when every controller compiles. Returns comparison.json's content."""
+    docstring); on mujoco.batch when :func:`~twin.analysis.batchable.batchable`. Returns comparison.json's content."""
     out = Path(out_dir)
     trials = trials_of(spec, out)
     for trial in trials:
@@ -55,7 +56,7 @@ def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None =
         if progress:
             progress(res)
 
-    batch = all_compile(spec.scenarios.values())
+    batch = batchable(spec.scenarios.values())
     run_trials(trials, max(1, min(workers or default_workers(), len(trials))), on_summary, batch=batch)
     labels = list(spec.scenarios)
     results.sort(key=lambda r: (labels.index(r["label"]), r["trial"]))

@@ -6,7 +6,7 @@ and are the same for every controller within a trial (common random numbers).
 
 Execution (:func:`run_trials`), on the worker pool of :mod:`twin.sim.pool`:
 
-* every scenario compiles (:func:`twin.sim.compiled.check_compilable`): the trials are
+* every scenario goes to the batch (:func:`twin.analysis.batchable.batchable`): the trials are
   dealt into shards, and each worker steps its shard on ``mujoco.batch`` (one thread:
   the workers are the parallelism) and writes its logs, so stepping and log writing
   are both spread over the workers;
@@ -31,7 +31,7 @@ from twin.config.scenario import Scenario
 from twin.io.files import write_atomic
 from twin.sim.pool import error_line, run_pool
 
-__all__ = ["Trial", "METRIC_KEYS", "dominant_frequency", "run_trial", "run_trials", "all_compile", "summarise"]
+__all__ = ["Trial", "METRIC_KEYS", "dominant_frequency", "run_trial", "run_trials", "summarise"]
 
 R2D = 180.0 / math.pi
 METRIC_KEYS = ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort", "max_abs_voltage.front",
@@ -145,22 +145,9 @@ def run_shard(shard: list[Trial]) -> list[dict]:
     return out
 
 
-def all_compile(scenarios) -> bool:
-    """Whether every scenario has a compiled form (then the trials go to mujoco.batch)."""
-    from twin.config.errors import ScenarioError
-    from twin.sim.compiled import check_compilable
-
-    try:
-        for sc in scenarios:
-            check_compilable(sc)
-    except ScenarioError:
-        return False
-    return True
-
-
 def run_trials(trials: list[Trial], workers: int, on_summary: OnSummary, *, batch: bool) -> None:
     """Run every trial on ``workers`` processes; ``on_summary`` gets each trial's summary
-    (in this process) as it arrives. ``batch``: every scenario compiles (see the module
+    (in this process) as it arrives. ``batch``: on mujoco.batch shards (see the module
     docstring). Ctrl-C stops the workers and raises KeyboardInterrupt."""
     if not batch:
         run_pool(run_trial, trials, workers, on_result=on_summary,

@@ -100,7 +100,7 @@ class _Progress:
 
 
 def default_executor(runs: Sequence[SweepRun]) -> Executor:
-    """``batch`` when every run compiles, else ``local``."""
+    """``batch`` when the runs can go there (:mod:`twin.analysis.batchable`), else ``local``."""
     return "batch" if compilable(runs) else "local"
 
 
@@ -122,8 +122,8 @@ def run_sweep(path: str | Path, out_dir: str | Path, *, executor: Executor | Non
     if executor not in EXECUTORS:
         raise ScenarioError(source, "--executor", f"expected one of {', '.join(EXECUTORS)}, got {executor!r}")
     if executor == "batch" and not compilable(runs):
-        raise ScenarioError(source, "--executor", "batch runs compiled laws only, and some run has no compiled "
-                            "form (see aero2-twin validate; use --executor local)")
+        raise ScenarioError(source, "--executor", "batch runs the compiled callback only, and some run has no "
+                            "compiled form or asks for backend python (use --executor local)")
     workers = workers or default_workers()
     open_folder(out, runs, name=spec.name, source=source, resume=resume)
     records: dict[int, dict] = scan_records(out, runs) if resume else {}

@@ -1,8 +1,7 @@
 """Where a sweep's runs execute; every executor gives the same records.
 
 * ``batch``: one process, ``mujoco.batch.Batch`` on N threads with the compiled callback
-  (:mod:`twin.sim.batch`); the default when every run's scenario has a compiled form
-  (:func:`twin.sim.compiled.check_compilable`).
+  (:mod:`twin.sim.batch`); the default when :func:`twin.analysis.batchable.batchable`.
 * ``local``: the worker pool of :mod:`twin.sim.pool`, N processes, one run per task with
   the run's own ``controller.backend``.
 * ``ray``: the same tasks as Ray remote functions; ``address`` joins a cluster, none
@@ -20,6 +19,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Literal
 
+from twin.analysis.batchable import batchable
 from twin.analysis.sweep_records import failed, finish
 from twin.config.errors import ScenarioError
 from twin.config.sweep_runs import SweepRun
@@ -39,17 +39,8 @@ _MODEL_CACHE: dict = {}
 
 
 def compilable(runs: Sequence[SweepRun]) -> bool:
-    """Whether every valid run has a compiled form, i.e. can go to the batch executor."""
-    from twin.sim.compiled import check_compilable
-
-    for run in runs:
-        if run.scenario is None:
-            continue  # recorded as failed by any executor
-        try:
-            check_compilable(run.scenario)
-        except ScenarioError:
-            return False
-    return True
+    """Whether the valid runs can go to the batch executor (:func:`twin.analysis.batchable.batchable`)."""
+    return batchable(r.scenario for r in runs if r.scenario is not None)
 
 
 def execute_run(run: SweepRun, out_dir: str | None, logs: bool = False) -> dict:
