@@ -1,19 +1,23 @@
-"""Sweep throughput, simulated seconds per wall second: batch (1, 2 threads), local (1, 2
-workers), ray (local cluster with 2 CPUs), measured side by side on the same run list.
+"""Sweep throughput against bare ``mj_step`` on the same cores, measured side by side in one run.
 
-The run list: the tuned 3-STA scenario (sta3_tracking.yaml, compiled backend) over
-``--runs`` values of k1, ``--duration`` s each. Each measurement is a fresh sweep into a
-temporary folder, so it includes everything a user waits for (run list, model builds,
-metrics, per-run metrics.json, results.csv); Ray's cluster start is timed apart. The
-``run_batch`` rows time the Batch alone (models, stepping, recordings; no metrics, no files).
+    python benchmarks/bench_sweep.py [--repeats 3] [--workers 2] [--executors] [--no-ray]
 
-    python benchmarks/bench_sweep.py [--runs 16] [--duration 10] [--no-ray]
+1. The shipped 64-run sweep (scenarios/sweep_sta3_robustness.yaml, 1920 simulated s), the
+   whole command timed (``python -m twin sweep ... --workers N``: interpreter start,
+   imports, run list, numba cache load, model builds, stepping, metrics, metrics.json and
+   results.csv), beside the bare ``mj_step`` throughput of the same 64 models on N threads
+   (benchmarks/bare_step.py); best of ``--repeats`` interleaved rounds (the machine is shared).
+2. Where the command's time goes: each phase timed in a fresh process.
+3. With ``--executors``: 16 runs x 10 s of sta3_tracking on every executor (batch, local:
+   1 and 2 workers; ray: a local cluster of 2 CPUs, its start timed apart).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
+import subprocess
 import sys
 import tempfile
 import time
@@ -24,63 +28,131 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+SWEEP = ROOT / "scenarios" / "sweep_sta3_robustness.yaml"
 
-from twin.sim.compiled import compile_info  # noqa: E402
-from twin.analysis.sweep import run_sweep  # noqa: E402
+from bare_step import bare_rate  # noqa: E402
+from twin.config.sweep_spec import load_sweep  # noqa: E402
+
+PHASES = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import twin.apps.cli, twin.analysis.sweep, twin.sim.batch
+t1 = time.perf_counter()
+from pathlib import Path
+from twin.analysis.sweep_records import finish
+from twin.config.sweep_spec import load_sweep
+from twin.sim.batch import run_batch
+from twin.sim.compiled import callback_pointer
+from twin.sim.pool import single_threaded_blas
+single_threaded_blas()
+spec, runs = load_sweep(sys.argv[1])
+t2 = time.perf_counter()
+callback_pointer()
+t3 = time.perf_counter()
+results = run_batch([r.scenario for r in runs], nthread=int(sys.argv[2]))
+t4 = time.perf_counter()
+for run, res in zip(runs, results):
+    finish(run, res, None, False)
+t5 = time.perf_counter()
+out = Path(sys.argv[3])
+for run, res in zip(runs, results):
+    finish(run, res, out, False)
+t6 = time.perf_counter()
+print(json.dumps({"imports": t1 - t0, "load_sweep (parse + build every run's law)": t2 - t1,
+                  "numba cache load + cfunc": t3 - t2, "run_batch (models, stepping, recordings)": t4 - t3,
+                  "metrics of every run": t5 - t4, "metrics + metrics.json of every run": t6 - t5}))
+"""
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=16)
-    ap.add_argument("--duration", type=float, default=10.0)
-    ap.add_argument("--no-ray", action="store_true")
-    args = ap.parse_args()
-    compile_info()
-    tmp = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
+def command_s(workers: int, tmp: Path, tag: str) -> float:
+    out = tmp / f"cmd_{tag}"
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "twin", "sweep", str(SWEEP), "--out", str(out), "--workers", str(workers),
+                    "--no-progress"], check=True, cwd=ROOT, capture_output=True, env=_env())
+    return time.perf_counter() - t0
+
+
+def _env() -> dict:
+    import os
+
+    return {**os.environ, "PYTHONPATH": str(ROOT)}
+
+
+def shipped(repeats: int, workers: int, tmp: Path) -> None:
+    runs = load_sweep(SWEEP)[1]
+    scenarios = [r.scenario for r in runs]
+    simulated = sum(sc.duration for sc in scenarios)
+    bare, cmd = [], []
+    for i in range(repeats):
+        bare.append(bare_rate(scenarios, workers))
+        cmd.append(simulated / command_s(workers, tmp, str(i)))
+    b, c = max(bare), max(cmd)
+    print(f"\n1. {SWEEP.name}: {len(runs)} runs, {simulated:.0f} simulated s, {workers} cores, best of {repeats}")
+    print(f"{'':<44}{'sim s / wall s':>16}{'wall s':>9}{'vs bare':>9}")
+    print(f"{'bare mj_step, same models, ' + str(workers) + ' threads':<44}{b:>16.0f}{simulated / b:>9.2f}{1.0:>9.2f}")
+    print(f"{'aero2-twin sweep (whole command)':<44}{c:>16.0f}{simulated / c:>9.2f}{c / b:>9.2f}")
+    print(f"   (every round: bare {', '.join(f'{x:.0f}' for x in bare)}; command {', '.join(f'{x:.0f}' for x in cmd)})")
+
+
+def phases(workers: int, tmp: Path) -> None:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    start = time.perf_counter() - t0
+    res = subprocess.run([sys.executable, "-c", PHASES, str(SWEEP), str(workers), str(tmp / "phases")],
+                         check=True, capture_output=True, text=True, cwd=ROOT, env=_env())
+    times = {"interpreter start": start, **json.loads(res.stdout)}
+    print(f"\n2. where the time goes (one fresh process, batch on {workers} threads; s)")
+    for k, v in times.items():
+        print(f"   {k:<48}{v:>7.2f}")
+
+
+def executors(no_ray: bool, tmp: Path, n_runs: int = 16, duration: float = 10.0) -> None:
+    from twin.analysis.sweep import run_sweep
+
     spec = {"name": "bench", "base": str(ROOT / "scenarios" / "sta3_tracking.yaml"),
-            "set": {"duration": args.duration, "controller.backend": "compiled",
-                    "metrics.settle_window": min(5.0, args.duration / 2)},
-            "grid": {"controller.pitch.k1,controller.yaw.k1": [float(v) for v in np.linspace(0.3, 2.0, args.runs)]}}
+            "set": {"duration": duration, "controller.backend": "compiled", "metrics.settle_window": 5.0},
+            "grid": {"controller.pitch.k1,controller.yaw.k1": [float(v) for v in np.linspace(0.3, 2.0, n_runs)]}}
     path = tmp / "bench.yaml"
     path.write_text(yaml.safe_dump(spec))
     rates = {}
 
-    def measure(backend: str, n: int) -> None:
-        s = run_sweep(path, tmp / f"{backend}{n}", backend=backend, workers=n, progress=False)
-        assert s.ok == args.runs, (backend, s)
-        rates[(backend, n)] = s.throughput
+    def measure(executor: str, n: int) -> None:
+        s = run_sweep(path, tmp / f"{executor}{n}", executor=executor, workers=n, progress=False)
+        assert s.ok == n_runs, (executor, s)
+        rates[(executor, n)] = s.throughput
 
-    for backend, n in (("batch", 1), ("batch", 2), ("local", 1), ("local", 2)):
-        measure(backend, n)
-    if not args.no_ray and importlib.util.find_spec("ray") is not None:
+    for executor, n in (("batch", 1), ("batch", 2), ("local", 1), ("local", 2)):
+        measure(executor, n)
+    if not no_ray and importlib.util.find_spec("ray") is not None:
         import ray  # started last: its background processes would share the cores with the others
 
         t0 = time.perf_counter()
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
                  runtime_env={"env_vars": {"PYTHONPATH": str(ROOT)}})
         print(f"ray.init(num_cpus=2): {time.perf_counter() - t0:.2f} s (not counted below)")
-        run_sweep(path, tmp / "ray_warm", backend="ray", workers=2, progress=False)  # start the workers
+        run_sweep(path, tmp / "ray_warm", executor="ray", workers=2, progress=False)  # start the workers
         measure("ray", 2)
         ray.shutdown()
-    elif not args.no_ray:
-        print("ray not installed (pip install 'aero2-twin[cluster]'): skipped")
-    # the Batch alone: run_batch on the parsed scenarios, no metrics, no files
-    from twin.sim.batch import run_batch
-    from twin.analysis.sweep import load_sweep, single_threaded_blas
-    from twin.config.scenario import parse_scenario
-
-    single_threaded_blas()
-    scs = [parse_scenario(r.raw) for r in load_sweep(path)[1]]
-    for n in (1, 2):
-        t0 = time.perf_counter()
-        run_batch(scs, nthread=n, recycle=True, on_result=lambda i, r: None)
-        rates[("run_batch", n)] = args.runs * args.duration / (time.perf_counter() - t0)
-    print(f"\n{args.runs} runs x {args.duration:g} s of sta3_tracking (compiled 3-STA + observer, 1 ms steps)")
-    print(f"{'backend':<10}{'N':>3}{'sim s / wall s':>16}{'per worker':>12}{'vs N=1':>9}")
-    for (backend, n), rate in rates.items():
-        base = rates.get((backend, 1))
+    print(f"\n3. {n_runs} runs x {duration:g} s of sta3_tracking (compiled), in-process run_sweep")
+    print(f"{'executor':<10}{'N':>3}{'sim s / wall s':>16}{'per worker':>12}{'vs N=1':>9}")
+    for (executor, n), rate in rates.items():
+        base = rates.get((executor, 1))
         ratio = f"{rate / base:.2f}x" if base else "-"
-        print(f"{backend:<10}{n:>3}{rate:>16.0f}{rate / n:>12.0f}{ratio:>9}")
+        print(f"{executor:<10}{n:>3}{rate:>16.0f}{rate / n:>12.0f}{ratio:>9}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--executors", action="store_true", help="also the executor table (section 3)")
+    ap.add_argument("--no-ray", action="store_true")
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
+    shipped(args.repeats, args.workers, tmp)
+    phases(args.workers, tmp)
+    if args.executors:
+        executors(args.no_ray, tmp)
 
 
 if __name__ == "__main__":

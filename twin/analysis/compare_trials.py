@@ -6,10 +6,9 @@ and are the same for every controller within a trial (common random numbers).
 
 Execution (:func:`run_trials`), on the worker pool of :mod:`twin.sim.pool`:
 
-* every scenario goes to the batch (:func:`twin.analysis.batchable.batchable`): the trials are
-  dealt into shards, and each worker steps its shard on ``mujoco.batch`` (one thread:
-  the workers are the parallelism) and writes its logs, so stepping and log writing
-  are both spread over the workers;
+* every scenario goes to the batch (:func:`twin.analysis.batchable.batchable`): shards
+  of trials on ``mujoco.batch`` in the workers (:func:`twin.sim.pool.run_batch_shards`),
+  each worker writing its trials' logs, so stepping and log writing are both spread;
 * otherwise one trial per task, each on its controller's ``backend`` Simulation.
 
 A trial that fails (a law that cannot be built, non-finite state, a worker that dies)
@@ -29,7 +28,7 @@ import numpy as np
 
 from twin.config.scenario import Scenario
 from twin.io.files import write_atomic
-from twin.sim.pool import error_line, run_pool
+from twin.sim.pool import error_line, run_batch_shards, run_pool
 
 __all__ = ["Trial", "METRIC_KEYS", "dominant_frequency", "run_trial", "run_trials", "summarise"]
 
@@ -128,21 +127,9 @@ def run_trial(trial: Trial) -> dict:
         return failed_summary(trial, error_line(err))
 
 
-def run_shard(shard: list[Trial]) -> list[dict]:
-    """Worker task: step a shard of compiled trials on one mujoco.batch (one thread), write, summarise."""
-    from twin.sim.batch import run_batch
-
-    out: list[dict] = []
-
-    def handle(i: int, res) -> None:
-        try:
-            out.append(failed_summary(shard[i], error_line(res)) if isinstance(res, BaseException)
-                       else summarise(shard[i], res))
-        except Exception as err:  # noqa: BLE001
-            out.append(failed_summary(shard[i], error_line(err)))
-
-    run_batch([t.scenario for t in shard], nthread=1, on_result=handle)
-    return out
+def _handle(trial: Trial, res) -> dict:
+    """Worker, batch shards: write and summarise one trial's result."""
+    return failed_summary(trial, error_line(res)) if isinstance(res, BaseException) else summarise(trial, res)
 
 
 def run_trials(trials: list[Trial], workers: int, on_summary: OnSummary, *, batch: bool) -> None:
@@ -153,15 +140,5 @@ def run_trials(trials: list[Trial], workers: int, on_summary: OnSummary, *, batc
         run_pool(run_trial, trials, workers, on_result=on_summary,
                  on_crash=lambda trial, err: on_summary(failed_summary(trial, error_line(err))))
         return
-    from twin.sim.compiled import callback_pointer
-
-    callback_pointer()  # built once here, inherited by the forked workers
-    n_shards = min(len(trials), 4 * workers)  # several per worker: progress, and the load evens out
-    shards = [trials[i::n_shards] for i in range(n_shards)]
-
-    def crashed(shard: list[Trial], err: BaseException) -> None:
-        for trial in shard:
-            on_summary(failed_summary(trial, error_line(err)))
-
-    run_pool(run_shard, shards, workers, on_result=lambda summaries: [on_summary(s) for s in summaries],
-             on_crash=crashed)
+    run_batch_shards(_handle, [(t, t.scenario) for t in trials], workers, on_result=on_summary,
+                     on_crash=lambda trial, err: on_summary(failed_summary(trial, error_line(err))))

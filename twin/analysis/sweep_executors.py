@@ -1,7 +1,10 @@
 """Where a sweep's runs execute; every executor gives the same records.
 
-* ``batch``: one process, ``mujoco.batch.Batch`` on N threads with the compiled callback
-  (:mod:`twin.sim.batch`); the default when :func:`twin.analysis.batchable.batchable`.
+* ``batch``: the compiled callback on ``mujoco.batch`` (:mod:`twin.sim.batch`), the
+  default when :func:`twin.analysis.batchable.batchable`: with N > 1 workers, shards of
+  runs on N worker processes (:func:`twin.sim.pool.run_batch_shards`: each steps its
+  shard with one thread and writes its records, so metrics and files are spread too);
+  with one, in this process.
 * ``local``: the worker pool of :mod:`twin.sim.pool`, N processes, one run per task with
   the run's own ``controller.backend``.
 * ``ray``: the same tasks as Ray remote functions; ``address`` joins a cluster, none
@@ -23,7 +26,7 @@ from twin.analysis.batchable import batchable
 from twin.analysis.sweep_records import failed, finish
 from twin.config.errors import ScenarioError
 from twin.config.sweep_runs import SweepRun
-from twin.sim.pool import error_line, run_clean, run_pool
+from twin.sim.pool import error_line, run_batch_shards, run_clean, run_pool
 
 __all__ = ["Executor", "EXECUTORS", "RAY_MISSING", "compilable", "execute_run", "run_on"]
 
@@ -80,25 +83,30 @@ def run_on(executor: Executor, todo: list[SweepRun], out: Path, *, logs: bool, w
         _ray(todo, out, logs, workers, address, on_record)
 
 
-def _batch(todo: list[SweepRun], out: Path, logs: bool, nthread: int, on_record: OnRecord,
+def _batch(todo: list[SweepRun], out: Path, logs: bool, workers: int, on_record: OnRecord,
            progress: Callable[[float], None] | None) -> None:
-    from twin.sim.batch import run_batch
-
     valid = []
     for run in todo:
         if run.scenario is None:
             on_record(failed(run, run.invalid or "invalid scenario", out))
         else:
             valid.append(run)
+    if not valid:
+        return
+    if workers > 1:  # shards in worker processes: the metrics and files are spread too
+        run_batch_shards(_handle, [((run, out, logs), run.scenario) for run in valid], workers,
+                         on_result=on_record, on_crash=lambda key, err: on_record(failed(key[0], error_line(err), out)))
+        return
+    from twin.sim.batch import run_batch
 
-    def handle(i: int, res) -> None:
-        if isinstance(res, BaseException):
-            on_record(failed(valid[i], error_line(res), out))
-        else:
-            on_record(finish(valid[i], res, out, logs))
+    run_batch([r.scenario for r in valid], nthread=1, recycle=True, progress=progress,
+              on_result=lambda i, res: on_record(_handle((valid[i], out, logs), res)))
 
-    if valid:
-        run_batch([r.scenario for r in valid], nthread=nthread, on_result=handle, progress=progress, recycle=True)
+
+def _handle(key: tuple, res) -> dict:
+    """A batch run's record (in the worker of its shard, or here)."""
+    run, out, logs = key
+    return failed(run, error_line(res), out) if isinstance(res, BaseException) else finish(run, res, out, logs)
 
 
 def _local(todo: list[SweepRun], out: Path, logs: bool, workers: int, on_record: OnRecord) -> None:

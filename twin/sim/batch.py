@@ -57,7 +57,7 @@ def _groups(plans: dict[int, RunPlan], max_sims: int) -> list[list[int]]:
 
 def run_batch(scenarios: Sequence[Scenario], *, nthread: int = 0, max_sims: int | None = None,
               on_result: ResultHandler | None = None, progress: Callable[[float], None] | None = None,
-              recycle: bool = False) -> list["RunResult | BaseException | None"]:
+              recycle: bool = False, model_cache: dict | None = None) -> list["RunResult | BaseException | None"]:
     """Run every scenario with the compiled callback on Batches of ``nthread`` threads.
 
     Args:
@@ -71,6 +71,8 @@ def run_batch(scenarios: Sequence[Scenario], *, nthread: int = 0, max_sims: int 
         recycle: reuse the recording arrays of finished runs for the next Batch (no fresh
             memory to fault in); ``on_result`` must then consume each result before it
             returns, and the returned list holds None for the runs that ran.
+        model_cache: compiled models (and law numbers) by plant, kept across calls (a
+            worker stepping several shards builds each plant once); default: this call's.
 
     Returns:
         One entry per scenario: its RunResult, or the exception raised while building it.
@@ -91,7 +93,7 @@ def run_batch(scenarios: Sequence[Scenario], *, nthread: int = 0, max_sims: int 
             results[i] = None
 
     plans: dict[int, RunPlan] = {}
-    models: dict = {}  # one compiled model per distinct plant
+    models: dict = {} if model_cache is None else model_cache  # one compiled model per distinct plant
     for i, sc in enumerate(scenarios):
         try:
             plans[i] = RunPlan(sc, model_cache=models)

@@ -10,6 +10,9 @@ worker processes, one run per task:
   them, and the initializer again), so a terminal's Ctrl-C reaches only the parent,
   which stops them: no traceback from a worker;
 * every task ends with the control callback cleared, so a reused worker starts clean;
+* :func:`run_batch_shards`: compiled runs dealt into shards, each worker stepping its
+  shard on ``mujoco.batch`` with one thread and handling (writing) each run as it ends,
+  so that stepping and the per-run work (metrics, logs) are both spread over the workers;
 * teardown: on an exception in the parent (Ctrl-C included) the queued tasks are
   cancelled and the workers terminated and joined before the exception goes on; a worker
   that dies is reported (``on_crash``) with every task it left unfinished.
@@ -22,15 +25,17 @@ import multiprocessing
 import os
 import signal
 import threading
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
 
-__all__ = ["run_pool", "run_clean", "error_line", "default_workers", "single_threaded_blas", "start_method"]
+__all__ = ["run_pool", "run_batch_shards", "run_clean", "error_line", "default_workers", "single_threaded_blas", "start_method"]
 
 T = TypeVar("T")
 R = TypeVar("R")
 
 _BLAS_LIMITED = [False]
+_MODELS: dict = {}
+"""Compiled models and law numbers a worker keeps across its batch shards (read-only)."""
 
 
 def default_workers() -> int:
@@ -149,3 +154,45 @@ def run_pool(fn: Callable[[T], R], items: Iterable[T], workers: int, *, on_resul
     except BaseException:
         _stop(pool)
         raise
+
+
+def _shard(task: tuple) -> list:
+    from twin.sim.batch import run_batch
+
+    handle, items = task
+    out: list = []
+
+    def done(i: int, res) -> None:
+        try:
+            out.append(handle(items[i][0], res))
+        except Exception as err:  # noqa: BLE001 - the handler failed: hand it the error instead
+            out.append(handle(items[i][0], err))
+
+    if len(_MODELS) > 64:
+        _MODELS.clear()
+    run_batch([sc for _, sc in items], nthread=1, on_result=done, recycle=True, model_cache=_MODELS)
+    return out
+
+
+def run_batch_shards(handle: Callable[[T, Any], R], items: Sequence[tuple[T, Any]], workers: int, *,
+                     on_result: Callable[[R], None], on_crash: Callable[[T, BaseException], None],
+                     shards_per_worker: int = 4) -> None:
+    """Step every ``(key, scenario)`` of ``items`` (each with a compiled form) on mujoco.batch
+    in ``workers`` processes, a shard of runs per task. In the worker, ``handle(key, result)``
+    gets each run's RunResult (or the exception that stopped it) as it ends and must consume
+    it (its arrays then serve the next run); ``on_result`` gets what it returned, in this
+    process; ``on_crash`` each key of a shard whose worker died. ``handle`` must be a
+    module-level function. Several shards per worker even out the load and show progress."""
+    from twin.sim.compiled import callback_pointer
+
+    callback_pointer()  # built once here, inherited by the forked workers
+    items = list(items)
+    n = max(1, min(len(items), shards_per_worker * workers))
+    shards = [(handle, items[i::n]) for i in range(n)]
+
+    def crashed(task: tuple, err: BaseException) -> None:
+        for key, _ in task[1]:
+            on_crash(key, err)
+
+    run_pool(_shard, shards, workers, on_result=lambda results: [on_result(r) for r in results],
+             on_crash=crashed)
