@@ -142,7 +142,7 @@ def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tm
 
 
 def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
-    import twin.sim.run
+    import twin.analysis.compare_trials as ct
     from twin.sim.compiled import CompiledSimulation
     from twin.sim.runtime import Simulation
 
@@ -152,8 +152,8 @@ def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
                              "controllers": {"py": sta3, "compiled": {**sta3, "backend": "compiled"}}})
     spec = load_compare(path)
     built = []
-    real = twin.sim.run.make_simulation
-    monkeypatch.setattr(twin.sim.run, "make_simulation", lambda sc: built.append(real(sc)) or built[-1])
+    real = ct.make_simulation
+    monkeypatch.setattr(ct, "make_simulation", lambda sc: built.append(real(sc)) or built[-1])
     for label in ("py", "compiled"):  # in this process, to see the Simulation the worker builds
         assert run_trial(Trial(label, 0, spec.scenarios[label], str(tmp_path / label), 0.5, 50.0))["status"] == "ok"
     assert [type(s) for s in built] == [Simulation, CompiledSimulation]

@@ -28,6 +28,9 @@ import numpy as np
 
 from twin.config.scenario import Scenario
 from twin.io.files import write_atomic
+from twin.plant.dummy_mass import DummyMass
+from twin.plant.uncertainty import draw_factors
+from twin.sim.run import make_simulation, write_outputs  # imported before the workers fork
 from twin.sim.pool import error_line, run_batch_shards, run_pool
 
 __all__ = ["Trial", "METRIC_KEYS", "dominant_frequency", "run_trial", "run_trials", "summarise"]
@@ -87,10 +90,6 @@ def summarise(trial: Trial, result) -> dict:
     """Write the run's outputs (log.mcap, metrics.json, scenario.yaml) and summarise it:
     the METRIC_KEYS values, the uncertainty draw, the dummy mass's azimuth and the
     tracking error at the log rate (for the error plot)."""
-    from twin.plant.dummy_mass import DummyMass
-    from twin.plant.uncertainty import draw_factors
-    from twin.sim.run import write_outputs
-
     scenario = trial.scenario
     metrics = write_outputs(result, trial.out_dir)
     rec = result.recording
@@ -119,8 +118,6 @@ def summarise(trial: Trial, result) -> dict:
 
 def run_trial(trial: Trial) -> dict:
     """Worker task: run one trial on its controller's backend Simulation, write, summarise."""
-    from twin.sim.run import make_simulation
-
     try:
         return summarise(trial, make_simulation(trial.scenario).run())
     except Exception as err:  # noqa: BLE001 - a failing trial is recorded, the study goes on

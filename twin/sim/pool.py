@@ -183,6 +183,7 @@ def run_batch_shards(handle: Callable[[T, Any], R], items: Sequence[tuple[T, Any
     it (its arrays then serve the next run); ``on_result`` gets what it returned, in this
     process; ``on_crash`` each key of a shard whose worker died. ``handle`` must be a
     module-level function. Several shards per worker even out the load and show progress."""
+    import twin.sim.batch  # noqa: F401 - imported once here, before the workers fork
     from twin.sim.compiled import callback_pointer
 
     callback_pointer()  # built once here, inherited by the forked workers
