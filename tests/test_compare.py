@@ -92,8 +92,8 @@ def test_the_shipped_compare_files_are_valid(scenarios_dir):
     ({"name": "x", "base": {**BASE, "duration": -1}, "controllers": CONTROLLERS}, "cmp.yaml: base.duration"),
     ({"name": "x", "base": "missing.yaml", "controllers": CONTROLLERS}, "missing.yaml: file not found"),
     ({"name": "x", "base": BASE, "trials": 0, "controllers": CONTROLLERS}, "cmp.yaml: trials"),
-    ({"name": "x", "base": BASE, "controllers": {"c": {"type": "sta3", "backend": "compiled"}}},
-     "cmp.yaml: base.plant.dummy_mass: the compiled backend has no dummy mass"),
+    ({"name": "x", "base": BASE, "controllers": {"c": {"type": "sta3", "backend": "gpu"}}},
+     "cmp.yaml: controllers.c.backend"),
 ])
 def test_bad_compare_files_are_rejected_with_one_line_and_nothing_written(tmp_path, capsys, doc, where):
     path = _write(tmp_path, doc)
