@@ -82,7 +82,8 @@ def main() -> None:
     _, b_cpu, wall, cpu, out = best
     rate = simulated / wall
     print(f"\n1. {STUDY.name}: {len(spec.scenarios)} laws x {spec.trials} trials = {len(scenarios)} runs, "
-          f"{simulated:.0f} simulated s, {args.workers} cores, best of {args.repeats}")
+          f"{simulated:.0f} simulated s, {args.workers} cores, best of {args.repeats} "
+          f"(load average {os.getloadavg()[0]:.1f})")
     print(f"{'':<42}{'sim s / wall s':>16}{'wall s':>9}{'vs bare':>9}{'CPU s':>8}{'CPU vs bare':>13}")
     print(f"{'bare mj_step, same models':<42}{b_rate:>16.0f}{simulated / b_rate:>9.2f}{1.0:>9.2f}{b_cpu:>8.2f}"
           f"{1.0:>13.2f}")

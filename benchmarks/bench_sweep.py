@@ -6,7 +6,8 @@
    whole command timed (``python -m twin sweep ... --workers N``: interpreter start,
    imports, run list, numba cache load, model builds, stepping, metrics, metrics.json and
    results.csv), beside the bare ``mj_step`` throughput of the same 64 models on N threads
-   (benchmarks/bare_step.py); best of ``--repeats`` interleaved rounds (the machine is shared).
+   (benchmarks/bare_step.py); best of ``--repeats`` interleaved rounds (the machine is shared:
+   wall ratios move with its load, so the CPU seconds of both are shown too).
 2. Where the command's time goes: each phase timed in a fresh process.
 3. With ``--executors``: 16 runs x 10 s of sta3_tracking on every executor (batch, local:
    1 and 2 workers; ray: a local cluster of 2 CPUs, its start timed apart).
@@ -17,6 +18,8 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -64,17 +67,21 @@ print(json.dumps({"imports": t1 - t0, "load_sweep (parse + build every run's law
 """
 
 
-def command_s(workers: int, tmp: Path, tag: str) -> float:
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def command(workers: int, tmp: Path, tag: str) -> tuple[float, float]:
+    """(wall s, CPU s) of the whole sweep command."""
     out = tmp / f"cmd_{tag}"
-    t0 = time.perf_counter()
+    c0, t0 = _children_cpu(), time.perf_counter()
     subprocess.run([sys.executable, "-m", "twin", "sweep", str(SWEEP), "--out", str(out), "--workers", str(workers),
                     "--no-progress"], check=True, cwd=ROOT, capture_output=True, env=_env())
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, _children_cpu() - c0
 
 
 def _env() -> dict:
-    import os
-
     return {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
@@ -82,15 +89,22 @@ def shipped(repeats: int, workers: int, tmp: Path) -> None:
     runs = load_sweep(SWEEP)[1]
     scenarios = [r.scenario for r in runs]
     simulated = sum(sc.duration for sc in scenarios)
-    bare, cmd = [], []
+    bare, bare_cpu, cmd, cmd_cpu = [], [], [], []
     for i in range(repeats):
         bare.append(bare_rate(scenarios, workers))
-        cmd.append(simulated / command_s(workers, tmp, str(i)))
-    b, c = max(bare), max(cmd)
-    print(f"\n1. {SWEEP.name}: {len(runs)} runs, {simulated:.0f} simulated s, {workers} cores, best of {repeats}")
-    print(f"{'':<44}{'sim s / wall s':>16}{'wall s':>9}{'vs bare':>9}")
-    print(f"{'bare mj_step, same models, ' + str(workers) + ' threads':<44}{b:>16.0f}{simulated / b:>9.2f}{1.0:>9.2f}")
-    print(f"{'aero2-twin sweep (whole command)':<44}{c:>16.0f}{simulated / c:>9.2f}{c / b:>9.2f}")
+        c0 = time.process_time()
+        bare_rate(scenarios, 1)  # the CPU seconds of the bare work (one thread: no pool spin)
+        bare_cpu.append(time.process_time() - c0)
+        wall, cpu = command(workers, tmp, str(i))
+        cmd.append(simulated / wall)
+        cmd_cpu.append(cpu)
+    b, c, bc, cc = max(bare), max(cmd), min(bare_cpu), min(cmd_cpu)
+    print(f"\n1. {SWEEP.name}: {len(runs)} runs, {simulated:.0f} simulated s, {workers} cores, best of {repeats} "
+          f"(load average {os.getloadavg()[0]:.1f})")
+    print(f"{'':<40}{'sim s / wall s':>16}{'wall s':>9}{'vs bare':>9}{'CPU s':>8}{'CPU vs bare':>13}")
+    print(f"{'bare mj_step, same models':<40}{b:>16.0f}{simulated / b:>9.2f}{1.0:>9.2f}{bc:>8.2f}{1.0:>13.2f}")
+    print(f"{'aero2-twin sweep (whole command)':<40}{c:>16.0f}{simulated / c:>9.2f}{c / b:>9.2f}{cc:>8.2f}"
+          f"{bc / cc:>13.2f}")
     print(f"   (every round: bare {', '.join(f'{x:.0f}' for x in bare)}; command {', '.join(f'{x:.0f}' for x in cmd)})")
 
 

@@ -28,7 +28,8 @@ import threading
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
 
-__all__ = ["run_pool", "run_batch_shards", "run_clean", "error_line", "default_workers", "single_threaded_blas", "start_method"]
+__all__ = ["run_pool", "run_batch_shards", "run_clean", "error_line", "default_workers", "single_threaded_blas",
+           "start_method"]
 
 T = TypeVar("T")
 R = TypeVar("R")
