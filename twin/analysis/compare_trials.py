@@ -31,7 +31,7 @@ from twin.io.files import write_atomic
 from twin.plant.dummy_mass import DummyMass
 from twin.plant.uncertainty import draw_factors
 from twin.sim.run import make_simulation, write_outputs  # imported before the workers fork
-from twin.sim.pool import error_line, run_batch_shards, run_pool
+from twin.sim.pool import error_line, run_batch_shards, run_pool, warm_up
 
 __all__ = ["Trial", "METRIC_KEYS", "dominant_frequency", "run_trial", "run_trials", "summarise"]
 
@@ -134,6 +134,7 @@ def run_trials(trials: list[Trial], workers: int, on_summary: OnSummary, *, batc
     (in this process) as it arrives. ``batch``: on mujoco.batch shards (see the module
     docstring). Ctrl-C stops the workers and raises KeyboardInterrupt."""
     if not batch:
+        warm_up(t.scenario for t in trials)  # inherited by the forked workers
         run_pool(run_trial, trials, workers, on_result=on_summary,
                  on_crash=lambda trial, err: on_summary(failed_summary(trial, error_line(err))))
         return

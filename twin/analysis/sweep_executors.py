@@ -26,7 +26,7 @@ from twin.analysis.batchable import batchable
 from twin.analysis.sweep_records import failed, finish
 from twin.config.errors import ScenarioError
 from twin.config.sweep_runs import SweepRun
-from twin.sim.pool import error_line, run_batch_shards, run_clean, run_pool
+from twin.sim.pool import error_line, run_batch_shards, run_clean, run_pool, warm_up
 
 __all__ = ["Executor", "EXECUTORS", "RAY_MISSING", "compilable", "execute_run", "run_on"]
 
@@ -110,10 +110,7 @@ def _handle(key: tuple, res) -> dict:
 
 
 def _local(todo: list[SweepRun], out: Path, logs: bool, workers: int, on_record: OnRecord) -> None:
-    if any(r.scenario is not None and r.scenario.controller.backend == "compiled" for r in todo):
-        from twin.sim.compiled import callback_pointer
-
-        callback_pointer()  # built once here, inherited by forked workers
+    warm_up(r.scenario for r in todo if r.scenario is not None)  # inherited by the forked workers
     tasks = [(run, str(out), logs) for run in todo]
     run_pool(_task, tasks, workers, on_result=on_record,
              on_crash=lambda task, err: on_record(failed(task[0], error_line(err), out)))

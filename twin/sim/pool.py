@@ -4,8 +4,8 @@
 worker processes, one run per task:
 
 * start method: ``fork`` where the platform has it (the workers inherit the imported
-  modules and the compiled callback: no per-worker import or numba cache load), else
-  ``spawn``;
+  modules, and what :func:`warm_up` loaded: no per-worker import, numba cache load or
+  callback build), else ``spawn``;
 * Ctrl-C: the workers start with SIGINT ignored (the parent ignores it while it starts
   them, and the initializer again), so a terminal's Ctrl-C reaches only the parent,
   which stops them: no traceback from a worker;
@@ -28,8 +28,8 @@ import threading
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
 
-__all__ = ["run_pool", "run_batch_shards", "run_clean", "error_line", "default_workers", "single_threaded_blas",
-           "start_method"]
+__all__ = ["run_pool", "run_batch_shards", "warm_up", "run_clean", "error_line", "default_workers",
+           "single_threaded_blas", "start_method"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -131,6 +131,35 @@ def _stop(pool: cf.ProcessPoolExecutor) -> None:
         proc.join(timeout=5)
 
 
+def warm_up(scenarios: Iterable[Any], *, batch: bool = False) -> None:
+    """Run one control tick here, before the workers fork, so that they inherit what the
+    first run of a process loads (numba caches, the compiled callback): of the first
+    scenario of each ``controller.backend``, or with ``batch`` of the first on mujoco.batch.
+    A scenario that fails here is left to its own run to report."""
+    from twin.sim.run import make_simulation
+
+    seen: set[str] = set()
+    for sc in scenarios:
+        key = "batch" if batch else sc.controller.backend
+        if key in seen:
+            continue
+        seen.add(key)
+        one = sc.model_copy(update={"duration": sc.control_period})  # one tick
+        try:
+            if batch:
+                from twin.sim.batch import run_batch
+
+                run_batch([one], nthread=1)
+            else:
+                make_simulation(one).run()
+        except Exception:  # noqa: BLE001 - the run itself records what is wrong
+            pass
+        finally:
+            import mujoco
+
+            mujoco.set_mjcb_control(None)
+
+
 def run_pool(fn: Callable[[T], R], items: Iterable[T], workers: int, *, on_result: Callable[[R], None],
              on_crash: Callable[[T, BaseException], None]) -> None:
     """Run ``fn(item)`` for every item on ``workers`` processes; ``on_result`` gets each
@@ -184,11 +213,8 @@ def run_batch_shards(handle: Callable[[T, Any], R], items: Sequence[tuple[T, Any
     it (its arrays then serve the next run); ``on_result`` gets what it returned, in this
     process; ``on_crash`` each key of a shard whose worker died. ``handle`` must be a
     module-level function. Several shards per worker even out the load and show progress."""
-    import twin.sim.batch  # noqa: F401 - imported once here, before the workers fork
-    from twin.sim.compiled import callback_pointer
-
-    callback_pointer()  # built once here, inherited by the forked workers
     items = list(items)
+    warm_up((sc for _, sc in items), batch=True)  # before the fork: the workers inherit it
     n = max(1, min(len(items), shards_per_worker * workers))
     shards = [(handle, items[i::n]) for i in range(n)]
 
