@@ -21,7 +21,6 @@ import numpy as np
 from twin.analysis.compare_trials import METRIC_KEYS
 from twin.config.compare_spec import CompareSpec
 from twin.io.files import write_atomic
-from twin.sim.pool import default_workers, run_pool
 
 __all__ = ["summary_of", "write_report"]
 
@@ -77,17 +76,12 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def _pyplot():
+def _plots(results: list[dict], labels: list[str], out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    return plt
-
-
-def _boxplots(results: list[dict], labels: list[str], out: Path) -> None:
-    plt = _pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
     for ax, key, title in zip(axes, ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort"),
                               ("pitch RMSE (deg)", "yaw RMSE (deg)", "control effort (V)")):
@@ -100,9 +94,6 @@ def _boxplots(results: list[dict], labels: list[str], out: Path) -> None:
     fig.tight_layout()
     write_atomic(out / "boxplots.png", _png(fig))
 
-
-def _errors(results: list[dict], labels: list[str], out: Path) -> None:
-    plt = _pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
     for ax, axis in zip(axes, ("pitch", "yaw")):
         for lb in labels:
@@ -122,21 +113,3 @@ def _errors(results: list[dict], labels: list[str], out: Path) -> None:
     fig.suptitle("tracking error: mean +- 1 std over trials")
     fig.tight_layout()
     write_atomic(out / "errors.png", _png(fig))
-
-
-_FIGURES = {"boxplots": _boxplots, "errors": _errors}
-
-
-def _figure(task: tuple) -> str:
-    name, results, labels, out = task
-    _FIGURES[name](results, labels, out)
-    return name
-
-
-def _plots(results: list[dict], labels: list[str], out: Path) -> None:
-    """Both figures, drawn at once in two worker processes (matplotlib's import included)."""
-    crashed: list[BaseException] = []
-    run_pool(_figure, [(name, results, labels, out) for name in _FIGURES], min(2, default_workers()),
-             on_result=lambda name: None, on_crash=lambda task, err: crashed.append(err))
-    if crashed:
-        raise crashed[0]
