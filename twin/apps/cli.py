@@ -259,8 +259,8 @@ def _add_sweep_parser(sub) -> None:
     sw.add_argument("file", help="sweep YAML file (base scenario + axes), see twin/config/sweep_spec.py")
     sw.add_argument("--out", default=None, help="output folder (default: runs/<sweep name>)")
     sw.add_argument("--executor", choices=("batch", "local", "ray"), default=None,
-                    help="batch: mujoco.batch threads, compiled laws only (default when possible); "
-                         "local: process pool; ray: Ray tasks")
+                    help="batch: the compiled callback on mujoco.batch, in --workers processes (default when "
+                         "every run compiles); local: process pool, one run per task; ray: Ray tasks")
     _add_backend_flag(sw)
     sw.add_argument("--workers", type=int, default=None, help="threads / processes / Ray CPUs (default: cores)")
     sw.add_argument("--address", default=None, help="Ray cluster address (default: start a local Ray)")
