@@ -13,9 +13,11 @@ import time
 import pytest
 import yaml
 
-from twin.analysis import compare as cmp
+import twin.config.compare_spec
+from twin.analysis.compare import run_compare
+from twin.analysis.compare_trials import METRIC_KEYS, Trial, dominant_frequency, run_trial
 from twin.apps.cli import main
-from twin.analysis.compare import METRIC_KEYS, dominant_frequency, load_compare, run_compare
+from twin.config.compare_spec import load_compare
 
 import numpy as np
 
@@ -90,6 +92,8 @@ def test_the_shipped_compare_files_are_valid(scenarios_dir):
     ({"name": "x", "base": {**BASE, "duration": -1}, "controllers": CONTROLLERS}, "cmp.yaml: base.duration"),
     ({"name": "x", "base": "missing.yaml", "controllers": CONTROLLERS}, "missing.yaml: file not found"),
     ({"name": "x", "base": BASE, "trials": 0, "controllers": CONTROLLERS}, "cmp.yaml: trials"),
+    ({"name": "x", "base": BASE, "controllers": {"c": {"type": "sta3", "backend": "gpu"}}},
+     "cmp.yaml: controllers.c.backend"),
 ])
 def test_bad_compare_files_are_rejected_with_one_line_and_nothing_written(tmp_path, capsys, doc, where):
     path = _write(tmp_path, doc)
@@ -119,7 +123,7 @@ def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tm
     # a scenario that the worker cannot use (it raises there, a ValueError), the other runs
     bad_ctrl = pd.controller.model_copy(update={"pitch": pd.controller.pitch.model_copy(update={"kp": -1.0})})
     spec.scenarios["pd"] = pd.model_copy(update={"controller": bad_ctrl})
-    monkeypatch.setattr(cmp, "load_compare", lambda *a, **k: spec)
+    monkeypatch.setattr(twin.config.compare_spec, "load_compare", lambda *a, **k: spec)
     out = tmp_path / "out"
     assert main(["compare", str(path), "--out", str(out), "--workers", "2"]) == 3
     err = capsys.readouterr().err.strip().splitlines()[-1]
@@ -138,7 +142,7 @@ def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tm
 
 
 def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
-    import twin.sim.run
+    import twin.analysis.compare_trials as ct
     from twin.sim.compiled import CompiledSimulation
     from twin.sim.runtime import Simulation
 
@@ -148,12 +152,10 @@ def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
                              "controllers": {"py": sta3, "compiled": {**sta3, "backend": "compiled"}}})
     spec = load_compare(path)
     built = []
-    real = twin.sim.run.make_simulation
-    monkeypatch.setattr(twin.sim.run, "make_simulation", lambda sc: built.append(real(sc)) or built[-1])
+    real = ct.make_simulation
+    monkeypatch.setattr(ct, "make_simulation", lambda sc: built.append(real(sc)) or built[-1])
     for label in ("py", "compiled"):  # in this process, to see the Simulation the worker builds
-        task = {"label": label, "trial": 0, "scenario": spec.scenarios[label].model_dump(mode="json"),
-                "out_dir": str(tmp_path / label), "min_hz": 0.5, "max_hz": 50.0}
-        assert cmp._trial(task)["status"] == "ok"
+        assert run_trial(Trial(label, 0, spec.scenarios[label], str(tmp_path / label), 0.5, 50.0))["status"] == "ok"
     assert [type(s) for s in built] == [Simulation, CompiledSimulation]
     summary = run_compare(spec, tmp_path / "out", workers=2)   # and in the worker processes
     py, comp = (summary["controllers"][k]["trials"][0] for k in ("py", "compiled"))
@@ -174,7 +176,7 @@ def test_ctrl_c_during_compare_stops_the_workers_with_one_line(tmp_path, after_s
                              "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.monotonic() + 30
-    while sum("spawn_main" in line for line in _group(proc.pid)) < 2:
+    while sum(" compare " in line for line in _group(proc.pid)) < 3:  # the command and its 2 forked workers
         assert time.monotonic() < deadline and proc.poll() is None, "the two workers did not start"
         time.sleep(0.02)
     time.sleep(after_s)
@@ -192,3 +194,42 @@ def test_ctrl_c_during_compare_stops_the_workers_with_one_line(tmp_path, after_s
             break
         time.sleep(0.5)
     assert not alive
+
+
+# ---- issue 8: --backend, the batch executor ----
+
+STA3 = {"type": "sta3", "pitch": {"k1": 0.5, "k2": 0.5, "k3": 0.05}, "yaw": {"k1": 0.5, "k2": 0.5, "k3": 0.05}}
+
+
+def test_compare_goes_to_the_batch_when_every_law_compiles_and_matches_the_python_callbacks(tmp_path):
+    base = {k: v for k, v in BASE.items() if k != "plant"} | {"plant": {"uncertainty": {"percent": 20.0}}}
+    path = _write(tmp_path, {"name": "b", "base": base, "trials": 3,
+                             "controllers": {"a": STA3, "b": {**STA3, "pitch": {"k1": 1.0, "k2": 0.5, "k3": 0.05}}}})
+    runs = {}
+    for backend in ("python", "compiled"):
+        out = tmp_path / backend
+        assert main(["compare", str(path), "--out", str(out), "--workers", "2", "--backend", backend]) == 0
+        runs[backend] = json.loads((out / "comparison.json").read_text())
+        for label in ("a", "b"):
+            for i in range(3):
+                assert (out / "runs" / label / f"trial_{i}" / "log.mcap").stat().st_size > 0
+    assert (runs["python"]["executor"], runs["compiled"]["executor"]) == ("pool", "batch")
+    for label in ("a", "b"):
+        py, comp = (runs[b]["controllers"][label]["trials"] for b in ("python", "compiled"))
+        for tp, tc in zip(py, comp):
+            assert tp["status"] == tc["status"] == "ok" and tp["uncertainty"] == tc["uncertainty"] != {}
+            for key in METRIC_KEYS:
+                assert tc["values"][key] == pytest.approx(tp["values"][key], rel=1e-9, abs=1e-12), key
+
+
+def test_backend_flag_of_run_sets_the_controller_backend(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump({**{k: v for k, v in BASE.items() if k != "plant"}, "controller": STA3}))
+    assert main(["run", str(path), "--out", str(tmp_path / "r"), "--backend", "compiled"]) == 0
+    assert yaml.safe_load((tmp_path / "r" / "scenario.yaml").read_text())["controller"]["backend"] == "compiled"
+    assert "compiled callback: kernel" in capsys.readouterr().out
+    path.write_text(yaml.safe_dump({**{k: v for k, v in BASE.items() if k != "plant"},
+                                    "controller": {**STA3, "backend": "compiled"}}))
+    assert main(["run", str(path), "--out", str(tmp_path / "r2"), "--backend", "python"]) == 0
+    assert yaml.safe_load((tmp_path / "r2" / "scenario.yaml").read_text())["controller"]["backend"] == "python"
+    assert "compiled callback" not in capsys.readouterr().out
