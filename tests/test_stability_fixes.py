@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from controllers.voltage_map import VoltageMap, uncancelled_acceleration
-from twin.analysis.compare import load_compare
+from twin.config.compare_spec import load_compare
 from twin.config.scenario import parse_scenario
 from twin.plant.params import get_params
 from twin.sim.runtime import Simulation

@@ -41,7 +41,7 @@ def _portrait(result) -> dict:
 def poles_report(*, compare: str | Path = DEFAULT_COMPARE, label: str = "pi_observer", duration: float = 5.0,
                  workers: int = 2) -> dict:
     """Run the four pole sets (module docstring); the JSON-ready report."""
-    from twin.analysis.compare import load_compare
+    from twin.config.compare_spec import load_compare
     from twin.config.scenario import parse_scenario
     from twin.sim.batch import run_batch
 
