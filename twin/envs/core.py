@@ -1,0 +1,259 @@
+"""The plant side of every Aero 2 environment, for N copies at once over (N, ...) MuJoCo arrays.
+
+One control step of environment i (period T = n_substeps x physics timestep)::
+
+    action a in [-1, 1]^2  ->  u = v_max a  (V; v_max = 24 V)
+    u_applied = clip(u + d_voltage(t_k), -v_max, v_max) -> actuator stage -> mjData.ctrl
+    d_torque(t_k) -> mjData.qfrc_applied                  (both held over the step)
+    n_substeps physics steps (MuJoCo's motor lag, dummy mass, plant physics)
+    encoders: y = round(angle / q) q + noise,  q = 2 pi / counts (twin/plant/sensors.py)
+
+exactly what a scenario run does at a control tick (twin/sim/runtime.py), so a policy in a
+scenario (``controller.type: policy``) sees the plant an environment shows it. The same
+code serves a single MjData (N = 1: the Gymnasium and dm_control environments) and a
+:class:`mujoco.batch.Batch` (the vector environment): :class:`PlantIO` only reads and
+writes the bound ``qpos``, ``qvel``, ``ctrl``, ``qfrc_applied`` rows; its owner steps the
+physics. References and disturbances are tabulated once on the tick grid.
+
+Observation (float, in this order; :data:`OBSERVATION_NAMES`):
+
+=====  ======================  =======  ============================================
+index  name                    unit     source
+=====  ======================  =======  ============================================
+0, 1   pitch, yaw              rad      encoders (quantized, noisy), joints ``pitch``, ``yaw``
+2, 3   pitch_rate, yaw_rate    rad/s    backward difference of the encoder angles over T
+4, 5   ref_pitch, ref_yaw      rad      the task's references at this tick
+6, 7   ref_pitch_rate, ...     rad/s    their rates
+8, 9   last_front, last_back   1        the previous action (the motors lag it by 0.155 s)
+10-13  xhat (optional)         rad,     Luenberger estimate [theta, psi, theta', psi'],
+                               rad/s    eqs. (5)-(7) of seed 000, exact at T, fed with the
+                                        clipped command and the encoder angles
+=====  ======================  =======  ============================================
+
+Action: (front, back) motor voltages over v_max, in [-1, 1] (clipped).
+
+Reward per step, at the state reached: ``-(w_angle (e_pitch^2 + e_yaw^2) + w_effort
+(a_front^2 + a_back^2))`` with e = true angle - reference (rad) and a the action (after
+clipping); default weights 1 /rad^2 and 0.01 (:class:`~twin.envs.spec.RewardWeights`).
+Episodes end by truncation after ``n_steps`` = floor(duration / T) steps; none terminates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from controllers.luenberger import LuenbergerObserver
+from twin.config.errors import NonFiniteStateError
+from twin.envs.randomization import ParameterRandomizer, from_uncertainty
+from twin.envs.spec import EnvSpec
+from twin.plant.actuator import ActuatorStage
+from twin.plant.disturbances import DisturbanceSet
+from twin.plant.dummy_mass import DummyMass, dummy_mass_modifier
+from twin.plant.model import build_model
+from twin.plant.naming import joint_indices
+from twin.plant.params import PlantParams
+
+__all__ = ["PlantIO", "Episode", "plant_model", "OBSERVATION_NAMES", "ESTIMATE_NAMES", "observation",
+           "observer_matrices", "observer_step"]
+
+OBSERVATION_NAMES = ("pitch", "yaw", "pitch_rate", "yaw_rate", "ref_pitch", "ref_yaw", "ref_pitch_rate",
+                     "ref_yaw_rate", "last_front", "last_back")
+ESTIMATE_NAMES = ("xhat_pitch", "xhat_yaw", "xhat_pitch_rate", "xhat_yaw_rate")
+D2R = math.pi / 180.0
+
+
+def plant_model(spec: EnvSpec, params: PlantParams) -> mujoco.MjModel:
+    """The MjModel a scenario run of ``spec.scenario`` simulates, with ``params``."""
+    sc = spec.scenario
+    modifiers = (dummy_mass_modifier(sc.plant.dummy_mass),) if sc.plant.dummy_mass is not None else ()
+    return build_model(params, stiffness_mode=sc.plant.stiffness, timestep=sc.physics.timestep,
+                       integrator=sc.physics.integrator, modifiers=modifiers)
+
+
+def observer_matrices(params: PlantParams, poles, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Ad^T, Bd^T, Ld^T) of the sampled Luenberger observer on the nominal model."""
+    obs = LuenbergerObserver(params.linear_model(), poles, period)
+    return obs.Ad.T.copy(), obs.Bd.T.copy(), obs.Ld.T.copy()
+
+
+def observer_step(xhat: np.ndarray, u: np.ndarray, y: np.ndarray, mats) -> np.ndarray:
+    """xhat[k+1] = Ad xhat[k] + Bd u[k] + Ld y[k], rows of (N, 4), (N, 2), (N, 2)."""
+    adt, bdt, ldt = mats
+    return xhat @ adt + u @ bdt + y @ ldt
+
+
+def observation(y: np.ndarray, y_prev: np.ndarray, ref: np.ndarray, last_action: np.ndarray,
+                xhat: np.ndarray | None, period: float) -> np.ndarray:
+    """The (N, 10) or (N, 14) observation rows (module docstring) from (N, 2) angles, the
+    previous angles, (N, >= 4) reference rows (pitch, yaw, pitch rate, yaw rate, ...), the
+    previous action and the estimate."""
+    parts = [y, (y - y_prev) / period, ref[:, :4], last_action]
+    if xhat is not None:
+        parts.append(xhat)
+    return np.concatenate(parts, axis=1)
+
+
+@dataclass
+class Episode:
+    """The random draws of one episode of one environment (in the order drawn)."""
+
+    params: PlantParams            # what the plant simulates
+    qpos0: tuple[float, float]     # pitch, yaw, rad
+    qvel0: tuple[float, float]     # rad/s
+    dummy_seed: int | None         # seed of the dummy mass's swing azimuth
+    noise: np.ndarray | None       # (n_steps + 1, 2) encoder noise, rad
+
+
+class PlantIO:
+    """N environments of one :class:`EnvSpec` over bound MuJoCo arrays (module docstring).
+
+    Call :meth:`bind` with the (N, ...) state arrays, :meth:`start` per environment after its
+    MuJoCo state was reset, then per step :meth:`apply` (before the physics) and
+    :meth:`advance` (after it).
+    """
+
+    def __init__(self, spec: EnvSpec, n: int, model: mujoco.MjModel) -> None:
+        sc = spec.scenario
+        self.spec, self.n = spec, n
+        self.nominal = sc.plant.resolved_params()
+        self.v_max = self.nominal.v_max
+        self.randomizer: ParameterRandomizer | None = spec.randomization
+        if self.randomizer is None and sc.plant.uncertainty is not None:
+            self.randomizer = from_uncertainty(sc.plant.uncertainty)
+        T, K = spec.period, spec.n_steps
+        self.period, self.n_steps = T, K
+        t = np.arange(K + 1) * T
+        rp, ry = sc.reference.pitch.profile(), sc.reference.yaw.profile()
+        self.ref = np.array([(a[0], b[0], a[1], b[1], a[2], b[2]) for a, b in ((rp(x), ry(x)) for x in t)])
+        """(n_steps + 1, 6): pitch, yaw, their rates and accelerations at tick k (rad...)."""
+        dist = DisturbanceSet([d.build() for d in sc.disturbances])
+        self.dist = np.array([dist.sample(x) for x in t[:K]]) if dist.items else None
+        """(n_steps, 4): voltage pitch/yaw (V), torque pitch/yaw (N m) held over step k."""
+        self.has_torque = dist.has_torque
+        enc = sc.plant.sensors.spec()
+        self.q = np.array([2 * math.pi / c if c else 0.0 for c in (enc.pitch_counts_per_rev, enc.yaw_counts_per_rev)])
+        self.noise_std = enc.noise_std
+        self.idx = joint_indices(model)
+        self.obs_mats = observer_matrices(self.nominal, spec.observer_poles, T) if spec.observer else None
+        act = sc.plant.actuator
+        self.stages = [ActuatorStage(act, T, self.v_max) for _ in range(n)] if act.active else None
+        self.dummy_cfg = sc.plant.dummy_mass
+        self.dummy_adr = int(model.joint("dummy_mass_swing").qposadr[0]) if self.dummy_cfg is not None else None
+        w = spec.reward
+        self.w_angle, self.w_effort = w.angle, w.effort
+        self.k = np.zeros(n, dtype=np.int64)
+        self.y = np.zeros((n, 2))
+        self.y_prev = np.zeros((n, 2))
+        self.last_action = np.zeros((n, 2))
+        self.u = np.zeros((n, 2))
+        self.applied = np.zeros((n, 2))
+        self.xhat = np.zeros((n, 4)) if spec.observer else None
+        self.noise = np.zeros((n, K + 1, 2)) if self.noise_std > 0 else None
+        self.obs = np.zeros((n, len(OBSERVATION_NAMES) + (4 if spec.observer else 0)))
+
+    @property
+    def observation_names(self) -> tuple[str, ...]:
+        return OBSERVATION_NAMES + (ESTIMATE_NAMES if self.spec.observer else ())
+
+    def bind(self, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, qfrc: np.ndarray) -> None:
+        """The live (N, nq), (N, nv), (N, nu), (N, nv) arrays of the N simulations."""
+        self.qpos, self.qvel, self.ctrl, self.qfrc = qpos, qvel, ctrl, qfrc
+
+    # -- episodes -------------------------------------------------------------------
+
+    def draw_episode(self, rng: np.random.Generator) -> Episode:
+        """Draw one episode: plant parameters, initial attitude, dummy mass azimuth, noise."""
+        params = self.randomizer.draw(rng, self.nominal) if self.randomizer is not None else self.nominal
+        ini, rng_ini = self.spec.scenario.plant.initial, self.spec.initial
+        qpos0 = [ini.pitch_deg * D2R, ini.yaw_deg * D2R]
+        qvel0 = [ini.pitch_rate_deg_s * D2R, ini.yaw_rate_deg_s * D2R]
+        if rng_ini.active:
+            half = np.array([rng_ini.pitch_deg, rng_ini.yaw_deg, rng_ini.pitch_rate_deg_s, rng_ini.yaw_rate_deg_s])
+            dx = rng.uniform(-1.0, 1.0, size=4) * half * D2R
+            qpos0 = [qpos0[0] + dx[0], qpos0[1] + dx[1]]
+            qvel0 = [qvel0[0] + dx[2], qvel0[1] + dx[3]]
+        dummy_seed = int(rng.integers(2**63)) if self.dummy_cfg is not None else None
+        noise = rng.standard_normal((self.n_steps + 1, 2)) * self.noise_std if self.noise_std > 0 else None
+        return Episode(params, (float(qpos0[0]), float(qpos0[1])), (float(qvel0[0]), float(qvel0[1])),
+                       dummy_seed, noise)
+
+    def start(self, i: int, episode: Episode, model: mujoco.MjModel) -> None:
+        """Write environment i's initial state (its MuJoCo state just reset) and first measurement."""
+        idx = self.idx
+        self.qpos[i, idx.pitch_qpos], self.qpos[i, idx.yaw_qpos] = episode.qpos0
+        self.qvel[i, idx.pitch_dof], self.qvel[i, idx.yaw_dof] = episode.qvel0
+        if self.dummy_cfg is not None:
+            a = self.dummy_adr
+            self.qpos[i, a:a + 4] = DummyMass(self.dummy_cfg, model, episode.dummy_seed).quat0
+        if self.noise is not None:
+            self.noise[i] = episode.noise
+        if self.stages is not None:
+            self.stages[i].reset()
+        self.k[i] = 0
+        self.last_action[i] = 0.0
+        self.y[i] = self._measure(np.array([episode.qpos0]), np.array([0]), np.array([i]))[0]
+        self.y_prev[i] = self.y[i]
+        if self.xhat is not None:
+            self.xhat[i] = (self.y[i, 0], self.y[i, 1], 0.0, 0.0)
+        self.obs[i] = observation(self.y[i:i + 1], self.y_prev[i:i + 1], self.ref[self.k[i:i + 1]],
+                                  self.last_action[i:i + 1], None if self.xhat is None else self.xhat[i:i + 1],
+                                  self.period)[0]
+
+    def _measure(self, angles: np.ndarray, k: np.ndarray, rows) -> np.ndarray:
+        q = self.q
+        y = np.where(q > 0, np.round(angles / np.where(q > 0, q, 1.0)) * q, angles)
+        if self.noise is not None:
+            y = y + self.noise[np.arange(self.n)[rows] if isinstance(rows, slice) else rows, k]
+        return y
+
+    # -- steps ----------------------------------------------------------------------
+
+    def apply(self, action: np.ndarray, rows=slice(None)) -> None:
+        """Write the controls of step k from (n, 2) actions of the environments ``rows``."""
+        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        vm = self.v_max
+        u = a * vm
+        k = self.k[rows]
+        wanted = u + self.dist[k, :2] if self.dist is not None else u
+        applied = np.clip(wanted, -vm, vm)
+        if self.stages is not None:
+            ids = np.arange(self.n)[rows]
+            out = np.array([self.stages[i].step(v[0], v[1]) for i, v in zip(ids, applied)])
+        else:
+            out = applied
+        idx = self.idx
+        self.ctrl[rows, idx.front_ctrl] = out[:, 0]
+        self.ctrl[rows, idx.back_ctrl] = out[:, 1]
+        if self.has_torque:
+            self.qfrc[rows, idx.pitch_dof] = self.dist[k, 2]
+            self.qfrc[rows, idx.yaw_dof] = self.dist[k, 3]
+        if self.xhat is not None:  # the estimate of tick k + 1, from the command and angles of tick k
+            self.xhat[rows] = observer_step(self.xhat[rows], np.clip(u, -vm, vm), self.y[rows], self.obs_mats)
+        self.u[rows] = u
+        self.applied[rows] = applied
+        self.last_action[rows] = a
+
+    def advance(self, rows=slice(None)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """After the physics step of ``rows``: (observations, rewards, truncated) at tick k + 1."""
+        idx = self.idx
+        k = self.k[rows] + 1
+        self.k[rows] = k
+        qpos, qvel = self.qpos[rows], self.qvel[rows]
+        angles = qpos[:, [idx.pitch_qpos, idx.yaw_qpos]]
+        if not np.isfinite(angles).all() or not np.isfinite(qvel).all():
+            raise NonFiniteStateError(f"non-finite state at step {int(k.max())}")
+        ref = self.ref[k]
+        y = self._measure(angles, k, rows)
+        self.y_prev[rows] = self.y[rows]
+        self.y[rows] = y
+        obs = observation(y, self.y_prev[rows], ref, self.last_action[rows],
+                          None if self.xhat is None else self.xhat[rows], self.period)
+        self.obs[rows] = obs
+        e = angles - ref[:, :2]
+        a = self.last_action[rows]
+        reward = -(self.w_angle * (e * e).sum(axis=1) + self.w_effort * (a * a).sum(axis=1))
+        return obs, reward, k >= self.n_steps
