@@ -24,7 +24,8 @@ from controllers.sta import StaAxis, StaGains
 from controllers.sta3 import PAPER_GAINS, Sta3Controller, Sta3Gains
 
 __all__ = ["StrictModel", "ControllerConfigBase", "Sta3Config", "ControllerConfig", "Sta3GainsConfig",
-           "PDConfig", "SmcBarrierConfig", "StaConfig", "AdaptiveStaConfig", "PiObserverSmcConfig"]
+           "PDConfig", "SmcBarrierConfig", "StaConfig", "AdaptiveStaConfig", "PiObserverSmcConfig",
+           "PolicyConfig"]
 
 
 class ControllerConfigBase(StrictModel):
@@ -219,7 +220,27 @@ class AdaptiveStaConfig(_AxisLawConfig):
         return self._frame(model, laws, period, v_max)
 
 
+class PolicyConfig(ControllerConfigBase):
+    """A learned policy (twin/envs/policy.py): ``policy`` is "module:function" or an SB3 .zip;
+    ``rate`` must be the rate it was trained at (1 / the environment's control_timestep)."""
+
+    type: Literal["policy"]
+    rate: PositiveFloat = 100.0
+    policy: str
+    algorithm: Literal["PPO", "SAC", "TD3", "A2C", "DDPG"] = "PPO"
+    observer: bool = False
+    observer_poles: list[Annotated[float, Field(lt=0)]] = Field(
+        default=[-20.0, -21.0, -22.0, -23.0], min_length=4, max_length=4)
+
+    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
+        from twin.envs.policy import PolicyController, load_policy  # gymnasium and torch only when used
+
+        return PolicyController(load_policy(self.policy, algorithm=self.algorithm), model, period, v_max,
+                                observer=self.observer, observer_poles=self.observer_poles)
+
+
 ControllerConfig = Annotated[
-    Union[Sta3Config, PDConfig, SmcBarrierConfig, StaConfig, AdaptiveStaConfig, PiObserverSmcConfig],
+    Union[Sta3Config, PDConfig, SmcBarrierConfig, StaConfig, AdaptiveStaConfig, PiObserverSmcConfig,
+          PolicyConfig],
     Field(discriminator="type")]
 

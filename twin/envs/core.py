@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from controllers.linear_model import LinearModel
 from controllers.luenberger import LuenbergerObserver
 from twin.config.errors import NonFiniteStateError
 from twin.envs.randomization import ParameterRandomizer, from_uncertainty
@@ -74,9 +75,9 @@ def plant_model(spec: EnvSpec, params: PlantParams) -> mujoco.MjModel:
                        integrator=sc.physics.integrator, modifiers=modifiers)
 
 
-def observer_matrices(params: PlantParams, poles, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Ad^T, Bd^T, Ld^T) of the sampled Luenberger observer on the nominal model."""
-    obs = LuenbergerObserver(params.linear_model(), poles, period)
+def observer_matrices(model: LinearModel, poles, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Ad^T, Bd^T, Ld^T) of the sampled Luenberger observer on the (nominal) linear model."""
+    obs = LuenbergerObserver(model, poles, period)
     return obs.Ad.T.copy(), obs.Bd.T.copy(), obs.Ld.T.copy()
 
 
@@ -138,7 +139,7 @@ class PlantIO:
         self.q = np.array([2 * math.pi / c if c else 0.0 for c in (enc.pitch_counts_per_rev, enc.yaw_counts_per_rev)])
         self.noise_std = enc.noise_std
         self.idx = joint_indices(model)
-        self.obs_mats = observer_matrices(self.nominal, spec.observer_poles, T) if spec.observer else None
+        self.obs_mats = observer_matrices(self.nominal.linear_model(), spec.observer_poles, T) if spec.observer else None
         act = sc.plant.actuator
         self.stages = [ActuatorStage(act, T, self.v_max) for _ in range(n)] if act.active else None
         self.dummy_cfg = sc.plant.dummy_mass

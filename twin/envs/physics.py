@@ -41,4 +41,4 @@ class Aero2Physics(dm_mujoco.Physics):
     def motor_voltages(self) -> np.ndarray:
         """The motors' lagged states (front, back), V (the filterexact actuator states)."""
         act = self.named.data.act
-        return np.array([act["front_motor"][0], act["back_motor"][0]])
+        return np.array([act["front_motor"], act["back_motor"]], dtype=float)

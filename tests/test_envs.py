@@ -1,0 +1,271 @@
+"""The Aero 2 environments: Gymnasium's and dm_env's own checks, seeded determinism, the
+mujoco.batch vector env against N single envs, domain randomization, and a policy run as a
+scenario controller that sees the environment's plant."""
+
+from __future__ import annotations
+
+import json
+import math
+import textwrap
+import unittest
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from dm_env import test_utils
+from gymnasium.utils.env_checker import check_env
+
+import twin.envs
+from twin.config.errors import ScenarioError
+from twin.config.scenario import load_scenario
+from twin.envs import Aero2Env, from_identified, from_uncertainty, task_spec
+from twin.envs.evaluate import evaluate, evaluate_policy, policy_controller, summarize, trial_scenarios
+from twin.envs.spec import scenario_spec
+from twin.plant.params import get_params
+from twin.plant.uncertainty import UncertaintyConfig
+from twin.sim.run import run_scenario
+
+from conftest import SCENARIOS
+
+IDS = ("Aero2Track-v0", "Aero2Hold-v0", "Aero2Recover-v0")
+
+
+def _rollout(env, seed: int, actions: np.ndarray):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rewards = []
+    for a in actions:
+        obs, r, term, trunc, _ = env.step(a)
+        out.append(obs)
+        rewards.append(r)
+    return np.array(out), np.array(rewards)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env_passes(env_id):
+    check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+
+
+def test_scenario_env_is_any_scenario_file():
+    env = gym.make("Aero2Scenario-v0", scenario=str(SCENARIOS / "sta3_smoothed.yaml"))
+    check_env(env.unwrapped, skip_render_check=True)
+    spec = env.unwrapped.env_spec
+    assert spec.name == "sta3_smoothed" and spec.n_steps == 6000  # 60 s at 100 Hz
+    obs, _ = env.reset(seed=0)
+    env.step(np.zeros(2, dtype=np.float32))
+    obs, *_ = env.step(np.zeros(2, dtype=np.float32))
+    # the smoothed edge starts at t = 0: 20 deg/s^2 x 0.02 s = 0.4 deg/s of reference rate
+    assert obs[6] == pytest.approx(math.radians(20.0) * 0.02, rel=1e-5)
+
+
+def test_bad_scenario_and_control_period_are_one_line_errors(tmp_path):
+    with pytest.raises(ScenarioError, match="duration: required key is missing"):
+        gym.make("Aero2Scenario-v0", scenario=str(SCENARIOS / "compare_seed001.yaml"))
+    with pytest.raises(ScenarioError, match="control_timestep: expected a whole multiple"):
+        gym.make("Aero2Scenario-v0", scenario=str(SCENARIOS / "sta3_tracking.yaml"), control_timestep=0.0025)
+    with pytest.raises(ValueError, match="task: expected one of"):
+        Aero2Env("fly")
+
+
+class TestDmEnvTrack(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """dm_env's own conformance checks on the dm_control environment of each task."""
+
+    def make_object_under_test(self):
+        return twin.envs.load("track", random=0, control_timestep=0.05)
+
+
+class TestDmEnvRecover(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    def make_object_under_test(self):
+        return twin.envs.load("recover", random=0, control_timestep=0.05, observer=True)
+
+
+class TestDmEnvHold(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    def make_object_under_test(self):
+        return twin.envs.load("hold", random=0, control_timestep=0.05)
+
+
+def test_dm_control_physics_has_named_accessors_and_checks_the_control_period():
+    env = twin.envs.load("hold", random=3)
+    env.reset()
+    for _ in range(20):
+        ts = env.step(np.array([1.0, 0.0]))
+    p = env.physics
+    assert p.named.data.qpos["pitch"][0] == p.angles()[0] != 0.0
+    assert p.named.data.act["front_motor"] == p.motor_voltages()[0] > 0.0
+    assert p.named.data.qpos["dummy_mass_swing"].shape == (4,)
+    assert list(ts.observation) == ["angles", "rates", "reference", "last_action"]
+    with pytest.raises(ValueError):  # dm_control: the control step must be a multiple of the physics step
+        twin.envs.load("track", control_timestep=0.0015)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_seed_gives_the_same_episode_and_another_seed_another(env_id):
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (300, 2)).astype(np.float32)
+    opts = {"sets": {"plant.sensors.noise_std_deg": 0.05}}
+    a_obs, a_rew = _rollout(gym.make(env_id, **opts), 7, actions)
+    b_obs, b_rew = _rollout(gym.make(env_id, **opts), 7, actions)
+    c_obs, _ = _rollout(gym.make(env_id, **opts), 8, actions)
+    assert np.array_equal(a_obs, b_obs) and np.array_equal(a_rew, b_rew)
+    assert not np.array_equal(a_obs, c_obs)  # another noise draw (and attitude, azimuth)
+
+
+@pytest.mark.parametrize("env_id,options", [
+    ("Aero2Recover-v0", {"control_timestep": 0.05, "sets": {"plant.sensors.noise_std_deg": 0.05}}),
+    ("Aero2Hold-v0", {"control_timestep": 0.05, "observer": True}),
+    ("Aero2Track-v0", {"control_timestep": 0.2, "sets": {"plant.uncertainty": {"percent": 20.0}}}),
+])
+def test_vector_env_on_mujoco_batch_equals_n_single_envs(env_id, options):
+    """Through a truncation and the next-step autoreset, with noise, observer, randomization."""
+    n = 4
+    vec = gym.make_vec(env_id, num_envs=n, **options)
+    ref = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **options)
+    assert type(vec.unwrapped).__name__ == "Aero2VectorEnv"
+    steps = vec.unwrapped.env_spec.n_steps
+    o1, _ = vec.reset(seed=11)
+    o2, _ = ref.reset(seed=11)
+    assert np.array_equal(o1, o2)
+    rng = np.random.default_rng(1)
+    truncations = 0
+    for _ in range(steps + 5):
+        a = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        r1, r2 = vec.step(a), ref.step(a)
+        for x, y in zip(r1[:4], r2[:4]):
+            assert np.array_equal(x, y)
+        truncations += int(r1[3].sum())
+    assert truncations == n
+
+
+def test_domain_randomization_draws_a_new_plant_each_reset():
+    env = Aero2Env("track", sets={"plant.uncertainty": {"percent": 20.0, "parameters": ["Kpp", "Jp"]}})
+    nominal = get_params("fellag2024")
+    drawn = []
+    for seed in range(3):
+        env.reset(seed=seed)
+        drawn.append(env.io.nominal.Kpp != env._params.Kpp)
+        kpp = env.model.actuator("front_motor").gear[2]
+        assert kpp == pytest.approx(env._params.Kpp) and abs(kpp / nominal.Kpp - 1) <= 0.2
+        assert env._params.Dp == nominal.Dp  # not listed: not drawn
+    assert all(drawn)
+    env.reset(seed=0)
+    first = env._params
+    env.reset(seed=0)
+    assert env._params == first
+
+
+def test_identified_interval_file_is_read_and_drawn_within_its_intervals(tmp_path):
+    path = tmp_path / "identify.json"
+    path.write_text(json.dumps({"parameters": {
+        "Kpp": {"initial": 0.0032, "value": 0.0095, "interval": [0.0091, 0.0099]},
+        "Ksp": {"value": 0.040, "interval": [0.038, 0.042]},
+        "Dp": {"value": 0.0021}}}))
+    rnd = from_identified(path)
+    rng = np.random.default_rng(0)
+    nominal = get_params("fellag2024")
+    draws = [rnd.draw(rng, nominal) for _ in range(200)]
+    kpp = np.array([d.Kpp for d in draws])
+    assert 0.0091 <= kpp.min() < 0.0092 and 0.0098 < kpp.max() <= 0.0099
+    assert all(d.Dp == 0.0021 and d.Jp == nominal.Jp for d in draws)
+    env = Aero2Env("hold", randomization=rnd)
+    env.reset(seed=4)
+    assert 0.038 <= env._params.Ksp <= 0.042
+    bad = tmp_path / "bad.yaml"
+    for text, message in (("Kpp: {value: 0.01, interval: [0.02, 0.03]}", "Kpp.interval: expected lo <= value"),
+                          ("Kxx: {value: 1.0}", "Kxx: expected a parameter name"),
+                          ("Kpp: {value: .nan}", "Kpp.value: expected a finite number"),
+                          ("Kpp: {value: 0.01, interval: [0.0]}", "Kpp.interval: expected \\[lo, hi\\]")):
+        bad.write_text(text)
+        with pytest.raises(ScenarioError, match=message):
+            from_identified(bad)
+
+
+def test_uncertainty_randomizer_spans_plus_minus_percent():
+    rnd = from_uncertainty(UncertaintyConfig(percent=10.0, parameters=["Dp", "tau_m"]))
+    nominal = get_params("fellag2024")
+    rng = np.random.default_rng(2)
+    f = np.array([[d.Dp / nominal.Dp, d.tau_m / nominal.tau_m] for d in (rnd.draw(rng, nominal) for _ in range(300))])
+    assert f.min() >= 0.9 and f.max() <= 1.1 and f.min() < 0.91 and f.max() > 1.09
+
+
+@pytest.fixture
+def pd_policy(tmp_path, monkeypatch):
+    (tmp_path / "aero2_test_policies.py").write_text(textwrap.dedent("""
+        import numpy as np
+
+        def pd(obs):  # on the estimated rates when the observation carries the observer's estimate
+            e, de = obs[0:2] - obs[4:6], (obs[12:14] if obs.size == 14 else obs[2:4]) - obs[6:8]
+            return np.clip([-2.0 * e[0] - 2.0 * de[0], -1.0 * e[1] - 1.5 * de[1]], -1.0, 1.0)
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import importlib
+
+    return importlib.import_module("aero2_test_policies").pd
+
+
+@pytest.mark.parametrize("task,options", [
+    ("track", {}),
+    ("hold", {"sets": {"plant.dummy_mass.random_azimuth": False}, "observer": True}),
+    ("recover", {}),
+])
+def test_a_policy_in_a_scenario_run_sees_the_environment_plant(pd_policy, task, options):
+    """The same policy, rolled out in the environment and run as ``controller.type: policy`` by
+    the twin's runtime, gives the same trajectory to the last bit (noise-free encoders)."""
+    spec = task_spec(task, **options)
+    scenario = trial_scenarios(spec, policy_controller(spec, "aero2_test_policies:pd"), seed=3)[0]
+    result = run_scenario(scenario).result
+    assert result.status == "ok"
+    rec = result.recording
+    env = Aero2Env(spec=scenario_spec(scenario, observer=spec.observer))  # the trial's attitude, no draw
+    obs, info = env.reset(seed=3)
+    states, volts = [], []
+    for _ in range(spec.n_steps):
+        states.append(info["state"])
+        obs, _, _, _, info = env.step(pd_policy(obs))
+        volts.append(info["u_applied"])
+    expected = np.column_stack([rec[c] for c in ("state.pitch", "state.yaw", "state.pitch_rate", "state.yaw_rate")])
+    assert np.array_equal(np.array(states), expected)
+    assert np.array_equal(np.array(volts), np.column_stack([rec["u_applied.front"], rec["u_applied.back"]]))
+    if spec.initial.active:
+        assert abs(expected[0, 0]) > 0 and abs(expected[0, 1]) > 0  # a drawn attitude, not level
+
+
+def test_policy_and_classical_law_get_the_same_metrics_keys(pd_policy):
+    spec = task_spec("track", sets={"duration": 12.0})
+    learned = evaluate_policy("aero2_test_policies:pd", spec, trials=2, seed=0)
+    classical = evaluate(spec, spec.scenario.controller.model_dump(mode="json"), trials=2, seed=0)
+    assert set(learned[0]) >= {"rmse_deg", "control_effort", "saturation_fraction", "chattering"}
+    assert set(learned[0]) - {"reaching_time_s", "estimation_rmse"} == set(classical[0]) - {"reaching_time_s",
+                                                                                          "estimation_rmse"}
+    s = summarize(learned)
+    assert s["trials_ok"] == 2 and 0 < s["rmse_deg.pitch"] < 15.0
+
+
+def test_policy_controller_in_a_compare_file(pd_policy, tmp_path):
+    from twin.analysis.compare import load_compare, run_compare
+
+    path = tmp_path / "cmp.yaml"
+    path.write_text(yaml.safe_dump({
+        "name": "cmp", "base": str(SCENARIOS / "sta3_tracking.yaml"), "trials": 1,
+        "controllers": {"pd_policy": {"type": "policy", "policy": "aero2_test_policies:pd", "rate": 100.0},
+                        "sta3": load_scenario(SCENARIOS / "sta3_tracking.yaml").controller.model_dump(mode="json")}}))
+    summary = run_compare(load_compare(path), tmp_path / "out", workers=1)
+    rows = summary["controllers"]
+    assert rows["pd_policy"]["type"] == "policy" and rows["sta3"]["type"] == "sta3"
+    assert rows["pd_policy"]["n_ok"] == rows["sta3"]["n_ok"] == 1
+    assert rows["pd_policy"]["metrics"]["rmse_deg.pitch"]["mean"] > 0
+
+
+def test_bad_policy_reference_is_a_one_line_scenario_error(tmp_path):
+    raw = yaml.safe_load((SCENARIOS / "sta3_tracking.yaml").read_text())
+    for ref, message in (("nosuchmodule_xyz:f", "cannot import 'nosuchmodule_xyz'"),
+                         ("math:nosuch", "'math' has no attribute 'nosuch'"),
+                         ("math:pi", "'math:pi' is not callable"),
+                         (str(tmp_path / "none.zip"), "no saved model"),
+                         ("plain", "expected 'module:function'")):
+        raw["controller"] = {"type": "policy", "policy": ref, "rate": 100.0}
+        path = tmp_path / "s.yaml"
+        path.write_text(yaml.safe_dump(raw))
+        with pytest.raises(ScenarioError, match=message) as err:
+            load_scenario(path)
+        assert "\n" not in str(err.value)
