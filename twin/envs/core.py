@@ -132,13 +132,20 @@ class PlantIO:
         self.ref = np.array([(a[0], b[0], a[1], b[1], a[2], b[2]) for a, b in ((rp(x), ry(x)) for x in t)])
         """(n_steps + 1, 6): pitch, yaw, their rates and accelerations at tick k (rad...)."""
         dist = DisturbanceSet([d.build() for d in sc.disturbances])
-        self.dist = np.array([dist.sample(x) for x in t[:K]]) if dist.items else None
-        """(n_steps, 4): voltage pitch/yaw (V), torque pitch/yaw (N m) held over step k."""
+        table = np.array([dist.sample(x) for x in t[:K]]) if dist.items else None
+        self.dist_volts = table[:, :2].copy() if table is not None else None
+        """(n_steps, 2): voltage disturbance pitch/yaw (V) held over step k; None without."""
+        self.dist_torque = table[:, 2:].copy() if table is not None else None
+        """(n_steps, 2): torque disturbance pitch/yaw (N m) held over step k."""
         self.has_torque = dist.has_torque
         enc = sc.plant.sensors.spec()
         self.q = np.array([2 * math.pi / c if c else 0.0 for c in (enc.pitch_counts_per_rev, enc.yaw_counts_per_rev)])
         self.noise_std = enc.noise_std
-        self.idx = joint_indices(model)
+        self._quantized = bool((self.q > 0).all())
+        self.idx = idx = joint_indices(model)
+        self._angles = _columns(idx.pitch_qpos, idx.yaw_qpos)
+        self._ctrls = _columns(idx.front_ctrl, idx.back_ctrl)
+        self._dofs = _columns(idx.pitch_dof, idx.yaw_dof)
         self.obs_mats = observer_matrices(self.nominal.linear_model(), spec.observer_poles, T) if spec.observer else None
         act = sc.plant.actuator
         self.stages = [ActuatorStage(act, T, self.v_max) for _ in range(n)] if act.active else None
@@ -206,55 +213,72 @@ class PlantIO:
 
     def _measure(self, angles: np.ndarray, k: np.ndarray, rows) -> np.ndarray:
         q = self.q
-        y = np.where(q > 0, np.round(angles / np.where(q > 0, q, 1.0)) * q, angles)
+        if self._quantized:  # round(angle / q) q, as twin/plant/sensors.py (round half to even both)
+            y = np.round(angles / q) * q
+        else:
+            y = np.where(q > 0, np.round(angles / np.where(q > 0, q, 1.0)) * q, angles)
         if self.noise is not None:
-            y = y + self.noise[np.arange(self.n)[rows] if isinstance(rows, slice) else rows, k]
+            y += self.noise[np.arange(self.n)[rows] if isinstance(rows, slice) else rows, k]
         return y
 
     # -- steps ----------------------------------------------------------------------
 
     def apply(self, action: np.ndarray, rows=slice(None)) -> None:
         """Write the controls of step k from (n, 2) actions of the environments ``rows``."""
-        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
         vm = self.v_max
         u = a * vm
         k = self.k[rows]
-        wanted = u + self.dist[k, :2] if self.dist is not None else u
-        applied = np.clip(wanted, -vm, vm)
+        wanted = u + self.dist_volts[k] if self.dist_volts is not None else u
+        applied = np.minimum(np.maximum(wanted, -vm), vm)
         if self.stages is not None:
             ids = np.arange(self.n)[rows]
             out = np.array([self.stages[i].step(v[0], v[1]) for i, v in zip(ids, applied)])
         else:
             out = applied
-        idx = self.idx
-        self.ctrl[rows, idx.front_ctrl] = out[:, 0]
-        self.ctrl[rows, idx.back_ctrl] = out[:, 1]
+        _assign(self.ctrl, rows, self._ctrls, out)
         if self.has_torque:
-            self.qfrc[rows, idx.pitch_dof] = self.dist[k, 2]
-            self.qfrc[rows, idx.yaw_dof] = self.dist[k, 3]
+            _assign(self.qfrc, rows, self._dofs, self.dist_torque[k])
         if self.xhat is not None:  # the estimate of tick k + 1, from the command and angles of tick k
-            self.xhat[rows] = observer_step(self.xhat[rows], np.clip(u, -vm, vm), self.y[rows], self.obs_mats)
+            self.xhat[rows] = observer_step(self.xhat[rows], np.minimum(np.maximum(u, -vm), vm), self.y[rows],
+                                            self.obs_mats)
         self.u[rows] = u
         self.applied[rows] = applied
         self.last_action[rows] = a
 
     def advance(self, rows=slice(None)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """After the physics step of ``rows``: (observations, rewards, truncated) at tick k + 1."""
-        idx = self.idx
         k = self.k[rows] + 1
         self.k[rows] = k
-        qpos, qvel = self.qpos[rows], self.qvel[rows]
-        angles = qpos[:, [idx.pitch_qpos, idx.yaw_qpos]]
-        if not np.isfinite(angles).all() or not np.isfinite(qvel).all():
-            raise NonFiniteStateError(f"non-finite state at step {int(k.max())}")
+        angles = _take(self.qpos, rows, self._angles)
         ref = self.ref[k]
         y = self._measure(angles, k, rows)
         self.y_prev[rows] = self.y[rows]
+        y_prev = self.y_prev[rows]
         self.y[rows] = y
-        obs = observation(y, self.y_prev[rows], ref, self.last_action[rows],
-                          None if self.xhat is None else self.xhat[rows], self.period)
+        a = self.last_action[rows]
+        obs = observation(y, y_prev, ref, a, None if self.xhat is None else self.xhat[rows], self.period)
+        if not math.isfinite(obs.sum()):
+            raise NonFiniteStateError(f"non-finite state at step {int(k.max())}")
         self.obs[rows] = obs
         e = angles - ref[:, :2]
-        a = self.last_action[rows]
         reward = -(self.w_angle * (e * e).sum(axis=1) + self.w_effort * (a * a).sum(axis=1))
         return obs, reward, k >= self.n_steps
+
+
+def _columns(i: int, j: int):
+    """Columns (i, j) as a slice when adjacent (a view, no copy), else a list."""
+    return slice(i, i + 2) if j == i + 1 else [i, j]
+
+
+def _take(arr: np.ndarray, rows, cols) -> np.ndarray:
+    if isinstance(rows, slice) or isinstance(cols, slice):
+        return arr[rows, cols]
+    return arr[np.ix_(rows, cols)]
+
+
+def _assign(arr: np.ndarray, rows, cols, values: np.ndarray) -> None:
+    if isinstance(rows, slice) or isinstance(cols, slice):
+        arr[rows, cols] = values
+    else:
+        arr[np.ix_(rows, cols)] = values

@@ -1,0 +1,107 @@
+"""Environment throughput against bare MuJoCo, simulated seconds per wall second, in one run.
+
+For each task: env steps per second x control period (simulated seconds per wall second)
+of the single Gymnasium env and of the mujoco.batch vector env, against the bare
+``mj_step`` rate of the same model (``mj_step(m, d, nstep)`` in C, no Python per step):
+
+* single env / bare 1-core rate (goal >= 0.3);
+* vector env of N (default 64) on 2 Batch threads / (2 x the bare 1-core rate), the
+  2-core limit (goal >= 0.5); the bare ``Batch.step`` of the same N simulations with no
+  environment around it is printed beside it.
+
+Actions are drawn up front (uniform in [-1, 1]); episodes reset as they end. Best of
+``--repeat`` timings each.
+
+    python benchmarks/bench_envs.py [--tasks track hold recover] [--num-envs 64] [--seconds 1.0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from twin.envs import Aero2Env, Aero2VectorEnv, task_spec  # noqa: E402
+from twin.envs.core import plant_model  # noqa: E402
+
+
+def best(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tasks", nargs="+", default=["track", "hold", "recover"])
+    ap.add_argument("--num-envs", type=int, default=64)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--seconds", type=float, default=1.0, help="simulated seconds per env per timing")
+    ap.add_argument("--control-timestep", type=float, default=0.01)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    rng = np.random.default_rng(0)
+    rows = []
+    for task in args.tasks:
+        spec = task_spec(task, control_timestep=args.control_timestep)
+        dt, T, nsub = spec.scenario.physics.timestep, spec.period, spec.n_substeps
+        steps = int(round(args.seconds / T))
+        model = plant_model(spec, spec.scenario.plant.resolved_params())
+        data = mujoco.MjData(model)
+        data.ctrl[:] = 5.0
+        nbare = steps * nsub
+        t_bare = best(lambda: mujoco.mj_step(model, data, nstep=nbare), args.repeat)
+        bare_rate = nbare * dt / t_bare  # simulated s per wall s, one core
+
+        env = Aero2Env(spec=spec)
+        env.reset(seed=0)
+        acts = rng.uniform(-1, 1, (steps, 2)).astype(np.float32)
+
+        def run_single() -> None:
+            for a in acts:
+                if env.step(a)[3]:
+                    env.reset()
+
+        single_rate = steps * T / best(run_single, args.repeat)
+
+        n = args.num_envs
+        venv = Aero2VectorEnv(n, spec=spec, nthread=args.threads)
+        venv.reset(seed=0)
+        vacts = rng.uniform(-1, 1, (steps, n, 2)).astype(np.float32)
+
+        def run_vector() -> None:
+            for a in vacts:
+                venv.step(a)
+
+        vector_rate = steps * n * T / best(run_vector, args.repeat)
+        batch = venv.batch
+
+        def run_batch() -> None:
+            for _ in range(steps):
+                batch.step(nstep=nsub)
+
+        batch_rate = steps * n * T / best(run_batch, args.repeat)
+        limit2 = args.threads * bare_rate
+        rows.append((task, t_bare / nbare * 1e6, bare_rate, single_rate, single_rate / bare_rate, vector_rate,
+                     vector_rate / limit2, batch_rate / limit2))
+    print(f"control period {args.control_timestep * 1e3:g} ms; vector env of {args.num_envs} on "
+          f"{args.threads} Batch threads; simulated s per wall s (best of {args.repeat})")
+    print(f"{'task':8} {'bare us/step':>12} {'bare 1-core':>11} {'single env':>10} {'single/1core':>12} "
+          f"{'vector env':>10} {'vector/2core':>12} {'bare Batch/2core':>16}")
+    for task, us, bare, single, r1, vec, r2, rb in rows:
+        print(f"{task:8} {us:12.2f} {bare:11.0f} {single:10.0f} {r1:12.2f} {vec:10.0f} {r2:12.2f} {rb:16.2f}")
+    print("goals: single/1core >= 0.3, vector/2core >= 0.5")
+
+
+if __name__ == "__main__":
+    main()
