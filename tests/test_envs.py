@@ -66,6 +66,8 @@ def test_bad_scenario_and_control_period_are_one_line_errors(tmp_path):
         gym.make("Aero2Scenario-v0", scenario=str(SCENARIOS / "sta3_tracking.yaml"), control_timestep=0.0025)
     with pytest.raises(ValueError, match="task: expected one of"):
         Aero2Env("fly")
+    with pytest.raises(ValueError, match="actuator stage cannot run at it: notch.frequency_hz"):
+        Aero2Env("track", control_timestep=0.05, sets={"plant.actuator": {"notch": {"frequency_hz": 12.5}}})
 
 
 class TestDmEnvTrack(test_utils.EnvironmentTestMixin, unittest.TestCase):
@@ -115,6 +117,7 @@ def test_a_seed_gives_the_same_episode_and_another_seed_another(env_id):
     ("Aero2Recover-v0", {"control_timestep": 0.05, "sets": {"plant.sensors.noise_std_deg": 0.05}}),
     ("Aero2Hold-v0", {"control_timestep": 0.05, "observer": True}),
     ("Aero2Track-v0", {"control_timestep": 0.2, "sets": {"plant.uncertainty": {"percent": 20.0}}}),
+    ("Aero2Track-v0", {"control_timestep": 0.1, "sets": {"duration": 5.0, "metrics.settle_window": 1.0, "plant.actuator": {"delay": 0.2}}}),
 ])
 def test_vector_env_on_mujoco_batch_equals_n_single_envs(env_id, options):
     """Through a truncation and the next-step autoreset, with noise, observer, randomization."""
@@ -135,6 +138,22 @@ def test_vector_env_on_mujoco_batch_equals_n_single_envs(env_id, options):
             assert np.array_equal(x, y)
         truncations += int(r1[3].sum())
     assert truncations == n
+
+
+def test_gymnasium_entry_point_of_pyproject_registers_the_ids():
+    import importlib
+    import tomllib
+
+    from conftest import ROOT
+
+    group = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["entry-points"]["gymnasium.envs"]
+    module, _, attr = group["aero2"].partition(":")
+    register = getattr(importlib.import_module(module), attr)
+    for env_id in IDS + ("Aero2Scenario-v0",):
+        gym.registry.pop(env_id)
+    register()
+    assert set(IDS) < set(gym.registry) and gym.spec("Aero2Track-v0").vector_entry_point
+    assert "gymnasium" in " ".join(tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"])
 
 
 def test_domain_randomization_draws_a_new_plant_each_reset():
@@ -207,6 +226,7 @@ def pd_policy(tmp_path, monkeypatch):
     ("track", {}),
     ("hold", {"sets": {"plant.dummy_mass.random_azimuth": False}, "observer": True}),
     ("recover", {}),
+    ("track", {"sets": {"plant.actuator": {"delay": 0.03, "second_order": {}, "notch": {}}}}),
 ])
 def test_a_policy_in_a_scenario_run_sees_the_environment_plant(pd_policy, task, options):
     """The same policy, rolled out in the environment and run as ``controller.type: policy`` by

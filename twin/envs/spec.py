@@ -125,6 +125,9 @@ class EnvSpec:
         if not (math.isfinite(ratio) and round(ratio) >= 1 and abs(ratio - round(ratio)) <= 1e-9 * ratio):
             raise ValueError(f"control_timestep: expected a whole multiple of the physics step "
                              f"({dt:g} s), got {self.control_timestep!r}")
+        problem = self.scenario.plant.actuator.check(1.0 / self.period)
+        if problem:
+            raise ValueError(f"control_timestep: the actuator stage cannot run at it: {problem}")
         if self.n_steps < 1:
             raise ValueError(f"control_timestep: expected at most the duration ({self.scenario.duration:g} s)")
 
