@@ -7,7 +7,9 @@ of the single Gymnasium env and of the mujoco.batch vector env, against the bare
 * single env / bare 1-core rate (goal >= 0.3);
 * vector env of N (default 64) on 2 Batch threads / (2 x the bare 1-core rate), the
   2-core limit (goal >= 0.5); the bare ``Batch.step`` of the same N simulations with no
-  environment around it is printed beside it.
+  environment around it against the same limit, and the vector env against that bare
+  Batch (what the environment itself costs), are printed beside it, with the load average
+  (the cores may be shared: a loaded machine cannot reach the 2-core limit at all).
 
 Actions are drawn up front (uniform in [-1, 1]); episodes reset as they end. Best of
 ``--repeat`` timings each.
@@ -18,6 +20,7 @@ Actions are drawn up front (uniform in [-1, 1]); episodes reset as they end. Bes
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -93,13 +96,16 @@ def main() -> None:
         batch_rate = steps * n * T / best(run_batch, args.repeat)
         limit2 = args.threads * bare_rate
         rows.append((task, t_bare / nbare * 1e6, bare_rate, single_rate, single_rate / bare_rate, vector_rate,
-                     vector_rate / limit2, batch_rate / limit2))
+                     vector_rate / limit2, batch_rate / limit2, vector_rate / batch_rate))
+    load = os.getloadavg()[0]
     print(f"control period {args.control_timestep * 1e3:g} ms; vector env of {args.num_envs} on "
-          f"{args.threads} Batch threads; simulated s per wall s (best of {args.repeat})")
+          f"{args.threads} Batch threads; simulated s per wall s (best of {args.repeat}); "
+          f"load average {load:.1f} on {os.cpu_count()} CPUs")
     print(f"{'task':8} {'bare us/step':>12} {'bare 1-core':>11} {'single env':>10} {'single/1core':>12} "
-          f"{'vector env':>10} {'vector/2core':>12} {'bare Batch/2core':>16}")
-    for task, us, bare, single, r1, vec, r2, rb in rows:
-        print(f"{task:8} {us:12.2f} {bare:11.0f} {single:10.0f} {r1:12.2f} {vec:10.0f} {r2:12.2f} {rb:16.2f}")
+          f"{'vector env':>10} {'vector/2core':>12} {'bare Batch/2core':>16} {'vector/Batch':>12}")
+    for task, us, bare, single, r1, vec, r2, rb, rv in rows:
+        print(f"{task:8} {us:12.2f} {bare:11.0f} {single:10.0f} {r1:12.2f} {vec:10.0f} {r2:12.2f} {rb:16.2f} "
+              f"{rv:12.2f}")
     print("goals: single/1core >= 0.3, vector/2core >= 0.5")
 
 

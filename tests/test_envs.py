@@ -289,3 +289,22 @@ def test_bad_policy_reference_is_a_one_line_scenario_error(tmp_path):
         with pytest.raises(ScenarioError, match=message) as err:
             load_scenario(path)
         assert "\n" not in str(err.value)
+
+
+def test_a_saved_sb3_model_runs_as_a_scenario_controller(tmp_path):
+    """A real stable-baselines3 .zip (the rl extra) acts in a scenario run as it acts in the env."""
+    sb3 = pytest.importorskip("stable_baselines3")
+    spec = task_spec("track", control_timestep=0.05, sets={"duration": 6.0})
+    env = Aero2Env(spec=spec)
+    model = sb3.PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=64)
+    path = tmp_path / "model.zip"
+    model.save(path)
+    scenario = trial_scenarios(spec, policy_controller(spec, str(path)), seed=0)[0]
+    rec = run_scenario(scenario).result.recording
+    obs, info = env.reset(seed=0)
+    volts = []
+    for _ in range(spec.n_steps):
+        obs, _, _, _, info = env.step(model.predict(obs, deterministic=True)[0])
+        volts.append(info["u_applied"])
+    assert np.array_equal(np.array(volts), np.column_stack([rec["u_applied.front"], rec["u_applied.back"]]))
