@@ -1,7 +1,7 @@
 """Train a stable-baselines3 policy on an Aero 2 environment, then compare it with the classical law.
 
     pip install -e '.[rl]'
-    python examples/train_sb3.py --task track --reference smoothed --algo PPO --timesteps 300000 --out runs/ppo_track
+    python examples/train_sb3.py --task track --reference smoothed --algo PPO --timesteps 300000 --out runs/sb3_track
 
 Trains on ``n_envs`` copies of the Gymnasium environment (``Aero2Track-v0`` etc.,
 SB3's DummyVecEnv), saves ``OUT/model.zip``, then evaluates it with the twin's own runtime
@@ -10,7 +10,9 @@ and metrics (``controller.type: policy``, :func:`twin.envs.evaluate.evaluate_pol
 scenarios/sta3_tracking.yaml) and prints one table; ``OUT/evaluation.json`` keeps every
 metric. The saved model also runs in any scenario or compare file::
 
-    controller: {type: policy, policy: runs/ppo_track/model.zip, rate: 100.0}
+    controller: {type: policy, policy: runs/sb3_track/model.zip, algorithm: PPO, rate: 100.0}
+
+and examples/compare_policy.yaml puts it beside the classical laws (aero2-twin compare).
 """
 
 from __future__ import annotations
@@ -42,7 +44,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--trials", type=int, default=4)
     ap.add_argument("--threads", type=int, default=2, help="torch threads")
-    ap.add_argument("--out", type=Path, default=Path("runs/sb3"))
+    ap.add_argument("--observer", action="store_true", help="add the Luenberger estimate to the observation")
+    ap.add_argument("--log-std-init", type=float, default=-1.0, help="initial log std of the Gaussian policy")
+    ap.add_argument("--out", type=Path, default=Path("runs/sb3_track"))
     args = ap.parse_args()
     try:
         import stable_baselines3 as sb3
@@ -52,10 +56,14 @@ def main() -> None:
         sys.exit("train_sb3.py needs stable-baselines3 and torch: pip install -e '.[rl]'")
     torch.set_num_threads(args.threads)
     options = {"reference": args.reference} if args.task == "track" else {}
+    options["observer"] = args.observer
     venv = make_vec_env(IDS[args.task], n_envs=args.n_envs, seed=args.seed, env_kwargs=options)
     algo = getattr(sb3, args.algo)
-    kwargs = dict(n_steps=1024, batch_size=256, gae_lambda=0.95, gamma=0.99, learning_rate=3e-4,
-                  ent_coef=0.0) if args.algo == "PPO" else dict(learning_starts=5000, batch_size=256)
+    if args.algo == "PPO":
+        kwargs = dict(n_steps=1024, batch_size=256, gae_lambda=0.95, gamma=0.99, learning_rate=3e-4, ent_coef=0.0,
+                      policy_kwargs=dict(log_std_init=args.log_std_init))
+    else:
+        kwargs = dict(learning_starts=5000, batch_size=256, policy_kwargs=dict(net_arch=[64, 64]))
     model = algo("MlpPolicy", venv, seed=args.seed, verbose=0, device="cpu", **kwargs)
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)

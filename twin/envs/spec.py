@@ -37,6 +37,7 @@ from typing import Any
 
 from twin.config.errors import ScenarioError
 from twin.config.scenario import Scenario, apply_set, load_scenario, parse_scenario
+from twin.envs.randomization import ParameterRandomizer
 
 __all__ = ["EnvSpec", "InitialRanges", "RewardWeights", "TASKS", "task_spec", "scenario_spec",
            "DEFAULT_CONTROL_TIMESTEP"]
@@ -117,7 +118,7 @@ class EnvSpec:
     reward: RewardWeights = field(default_factory=RewardWeights)
     observer: bool = False
     observer_poles: tuple[float, ...] = (-20.0, -21.0, -22.0, -23.0)
-    randomization: Any = None
+    randomization: ParameterRandomizer | None = None
 
     def __post_init__(self) -> None:
         dt = self.scenario.physics.timestep
