@@ -308,3 +308,27 @@ def test_a_saved_sb3_model_runs_as_a_scenario_controller(tmp_path):
         obs, _, _, _, info = env.step(model.predict(obs, deterministic=True)[0])
         volts.append(info["u_applied"])
     assert np.array_equal(np.array(volts), np.column_stack([rec["u_applied.front"], rec["u_applied.back"]]))
+
+
+def test_vector_env_resets_some_sub_envs_while_the_others_step():
+    """The next-step autoreset of only some sub-environments (rows stepped by index) matches
+    single environments that reset while the others step."""
+    n, options = 3, {"control_timestep": 0.05, "observer": True, "sets": {"plant.sensors.noise_std_deg": 0.05}}
+    vec = twin.envs.Aero2VectorEnv(n, "hold", **options)
+    singles = [Aero2Env("hold", **options) for _ in range(n)]
+    o1, _ = vec.reset(seed=5)
+    o2 = np.array([e.reset(seed=5 + i)[0] for i, e in enumerate(singles)])
+    assert np.array_equal(o1, o2)
+    rng = np.random.default_rng(3)
+    for step in range(40):
+        a = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        if step in (10, 25):
+            vec._autoreset[step % n] = True  # as if sub-env step % n had just ended its episode
+        reset = vec._autoreset.copy()
+        obs, rew, term, trunc, _ = vec.step(a)
+        for i, env in enumerate(singles):
+            if reset[i]:
+                expected, r = env.reset()[0], 0.0
+            else:
+                expected, r, *_ = env.step(a[i])
+            assert np.array_equal(obs[i], expected) and rew[i] == r
