@@ -45,6 +45,9 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=4)
     ap.add_argument("--threads", type=int, default=2, help="torch threads")
     ap.add_argument("--observer", action="store_true", help="add the Luenberger estimate to the observation")
+    ap.add_argument("--control-timestep", type=float, default=0.05,
+                    help="s; 50 ms puts the discount horizon (1 / (1 - gamma) steps) at 5 s, the plant's timescale")
+    ap.add_argument("--gamma", type=float, default=0.99)
     ap.add_argument("--log-std-init", type=float, default=-1.0, help="initial log std of the Gaussian policy")
     ap.add_argument("--out", type=Path, default=Path("runs/sb3_track"))
     args = ap.parse_args()
@@ -56,14 +59,14 @@ def main() -> None:
         sys.exit("train_sb3.py needs stable-baselines3 and torch: pip install -e '.[rl]'")
     torch.set_num_threads(args.threads)
     options = {"reference": args.reference} if args.task == "track" else {}
-    options["observer"] = args.observer
+    options.update(observer=args.observer, control_timestep=args.control_timestep)
     venv = make_vec_env(IDS[args.task], n_envs=args.n_envs, seed=args.seed, env_kwargs=options)
     algo = getattr(sb3, args.algo)
     if args.algo == "PPO":
-        kwargs = dict(n_steps=1024, batch_size=256, gae_lambda=0.95, gamma=0.99, learning_rate=3e-4, ent_coef=0.0,
-                      policy_kwargs=dict(log_std_init=args.log_std_init))
+        kwargs = dict(n_steps=1024, batch_size=256, gae_lambda=0.95, gamma=args.gamma, learning_rate=3e-4,
+                      ent_coef=0.0, policy_kwargs=dict(log_std_init=args.log_std_init))
     else:
-        kwargs = dict(learning_starts=5000, batch_size=256, policy_kwargs=dict(net_arch=[64, 64]))
+        kwargs = dict(learning_starts=5000, batch_size=256, gamma=args.gamma, policy_kwargs=dict(net_arch=[64, 64]))
     model = algo("MlpPolicy", venv, seed=args.seed, verbose=0, device="cpu", **kwargs)
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)

@@ -157,7 +157,6 @@ class PlantIO:
         self.y = np.zeros((n, 2))
         self.y_prev = np.zeros((n, 2))
         self.last_action = np.zeros((n, 2))
-        self.u = np.zeros((n, 2))
         self.applied = np.zeros((n, 2))
         self.xhat = np.zeros((n, 4)) if spec.observer else None
         self.noise = np.zeros((n, K + 1, 2)) if self.noise_std > 0 else None
@@ -242,7 +241,6 @@ class PlantIO:
         if self.xhat is not None:  # the estimate of tick k + 1, from the command and angles of tick k
             self.xhat[rows] = observer_step(self.xhat[rows], np.minimum(np.maximum(u, -vm), vm), self.y[rows],
                                             self.obs_mats)
-        self.u[rows] = u
         self.applied[rows] = applied
         self.last_action[rows] = a
 

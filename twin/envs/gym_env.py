@@ -61,6 +61,8 @@ class Aero2Env(gym.Env):
         self._params = spec.scenario.plant.resolved_params()
         self._set_model(plant_model(spec, self._params))
         self.io = PlantIO(spec, 1, self.model)
+        self.observation_names = self.io.observation_names
+        """What each observation entry is (twin/envs/core.py)."""
         self._bind()
         self._renderer = self._render_model = None
 
