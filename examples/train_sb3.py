@@ -63,7 +63,7 @@ def main() -> None:
     venv = make_vec_env(IDS[args.task], n_envs=args.n_envs, seed=args.seed, env_kwargs=options)
     algo = getattr(sb3, args.algo)
     if args.algo == "PPO":
-        kwargs = dict(n_steps=1024, batch_size=256, gae_lambda=0.95, gamma=args.gamma, learning_rate=3e-4,
+        kwargs = dict(n_steps=512, batch_size=128, gae_lambda=0.95, gamma=args.gamma, learning_rate=3e-4,
                       ent_coef=0.0, policy_kwargs=dict(log_std_init=args.log_std_init))
     else:
         kwargs = dict(learning_starts=5000, batch_size=256, gamma=args.gamma, policy_kwargs=dict(net_arch=[64, 64]))

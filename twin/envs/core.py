@@ -32,9 +32,12 @@ index  name                    unit     source
 
 Action: (front, back) motor voltages over v_max, in [-1, 1] (clipped).
 
-Reward per step, at the state reached: ``-(w_angle (e_pitch^2 + e_yaw^2) + w_effort
-(a_front^2 + a_back^2))`` with e = true angle - reference (rad) and a the action (after
-clipping); default weights 1 /rad^2 and 0.01 (:class:`~twin.envs.spec.RewardWeights`).
+Reward per step, at the state reached: ``-(w_angle (c(e_pitch) + c(e_yaw)) + w_effort
+(a_front^2 + a_back^2))`` with e = true angle - reference (rad), ``c(e) = 2 (1 - cos e)``
+(= e^2 for small errors, at most 4: a yaw that runs away costs a bounded amount per step,
+which keeps value targets finite; quadratic costs of an unbounded angle made PPO and SAC
+diverge) and a the action (after clipping); default weights 1 /rad^2 and 0.01
+(:class:`~twin.envs.spec.RewardWeights`).
 Episodes end by truncation after ``n_steps`` = floor(duration / T) steps; none terminates.
 """
 
@@ -260,7 +263,7 @@ class PlantIO:
             raise NonFiniteStateError(f"non-finite state at step {int(k.max())}")
         self.obs[rows] = obs
         e = angles - ref[:, :2]
-        reward = -(self.w_angle * (e * e).sum(axis=1) + self.w_effort * (a * a).sum(axis=1))
+        reward = -(self.w_angle * (2.0 * (1.0 - np.cos(e))).sum(axis=1) + self.w_effort * (a * a).sum(axis=1))
         return obs, reward, k >= self.n_steps
 
 

@@ -87,7 +87,8 @@ class InitialRanges:
 @dataclass(frozen=True)
 class RewardWeights:
     """Reward per control step (see :mod:`twin.envs.core`):
-    ``-(angle (e_pitch^2 + e_yaw^2) + effort (a_front^2 + a_back^2))``, e in rad, a in [-1, 1]."""
+    ``-(angle (c(e_pitch) + c(e_yaw)) + effort (a_front^2 + a_back^2))``, c(e) = 2 (1 - cos e)
+    (e^2 for small e, at most 4), e in rad, a in [-1, 1]."""
 
     angle: float = 1.0      # 1/rad^2
     effort: float = 0.01    # per normalized action squared
