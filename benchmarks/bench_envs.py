@@ -14,7 +14,7 @@ of the single Gymnasium env and of the mujoco.batch vector env, against the bare
 Actions are drawn up front (uniform in [-1, 1]); episodes reset as they end. Best of
 ``--repeat`` timings each.
 
-    python benchmarks/bench_envs.py [--tasks track hold recover] [--num-envs 64] [--seconds 1.0]
+    python benchmarks/bench_envs.py [--tasks track hold recover] [--num-envs 64] [--seconds 10] [--vector-seconds 2]
 """
 
 from __future__ import annotations
@@ -49,9 +49,10 @@ def main() -> None:
     ap.add_argument("--tasks", nargs="+", default=["track", "hold", "recover"])
     ap.add_argument("--num-envs", type=int, default=64)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--seconds", type=float, default=1.0, help="simulated seconds per env per timing")
+    ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per timing (bare, single env)")
+    ap.add_argument("--vector-seconds", type=float, default=2.0, help="simulated seconds per env per vector timing")
     ap.add_argument("--control-timestep", type=float, default=0.01)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     rows = []
@@ -78,6 +79,7 @@ def main() -> None:
         single_rate = steps * T / best(run_single, args.repeat)
 
         n = args.num_envs
+        steps = int(round(args.vector_seconds / T))
         venv = Aero2VectorEnv(n, spec=spec, nthread=args.threads)
         venv.reset(seed=0)
         vacts = rng.uniform(-1, 1, (steps, n, 2)).astype(np.float32)
