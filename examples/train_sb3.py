@@ -1,7 +1,7 @@
 """Train a stable-baselines3 policy on an Aero 2 environment, then compare it with the classical law.
 
     pip install -e '.[rl]'
-    python examples/train_sb3.py --task track --reference smoothed --algo PPO --timesteps 300000 --out runs/sb3_track
+    python examples/train_sb3.py --task track --reference smoothed --algo PPO --timesteps 500000 --out runs/sb3_track
 
 Trains on ``n_envs`` copies of the Gymnasium environment (``Aero2Track-v0`` etc.,
 SB3's DummyVecEnv), saves ``OUT/model.zip``, then evaluates it with the twin's own runtime
@@ -10,7 +10,7 @@ and metrics (``controller.type: policy``, :func:`twin.envs.evaluate.evaluate_pol
 scenarios/sta3_tracking.yaml) and prints one table; ``OUT/evaluation.json`` keeps every
 metric. The saved model also runs in any scenario or compare file::
 
-    controller: {type: policy, policy: runs/sb3_track/model.zip, algorithm: PPO, rate: 100.0}
+    controller: {type: policy, policy: runs/sb3_track/model.zip, algorithm: PPO, rate: 20.0}
 
 and examples/compare_policy.yaml puts it beside the classical laws (aero2-twin compare).
 """
@@ -39,7 +39,7 @@ def main() -> None:
     ap.add_argument("--task", choices=sorted(IDS), default="track")
     ap.add_argument("--reference", choices=["square", "smoothed"], default="smoothed", help="track only")
     ap.add_argument("--algo", choices=["PPO", "SAC"], default="PPO")
-    ap.add_argument("--timesteps", type=int, default=300_000)
+    ap.add_argument("--timesteps", type=int, default=500_000)
     ap.add_argument("--n-envs", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--trials", type=int, default=4)
@@ -88,6 +88,8 @@ def main() -> None:
     for label, s in table.items():
         print(f"{label:14} {s['rmse_deg.pitch']:10.3f} {s['rmse_deg.yaw']:9.3f} {s['control_effort']:9.1f} "
               f"{s['saturation_fraction.front']:10.3f} {s['chattering.front']:11.1f}")
+    print("(effort is the root of the sum of squared volts over the ticks: it grows with the control rate, "
+          "so compare it at equal rates only)")
     (args.out / "evaluation.json").write_text(json.dumps(
         {"args": {k: str(v) for k, v in vars(args).items()}, "train_s": train_s, "summary": table,
          "trials": results}, indent=2))
