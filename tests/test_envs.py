@@ -282,7 +282,9 @@ def test_bad_policy_reference_is_a_one_line_scenario_error(tmp_path):
                          ("math:nosuch", "'math' has no attribute 'nosuch'"),
                          ("math:pi", "'math:pi' is not callable"),
                          (str(tmp_path / "none.zip"), "no saved model"),
-                         ("plain", "expected 'module:function'")):
+                         ("plain", "expected 'module:function'"),
+                         ("numpy:zeros_like", "expected 2 actions \\(front, back\\) from an observation of 10"),
+                         ("numpy:linalg.inv", "calling it on a zero observation of 10 values raised")):
         raw["controller"] = {"type": "policy", "policy": ref, "rate": 100.0}
         path = tmp_path / "s.yaml"
         path.write_text(yaml.safe_dump(raw))

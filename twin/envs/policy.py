@@ -89,6 +89,14 @@ class PolicyController:
         self.obs_mats = observer_matrices(model, observer_poles, period) if observer else None
         self.signal_names = ("xhat.pitch", "xhat.yaw", "xhat.pitch_rate", "xhat.yaw_rate") if observer else ()
         self.n_obs = 14 if observer else 10
+        try:  # a policy that cannot act is a bad input, found when the scenario is validated
+            probe = np.asarray(policy(np.zeros(self.n_obs, dtype=np.float32)), dtype=float)
+        except Exception as err:  # noqa: BLE001 - whatever the user's callable raises
+            raise ValueError(f"policy: calling it on a zero observation of {self.n_obs} values raised "
+                             f"{type(err).__name__}: {err}") from None
+        if probe.shape != (2,):
+            raise ValueError(f"policy: expected 2 actions (front, back) from an observation of {self.n_obs} "
+                             f"values, got shape {probe.shape}")
         self.reset()
 
     def reset(self) -> None:
