@@ -26,9 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import gymnasium as gym  # noqa: E402
-
-from twin.envs import task_spec  # noqa: E402,F401 - registers the ids
+from twin.envs import task_spec  # noqa: E402 - importing twin.envs registers the ids
 from twin.envs.evaluate import evaluate, evaluate_policy, summarize  # noqa: E402
 
 IDS = {"track": "Aero2Track-v0", "hold": "Aero2Hold-v0", "recover": "Aero2Recover-v0"}
