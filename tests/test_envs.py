@@ -334,3 +334,13 @@ def test_vector_env_resets_some_sub_envs_while_the_others_step():
             else:
                 expected, r, *_ = env.step(a[i])
             assert np.array_equal(obs[i], expected) and rew[i] == r
+
+
+def test_rgb_array_render_shows_the_rig_and_follows_a_new_model():
+    env = Aero2Env("hold", render_mode="rgb_array", sets={"plant.uncertainty": {"percent": 10.0}})
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (480, 640, 3) and first.dtype == np.uint8 and first.std() > 5.0
+    env.reset(seed=1)  # a new parameter draw: a new model, a new renderer
+    assert env.render().shape == (480, 640, 3)
+    env.close()

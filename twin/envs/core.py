@@ -71,7 +71,11 @@ D2R = math.pi / 180.0
 
 
 def plant_model(spec: EnvSpec, params: PlantParams) -> mujoco.MjModel:
-    """The MjModel a scenario run of ``spec.scenario`` simulates, with ``params``."""
+    """The MjModel a scenario run of ``spec.scenario`` simulates, with ``params``.
+
+    Mirrors the model build of :class:`twin.sim.runtime.Simulation` (parameter set, stiffness
+    mode, dummy mass, physics step and integrator): a plant option that changes the model
+    there must reach this function too."""
     sc = spec.scenario
     modifiers = (dummy_mass_modifier(sc.plant.dummy_mass),) if sc.plant.dummy_mass is not None else ()
     return build_model(params, stiffness_mode=sc.plant.stiffness, timestep=sc.physics.timestep,
