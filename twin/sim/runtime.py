@@ -46,6 +46,7 @@ from twin.config.errors import CallbackSequenceError, NonFiniteStateError
 from twin.config.scenario import Scenario
 from twin.plant.model import SpecModifier
 from twin.sim.callback import control_callback
+from twin.sim.capabilities import COMPILED_LAWS
 from twin.sim.instance import PlantInstance
 from twin.sim.kernels import layout as L
 from twin.sim.kernels.pack import host_law_pack, law_pack, pack_run, write_addresses
@@ -125,6 +126,8 @@ class Simulation:
         self.data = mujoco.MjData(self.model)
         self.idx = self.instance.idx
         T, vmax, lin = scenario.control_period, self.params.v_max, self.params.linear_model()
+        if controller is None and scenario.controller.type not in COMPILED_LAWS:  # no kernel (policy): host
+            controller = scenario.controller.build(lin, T, vmax)
         self.host_controller = controller
         self.controller: Controller = controller if controller is not None else scenario.controller.build(
             lin, T, vmax)
