@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from twin.envs import Aero2Env, Aero2VectorEnv, task_spec  # noqa: E402
-from twin.envs.core import plant_model  # noqa: E402
+from twin.envs.core import plant_instance  # noqa: E402
 
 
 def best(fn, repeat: int) -> float:
@@ -60,7 +60,7 @@ def main() -> None:
         spec = task_spec(task, control_timestep=args.control_timestep)
         dt, T, nsub = spec.scenario.physics.timestep, spec.period, spec.n_substeps
         steps = int(round(args.seconds / T))
-        model = plant_model(spec, spec.scenario.plant.resolved_params())
+        model = plant_instance(spec).model
         data = mujoco.MjData(model)
         data.ctrl[:] = 5.0
         nbare = steps * nsub

@@ -23,7 +23,7 @@ from twin.envs import Aero2Env, from_identified, from_uncertainty, task_spec
 from twin.envs.evaluate import evaluate, evaluate_policy, policy_controller, summarize, trial_scenarios
 from twin.envs.spec import scenario_spec
 from twin.plant.params import get_params
-from twin.plant.uncertainty import UncertaintyConfig
+from twin.plant.uncertainty import UncertaintyConfig, perturbed_params
 from twin.sim.run import run_scenario
 
 from conftest import SCENARIOS
@@ -205,6 +205,8 @@ def test_uncertainty_randomizer_spans_plus_minus_percent():
     rng = np.random.default_rng(2)
     f = np.array([[d.Dp / nominal.Dp, d.tau_m / nominal.tau_m] for d in (rnd.draw(rng, nominal) for _ in range(300))])
     assert f.min() >= 0.9 and f.max() <= 1.1 and f.min() < 0.91 and f.max() > 1.09
+    seed = int(np.random.default_rng(5).integers(2**63))  # the draw of a scenario run of that seed
+    assert rnd.draw(np.random.default_rng(5), nominal) == perturbed_params(nominal, rnd.uncertainty, seed)[0]
 
 
 @pytest.fixture

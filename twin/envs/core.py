@@ -55,13 +55,11 @@ from twin.config.errors import NonFiniteStateError
 from twin.envs.randomization import ParameterRandomizer, from_uncertainty
 from twin.envs.spec import EnvSpec
 from twin.plant.actuator import ActuatorStage
-from twin.plant.disturbances import DisturbanceSet
-from twin.plant.dummy_mass import DummyMass, dummy_mass_modifier
-from twin.plant.model import build_model
-from twin.plant.naming import joint_indices
+from twin.plant.dummy_mass import DummyMass
 from twin.plant.params import PlantParams
+from twin.sim.instance import PlantInstance
 
-__all__ = ["PlantIO", "Episode", "plant_model", "OBSERVATION_NAMES", "ESTIMATE_NAMES", "observation",
+__all__ = ["PlantIO", "Episode", "plant_instance", "OBSERVATION_NAMES", "ESTIMATE_NAMES", "observation",
            "observer_matrices", "observer_step"]
 
 OBSERVATION_NAMES = ("pitch", "yaw", "pitch_rate", "yaw_rate", "ref_pitch", "ref_yaw", "ref_pitch_rate",
@@ -70,16 +68,14 @@ ESTIMATE_NAMES = ("xhat_pitch", "xhat_yaw", "xhat_pitch_rate", "xhat_yaw_rate")
 D2R = math.pi / 180.0
 
 
-def plant_model(spec: EnvSpec, params: PlantParams) -> mujoco.MjModel:
-    """The MjModel a scenario run of ``spec.scenario`` simulates, with ``params``.
-
-    Mirrors the model build of :class:`twin.sim.runtime.Simulation` (parameter set, stiffness
-    mode, dummy mass, physics step and integrator): a plant option that changes the model
-    there must reach this function too."""
-    sc = spec.scenario
-    modifiers = (dummy_mass_modifier(sc.plant.dummy_mass),) if sc.plant.dummy_mass is not None else ()
-    return build_model(params, stiffness_mode=sc.plant.stiffness, timestep=sc.physics.timestep,
-                       integrator=sc.physics.integrator, modifiers=modifiers)
+def plant_instance(spec: EnvSpec, params: PlantParams | None = None) -> PlantInstance:
+    """The plant a scenario run of ``spec.scenario`` simulates (:class:`twin.sim.instance.PlantInstance`,
+    the one plant build of every backend: parameter set, rig physics, stiffness mode, dummy
+    mass, physics step and integrator), simulating ``params`` (default: the nominal set; an
+    episode draws its own, :meth:`PlantIO.draw_episode`) instead of the scenario seed's
+    ``plant.uncertainty`` draw."""
+    return PlantInstance.from_scenario(spec.scenario, params=params if params is not None
+                                       else spec.scenario.plant.resolved_params())
 
 
 def observer_matrices(model: LinearModel, poles, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -119,15 +115,17 @@ class Episode:
 class PlantIO:
     """N environments of one :class:`EnvSpec` over bound MuJoCo arrays (module docstring).
 
-    Call :meth:`bind` with the (N, ...) state arrays, :meth:`start` per environment after its
+    ``plant``: the nominal plant of the spec (:func:`plant_instance`). Call :meth:`bind` with
+    the (N, ...) state arrays, :meth:`start` per environment after its
     MuJoCo state was reset, then per step :meth:`apply` (before the physics) and
     :meth:`advance` (after it).
     """
 
-    def __init__(self, spec: EnvSpec, n: int, model: mujoco.MjModel) -> None:
+    def __init__(self, spec: EnvSpec, n: int, plant: PlantInstance) -> None:
         sc = spec.scenario
         self.spec, self.n = spec, n
-        self.nominal = sc.plant.resolved_params()
+        self.nominal = plant.nominal
+        self.initial = plant.initial
         self.v_max = self.nominal.v_max
         self.randomizer: ParameterRandomizer | None = spec.randomization
         if self.randomizer is None and sc.plant.uncertainty is not None:
@@ -135,10 +133,10 @@ class PlantIO:
         T, K = spec.period, spec.n_steps
         self.period, self.n_steps = T, K
         t = np.arange(K + 1) * T
-        rp, ry = sc.reference.pitch.profile(), sc.reference.yaw.profile()
+        rp, ry = plant.reference_pitch, plant.reference_yaw
         self.ref = np.array([(a[0], b[0], a[1], b[1], a[2], b[2]) for a, b in ((rp(x), ry(x)) for x in t)])
         """(n_steps + 1, 6): pitch, yaw, their rates and accelerations at tick k (rad...)."""
-        dist = DisturbanceSet([d.build() for d in sc.disturbances])
+        dist = plant.disturbances
         table = np.array([dist.sample(x) for x in t[:K]]) if dist.items else None
         self.dist_volts = table[:, :2].copy() if table is not None else None
         """(n_steps, 2): voltage disturbance pitch/yaw (V) held over step k; None without."""
@@ -149,7 +147,7 @@ class PlantIO:
         self.q = np.array([2 * math.pi / c if c else 0.0 for c in (enc.pitch_counts_per_rev, enc.yaw_counts_per_rev)])
         self.noise_std = enc.noise_std
         self._quantized = bool((self.q > 0).all())
-        self.idx = idx = joint_indices(model)
+        self.idx = idx = plant.idx
         self._angles = _columns(idx.pitch_qpos, idx.yaw_qpos)
         self._ctrls = _columns(idx.front_ctrl, idx.back_ctrl)
         self._dofs = _columns(idx.pitch_dof, idx.yaw_dof)
@@ -157,7 +155,7 @@ class PlantIO:
         act = sc.plant.actuator
         self.stages = [ActuatorStage(act, T, self.v_max) for _ in range(n)] if act.active else None
         self.dummy_cfg = sc.plant.dummy_mass
-        self.dummy_adr = int(model.joint("dummy_mass_swing").qposadr[0]) if self.dummy_cfg is not None else None
+        self.dummy_adr = plant.dummy_mass.qpos_adr if plant.dummy_mass is not None else None
         w = spec.reward
         self.w_angle, self.w_effort = w.angle, w.effort
         self.k = np.zeros(n, dtype=np.int64)
@@ -182,9 +180,9 @@ class PlantIO:
     def draw_episode(self, rng: np.random.Generator) -> Episode:
         """Draw one episode: plant parameters, initial attitude, dummy mass azimuth, noise."""
         params = self.randomizer.draw(rng, self.nominal) if self.randomizer is not None else self.nominal
-        ini, rng_ini = self.spec.scenario.plant.initial, self.spec.initial
-        qpos0 = [ini.pitch_deg * D2R, ini.yaw_deg * D2R]
-        qvel0 = [ini.pitch_rate_deg_s * D2R, ini.yaw_rate_deg_s * D2R]
+        ini, rng_ini = self.initial, self.spec.initial
+        qpos0 = [ini.pitch, ini.yaw]
+        qvel0 = [ini.pitch_rate, ini.yaw_rate]
         if rng_ini.active:
             half = np.array([rng_ini.pitch_deg, rng_ini.yaw_deg, rng_ini.pitch_rate_deg_s, rng_ini.yaw_rate_deg_s])
             dx = rng.uniform(-1.0, 1.0, size=4) * half * D2R

@@ -19,7 +19,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from twin.envs.core import PlantIO, plant_model
+from twin.envs.core import PlantIO, plant_instance
 from twin.envs.spec import EnvSpec, scenario_spec, task_spec
 from twin.config.scenario import Scenario
 
@@ -58,9 +58,10 @@ class Aero2Env(gym.Env):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": 1.0 / spec.period}
         self.observation_space, self.action_space = make_spaces(spec)
-        self._params = spec.scenario.plant.resolved_params()
-        self._set_model(plant_model(spec, self._params))
-        self.io = PlantIO(spec, 1, self.model)
+        plant = plant_instance(spec)
+        self._params = plant.params
+        self._set_model(plant.model)
+        self.io = PlantIO(spec, 1, plant)
         self.observation_names = self.io.observation_names
         """What each observation entry is (twin/envs/core.py)."""
         self._bind()
@@ -78,7 +79,7 @@ class Aero2Env(gym.Env):
         super().reset(seed=seed)
         episode = self.io.draw_episode(self.np_random)
         if episode.params != self._params:
-            self._set_model(plant_model(self.env_spec, episode.params))
+            self._set_model(plant_instance(self.env_spec, episode.params).model)
             self._params = episode.params
             self._bind()
         else:

@@ -21,7 +21,7 @@ class Aero2Physics(dm_mujoco.Physics):
 
     @classmethod
     def from_mjmodel(cls, model: mujoco.MjModel) -> "Aero2Physics":
-        """A Physics over ``model`` (e.g. :func:`twin.envs.core.plant_model`)."""
+        """A Physics over ``model`` (e.g. the ``model`` of :func:`twin.envs.core.plant_instance`)."""
         return cls.from_model(wrapper.MjModel(model))
 
     def set_mjmodel(self, model: mujoco.MjModel) -> None:

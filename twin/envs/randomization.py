@@ -1,12 +1,14 @@
 """Domain randomization: a fresh plant parameter draw at every reset, from measured intervals.
 
-Two sources, one draw (independent uniforms, one per parameter in the order listed, from
-the episode's Generator):
+Two sources, both drawn from the episode's Generator:
 
 * ``plant.uncertainty`` of a scenario (twin/plant/uncertainty.py): each listed parameter in
-  ``value x [1 - percent/100, 1 + percent/100]`` around the resolved parameter set;
+  ``value x [1 - percent/100, 1 + percent/100]`` around the resolved parameter set, drawn by
+  :func:`~twin.plant.uncertainty.perturbed_params` (as a scenario run of seed s draws it)
+  with s taken from the episode's Generator;
 * an identified parameter file (what ``aero2-twin identify`` writes as identify.json, or any
-  YAML/JSON file of this shape), each listed parameter uniform in its 95 % interval::
+  YAML/JSON file of this shape), each listed parameter uniform in its 95 % interval
+  (independent uniforms, in the order listed)::
 
       parameters:            # optional wrapper; the mapping may also be the whole file
         Kpp: {value: 0.0095, interval: [0.0091, 0.0099]}   # SI units of twin/plant/params.py
@@ -35,44 +37,44 @@ import numpy as np
 from twin.config.errors import ScenarioError
 from twin.config.scenario import load_yaml
 from twin.plant.params import PlantParams
-from twin.plant.uncertainty import UncertaintyConfig
+from twin.plant.uncertainty import UncertaintyConfig, perturbed_params
 
 __all__ = ["ParameterRandomizer", "from_uncertainty", "from_identified"]
 
 
 @dataclass(frozen=True)
 class ParameterRandomizer:
-    """``draw(rng, params)``: ``params`` with each named field uniform in its interval.
+    """``draw(rng, params)``: ``params`` with the fixed values set, then the ``plant.uncertainty``
+    draw, then each field of ``intervals`` uniform in its interval.
 
     Attributes:
-        intervals: name -> (lo, hi) absolute values (SI), or name -> (f_lo, f_hi) factors on
-            the nominal value when ``relative``.
+        intervals: name -> (lo, hi) absolute values (SI; an identified file's intervals).
         fixed: name -> value set before drawing (identified values without an interval).
-        relative: intervals are factors on the nominal parameters (plant.uncertainty).
+        uncertainty: a scenario's ``plant.uncertainty``, drawn by
+            :func:`twin.plant.uncertainty.perturbed_params` (the draw of every scenario run)
+            from a seed taken from ``rng``.
     """
 
     intervals: Mapping[str, tuple[float, float]]
     fixed: Mapping[str, float] = dataclasses.field(default_factory=dict)
-    relative: bool = False
+    uncertainty: UncertaintyConfig | None = None
 
     def draw(self, rng: np.random.Generator, params: PlantParams) -> PlantParams:
         base = params.replace(**self.fixed) if self.fixed else params
+        if self.uncertainty is not None:
+            base = perturbed_params(base, self.uncertainty, int(rng.integers(2**63)))[0]
         names = list(self.intervals)
         if not names:
             return base
         lo = np.array([self.intervals[n][0] for n in names])
         hi = np.array([self.intervals[n][1] for n in names])
-        u = rng.uniform(size=len(names))
-        values = lo + (hi - lo) * u
-        if self.relative:
-            values = values * np.array([getattr(base, n) for n in names])
+        values = lo + (hi - lo) * rng.uniform(size=len(names))
         return base.replace(**{n: float(v) for n, v in zip(names, values)})
 
 
 def from_uncertainty(cfg: UncertaintyConfig) -> ParameterRandomizer:
     """The randomizer of a scenario's ``plant.uncertainty`` (factors 1 +- percent/100)."""
-    p = cfg.percent / 100.0
-    return ParameterRandomizer({name: (1.0 - p, 1.0 + p) for name in cfg.parameters}, relative=True)
+    return ParameterRandomizer({}, uncertainty=cfg)
 
 
 def from_identified(path: str | Path) -> ParameterRandomizer:

@@ -19,7 +19,7 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-from twin.envs.core import PlantIO, plant_model
+from twin.envs.core import PlantIO, plant_instance
 from twin.envs.physics import Aero2Physics
 from twin.envs.spec import EnvSpec, task_spec
 
@@ -39,6 +39,7 @@ class Aero2Task(control.Task):
 
     def __init__(self, spec: EnvSpec, random: int | np.random.Generator | None = None) -> None:
         self.spec = spec
+        self.plant = plant_instance(spec)
         self.random = np.random.default_rng(random)
         self.io: PlantIO | None = None
         self._params = None
@@ -47,12 +48,12 @@ class Aero2Task(control.Task):
 
     def make_physics(self) -> Aero2Physics:
         """The Physics of the spec's nominal plant."""
-        return Aero2Physics.from_mjmodel(plant_model(self.spec, self.spec.scenario.plant.resolved_params()))
+        return Aero2Physics.from_mjmodel(self.plant.model)
 
     def _bind(self, physics: Aero2Physics) -> None:
         d = physics.data.ptr
         if self.io is None:
-            self.io = PlantIO(self.spec, 1, physics.model.ptr)
+            self.io = PlantIO(self.spec, 1, self.plant)
         self.io.bind(d.qpos[None], d.qvel[None], d.ctrl[None], d.qfrc_applied[None])
 
     def initialize_episode(self, physics: Aero2Physics) -> None:
@@ -60,7 +61,7 @@ class Aero2Task(control.Task):
             self._bind(physics)
         episode = self.io.draw_episode(self.random)
         if episode.params != (self._params or self.io.nominal):  # a new draw: a new model, fresh data
-            physics.set_mjmodel(plant_model(self.spec, episode.params))
+            physics.set_mjmodel(plant_instance(self.spec, episode.params).model)
         self._params = episode.params
         self._bind(physics)
         self.io.start(0, episode, physics.model.ptr)

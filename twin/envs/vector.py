@@ -34,7 +34,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from twin.config.scenario import Scenario
-from twin.envs.core import PlantIO, plant_model
+from twin.envs.core import PlantIO, plant_instance
 from twin.envs.gym_env import make_spaces
 from twin.envs.spec import EnvSpec, scenario_spec, task_spec
 
@@ -64,14 +64,14 @@ class Aero2VectorEnv(VectorEnv):
         self.single_observation_space, self.single_action_space = make_spaces(spec)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        nominal = spec.scenario.plant.resolved_params()
-        self.model = plant_model(spec, nominal)
-        self._params = [nominal] * num_envs
+        plant = plant_instance(spec)
+        self.model = plant.model
+        self._params = [plant.params] * num_envs
         self._models: list[mujoco.MjModel] | None = None
         self.batch = mujoco.batch.Batch(self.model, nsim=num_envs, nthread=nthread)
         b = self.batch
         self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
-        self.io = PlantIO(spec, num_envs, self.model)
+        self.io = PlantIO(spec, num_envs, plant)
         self.io.bind(self._qpos, self._qvel, b.bind("ctrl"), b.bind("qfrc_applied"))
         self._nsub = spec.n_substeps
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(num_envs)]
@@ -86,7 +86,7 @@ class Aero2VectorEnv(VectorEnv):
             if ep.params != self._params[i]:
                 if self._models is None:
                     self._models = [self.model] * self.num_envs
-                self._models[i] = plant_model(self.env_spec, ep.params)
+                self._models[i] = plant_instance(self.env_spec, ep.params).model
                 self._params[i] = ep.params
                 changed = True
         if changed:

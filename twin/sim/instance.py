@@ -68,12 +68,14 @@ class PlantInstance:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
-                      model_cache: dict | None = None) -> "PlantInstance":
+                      model_cache: dict | None = None, params: PlantParams | None = None) -> "PlantInstance":
         """Build the plant of ``scenario``; ``model_cache`` shares one MjModel between runs
-        whose plants are equal (no extra ``modifiers``)."""
+        whose plants are equal (no extra ``modifiers``); ``params``: simulate these instead of
+        the ``plant.uncertainty`` draw (an environment's per-episode draw, twin/envs)."""
         plant = scenario.plant
         nominal = plant.resolved_params()
-        params, factors = perturbed_params(nominal, plant.uncertainty, scenario.seed)
+        params, factors = (params, {}) if params is not None else perturbed_params(nominal, plant.uncertainty,
+                                                                                   scenario.seed)
         ref_p, ref_y = scenario.reference.pitch.profile(), scenario.reference.yaw.profile()
         n_delay = int(actuator_params(plant.actuator, scenario.control_period)[0]) if plant.actuator.active else 0
         disturbances = DisturbanceSet([d.build() for d in scenario.disturbances])
