@@ -252,6 +252,33 @@ def test_a_policy_in_a_scenario_run_sees_the_environment_plant(pd_policy, task, 
         assert abs(expected[0, 0]) > 0 and abs(expected[0, 1]) > 0  # a drawn attitude, not level
 
 
+def test_a_policy_raising_partway_ends_the_run_with_one_line_and_keeps_the_log(tmp_path, monkeypatch, capsys):
+    from twin.apps.cli import main
+    from twin.io.log import read
+
+    (tmp_path / "aero2_raising_policy.py").write_text(textwrap.dedent("""
+        calls = [0]
+
+        def act(obs):  # two probes (validation, the run's build), then ticks 0..299, then raises
+            calls[0] += 1
+            if calls[0] > 302:
+                raise RuntimeError("policy blew up")
+            return [0.0, 0.0]
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    raw = yaml.safe_load((SCENARIOS / "sta3_tracking.yaml").read_text())
+    raw.update(duration=6.0, controller={"type": "policy", "policy": "aero2_raising_policy:act", "rate": 100.0})
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    code = main(["run", str(path), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3, err
+    assert err[-1].startswith("aero2-twin: error: ") and "Traceback" not in "\n".join(err)
+    assert "PolicyController raised RuntimeError: policy blew up at t = 3.0000 s" in err[-1]
+    log = read(tmp_path / "out" / "log.mcap")
+    assert log.status == "failed" and log.recording.n == 300
+
+
 def test_policy_and_classical_law_get_the_same_metrics_keys(pd_policy):
     spec = task_spec("track", sets={"duration": 12.0})
     learned = evaluate_policy("aero2_test_policies:pd", spec, trials=2, seed=0)

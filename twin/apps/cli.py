@@ -110,8 +110,11 @@ def _progress_printer(duration: float):
 
 def _summary(metrics: dict, out_dir: Path) -> str:
     rows = [("", "pitch", "yaw")]
-    rows.append(("RMSE (deg)", *(f"{metrics['rmse_deg'][a]:.3f}" for a in ("pitch", "yaw"))))
-    rows.append(("max |error| (deg)", *(f"{metrics['max_abs_error_deg'][a]:.3f}" for a in ("pitch", "yaw"))))
+    def fmt(v):  # None: a run that ended before the settle window
+        return "-" if v is None else f"{v:.3f}"
+
+    rows.append(("RMSE (deg)", *(fmt(metrics["rmse_deg"][a]) for a in ("pitch", "yaw"))))
+    rows.append(("max |error| (deg)", *(fmt(metrics["max_abs_error_deg"][a]) for a in ("pitch", "yaw"))))
     rows.append(("max |V| (front/back)", *(f"{metrics['max_abs_voltage'][m]:.2f}" for m in ("front", "back"))))
     rows.append(("saturated (front/back)", *(f"{100 * metrics['saturation_fraction'][m]:.1f} %"
                                             for m in ("front", "back"))))

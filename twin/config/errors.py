@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ScenarioError", "NonFiniteStateError", "CallbackSequenceError"]
+__all__ = ["ScenarioError", "NonFiniteStateError", "CallbackSequenceError", "ControllerError"]
 
 
 class ScenarioError(ValueError):
@@ -21,3 +21,8 @@ class NonFiniteStateError(FloatingPointError):
 
 class CallbackSequenceError(RuntimeError):
     """The control callback was called out of the physics step sequence."""
+
+
+class ControllerError(RuntimeError):
+    """A user's controller (a Python law, a policy) raised during a run; ``str(err)`` is one
+    line naming the law, the exception and the time."""

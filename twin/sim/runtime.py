@@ -42,7 +42,7 @@ import numpy as np
 
 from controllers import kernels as lk
 from controllers.base import Controller
-from twin.config.errors import CallbackSequenceError, NonFiniteStateError
+from twin.config.errors import CallbackSequenceError, ControllerError, NonFiniteStateError
 from twin.config.scenario import Scenario
 from twin.plant.model import SpecModifier
 from twin.sim.callback import control_callback
@@ -192,8 +192,12 @@ class Simulation:
         else:
             y = tuple(ud[io + lk.IO_Y:io + lk.IO_Y + (4 if self.rate_input else 2)].tolist())
             r = tuple(ud[io + lk.IO_R:io + lk.IO_R + 6].tolist())
-            ud[io + lk.IO_U:io + lk.IO_U + 2] = c.update(t, y, r)
-            sig = c.signals()
+            try:
+                ud[io + lk.IO_U:io + lk.IO_U + 2] = c.update(t, y, r)
+                sig = c.signals()
+            except Exception as err:  # noqa: BLE001 - whatever the user's law raises ends the run, recorded so far
+                raise ControllerError(f"the controller {type(c).__name__} raised {type(err).__name__}: {err} "
+                                      f"at t = {t:.4f} s") from err
             ud[io + lk.IO_SIG:io + lk.IO_SIG + len(sig)] = sig
         if e["end_at"](ud):
             self._raise_failure()
@@ -262,7 +266,7 @@ class Simulation:
                         progress(rec.n / self.n_ticks)
             else:
                 raise ValueError(f"driver: expected 'callback' or 'loop', got {driver!r}")
-        except (NonFiniteStateError, CallbackSequenceError) as err:
+        except (NonFiniteStateError, CallbackSequenceError, ControllerError) as err:
             status, error = "failed", str(err)
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user"
