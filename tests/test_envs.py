@@ -8,6 +8,7 @@ import json
 import math
 import textwrap
 import unittest
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -44,7 +45,19 @@ def _rollout(env, seed: int, actions: np.ndarray):
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_gymnasium_check_env_passes(env_id):
-    check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # check_env warns, e.g. of an unbounded observation space
+        check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+
+
+def test_observations_are_clipped_to_the_documented_bounds():
+    from twin.envs.core import OBSERVATION_BOUNDS, observation
+
+    y, y_prev = np.array([[7.0, -0.1]]), np.array([[0.0, -4.0]])  # 7 rad, and a 390 rad/s difference
+    obs = observation(y, y_prev, np.array([[0.1, 0.2, 0.0, 0.0]]), np.array([[0.5, -1.0]]), None, 0.01)[0]
+    assert np.array_equal(obs, [2 * math.pi, -0.1, 200.0, 200.0, 0.1, 0.2, 0.0, 0.0, 0.5, -1.0])
+    env = Aero2Env("track", observer=True)
+    assert np.array_equal(env.observation_space.high, OBSERVATION_BOUNDS.astype(np.float32))
 
 
 def test_scenario_env_is_any_scenario_file():

@@ -15,20 +15,32 @@ code serves a single MjData (N = 1: the Gymnasium and dm_control environments) a
 writes the bound ``qpos``, ``qvel``, ``ctrl``, ``qfrc_applied`` rows; its owner steps the
 physics. References and disturbances are tabulated once on the tick grid.
 
-Observation (float, in this order; :data:`OBSERVATION_NAMES`):
+Observation (float, in this order; :data:`OBSERVATION_NAMES`), each entry clipped to its
+bound (:data:`OBSERVATION_BOUNDS`; the Box of the Gymnasium spaces):
 
-=====  ======================  =======  ============================================
-index  name                    unit     source
-=====  ======================  =======  ============================================
-0, 1   pitch, yaw              rad      encoders (quantized, noisy), joints ``pitch``, ``yaw``
-2, 3   pitch_rate, yaw_rate    rad/s    backward difference of the encoder angles over T
-4, 5   ref_pitch, ref_yaw      rad      the task's references at this tick
-6, 7   ref_pitch_rate, ...     rad/s    their rates
-8, 9   last_front, last_back   1        the previous action (the motors lag it by 0.155 s)
-10-13  xhat (optional)         rad,     Luenberger estimate [theta, psi, theta', psi'],
-                               rad/s    eqs. (5)-(7) of seed 000, exact at T, fed with the
-                                        clipped command and the encoder angles
-=====  ======================  =======  ============================================
+=====  ======================  =======  =====  =====================================
+index  name                    unit     bound  source
+=====  ======================  =======  =====  =====================================
+0, 1   pitch, yaw              rad      2 pi   encoders (quantized, noisy), joints
+                                               ``pitch``, ``yaw``
+2, 3   pitch_rate, yaw_rate    rad/s    200    backward difference of the encoder
+                                               angles over T
+4, 5   ref_pitch, ref_yaw      rad      2 pi   the task's references at this tick
+6, 7   ref_pitch_rate, ...     rad/s    200    their rates
+8, 9   last_front, last_back   1        1      the previous action (the motors lag it
+                                               by 0.155 s)
+10-13  xhat (optional)         rad,     2 pi,  Luenberger estimate [theta, psi, theta',
+                               rad/s    200    psi'], eqs. (5)-(7) of seed 000, exact at
+                                               T, fed with the clipped command and the
+                                               encoder angles
+=====  ======================  =======  =====  =====================================
+
+Both joints turn freely, so the bounds are a choice, not physics: one turn for the angles
+(a run that leaves it has crashed or run away, and the reward still sees the true angle),
+and 200 rad/s for the rates, above the terminal rates at full voltage (K v_max / D: 38 rad/s
+pitch, 77 rad/s yaw on the fellag2024 set, about 1.5 x that at +-20 % uncertainty). The
+clip is part of :func:`observation`, which a policy in a scenario run
+(:mod:`twin.envs.policy`) sees too.
 
 Action: (front, back) motor voltages over v_max, in [-1, 1] (clipped).
 
@@ -60,12 +72,16 @@ from twin.plant.params import PlantParams
 from twin.sim.instance import PlantInstance
 
 __all__ = ["PlantIO", "Episode", "plant_instance", "OBSERVATION_NAMES", "ESTIMATE_NAMES", "observation",
-           "observer_matrices", "observer_step"]
+           "observer_matrices", "observer_step", "OBSERVATION_BOUNDS"]
 
 OBSERVATION_NAMES = ("pitch", "yaw", "pitch_rate", "yaw_rate", "ref_pitch", "ref_yaw", "ref_pitch_rate",
                      "ref_yaw_rate", "last_front", "last_back")
 ESTIMATE_NAMES = ("xhat_pitch", "xhat_yaw", "xhat_pitch_rate", "xhat_yaw_rate")
 D2R = math.pi / 180.0
+ANGLE_BOUND_RAD, RATE_BOUND_RAD_S = 2 * math.pi, 200.0
+OBSERVATION_BOUNDS = np.array([ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2 + [ANGLE_BOUND_RAD] * 2
+                              + [RATE_BOUND_RAD_S] * 2 + [1.0] * 2 + [ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2)
+"""|entry| of the 14 observation entries (module docstring; the first 10 without the observer)."""
 
 
 def plant_instance(spec: EnvSpec, params: PlantParams | None = None) -> PlantInstance:
@@ -94,11 +110,13 @@ def observation(y: np.ndarray, y_prev: np.ndarray, ref: np.ndarray, last_action:
                 xhat: np.ndarray | None, period: float) -> np.ndarray:
     """The (N, 10) or (N, 14) observation rows (module docstring) from (N, 2) angles, the
     previous angles, (N, >= 4) reference rows (pitch, yaw, pitch rate, yaw rate, ...), the
-    previous action and the estimate."""
+    previous action and the estimate, each entry clipped to its bound."""
     parts = [y, (y - y_prev) / period, ref[:, :4], last_action]
     if xhat is not None:
         parts.append(xhat)
-    return np.concatenate(parts, axis=1)
+    obs = np.concatenate(parts, axis=1)
+    bound = OBSERVATION_BOUNDS[:obs.shape[1]]
+    return np.minimum(np.maximum(obs, -bound), bound)
 
 
 @dataclass
@@ -261,7 +279,7 @@ class PlantIO:
         self.y[rows] = y
         a = self.last_action[rows]
         obs = observation(y, y_prev, ref, a, None if self.xhat is None else self.xhat[rows], self.period)
-        if not math.isfinite(obs.sum()):
+        if not math.isfinite(obs.sum() + angles.sum()):  # the clip bounds an infinite angle
             raise NonFiniteStateError(f"non-finite state at step {int(k.max())}")
         self.obs[rows] = obs
         e = angles - ref[:, :2]

@@ -2,10 +2,11 @@
 ``Aero2Recover-v0``, ``Aero2Scenario-v0``).
 
 Observation, action and reward: :mod:`twin.envs.core` (a float32 Box of 10 values, 14 with
-``observer=True``; actions in [-1, 1]^2, the motor voltages over 24 V). ``reset(seed=s)``
-seeds the episode's Generator (``self.np_random``); every random draw of the episode comes
-from it, in a fixed order (plant parameters under randomization, initial attitude, dummy
-mass azimuth, encoder noise), so a seed gives the same episode bit for bit. Episodes are
+``observer=True``, bounded by :data:`~twin.envs.core.OBSERVATION_BOUNDS`; actions in [-1, 1]^2,
+the motor voltages over 24 V). ``reset(seed=s)`` seeds the episode's Generator
+(``self.np_random``); every random draw of the episode comes from it, in a fixed order
+(plant parameters under randomization, initial attitude, dummy mass azimuth, encoder
+noise), so a seed gives the same episode bit for bit. Episodes are
 truncated at the task's duration; ``info`` carries the true state (``state``: pitch, yaw,
 rates), the applied volts (``u_applied``) and the time (``t``).
 """
@@ -19,7 +20,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from twin.envs.core import PlantIO, plant_instance
+from twin.envs.core import OBSERVATION_BOUNDS, PlantIO, plant_instance
 from twin.envs.spec import EnvSpec, scenario_spec, task_spec
 from twin.config.scenario import Scenario
 
@@ -28,8 +29,8 @@ __all__ = ["Aero2Env", "make_spaces"]
 
 def make_spaces(spec: EnvSpec) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     """(observation space, action space) of one environment."""
-    n_obs = 10 + (4 if spec.observer else 0)
-    obs = gym.spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float32)
+    bound = OBSERVATION_BOUNDS[:10 + (4 if spec.observer else 0)].astype(np.float32)
+    obs = gym.spaces.Box(-bound, bound, dtype=np.float32)
     act = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
     return obs, act
 
