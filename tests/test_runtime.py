@@ -63,8 +63,9 @@ def test_the_previous_callback_is_restored_after_the_controller_raises():
     sentinel = lambda m, d: None
     mujoco.set_mjcb_control(sentinel)
     try:
-        with pytest.raises(RuntimeError, match="controller failure"):
-            sim.run()
+        result = sim.run()  # a law that raises ends the run as failed, in one line (ControllerError)
+        assert result.status == "failed" and result.recording.n == 0
+        assert result.error.endswith("raised RuntimeError: controller failure at t = 0.0000 s")
         assert mujoco.get_mjcb_control() is sentinel
     finally:
         mujoco.set_mjcb_control(None)
