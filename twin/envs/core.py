@@ -82,6 +82,7 @@ ANGLE_BOUND_RAD, RATE_BOUND_RAD_S = 2 * math.pi, 200.0
 OBSERVATION_BOUNDS = np.array([ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2 + [ANGLE_BOUND_RAD] * 2
                               + [RATE_BOUND_RAD_S] * 2 + [1.0] * 2 + [ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2)
 """|entry| of the 14 observation entries (module docstring; the first 10 without the observer)."""
+_LOWER = -OBSERVATION_BOUNDS
 
 
 def plant_instance(spec: EnvSpec, params: PlantParams | None = None) -> PlantInstance:
@@ -115,8 +116,9 @@ def observation(y: np.ndarray, y_prev: np.ndarray, ref: np.ndarray, last_action:
     if xhat is not None:
         parts.append(xhat)
     obs = np.concatenate(parts, axis=1)
-    bound = OBSERVATION_BOUNDS[:obs.shape[1]]
-    return np.minimum(np.maximum(obs, -bound), bound)
+    n = obs.shape[1]
+    np.maximum(obs, _LOWER[:n], out=obs)
+    return np.minimum(obs, OBSERVATION_BOUNDS[:n], out=obs)
 
 
 @dataclass
