@@ -290,7 +290,8 @@ def test_backend_python_runs_the_sweep_on_python_callbacks_with_the_same_table(t
     assert [r["status"] for r in a] == [r["status"] for r in b] and len(a) == 4
     for ra, rb in zip(a, b):
         if ra["status"] == "ok":
-            for key in ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort"):
+            for key in ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort.front", "control_effort.back",
+                        "control_effort_pooled"):
                 assert float(rb[key]) == pytest.approx(float(ra[key]), rel=1e-9, abs=1e-12), key
     with pytest.raises(ScenarioError, match="--executor: batch runs the compiled callback only"):
         sw.run_sweep(path, tmp_path / "x", executor="batch", backend="python", progress=False)
