@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
+import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
 from twin.config.strict import StrictModel
@@ -22,9 +23,11 @@ from controllers.smc_barrier import BarrierGains, BarrierSMCAxis
 from controllers.pi_observer_smc import pi_observer_smc
 from controllers.sta import StaAxis, StaGains
 from controllers.sta3 import PAPER_GAINS, Sta3Controller, Sta3Gains
+from controllers import open_loop as ol
 
 __all__ = ["StrictModel", "ControllerConfigBase", "Sta3Config", "ControllerConfig", "Sta3GainsConfig",
-           "PDConfig", "SmcBarrierConfig", "StaConfig", "AdaptiveStaConfig", "PiObserverSmcConfig"]
+           "PDConfig", "SmcBarrierConfig", "StaConfig", "AdaptiveStaConfig", "PiObserverSmcConfig",
+           "OpenLoopConfig", "OPEN_LOOP_LIMIT_V"]
 
 
 class ControllerConfigBase(StrictModel):
@@ -219,7 +222,119 @@ class AdaptiveStaConfig(_AxisLawConfig):
         return self._frame(model, laws, period, v_max)
 
 
+# ---- open-loop voltage programs (controllers/open_loop.py) -------------------------------
+
+OPEN_LOOP_LIMIT_V = 18.0
+"""Largest |V| an open-loop program may ask for: the vendor's recommended limit."""
+
+
+class StepItem(StrictModel):
+    type: Literal["step"]
+    time: NonNegativeFloat = 0.0
+    value_V: float
+
+    def build(self):
+        return ol.Step(self.time, self.value_V)
+
+
+class PulseItem(StrictModel):
+    type: Literal["pulse"]
+    start: NonNegativeFloat = 0.0
+    width_s: PositiveFloat
+    value_V: float
+
+    def build(self):
+        return ol.Pulse(self.start, self.width_s, self.value_V)
+
+
+class ChirpItem(StrictModel):
+    type: Literal["chirp"]
+    amplitude_V: float
+    f0_hz: NonNegativeFloat
+    f1_hz: NonNegativeFloat
+    start: NonNegativeFloat = 0.0
+    duration_s: PositiveFloat
+    offset_V: float = 0.0
+
+    def build(self):
+        return ol.Chirp(self.amplitude_V, self.f0_hz, self.f1_hz, self.start, self.duration_s, self.offset_V)
+
+
+class PrbsItem(StrictModel):
+    type: Literal["prbs"]
+    amplitude_V: float
+    bit_s: PositiveFloat
+    start: NonNegativeFloat = 0.0
+    duration_s: PositiveFloat
+    seed: Annotated[int, Field(ge=0)] = 0
+    offset_V: float = 0.0
+
+    def build(self):
+        return ol.Prbs(self.amplitude_V, self.bit_s, self.start, self.duration_s, self.seed, self.offset_V)
+
+
+class MultisineItem(StrictModel):
+    type: Literal["multisine"]
+    amplitude_V: float
+    frequencies_hz: list[PositiveFloat] = Field(min_length=1)
+    start: NonNegativeFloat = 0.0
+    duration_s: PositiveFloat
+    offset_V: float = 0.0
+
+    def build(self):
+        return ol.Multisine(self.amplitude_V, tuple(self.frequencies_hz), self.start, self.duration_s,
+                            self.offset_V)
+
+
+class SamplesItem(StrictModel):
+    """Recorded volts held between samples (``aero2-twin replay`` embeds the measurement so)."""
+
+    type: Literal["samples"]
+    times: list[float] = Field(min_length=1)
+    values_V: list[float] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _check(self):
+        if len(self.times) != len(self.values_V):
+            raise ValueError("times and values_V: expected lists of the same length")
+        if any(b <= a for a, b in zip(self.times, self.times[1:])):
+            raise ValueError("times: expected strictly increasing sample times")
+        return self
+
+    def build(self):
+        return ol.Samples(tuple(self.times), tuple(self.values_V))
+
+
+ProgramItem = Annotated[Union[StepItem, PulseItem, ChirpItem, PrbsItem, MultisineItem, SamplesItem],
+                        Field(discriminator="type")]
+
+
+class OpenLoopConfig(ControllerConfigBase):
+    """Open-loop voltage programs per motor (controllers/open_loop.py): the sum of the items."""
+
+    type: Literal["open_loop"]
+    front: list[ProgramItem] = Field(default_factory=list)
+    back: list[ProgramItem] = Field(default_factory=list)
+
+    def programs(self) -> tuple[ol.Program, ol.Program]:
+        return (ol.Program(tuple(i.build() for i in self.front)),
+                ol.Program(tuple(i.build() for i in self.back)))
+
+    def check_duration(self, duration: float) -> str | None:
+        """The one-line problem if a program leaves +-18 V within ``duration`` s (sampled at the rate)."""
+        times = np.arange(int(np.floor(duration * self.rate + 1e-9))) / self.rate
+        for name, program in zip(("front", "back"), self.programs()):
+            peak = float(np.max(np.abs(program.sample(times)))) if len(times) else 0.0
+            if peak > OPEN_LOOP_LIMIT_V + 1e-9:
+                return f"{name}: the program reaches {peak:.2f} V; expected |V| <= {OPEN_LOOP_LIMIT_V:g} V"
+        return None
+
+    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
+        return ol.OpenLoopController(*self.programs())
+
+
 ControllerConfig = Annotated[
-    Union[Sta3Config, PDConfig, SmcBarrierConfig, StaConfig, AdaptiveStaConfig, PiObserverSmcConfig],
+    Union[Sta3Config, PDConfig, SmcBarrierConfig, StaConfig, AdaptiveStaConfig, PiObserverSmcConfig,
+          OpenLoopConfig],
     Field(discriminator="type")]
 

@@ -8,7 +8,8 @@ Top-level keys (unknown keys are errors)::
     seed: 0                    # seeds noise and random draws
     physics: {timestep: 0.001, integrator: Euler}
     plant:
-      params: fellag2024       # a set of twin/plant/params.py
+      params: fellag2024       # a set of twin/plant/params.py, or a parameter file *.yaml
+      rotor: table1            # or rig (twin/plant/rotor.py); default: the set's (table1)
       overrides: {Dp: 0.0021}  # any PlantParams field but tau_m
       motor_lag: 0.155         # tau_m, s (default: the set's); 0 = no lag
       stiffness: gravity       # or spring
@@ -44,7 +45,7 @@ from twin.plant.actuator import ActuatorConfig
 from twin.plant.disturbances import Sinusoid, StepDisturbance
 from twin.plant.dummy_mass import DummyMassConfig
 from twin.config.errors import ScenarioError
-from twin.plant.params import PARAMETER_SETS, PlantParams, get_params
+from twin.plant.params import PARAMETER_SETS, PlantParams, resolve_params
 from twin.plant.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
 from twin.plant.uncertainty import UncertaintyConfig
 
@@ -77,6 +78,7 @@ class InitialConfig(StrictModel):
 
 class PlantConfig(StrictModel):
     params: str = "fellag2024"
+    rotor: Literal["table1", "rig"] | None = None  # None: the set's (twin/plant/params.py SET_ROTOR)
     overrides: dict[str, float] = Field(default_factory=dict)
     motor_lag: NonNegativeFloat | None = None
     stiffness: Literal["gravity", "spring"] = "gravity"
@@ -89,7 +91,10 @@ class PlantConfig(StrictModel):
     @model_validator(mode="after")
     def _check(self) -> "PlantConfig":
         if self.params not in PARAMETER_SETS:
-            raise _KeyedError("params", f"expected one of {sorted(PARAMETER_SETS)}, got {self.params!r}")
+            try:
+                resolve_params(self.params)
+            except ValueError as err:
+                raise _KeyedError("params", str(err)) from None
         fields = set(PlantParams.__dataclass_fields__) - {"tau_m"}
         for key in self.overrides:
             if key == "tau_m":
@@ -102,8 +107,12 @@ class PlantConfig(StrictModel):
             raise _KeyedError("overrides", str(err)) from None
         return self
 
+    def resolved_rotor(self) -> str:
+        """``table1`` or ``rig``: this section's, else the parameter set's."""
+        return self.rotor or resolve_params(self.params)[1]
+
     def resolved_params(self) -> PlantParams:
-        base = get_params(self.params)
+        base = resolve_params(self.params)[0]
         extra = dict(self.overrides)
         if self.motor_lag is not None:
             extra["tau_m"] = self.motor_lag
@@ -284,6 +293,9 @@ class Scenario(StrictModel):
         actuator_problem = self.plant.actuator.check(self.controller.rate)
         if actuator_problem:
             raise _KeyedError("plant.actuator", actuator_problem)
+        program_problem = getattr(self.controller, "check_duration", lambda _: None)(self.duration)
+        if program_problem:
+            raise _KeyedError("controller", program_problem)
         if self.metrics.settle_window >= self.duration:
             raise _KeyedError("metrics.settle_window", "expected less than the duration")
         return self
@@ -383,7 +395,7 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
 
     params = scenario.plant.resolved_params()
     try:
-        check_params(params, scenario.plant.stiffness)
+        check_params(params, scenario.plant.stiffness, scenario.plant.resolved_rotor())
     except ValueError as err:
         raise ScenarioError(source, "plant.overrides", str(err)) from None
     try:

@@ -15,6 +15,9 @@ topic                   fields (SI units: rad, rad/s, V, N m)
 ``/aero2/dummy_mass``   the dummy mass's world ``x, y, z`` (m), ``swing`` from the
                         vertical (rad) and its ball joint's quaternion ``qw, qx, qy,
                         qz`` (the replay's pose); only with ``plant.dummy_mass``
+``/aero2/rotor``        rotor speeds ``front_speed, back_speed`` (rad/s); rig mode only
+``/aero2/measured``     a measurement replayed by ``aero2-twin replay``: any of ``pitch,
+                        yaw`` (rad), their rates, rotor speeds; replay logs only
 ======================  =========================================================
 
 Every message also carries ``t`` (s). The resolved scenario is embedded twice: as the
@@ -41,7 +44,7 @@ __all__ = ["TOPICS", "OPTIONAL_TOPICS", "write_log", "read", "LogData", "topic_c
 
 TOPICS = ("/aero2/state", "/aero2/measurement", "/aero2/estimate", "/aero2/reference",
           "/aero2/control", "/aero2/controller", "/aero2/disturbance")
-OPTIONAL_TOPICS = ("/aero2/dummy_mass",)
+OPTIONAL_TOPICS = ("/aero2/dummy_mass", "/aero2/rotor", "/aero2/measured")
 """Written only when the recording has their columns."""
 
 
@@ -64,6 +67,8 @@ def topic_columns(columns: tuple[str, ...]) -> dict[str, dict[str, str]]:
             out["/aero2/disturbance"][rest] = col
         elif group == "dummy":
             out["/aero2/dummy_mass"][rest] = col
+        elif group in ("rotor", "measured"):
+            out[f"/aero2/{group}"][rest] = col
         elif group == "ctrl":
             if rest.startswith("xhat."):
                 out["/aero2/estimate"][rest[len("xhat."):]] = col

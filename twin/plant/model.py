@@ -19,22 +19,47 @@ Dt                        rotor site positions at x = +-Dt
 tau_m                     actuator ``dynprm[0]`` (``filterexact`` first-order lag)
 v_max                     actuator ``ctrlrange`` = [-v_max, v_max]
 ========================  =====================================================
+
+``rotor="rig"`` (twin/plant/rotor.py) replaces the two site actuators by spinning rotor
+bodies on hinges driven by DC motors, with w|w| thrust and drag actuators; Kpp .. Kyy
+and tau_m are then unused (the couplings come from kT, kQ, Jr, Km, Rm), and:
+
+========================  =====================================================
+rig parameter             MJCF
+========================  =====================================================
+Cp, Cy                    ``pitch`` / ``yaw`` joint ``frictionloss``
+pitch_limit               ``pitch`` joint ``range`` = +-pitch_limit (0: none)
+Jr, rotor_mass            rotor bodies: mass, inertia (Jr/2, Jr/2, Jr) about the hub;
+                          subtracted from the arm so the totals stay Jp and Jy
+Km, Rm                    ``*_motor``: gain Km/Rm (N m/V), bias -Km^2/Rm w
+Dr, Cr                    ``*_spin`` joint ``damping`` / ``frictionloss``
+kT_*, kQ_*                ``*_thrust`` / ``*_drag`` ``biasprm`` (user bias)
+J_roll                    arm inertia about x (0: the estimate of :func:`roll_inertia`)
+========================  =====================================================
+
+The arm's roll inertia (about its long axis, not a degree of freedom) drives two nonlinear
+effects at a pitch theta away from 0: the yaw inertia falls from Jy towards the roll
+inertia, Iyaw(theta) = Izz cos^2 theta + Ixx sin^2 theta (+ the rotor and yoke terms),
+and yaw motion makes a centrifugal pitch torque (Izz - Ixx) psi'^2 sin theta cos theta
+that lifts the arm away from level (Izz > Ixx).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from enum import Enum
+from functools import lru_cache
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from twin.sim.callback import control_callback
+from twin.plant import rotor as rotor_physics
 from twin.plant.params import GRAVITY, PlantParams
 
-__all__ = ["MODELS_DIR", "SCENE_XML", "ROBOT_XML", "StiffnessMode", "Integrator", "build_spec", "check_params",
-           "build_model", "YAW_BODY_MASS", "YAW_BODY_INERTIA"]
+__all__ = ["MODELS_DIR", "SCENE_XML", "ROBOT_XML", "StiffnessMode", "Integrator", "RotorMode", "build_spec",
+           "check_params", "build_model", "roll_inertia", "YAW_BODY_MASS", "YAW_BODY_INERTIA"]
 
 def _models_dir() -> Path:
     """models/ of the source tree, or its copy twin/models inside an installed wheel."""
@@ -60,6 +85,13 @@ class StiffnessMode(str, Enum):
     SPRING = "spring"    # a joint spring, centre of mass on the axis
 
 
+class RotorMode(str, Enum):
+    """How the rotors make forces (see twin/plant/rotor.py)."""
+
+    TABLE1 = "table1"  # voltage -> first-order lag -> linear thrust and torque (eqs. 1-4)
+    RIG = "rig"        # spinning rotors, DC motors, w|w| thrust and drag, Coulomb friction
+
+
 class Integrator(str, Enum):
     """MuJoCo integrators a scenario may choose."""
 
@@ -72,23 +104,95 @@ class Integrator(str, Enum):
 SpecModifier = Callable[[mujoco.MjSpec], None]
 
 
-def check_params(params: PlantParams, stiffness_mode: StiffnessMode | str = StiffnessMode.GRAVITY) -> None:
+def check_params(params: PlantParams, stiffness_mode: StiffnessMode | str = StiffnessMode.GRAVITY,
+                 rotor: RotorMode | str = RotorMode.TABLE1) -> None:
     """Raise ``ValueError`` if ``params`` cannot make a model (checked before any run)."""
     mode = StiffnessMode(stiffness_mode)
-    _arm_inertia(params, params.com_offset() if mode is StiffnessMode.GRAVITY else 0.0)
+    rig = RotorMode(rotor) is RotorMode.RIG
+    _arm_inertia(params, _com_offset(params, mode, rig), rig)
 
 
-def _arm_inertia(params: PlantParams, com_offset: float) -> np.ndarray:
+def _com_offset(params: PlantParams, mode: StiffnessMode, rig: bool) -> float:
+    """Arm CoM below the pitch axis, m: m_arm g l = Ksp (gravity mode), 0 (spring mode)."""
+    if mode is not StiffnessMode.GRAVITY:
+        return 0.0
+    if not rig:
+        return params.com_offset()
+    return params.Ksp / ((params.mass - 2 * params.rotor_mass) * GRAVITY)
+
+
+@lru_cache(maxsize=1)
+def _geometry_roll_ratio() -> float:
+    """Ixx / ((Iyy + Izz) / 2) of the arm's own geometry in aero2.xml (uniform density)."""
+    spec = mujoco.MjSpec.from_file(str(ROBOT_XML))
+    arm = spec.body("arm")
+    arm.explicitinertial = False
+    for body in (arm, spec.body("front_rotor"), spec.body("back_rotor")):
+        for geom in body.geoms:
+            geom.density = 1000.0
+    for body in (spec.body("front_rotor"), spec.body("back_rotor")):  # weld the rotors to the arm
+        for geom in list(body.geoms):
+            frame_geom = arm.add_geom()
+            frame_geom.type, frame_geom.size, frame_geom.density = geom.type, geom.size, 1000.0
+            rot = np.zeros(9)
+            mujoco.mju_quat2Mat(rot, np.asarray(body.quat, float))
+            frame_geom.pos = np.asarray(body.pos) + rot.reshape(3, 3) @ np.asarray(geom.pos)
+            q = np.zeros(4)
+            mujoco.mju_mulQuat(q, np.asarray(body.quat, float), np.asarray(geom.quat, float))
+            frame_geom.quat = q
+            frame_geom.fromto = geom.fromto
+        spec.delete(body)
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
+    with control_callback(None):
+        m = spec.compile()
+    body = m.body("arm")
+    full = np.zeros(9)
+    mujoco.mju_quat2Mat(full, body.iquat)
+    r = full.reshape(3, 3)
+    inertia = r @ np.diag(body.inertia) @ r.T  # in the arm frame
+    return float(inertia[0, 0] / (0.5 * (inertia[1, 1] + inertia[2, 2])))
+
+
+def roll_inertia(params: PlantParams) -> float:
+    """Roll inertia of the moving body about the arm's long axis, kg m^2.
+
+    ``params.J_roll`` when given; otherwise an estimate from the geometry of aero2.xml: the
+    arm tube, hub, motor cans, guards and propellers at uniform density (MuJoCo computes
+    their inertia) give the ratio of the roll inertia to the mean of the pitch and yaw
+    inertias; scaled by (Jp + Jy) / 2 of the set. A guard or a propeller is a disc of
+    radius 0.1 m and 0.09 m: their mass off the arm's axis is what makes the roll inertia
+    (see models/README.md).
+    """
+    if params.J_roll > 0:
+        return params.J_roll
+    return _geometry_roll_ratio() * 0.5 * (params.Jp + params.Jy)
+
+
+def _arm_inertia(params: PlantParams, com_offset: float, rig: bool = False) -> np.ndarray:
     """Principal inertias of the arm about its centre of mass, kg m^2.
 
     y (pitch): Jp - m l^2 (parallel-axis term of the CoM offset l). z (yaw): Jy minus the
     yaw body's z inertia (the CoM lies on the yaw axis). x (roll about the arm, not a
-    degree of freedom, not in Table 1): chosen so the triangle inequality holds for any
-    perturbed set, 0.2 min(Jp, Jy) + |Jy - Jp|.
+    degree of freedom, not in Table 1): in Table 1 mode the legacy rule 0.2 min(Jp, Jy) +
+    |Jy - Jp| (kept so the paper scenarios stay bit-identical); in rig mode
+    :func:`roll_inertia`. In rig mode the two rotors' share (each m_r Dt^2 + Jr/2 or Jr,
+    by axis) is taken off the arm's, so the totals stay Jp and Jy.
     """
-    iyy = params.Jp - params.mass * com_offset**2
-    izz = params.Jy - YAW_BODY_INERTIA
-    ixx = 0.2 * min(params.Jp, params.Jy) + abs(izz - iyy)
+    if rig:
+        m_arm = params.mass - 2 * params.rotor_mass
+        rotors = 2 * params.rotor_mass * params.Dt**2 + 1.5 * params.Jr
+        iyy = params.Jp - m_arm * com_offset**2 - rotors
+        izz = params.Jy - YAW_BODY_INERTIA - rotors
+        ixx = roll_inertia(params) - params.Jr
+        if m_arm <= 0:
+            raise ValueError("rotor_mass: expected less than half the body mass")
+        if ixx <= 0 or ixx > iyy + izz or iyy > ixx + izz or izz > ixx + iyy:
+            raise ValueError("J_roll: the arm's inertias (roll, Jp, Jy less the rotors) break the "
+                             "triangle inequality")
+    else:
+        iyy = params.Jp - params.mass * com_offset**2
+        izz = params.Jy - YAW_BODY_INERTIA
+        ixx = 0.2 * min(params.Jp, params.Jy) + abs(izz - iyy)
     if iyy <= 0 or izz <= 0:
         raise ValueError("Jp/Jy too small for the body mass and centre-of-mass offset")
     return np.array([ixx, iyy, izz])
@@ -98,6 +202,7 @@ def build_spec(
     params: PlantParams,
     *,
     stiffness_mode: StiffnessMode | str = StiffnessMode.GRAVITY,
+    rotor: RotorMode | str = RotorMode.TABLE1,
     timestep: float = 0.001,
     integrator: Integrator | str = Integrator.EULER,
     nuserdata: int = 0,
@@ -109,6 +214,7 @@ def build_spec(
     Args:
         params: the plant parameter set.
         stiffness_mode: ``gravity`` (default) or ``spring``, see :class:`StiffnessMode`.
+        rotor: ``table1`` (default) or ``rig``, see :class:`RotorMode`.
         timestep: physics step, s.
         integrator: MuJoCo integrator name.
         nuserdata: size of ``mjData.userdata`` (state of compiled controllers).
@@ -122,11 +228,12 @@ def build_spec(
     spec.option.gravity = [0.0, 0.0, -GRAVITY]
     spec.nuserdata = nuserdata
 
-    com_offset = params.com_offset() if mode is StiffnessMode.GRAVITY else 0.0
+    rig = RotorMode(rotor) is RotorMode.RIG
+    com_offset = _com_offset(params, mode, rig)
     arm = spec.body("arm")
-    arm.mass = params.mass
+    arm.mass = params.mass - (2 * params.rotor_mass if rig else 0.0)
     arm.ipos = [0.0, 0.0, -com_offset]
-    arm.inertia = _arm_inertia(params, com_offset)
+    arm.inertia = _arm_inertia(params, com_offset, rig)
 
     yaw_body = spec.body("yaw_body")
     yaw_body.mass = YAW_BODY_MASS
@@ -141,6 +248,8 @@ def build_spec(
     spec.body("back_rotor").pos = [-params.Dt, 0.0, 0.0]
     _set_motor(spec.actuator("front_motor"), params, thrust=params.Kpp, cross=params.Kyp)
     _set_motor(spec.actuator("back_motor"), params, thrust=params.Kyy, cross=params.Kpy)
+    if rig:
+        _add_rig_physics(spec, params)
 
     for modify in modifiers:
         modify(spec)
@@ -157,12 +266,75 @@ def _set_motor(actuator, params: PlantParams, *, thrust: float, cross: float) ->
         actuator.dyntype = mujoco.mjtDyn.mjDYN_NONE
 
 
+# Spin axis of each rotor in its body frame (the body's z is the thrust axis): the back
+# rotor spins against its thrust axis (see twin/plant/rotor.py, spin directions).
+_SPIN_SIGN = {"front": 1.0, "back": -1.0}
+
+
+def _add_rig_physics(spec: mujoco.MjSpec, params: PlantParams) -> None:
+    """Rotor hinges, DC motors, thrust and drag actuators, friction and pitch range."""
+    pitch, yaw = spec.joint("pitch"), spec.joint("yaw")
+    pitch.frictionloss = params.Cp
+    yaw.frictionloss = params.Cy
+    if params.pitch_limit > 0:
+        pitch.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        pitch.range = [-params.pitch_limit, params.pitch_limit]
+    gain, back_emf = params.Km / params.Rm, params.Km**2 / params.Rm
+    for name in rotor_physics.ROTORS:
+        body = spec.body(f"{name}_rotor")
+        body.explicitinertial = True
+        body.mass = params.rotor_mass
+        body.ipos = [0.0, 0.0, 0.0]
+        body.inertia = [params.Jr / 2, params.Jr / 2, params.Jr]
+        spin = body.add_joint()
+        spin.name, spin.type = rotor_physics.SPIN_JOINTS[name], mujoco.mjtJoint.mjJNT_HINGE
+        spin.axis = [0.0, 0.0, _SPIN_SIGN[name]]
+        spin.damping[0] = params.Dr
+        spin.frictionloss = params.Cr
+        motor = spec.actuator(f"{name}_motor")
+        motor.trntype, motor.target = mujoco.mjtTrn.mjTRN_JOINT, spin.name
+        motor.gear = [1.0, 0, 0, 0, 0, 0]
+        motor.dyntype = mujoco.mjtDyn.mjDYN_NONE
+        motor.gainprm[0] = gain
+        motor.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        motor.biasprm[:3] = [0.0, 0.0, -back_emf]
+        for kind, gear, k_fwd, k_rev in (
+                ("thrust", [0, 0, 1.0, 0, 0, 0], params.kT_fwd, params.kT_rev),
+                ("drag", [0, 0, 0, 0, 0, -_SPIN_SIGN[name]], params.kQ_fwd, params.kQ_rev)):
+            act = spec.add_actuator()
+            act.name, act.trntype, act.target = f"{name}_{kind}", mujoco.mjtTrn.mjTRN_SITE, f"{name}_rotor"
+            act.gear = gear
+            act.gainprm[0] = 0.0
+            act.biastype = mujoco.mjtBias.mjBIAS_USER
+            act.biasprm[:3] = [k_fwd, k_rev, 0.0]  # [2]: the spin dof, set after compiling
+        sensor = spec.add_sensor()
+        sensor.name, sensor.type = rotor_physics.SPEED_SENSORS[name], mujoco.mjtSensor.mjSENS_JOINTVEL
+        sensor.objtype, sensor.objname = mujoco.mjtObj.mjOBJ_JOINT, spin.name
+    for key in list(spec.keys):  # the robot file's keyframe has the Table-1 qpos size
+        spec.delete(key)
+
+
+def _finish_rig(model: mujoco.MjModel) -> None:
+    """Write each aero actuator's spin dof into ``biasprm[2]`` (known once compiled)."""
+    for name in rotor_physics.ROTORS:
+        dof = float(model.joint(rotor_physics.SPIN_JOINTS[name]).dofadr[0])
+        for kind in ("thrust", "drag"):
+            model.actuator(f"{name}_{kind}").biasprm[2] = dof
+
+
 def build_model(params: PlantParams, **kwargs) -> mujoco.MjModel:
     """Compile :func:`build_spec` (same arguments) into an ``mjModel``.
 
     Compiling calls ``mjcb_control`` (MuJoCo runs a forward pass), so any installed
-    callback is set aside while the model compiles.
+    callback is set aside while the model compiles. A rig model installs the rotor
+    callback (twin/plant/rotor.py).
     """
     spec = build_spec(params, **kwargs)
+    if RotorMode(kwargs.get("rotor", RotorMode.TABLE1)) is RotorMode.RIG:
+        with control_callback(None), rotor_physics.set_aside():
+            model = spec.compile()
+        _finish_rig(model)
+        rotor_physics.install()
+        return model
     with control_callback(None):
         return spec.compile()

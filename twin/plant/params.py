@@ -2,9 +2,13 @@
 
 Each set is a frozen :class:`PlantParams`. ``fellag2024`` (the default) is Table 1 of
 Fellag & Belhocine, ICINCO 2024; numbers the paper does not give come from the vendor's
-material, each with its source beside it. A scenario overrides any field by name
-(``plant.overrides``) without editing XML; :func:`twin.plant.model.build_model` turns a set
-into an ``mjModel``.
+material, each with its source beside it. ``quanser_aero_rig`` is the rig-physics set
+(``plant.rotor: rig``, twin/plant/rotor.py): rotor speed states, thrust and drag in
+w|w|, Coulomb friction, built from the facts measured on a real Aero (DESIGN.md, "The
+real rig"). A scenario overrides any field by name (``plant.overrides``) without editing
+XML, or loads a whole set from a YAML file (``plant.params: path.yaml``, as written by
+``aero2-twin identify``); :func:`twin.plant.model.build_model` turns a set into an
+``mjModel``.
 """
 
 from __future__ import annotations
@@ -12,10 +16,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import yaml
 
 from controllers.linear_model import LinearModel, aero2_linear_model
 
-__all__ = ["PlantParams", "PARAMETER_SETS", "get_params", "GRAVITY"]
+__all__ = ["PlantParams", "PARAMETER_SETS", "SET_ROTOR", "RIG_FIELDS", "get_params", "load_params_file",
+           "params_to_yaml", "resolve_params", "GRAVITY"]
 
 GRAVITY = 9.81
 """Gravitational acceleration used by the model, m/s^2 (MuJoCo's default magnitude)."""
@@ -40,6 +49,25 @@ class PlantParams:
         tau_m: Motor (rotor speed) time constant, s. Independent identification of the
             Aero 2 motor found 0.15-0.16 s; the midpoint 0.155 s is the default.
         v_max: Amplifier limit, V (vendor: +-24 V maximum, +-18 V recommended).
+
+    Rig-physics fields (used by ``plant.rotor: rig`` only; Table 1 mode ignores them but the
+    three marked * which default to "off"):
+
+        Cp*: Pitch Coulomb friction (joint ``frictionloss``), N m.
+        Cy*: Yaw Coulomb friction (joint ``frictionloss``), N m.
+        pitch_limit*: Mechanical pitch range +-pitch_limit, rad (0: none).
+        J_roll: Roll inertia of the arm about its long axis, kg m^2 (0: the Table-1 mode's
+            legacy rule, see twin/plant/model.py).
+        Jr: Rotor (motor rotor + propeller) inertia about its spin axis, kg m^2.
+        rotor_mass: Mass of each spinning rotor, kg (part of ``mass``).
+        Km: Motor torque constant = back-EMF constant, N m/A = V s/rad.
+        Rm: Motor armature resistance, Ohm.
+        Dr: Rotor viscous friction, N m s/rad.
+        Cr: Rotor Coulomb friction (stiction: the dead zone below Cr Rm / Km volts), N m.
+        kT_fwd, kT_rev: Thrust coefficient, forward / reverse spin, N s^2/rad^2
+            (thrust = kT w|w|).
+        kQ_fwd, kQ_rev: Aerodynamic drag-torque coefficient, forward / reverse spin,
+            N m s^2/rad^2 (drag = kQ w|w|, opposing the spin).
     """
 
     Jp: float = 0.0232
@@ -55,6 +83,20 @@ class PlantParams:
     mass: float = 1.07
     tau_m: float = 0.155
     v_max: float = 24.0
+    Cp: float = 0.0
+    Cy: float = 0.0
+    pitch_limit: float = 0.0
+    J_roll: float = 0.0
+    Jr: float = 3.84e-5
+    rotor_mass: float = 0.01
+    Km: float = 0.0356
+    Rm: float = 8.4
+    Dr: float = 0.0
+    Cr: float = 0.00635
+    kT_fwd: float = 2.96e-6
+    kT_rev: float = 2.96e-6
+    kQ_fwd: float = 2.75e-7
+    kQ_rev: float = 2.75e-7
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -64,7 +106,11 @@ class PlantParams:
         for name in ("Jp", "Jy", "mass", "Dt", "v_max"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}: expected a positive number, got {getattr(self, name)!r}")
-        for name in ("Dp", "Dy", "Ksp", "tau_m"):
+        for name in ("Jr", "rotor_mass", "Km", "Rm"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name}: expected a positive number, got {getattr(self, name)!r}")
+        for name in ("Dp", "Dy", "Ksp", "tau_m", "Cp", "Cy", "pitch_limit", "J_roll", "Dr", "Cr",
+                     "kT_fwd", "kT_rev", "kQ_fwd", "kQ_rev"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: expected a number >= 0, got {getattr(self, name)!r}")
 
@@ -88,6 +134,25 @@ class PlantParams:
         return dataclasses.replace(self, **overrides)
 
 
+RIG_FIELDS = ("Cp", "Cy", "pitch_limit", "J_roll", "Jr", "rotor_mass", "Km", "Rm", "Dr", "Cr",
+              "kT_fwd", "kT_rev", "kQ_fwd", "kQ_rev")
+"""The fields of the rig physics (see :class:`PlantParams`)."""
+
+# The rig set, from the open-loop measurements of a real Aero (DESIGN.md, "The real rig"):
+# * rotor: Rm 8.4 Ohm (the Aero's coreless DC motor, vendor datasheet value); Km and kQ so
+#   that the steady speed is 180 rad/s at 10 V and 300 rad/s at 18 V with the dead zone
+#   at 1.5 V (Cr = 1.5 Km / Rm): (Km/Rm)(V - 1.5) = (Km^2/Rm) w + kQ w^2 at both points
+#   gives Km = 0.0356 V s/rad, kQ = 2.75e-7 N m s^2; Jr so that the speed time constant
+#   at 180 rad/s, Jr / (Km^2/Rm + 2 kQ w), is the measured 0.154 s: Jr = 3.84e-5 kg m^2.
+# * thrust: kT so that the linear gain at 10 V is 3x Table 1's Kpp ("Kpp about 3x
+#   larger"): kT (180 rad/s)^2 = 3 * 0.0032 N/V * 10 V -> kT = 2.96e-6 N s^2.
+# * pitch stiffness 0.040 N m/rad (measured); Coulomb friction on pitch and yaw and the
+#   yaw damping are estimates consistent with the constant-step decay and the dead stops
+#   seen in the data (not measured values: identify them on your rig); inertias as Table 1
+#   (only ratios to the inertias are identifiable from angle data).
+# * reverse coefficients equal to forward ones (no reverse data: identify them).
+_RIG = dict(Ksp=0.040, Dp=0.0020, Dy=0.012, Cp=0.0015, Cy=0.004, tau_m=0.154, v_max=24.0)
+
 PARAMETER_SETS: dict[str, PlantParams] = {
     # Table 1 of Fellag & Belhocine (2024); mass, tau_m, limits and encoders as above.
     "fellag2024": PlantParams(),
@@ -95,7 +160,73 @@ PARAMETER_SETS: dict[str, PlantParams] = {
     # vendor's material (so Ksp = m g l = 1.07 * 9.81 * 0.00242 N m/rad) and the vendor's
     # 0.168 m thrust arm; the remaining numbers as Table 1.
     "quanser_vendor": PlantParams(Ksp=1.07 * GRAVITY * 0.00242, Dt=0.168),
+    # The rig-physics set (plant.rotor: rig): see the notes above _RIG.
+    "quanser_aero_rig": PlantParams(**_RIG),
 }
+
+SET_ROTOR: dict[str, str] = {"quanser_aero_rig": "rig"}
+"""The rotor model a set is meant for (``plant.rotor`` when a scenario does not say); the
+sets not named here are Table 1 sets (``table1``)."""
+
+
+def params_to_yaml(params: PlantParams, *, rotor: str, name: str, source: str = "") -> str:
+    """A parameter-set file: ``name``, ``rotor`` (table1 | rig), ``source`` and every field."""
+    body = {"name": name, "rotor": rotor, "source": source,
+            "params": {f.name: float(getattr(params, f.name)) for f in dataclasses.fields(params)}}
+    return yaml.safe_dump(body, sort_keys=False)
+
+
+def load_params_file(path: str | Path) -> tuple[PlantParams, str]:
+    """Read a parameter-set YAML file (:func:`params_to_yaml`): the set and its rotor model.
+
+    Raises:
+        ValueError: one line naming the file and what was expected.
+    """
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise ValueError(f"{path}: cannot read the parameter file ({err.strerror})") from None
+    except yaml.YAMLError:
+        raise ValueError(f"{path}: expected a YAML parameter file") from None
+    if not isinstance(raw, dict) or not isinstance(raw.get("params"), dict):
+        raise ValueError(f"{path}: expected a mapping with a 'params' mapping of PlantParams fields")
+    rotor = raw.get("rotor", "table1")
+    if rotor not in ("table1", "rig"):
+        raise ValueError(f"{path}: rotor: expected table1 or rig, got {rotor!r}")
+    names = {f.name for f in dataclasses.fields(PlantParams)}
+    values = {}
+    for key, value in raw["params"].items():
+        if key not in names:
+            raise ValueError(f"{path}: params.{key}: expected a parameter name, one of {sorted(names)}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{path}: params.{key}: expected a number, got {value!r}")
+        values[key] = float(value)
+    try:
+        return PlantParams(**values), rotor
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
+
+
+@lru_cache(maxsize=32)
+def _load_cached(path: str, stamp: int) -> tuple[PlantParams, str]:
+    return load_params_file(path)
+
+
+def resolve_params(name_or_path: str) -> tuple[PlantParams, str]:
+    """A set by name (:data:`PARAMETER_SETS`) or a parameter file (``*.yaml``/``*.yml``):
+    the set and its rotor model. Raises ``ValueError`` (one line) for neither."""
+    if name_or_path in PARAMETER_SETS:
+        return PARAMETER_SETS[name_or_path], SET_ROTOR.get(name_or_path, "table1")
+    if name_or_path.endswith((".yaml", ".yml")):
+        path = Path(name_or_path)
+        try:
+            stamp = path.stat().st_mtime_ns
+        except OSError:
+            raise ValueError(f"{name_or_path}: parameter file not found") from None
+        return _load_cached(str(path.resolve()), stamp)
+    raise ValueError(f"expected a parameter set, one of {sorted(PARAMETER_SETS)}, or a parameter "
+                     f"file *.yaml, got {name_or_path!r}")
 
 
 def get_params(name: str) -> PlantParams:

@@ -466,6 +466,9 @@ def check_compilable(scenario: Scenario, source: str = "<scenario>") -> None:
     if getattr(plant, "dummy_mass", None) is not None:
         raise ScenarioError(source, "plant.dummy_mass", "the compiled backend has no dummy mass "
                             "(use controller.backend: python)")
+    if plant.resolved_rotor() == "rig":
+        raise ScenarioError(source, "plant.rotor", "the compiled backend has no rig rotor physics yet "
+                            "(use controller.backend: python)")
 
 
 def plant_params(scenario: Scenario):

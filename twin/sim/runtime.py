@@ -39,6 +39,7 @@ from twin.plant.dummy_mass import DummyMass, dummy_mass_modifier
 from twin.config.errors import CallbackSequenceError, NonFiniteStateError
 from twin.plant.model import SpecModifier, build_model
 from twin.plant.naming import joint_indices
+from twin.plant.rotor import rotor_columns, rotor_dofs
 from twin.sim.recording import Recording
 from twin.config.scenario import Scenario
 from twin.plant.sensors import Encoders
@@ -81,7 +82,7 @@ class Simulation:
         if plant.dummy_mass is not None:
             modifiers = (*modifiers, dummy_mass_modifier(plant.dummy_mass))
         self.model = build_model(self.plant_params, stiffness_mode=scenario.plant.stiffness,
-                                 timestep=scenario.physics.timestep,
+                                 rotor=plant.resolved_rotor(), timestep=scenario.physics.timestep,
                                  integrator=scenario.physics.integrator, modifiers=modifiers)
         self.data = mujoco.MjData(self.model)
         self.idx = joint_indices(self.model)
@@ -103,7 +104,7 @@ class Simulation:
             if plant.dummy_mass is not None else None
         extra = (("meas.pitch_rate", "meas.yaw_rate") if self.rate_input else ()) \
             + (("u_actuator.front", "u_actuator.back") if self.actuator else ()) \
-            + (DummyMass.columns if self.dummy_mass else ())
+            + (DummyMass.columns if self.dummy_mass else ()) + rotor_columns(self.model)
         self.recording = Recording(self.n_ticks, self.controller.signal_names, extra)
         self._calls_per_step = 4 if scenario.physics.integrator == "RK4" else 1
         self.reset()
@@ -147,6 +148,7 @@ class Simulation:
         rate_in, rate_noise = self.rate_input, self.rate_noise
         stage = self.actuator.step if self.actuator is not None else None
         dummy = self.dummy_mass.sample if self.dummy_mass is not None else None
+        spin = rotor_dofs(self.model)  # rig mode: rotor speeds (rad/s) logged
         m = self.model
         kinematics = mujoco.mj_kinematics
 
@@ -196,6 +198,8 @@ class Simulation:
             if dummy is not None:
                 kinematics(m, d)  # positions of this tick's qpos under either driver
                 row += dummy(d)
+            if spin:
+                row += (v[spin[0]], v[spin[1]])
             buf[k] = row
             rec.n = k + 1
 
