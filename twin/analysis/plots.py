@@ -49,6 +49,9 @@ def _axis_figure(plt, r: Replay, axis: str):
     ax = axes[0]
     ax.plot(t, r.log[f"ref.{axis}"] * R2D, "-", color="k", lw=1.2, label="reference")
     ax.plot(t, r.log[f"state.{axis}"] * R2D, "--", color="C0", lw=1.4, label=axis)
+    measured = r.column(f"measured.{axis}")  # an `aero2-twin replay` log: the measurement too
+    if measured is not None:
+        ax.plot(t, measured * R2D, "-", color="C3", lw=1.0, label=f"measured {axis}")
     ax.set_ylabel(f"{axis} (deg)")
     ax.legend(loc="best", fontsize=8)
     ax = axes[1]

@@ -1,7 +1,7 @@
 """``aero2-twin``: the command line, a thin layer over the Python API.
 
 Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``, ``view``, ``render``,
-``plot``. Bad input prints one line
+``plot``, and ``replay``, ``identify``, ``excite`` (twin/apps/cli_rig.py). Bad input prints one line
 (``aero2-twin: error: FILE: key.path: expected ...``) and exits with status 2; a run whose
 state became non-finite exits with status 3 after writing what it recorded; Ctrl-C, 130.
 """
@@ -62,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_sweep_parser(sub)  # defined below, with _cmd_sweep
     _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
+    from twin.apps import cli_rig  # replay, identify, excite: twin/apps/cli_rig.py
+
+    cli_rig.add_parsers(sub)
     return p
 
 
@@ -383,6 +386,7 @@ def _cmd_plot(args) -> int:
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "linearize": _cmd_linearize, "compare": _cmd_compare}
 COMMANDS["sweep"] = _cmd_sweep
 COMMANDS.update(view=_cmd_view, render=_cmd_render, plot=_cmd_plot)
+COMMANDS.update(__import__("twin.apps.cli_rig", fromlist=["COMMANDS"]).COMMANDS)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.io.replay import Replay
+from twin.io.replay import Replay, measured_ghost
 
 __all__ = ["RenderError", "RenderStats", "select_gl_backend", "render_video", "frame_count",
            "overlay_text", "GL_BACKENDS"]
@@ -154,6 +154,21 @@ def _draw_overlay(frame: np.ndarray, text: str, font) -> np.ndarray:
     return np.asarray(img)
 
 
+GHOST_RGBA = (0.95, 0.55, 0.1, 0.35)
+"""Colour of the measured pose of a replay log (translucent orange)."""
+
+
+def _add_ghost(ghost: Replay, data, t: float, scene, opt, pert) -> None:
+    """Add the moving bodies of ``ghost`` at ``t`` to ``scene``, tinted :data:`GHOST_RGBA`."""
+    import mujoco
+
+    ghost.pose(data, t)
+    first = scene.ngeom
+    mujoco.mjv_addGeoms(ghost.model, data, opt, pert, mujoco.mjtCatBit.mjCAT_DYNAMIC, scene)
+    for i in range(first, scene.ngeom):
+        scene.geoms[i].rgba[:] = GHOST_RGBA
+
+
 def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: int = 1280, height: int = 720,
                  camera: str = "iso", speed: float = 1.0, overlay: bool = True,
                  progress: Callable[[int, int], None] | None = None,
@@ -206,6 +221,9 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)
     n = frame_count(replay.duration, fps=fps, speed=speed)
     data = mujoco.MjData(model)
+    ghost = measured_ghost(replay)  # an `aero2-twin replay` log: the measured pose as a ghost
+    ghost_data = mujoco.MjData(model) if ghost is not None else None
+    vis_opt, vis_pert = mujoco.MjvOption(), mujoco.MjvPerturb()
     font = ImageFont.load_default(size=max(12, height // 36))
     tmp = out.with_name(out.stem + ".partial.mp4")
     t0 = time.perf_counter()
@@ -220,9 +238,15 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
                 renderer.update_scene(data, camera=camera)
                 renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False  # 4-6x faster on llvmpipe
                 renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+                if ghost is not None:
+                    _add_ghost(ghost, ghost_data, t, renderer.scene, vis_opt, vis_pert)
                 frame = renderer.render()
                 if overlay:
-                    frame = _draw_overlay(frame, overlay_text(replay, t), font)
+                    text = overlay_text(replay, t)
+                    if ghost is not None:
+                        gp, gy = ghost.angles_at(t)
+                        text += f"\nmeasured (ghost): pitch {gp * R2D:+7.2f} deg   yaw {gy * R2D:+7.2f} deg"
+                    frame = _draw_overlay(frame, text, font)
                 writer.append_data(frame)
                 if progress:
                     progress(k + 1, n)

@@ -26,7 +26,7 @@ from twin.io.log import LogData, read
 from twin.plant.naming import JointIndices, joint_indices
 from twin.config.scenario import Scenario, parse_scenario
 
-__all__ = ["Replay", "resolve_log", "load_replay", "load_replays"]
+__all__ = ["Replay", "resolve_log", "load_replay", "load_replays", "measured_ghost"]
 
 
 def resolve_log(path: str | Path) -> Path:
@@ -169,9 +169,31 @@ def load_replay(path: str | Path, *, label: str | None = None) -> Replay:
     return Replay(file, name, log, scenario, sim.model, tuple(sim.controller.sliding_names))
 
 
+def measured_ghost(replay: Replay) -> Replay | None:
+    """The measurement in an ``aero2-twin replay`` log (``measured.*`` columns) as a run of
+    its own, drawn as a ghost beside the twin: its ``state.*`` are the measured channels
+    (the twin's where a channel was not measured). None for a log without a measurement."""
+    rec = replay.log.recording
+    measured = [c for c in rec.columns if c.startswith("measured.")]
+    if not measured:
+        return None
+    data = rec.data.copy()
+    for col in measured:
+        target = f"state.{col.split('.', 1)[1]}"
+        if target in rec:
+            data[:, rec.columns.index(target)] = rec[col]
+    log = LogData(type(rec).from_arrays(rec.columns, data), replay.log.scenario_yaml, replay.log.status,
+                  replay.log.error)
+    return Replay(replay.path, f"measured ({replay.label})", log, replay.scenario, replay.model)
+
+
 def load_replays(paths: Sequence[str | Path]) -> list[Replay]:
-    """:func:`load_replay` of each path; labels made unique by appending ``#2``, ``#3`` ..."""
-    replays = [load_replay(p) for p in paths]
+    """:func:`load_replay` of each path, each followed by its :func:`measured_ghost` when it
+    has one; labels made unique by appending ``#2``, ``#3`` ..."""
+    replays = []
+    for p in paths:
+        r = load_replay(p)
+        replays += [r] + [g for g in (measured_ghost(r),) if g is not None]
     seen: dict[str, int] = {}
     for r in replays:
         n = seen.get(r.label, 0) + 1
