@@ -50,6 +50,10 @@ _MAT_ROWS = ("t", "front_V", "back_V", "pitch", "yaw")
 _MAX_PLAUSIBLE_V = 30.0        # the amplifier gives +-24 V at most
 _MAX_PLAUSIBLE_PITCH = math.pi  # the arm cannot turn over: more "rad" of pitch are degrees
 D2R = math.pi / 180.0
+REST_WINDOW_S = 0.5
+"""Longest start of a record averaged for the initial state, s."""
+REST_SPREAD = 0.01
+"""Largest spread (rad, rad/s) of a channel over that window for it to count as at rest."""
 
 
 @dataclass(frozen=True)
@@ -79,8 +83,24 @@ class Measurement:
         return float(self.t[-1])
 
     def initial(self, channel: str, default: float = 0.0) -> float:
-        """The first sample of ``channel``, or ``default`` when it was not measured."""
-        return float(self.channels[channel][0]) if channel in self.channels else default
+        """The initial value of ``channel`` (``default`` when it was not measured).
+
+        While the voltages have not changed yet (at most the first :data:`REST_WINDOW_S`)
+        and the channel stays within :data:`REST_SPREAD` of itself, the rig is at rest and
+        the mean of those samples is taken (it averages out encoder noise); otherwise the
+        first sample.
+        """
+        if channel not in self.channels:
+            return default
+        x = self.channels[channel]
+        moved = np.flatnonzero((self.front_V != self.front_V[0]) | (self.back_V != self.back_V[0]))
+        end = int(np.searchsorted(self.t, REST_WINDOW_S, side="right"))
+        if moved.size:
+            end = min(end, int(moved[0]))
+        window = x[:max(end, 1)]
+        if len(window) > 1 and float(window.max() - window.min()) <= REST_SPREAD:
+            return float(window.mean())
+        return float(x[0])
 
 
 def parse_columns(text: str | None) -> dict[str, str]:
