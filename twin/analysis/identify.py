@@ -59,7 +59,8 @@ from twin.plant import rotor as rotor_physics
 from twin.plant.model import build_model, build_spec
 from twin.plant.params import PlantParams, params_to_yaml, resolve_params
 
-__all__ = ["DEFAULT_FIT", "FITTABLE", "identify", "IdentifyResult", "data_warnings", "MULTIPLIER_BOUNDS"]
+__all__ = ["DEFAULT_FIT", "FITTABLE", "identify", "IdentifyResult", "RigProblem", "data_warnings",
+           "MULTIPLIER_BOUNDS"]
 
 DEFAULT_FIT = ("Ksp", "Dp", "Cp", "Dy", "Cy", "kT_fwd", "kQ_fwd", "Jr")
 """Fitted when ``--fit`` is not given: what a pitch pulse, a yaw pulse and a two-motor step pin."""
@@ -68,8 +69,18 @@ FITTABLE = ("Jp", "Jy", "Dp", "Dy", "Ksp", "Cp", "Cy", "Jr", "Km", "Rm", "Dr", "
 """Parameters a rig fit may free (each as a multiplier of the base value, which must be > 0)."""
 MULTIPLIER_BOUNDS = (0.2, 5.0)
 DEFAULT_STARTS = 3
-MAX_ITERS = 40
+MAX_ITERS = 20
 XTOL = 1e-5
+HAC_WINDOW_S = 5.0
+"""Bartlett window of the robust intervals, s: about one pitch period of the rig set
+(2 pi sqrt(Jp / Ksp) = 4.8 s), over which the residual of an oscillation or of a dead stop
+stays correlated."""
+FLOOR_MARGIN = 1.5
+"""A start whose cost is within this factor of the noise floor ends the multi-start."""
+REFINE_ITERS = 10
+"""Iterations of stage 2 (it starts next to the optimum)."""
+COARSE_TIMESTEP = 0.004
+"""Physics step of stage 1 (every start), s: 4x cheaper; stage 2 refines the best at the real step."""
 """Stop a start when the multipliers move less than this (relative): 0.001 % of a parameter."""
 _SCALE_FLOOR = {"pitch_angle": 0.01, "yaw_angle": 0.01, "pitch_rate": 0.01, "yaw_rate": 0.01,
                 "front_rotor_speed": 1.0, "back_rotor_speed": 1.0}
@@ -140,9 +151,150 @@ def _experiments(measurements: Sequence[Measurement], model: mujoco.MjModel) -> 
     return out
 
 
+class RigProblem:
+    """The least-squares problem of a rig fit, in mujoco.sysid's terms.
+
+    Args:
+        measurements: the experiments.
+        base: the base set; parameter ``names`` are multipliers of its values.
+        timestep: physics step, s.
+        n_threads: rollout threads.
+
+    Attributes:
+        sequences: the ``ModelSequences`` of all experiments.
+        residual_fn: ``build_residual_fn(...)``: ``(x, ParameterDict) -> (residuals, preds, records)``.
+    """
+
+    def __init__(self, measurements: Sequence[Measurement], base: PlantParams, names: Sequence[str], *,
+                 timestep: float = 0.001, n_threads: int = 2) -> None:
+        from mujoco import sysid
+
+        from twin.analysis.replay_measured import initial_state, step_controls
+
+        self.base, self.names, self.timestep = base, list(names), timestep
+        self.evaluations = 0  # rollouts (one per Jacobian column)
+        model0 = build_model(base, rotor="rig", timestep=timestep, scene=False)
+        self.experiments = _experiments(measurements, model0)
+        controls, sensordata, inits = [], [], []
+        for e in self.experiments:
+            ctrl, _ = step_controls(model0, e.measurement)
+            ctrl = np.vstack([ctrl, ctrl[-1:]])  # sysid rolls out one step fewer than control rows
+            controls.append(sysid.TimeSeries(np.arange(len(ctrl)) * timestep, ctrl))
+            sensordata.append(sysid.TimeSeries.from_names(e.measurement.t, e.target, model0))
+            inits.append(initial_state(model0, e.measurement))
+        with rotor_physics.set_aside():  # ModelSequences compiles the spec
+            self.sequences = sysid.ModelSequences(
+                "aero2_rig", build_spec(base, rotor="rig", timestep=timestep, scene=False),
+                [e.measurement.name for e in self.experiments], inits, controls, sensordata)
+        rotor_physics.install()
+        by_data = {id(ts.data): e for ts, e in zip(sensordata, self.experiments)}
+
+        def modify_residual(params, pred, meas, model, return_pred_all, state=None, **_):
+            e = by_data[id(meas.data)]
+            steps = np.rint(meas.times / model.opt.timestep).astype(np.int64)
+            predicted = pred.data[steps]  # row n: the sensors of the state at n dt
+            res = np.where(np.isnan(e.target), 0.0, (e.target - predicted) / e.scale)
+            return res.ravel(), sysid.TimeSeries(meas.times, predicted, meas.signal_mapping), meas
+
+        self.residual_fn = sysid.build_residual_fn(models_sequences=[self.sequences], build_model=self.build,
+                                                   modify_residual=modify_residual, resample_true=False,
+                                                   n_threads=n_threads)
+
+    def noise_floor(self) -> float:
+        """The cost a perfect model would leave: each channel's white-noise variance,
+        var(diff(y)) / 2 (the signal is smooth at the sample rate, the noise is not),
+        over its scale. A start at or below :data:`FLOOR_MARGIN` x this has nothing left to
+        fit but noise."""
+        total = 0.0
+        for e in self.experiments:
+            for c in range(e.target.shape[1]):
+                y = e.target[:, c]
+                if not np.isnan(y[0]):
+                    total += 0.5 * float(np.var(np.diff(y))) * len(y) / e.scale[c] ** 2
+        return total
+
+    def params_of(self, x: np.ndarray) -> PlantParams:
+        """The set with multipliers ``x`` applied to :attr:`names`."""
+        return self.base.replace(**{n: getattr(self.base, n) * float(v) for n, v in zip(self.names, x)})
+
+    def build(self, pd, _spec=None) -> mujoco.MjModel:
+        """sysid's ``build_model``: the twin's model of the multipliers in ``pd``."""
+        return build_model(self.params_of(np.array([pd[n].value[0] for n in self.names])), rotor="rig",
+                           timestep=self.timestep, scene=False)
+
+    def parameter_dict(self, x0: np.ndarray):
+        """A ParameterDict of multipliers (nominal 1, :data:`MULTIPLIER_BOUNDS`) valued ``x0``."""
+        from mujoco import sysid
+
+        pd = sysid.ParameterDict()
+        for n, v in zip(self.names, x0):
+            pd.add(sysid.Parameter(n, nominal=1.0, min_value=MULTIPLIER_BOUNDS[0], max_value=MULTIPLIER_BOUNDS[1]))
+            pd[n].value[:] = v
+        return pd
+
+    def optimize(self, x0: np.ndarray, max_iters: int):
+        """``sysid.optimize`` (MuJoCo's least squares) from multipliers ``x0``:
+        ``(x, OptimizeResult, cost)``."""
+        from mujoco import sysid
+
+        trace = io.StringIO()  # the backend's per-iteration lines (kept out of the terminal)
+        opt_pd, opt_res = sysid.optimize(self.parameter_dict(x0), self._counted, optimizer="mujoco",
+                                         verbose=False, max_iters=max_iters, xtol=XTOL, output=trace)
+        x = opt_pd.as_vector()
+        return x, opt_res, self.cost(x)[0]
+
+    def _counted(self, x, params, **kw):
+        self.evaluations += 1 if np.ndim(x) == 1 else np.shape(x)[1]
+        return self.residual_fn(x, params, **kw)
+
+    def intervals(self, residuals: list[np.ndarray], jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """95 % half-widths of the multipliers: ``(robust, sysid)``.
+
+        ``sysid``: ``sysid.calculate_intervals`` on the measured entries only (the masked
+        channels are no data); it assumes residuals independent from sample to sample.
+        ``robust``: the same least-squares covariance H^-1 S H^-1 (H = J^T J) with S the
+        long-run covariance of the score g_t = J_t^T r_t summed over a Bartlett window of
+        :data:`HAC_WINDOW_S` (Newey & West 1987): encoder quantization and the friction dead
+        stops make the residual correlated over long stretches (a stopped arm shows one
+        quantization offset for seconds), which the independent-sample interval ignores.
+        Both use Student's t at 1 - alpha/2 with N - p degrees of freedom.
+        """
+        from mujoco import sysid
+        from scipy.special import stdtrit
+
+        mask = np.concatenate([~np.isnan(e.target).ravel() for e in self.experiments])
+        r_all = np.concatenate(residuals)
+        _, white = sysid.calculate_intervals([r_all[mask]], jac[mask])
+        p = jac.shape[1]
+        S = np.zeros((p, p))
+        row = 0
+        for e in self.experiments:
+            n, k = e.target.shape
+            r = np.where(np.isnan(e.target), 0.0, r_all[row:row + n * k].reshape(n, k))
+            g = np.einsum("nkp,nk->np", jac[row:row + n * k].reshape(n, k, p), r)  # score per sample
+            row += n * k
+            lags = max(1, int(round(HAC_WINDOW_S / max(float(np.median(np.diff(e.measurement.t))), 1e-9))))
+            S += g.T @ g
+            for lag in range(1, min(lags, n)):
+                gamma = g[lag:].T @ g[:-lag]
+                S += (1.0 - lag / lags) * (gamma + gamma.T)
+        Jm = jac[mask]
+        H_inv = np.linalg.pinv(Jm.T @ Jm)
+        dof = max(1, int(mask.sum()) - p)
+        robust = np.sqrt(np.maximum(np.diag(H_inv @ S @ H_inv), 0.0)) * stdtrit(dof, 0.975)
+        return robust, np.asarray(white)
+
+    def cost(self, x: np.ndarray) -> tuple[float, list[np.ndarray]]:
+        """Sum of squared scaled residuals at multipliers ``x``, and the residuals."""
+        x = np.asarray(x, float)
+        res = self.residual_fn(x, self.parameter_dict(x))[0]
+        return float(sum(float(r @ r) for r in res)), res
+
+
 def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: str = "quanser_aero_rig",
              fit: Sequence[str] | None = None, fix: Sequence[str] | None = None, starts: int | None = None,
-             timestep: float = 0.001, report: bool = True, seed: int = 0, max_iters: int = MAX_ITERS,
+             timestep: float = 0.001, coarse_timestep: float = COARSE_TIMESTEP, report: bool = True,
+             seed: int = 0, max_iters: int = MAX_ITERS,
              n_threads: int = 2, echo: Callable[[str], None] = lambda _: None) -> IdentifyResult:
     """Fit the rig parameters to ``measurements`` and write the outputs to ``out_dir``.
 
@@ -153,6 +305,8 @@ def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: 
         fit: the free parameters (default :data:`DEFAULT_FIT`); ``fix`` removes names from it.
         starts: multi-start count (default 3).
         timestep: physics step of the twin, s.
+        coarse_timestep: physics step of the multi-start stage, s (not above ``timestep``:
+            no staging).
         report: write the sysid HTML report.
         seed: seeds the random starts.
         max_iters: Gauss-Newton iterations per start.
@@ -183,92 +337,51 @@ def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: 
     warnings = [f"{n}: {why}" for n, why in data_warnings(names, measurements).items()]
     starts = DEFAULT_STARTS if starts is None else starts
 
-    def params_of(x: np.ndarray) -> PlantParams:
-        return base_params.replace(**{n: getattr(base_params, n) * float(v) for n, v in zip(names, x)})
-
-    def build(pd, _spec=None) -> mujoco.MjModel:
-        return build_model(params_of(np.array([pd[n].value[0] for n in names])), rotor="rig",
-                           timestep=timestep, scene=False)
-
-    model0 = build_model(base_params, rotor="rig", timestep=timestep, scene=False)
-    experiments = _experiments(measurements, model0)
-    from twin.analysis.replay_measured import initial_state, step_controls
-
-    controls, sensordata, inits = [], [], []
-    for e in experiments:
-        ctrl, steps = step_controls(model0, e.measurement)
-        ctrl = np.vstack([ctrl, ctrl[-1:]])  # sysid rolls out one step fewer than control rows
-        controls.append(sysid.TimeSeries(np.arange(len(ctrl)) * timestep, ctrl))
-        sensordata.append(sysid.TimeSeries.from_names(e.measurement.t, e.target, model0))
-        inits.append(initial_state(model0, e.measurement))
-    with rotor_physics.set_aside():  # ModelSequences compiles the spec
-        sequences = sysid.ModelSequences("aero2_rig", build_spec(base_params, rotor="rig", timestep=timestep,
-                                                                 scene=False),
-                                         [e.measurement.name for e in experiments], inits, controls, sensordata)
-    rotor_physics.install()
-    by_data = {id(ts.data): e for ts, e in zip(sensordata, experiments)}
-
-    def modify_residual(params, pred, meas, model, return_pred_all, state=None, **_):
-        e = by_data[id(meas.data)]
-        steps = np.rint(meas.times / model.opt.timestep).astype(np.int64)
-        predicted = pred.data[steps]
-        res = (e.target - predicted) / e.scale
-        res = np.where(np.isnan(e.target), 0.0, res)
-        return res.ravel(), sysid.TimeSeries(meas.times, predicted, meas.signal_mapping), meas
-
-    residual_fn = sysid.build_residual_fn(models_sequences=[sequences], build_model=build,
-                                          modify_residual=modify_residual, resample_true=False,
-                                          n_threads=n_threads)
-    lo, hi = MULTIPLIER_BOUNDS
-
-    def fresh(x0: np.ndarray):
-        pd = sysid.ParameterDict()
-        for n, v in zip(names, x0):
-            pd.add(sysid.Parameter(n, nominal=1.0, min_value=lo, max_value=hi))
-            pd[n].value[:] = v
-        return pd
-
-    def cost(x: np.ndarray, pd) -> tuple[float, list[np.ndarray]]:
-        res = residual_fn(np.asarray(x, float), pd)[0]
-        return float(sum(float(r @ r) for r in res)), res
-
     t0 = time.perf_counter()
-    evaluations = [0]
-    counted = residual_fn
-
-    def residual_counted(x, params, **kw):
-        evaluations[0] += 1 if np.ndim(x) == 1 else np.shape(x)[1]
-        return counted(x, params, **kw)
-
+    problem = RigProblem(measurements, base_params, names, timestep=timestep, n_threads=n_threads)
+    coarse = RigProblem(measurements, base_params, names, timestep=coarse_timestep, n_threads=n_threads) \
+        if coarse_timestep > timestep else problem
     rng = np.random.default_rng(seed)
     x_starts = [np.ones(len(names))] + [np.exp(rng.uniform(math.log(0.5), math.log(2.0), len(names)))
                                         for _ in range(starts - 1)]
-    initial_pd = fresh(np.ones(len(names)))
-    cost_before = cost(np.ones(len(names)), initial_pd)
     best = None
-    for k, x0 in enumerate(x_starts):
-        pd = fresh(x0)
-        trace = io.StringIO()  # the backend's per-iteration lines (kept out of the terminal)
-        opt_pd, opt_res = sysid.optimize(pd, residual_counted, optimizer="mujoco", verbose=False,
-                                         max_iters=max_iters, xtol=XTOL, output=trace)
-        c, res = cost(opt_pd.as_vector(), opt_pd)
-        echo(f"  start {k + 1}/{len(x_starts)}: cost {c:.4g} (from {cost(x0, fresh(x0))[0]:.4g})")
-        if best is None or c < best[0]:
-            best = (c, opt_pd, opt_res, res)
+    floor = coarse.noise_floor()
+    for k, x0 in enumerate(x_starts):  # stage 1: the starts on the coarse problem, until one reaches the floor
+        if best is not None and best[1] <= FLOOR_MARGIN * floor:
+            echo(f"  start {k}/{len(x_starts)} reached the noise floor ({floor:.4g}): no more starts")
+            break
+        x, res, c = coarse.optimize(x0, max_iters)
+        starts_run = k + 1
+        echo(f"  start {k + 1}/{len(x_starts)} (dt {coarse.timestep * 1e3:g} ms): cost {c:.4g}, "
+             f"{coarse.evaluations} rollouts so far, {time.perf_counter() - t0:.1f} s")
+        if best is None or c < best[1]:
+            best = (x, c, res)
+    x_best, opt_res = best[0], best[2]
+    if coarse is not problem:  # stage 2: the best start refined at the physics step
+        x_best, opt_res, c = problem.optimize(best[0], REFINE_ITERS)
+        echo(f"  refined (dt {problem.timestep * 1e3:g} ms): cost {c:.4g}, {problem.evaluations} rollouts, "
+             f"{time.perf_counter() - t0:.1f} s")
     wall = time.perf_counter() - t0
-    c_best, opt_pd, opt_res, res_best = best
-    x_best = opt_pd.as_vector()
-    _, half = sysid.calculate_intervals(res_best, opt_res.jac)
-    fitted = params_of(x_best)
+    c_best, res_best = problem.cost(x_best)
+    opt_pd = problem.parameter_dict(x_best)
+    half, half_white = problem.intervals(res_best, opt_res.jac)
+    initial_pd = problem.parameter_dict(np.ones(len(names)))
+    cost_before = problem.cost(np.ones(len(names)))
+    evaluations = problem.evaluations + (coarse.evaluations if coarse is not problem else 0)
+    sequences, residual_fn, build, experiments = problem.sequences, problem.residual_fn, problem.build, \
+        problem.experiments
+    fitted = problem.params_of(x_best)
+    lo, hi = MULTIPLIER_BOUNDS
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     parameters = {}
-    for n, x, h in zip(names, x_best, half):
+    for n, x, h, hw in zip(names, x_best, half, half_white):
         b = getattr(base_params, n)
         parameters[n] = {"initial": b, "fitted": b * float(x), "multiplier": float(x),
                          "interval_95": [b * float(x - h), b * float(x + h)],
-                         "interval_95_percent": 100.0 * float(h / x) if x else None}
+                         "interval_95_percent": 100.0 * float(h / x) if x else None,
+                         "interval_95_independent_samples": [b * float(x - hw), b * float(x + hw)]}
         if not math.isfinite(h) or h > 0.5 * x:
             warnings.append(f"{n}: the data do not pin it (95 % interval +-{100 * h / x:.0f} % of the fit)")
         if x <= lo * 1.001 or x >= hi * 0.999:
@@ -292,8 +405,8 @@ def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: 
 
     summary = {"base": base, "fitted": names, "fixed": [n for n in FITTABLE if n not in names],
                "parameters": parameters, "experiments": exp_rows, "warnings": warnings,
-               "cost_before": cost_before[0], "cost_after": c_best, "starts": len(x_starts),
-               "evaluations": evaluations[0], "wall_s": wall, "timestep_s": timestep,
+               "cost_before": cost_before[0], "cost_after": c_best, "starts": starts_run, "noise_floor": floor,
+               "evaluations": evaluations, "wall_s": wall, "timestep_s": timestep,
                "sysid": {"optimizer": "mujoco", "max_iters": max_iters,
                          "multiplier_bounds": list(MULTIPLIER_BOUNDS)}}
     source = f"aero2-twin identify on {', '.join(m.source for m in measurements)} from {base}"
