@@ -17,8 +17,8 @@ Fit numbers per measured channel (``replay.json``):
 
 ``aero2-twin replay DATA --params SET_OR_FILE --out DIR`` writes ``replay.json``,
 ``replay.png`` and ``log.mcap``: the twin's run as an ``aero2-twin run`` log (its embedded
-scenario is the replay itself: an ``open_loop`` program of the recorded samples), with the
-measurement on its own topic ``/aero2/measured`` so that ``view`` draws it as a ghost and
+scenario is the replay itself: an ``open_loop`` program of the recorded samples; messages near
+100 Hz like a run's log), with the measurement on its own topic ``/aero2/measured`` so that ``view`` draws it as a ghost and
 ``plot``/``render`` read the log as any other.
 """
 
@@ -41,7 +41,7 @@ from twin.plant.params import PlantParams, resolve_params
 from twin.plant.rotor import SPEED_SENSORS, rotor_dofs
 
 __all__ = ["Prediction", "simulate", "fit_stats", "replay", "ReplayResult", "SENSOR_OF", "step_controls",
-           "initial_state", "replay_scenario"]
+           "initial_state", "replay_scenario", "log_every"]
 
 SENSOR_OF = {"pitch": "pitch_angle", "yaw": "yaw_angle", "pitch_rate": "pitch_rate", "yaw_rate": "yaw_rate",
              "front_speed": SPEED_SENSORS["front"], "back_speed": SPEED_SENSORS["back"]}
@@ -134,6 +134,11 @@ def _held_changes(t: np.ndarray, v: np.ndarray) -> tuple[list[float], list[float
     return [float(x) for x in t[keep]], [float(x) for x in v[keep]]
 
 
+def log_every(rate_hz: float) -> int:
+    """Samples per log message: the log near 100 Hz, as ``aero2-twin run`` writes it."""
+    return max(1, round(rate_hz / 100.0))
+
+
 def replay_scenario(m: Measurement, params_arg: str, rotor: str, timestep: float) -> dict:
     """The scenario (a YAML mapping) whose run is this replay: an ``open_loop`` program of
     the recorded samples from the measured initial state, sensors without quantization."""
@@ -159,7 +164,7 @@ def replay_scenario(m: Measurement, params_arg: str, rotor: str, timestep: float
         "controller": {"type": "open_loop", "rate": rate,
                        "front": [{"type": "samples", "times": front_t, "values_V": front_v}],
                        "back": [{"type": "samples", "times": back_t, "values_V": back_v}]},
-        "log": {"rate": rate},
+        "log": {"rate": rate / log_every(rate)},
         "metrics": {"settle_window": 0.0},
     }
 
@@ -254,7 +259,8 @@ def replay(m: Measurement, params_arg: str, out_dir: str | Path, *, timestep: fl
     out.mkdir(parents=True, exist_ok=True)
     if log:
         scenario = parse_scenario(replay_scenario(m, params_arg, rotor, timestep), f"replay of {m.source}")
-        write_log(out / "log.mcap", _recording(model, m, pred), every=1, scenario_yaml=scenario_to_yaml(scenario))
+        write_log(out / "log.mcap", _recording(model, m, pred), every=scenario.ticks_per_log,
+                  scenario_yaml=scenario_to_yaml(scenario))
     if figure:
         _figure(m, pred, out / "replay.png", Path(params_arg).stem)
     write_atomic(out / "replay.json", json.dumps(summary, indent=2))
