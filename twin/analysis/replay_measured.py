@@ -37,7 +37,7 @@ from twin.config.errors import ScenarioError
 from twin.io.files import write_atomic
 from twin.io.measured import CHANNELS, Measurement
 from twin.plant.model import build_model
-from twin.plant.params import PlantParams, resolve_params
+from twin.plant.params import PARAMETER_SETS, PlantParams, resolve_params
 from twin.plant.rotor import SPEED_SENSORS, rotor_dofs
 
 __all__ = ["Prediction", "simulate", "fit_stats", "replay", "ReplayResult", "SENSOR_OF", "step_controls",
@@ -156,7 +156,8 @@ def replay_scenario(m: Measurement, params_arg: str, rotor: str, timestep: float
         "description": f"open-loop replay of {m.source}",
         "duration": float(m.t[-1]) + 1.0 / rate,
         "physics": {"timestep": timestep},
-        "plant": {"params": params_arg, "rotor": rotor,
+        "plant": {"params": params_arg if params_arg in PARAMETER_SETS else str(Path(params_arg).resolve()),
+                  "rotor": rotor,
                   "sensors": {"pitch_counts_per_rev": 0, "yaw_counts_per_rev": 0},
                   "initial": {"pitch_deg": m.initial("pitch") * r2d, "yaw_deg": m.initial("yaw") * r2d,
                               "pitch_rate_deg_s": m.initial("pitch_rate") * r2d,

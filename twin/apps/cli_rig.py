@@ -67,8 +67,11 @@ def _read_all(paths, args):
 
 
 def _check_timestep(args) -> str | None:
+    """The one-line problem of --timestep or --out, else None."""
     if not 0 < args.timestep <= 0.01:
         return f"--timestep: expected a step in (0, 0.01] s, got {args.timestep}"
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        return f"--out {args.out}: expected a folder, found a file"
     return None
 
 

@@ -8,7 +8,8 @@ Top-level keys (unknown keys are errors)::
     seed: 0                    # seeds noise and random draws
     physics: {timestep: 0.001, integrator: Euler}
     plant:
-      params: fellag2024       # a set of twin/plant/params.py, or a parameter file *.yaml
+      params: fellag2024       # a set of twin/plant/params.py, or a parameter file *.yaml (path
+                               # as given: relative to the current folder)
       rotor: table1            # or rig (twin/plant/rotor.py); default: the set's (table1)
       overrides: {Dp: 0.0021}  # any PlantParams field but tau_m
       motor_lag: 0.155         # tau_m, s (default: the set's); 0 = no lag
