@@ -181,3 +181,16 @@ def test_rig_mode_is_refused_by_the_compiled_backend():
            "controller": {"type": "sta3", "backend": "compiled"}}
     with pytest.raises(ScenarioError, match="plant.rotor: the compiled backend has no rig"):
         parse_scenario(raw)
+
+
+def test_rotor_forces_follow_the_integrator_stages():
+    """The w|w| forces are evaluated at every stage (user bias), so RK4 and Euler agree to
+    their integration error rather than to a stale-force error."""
+    runs = []
+    for integrator in ("Euler", "RK4"):
+        model = _model(integrator=integrator)
+        _, rows = _run(model, 10.0, 6.0, 3.0)
+        runs.append(rows)
+    pitch = int(_model().sensor("pitch_angle").adr[0])
+    assert np.abs(runs[0][:, pitch] - runs[1][:, pitch]).max() < 1e-3
+    assert np.abs(runs[0][:, pitch]).max() > 0.05
