@@ -24,8 +24,14 @@ are handled here (DESIGN.md, "The real rig"):
   n dt; sysid labels it (n+1) dt) and scales each channel of each experiment by its own
   spread, sigma_c sqrt(N_c), so that a 20 s pitch test and a 35 s yaw drift weigh alike.
 * **Local minima.** Fits started from the nominal values alone can stall: the fit is
-  multi-start (the base set, then starts drawn log-uniformly in [1/2, 2] x base, seeded),
-  and the start with the least cost wins.
+  staged and multi-start. Stage 1 runs the starts (the base set, then starts drawn
+  log-uniformly in [1/2, 2] x base, seeded) on the model at a 4 ms physics step (4x
+  cheaper), until one reaches the noise floor estimated from the data
+  (:meth:`RigProblem.noise_floor`); stage 2 refines the best at the real step.
+* **Intervals.** ``calculate_intervals`` assumes independent residual samples; encoder
+  quantization and friction dead stops make them correlated for seconds, and its
+  intervals then miss the truth (measured on synthetic data). identify.json gives its
+  intervals and, as ``interval_95``, Newey-West robust ones (:meth:`RigProblem.intervals`).
 
 Identifiability (what the three usual experiments pin; :func:`data_warnings` says when
 data cannot pin a parameter): only ratios to the inertias are identifiable from angle
@@ -303,7 +309,7 @@ def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: 
         out_dir: params.yaml, identify.json, overlay_<experiment>.png, report/report.html.
         base: parameter set or file to start from (and to take the fixed parameters from).
         fit: the free parameters (default :data:`DEFAULT_FIT`); ``fix`` removes names from it.
-        starts: multi-start count (default 3).
+        starts: multi-start count (default 3; the starts stop once one reaches the noise floor).
         timestep: physics step of the twin, s.
         coarse_timestep: physics step of the multi-start stage, s (not above ``timestep``:
             no staging).
@@ -316,8 +322,6 @@ def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: 
     Raises:
         ScenarioError: an unknown or unusable parameter name, or a bad base set.
     """
-    from mujoco import sysid
-
     if not measurements:
         raise ScenarioError("identify", "DATA", "expected at least one experiment")
     try:
@@ -407,7 +411,7 @@ def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: 
                "parameters": parameters, "experiments": exp_rows, "warnings": warnings,
                "cost_before": cost_before[0], "cost_after": c_best, "starts": starts_run, "noise_floor": floor,
                "evaluations": evaluations, "wall_s": wall, "timestep_s": timestep,
-               "sysid": {"optimizer": "mujoco", "max_iters": max_iters,
+               "sysid": {"optimizer": "mujoco", "max_iters": max_iters, "coarse_timestep_s": coarse.timestep,
                          "multiplier_bounds": list(MULTIPLIER_BOUNDS)}}
     source = f"aero2-twin identify on {', '.join(m.source for m in measurements)} from {base}"
     write_atomic(out / "params.yaml", params_to_yaml(fitted, rotor="rig", name=f"identified_{out.name}",

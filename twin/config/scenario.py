@@ -106,6 +106,9 @@ class PlantConfig(StrictModel):
             self.resolved_params()
         except ValueError as err:
             raise _KeyedError("overrides", str(err)) from None
+        if self.motor_lag is not None and self.resolved_rotor() == "rig":
+            raise _KeyedError("motor_lag", "rig mode has no lag filter: the rotor inertia Jr and the motor "
+                                           "constants set the speed time constant (plant.overrides.Jr)")
         return self
 
     def resolved_rotor(self) -> str:
