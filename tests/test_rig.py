@@ -194,3 +194,25 @@ def test_rotor_forces_follow_the_integrator_stages():
     pitch = int(_model().sensor("pitch_angle").adr[0])
     assert np.abs(runs[0][:, pitch] - runs[1][:, pitch]).max() < 1e-3
     assert np.abs(runs[0][:, pitch]).max() > 0.05
+
+
+def test_parameter_files_round_trip_and_bad_ones_are_one_line(tmp_path):
+    from twin.config.errors import ScenarioError
+    from twin.config.scenario import parse_scenario
+    from twin.plant.params import load_params_file, params_to_yaml
+
+    path = tmp_path / "p.yaml"
+    path.write_text(params_to_yaml(RIG.replace(Ksp=0.05), rotor="rig", name="mine"))
+    assert load_params_file(path) == (RIG.replace(Ksp=0.05), "rig")
+    raw = {"name": "x", "duration": 10.0, "plant": {"params": str(path)}, "metrics": {"settle_window": 0.0},
+           "controller": {"type": "open_loop"}}
+    assert parse_scenario(raw).plant.resolved_rotor() == "rig"  # the file's rotor model
+    for text, expected in (("params: {Ksp: high}", "params.Ksp: expected a number"),
+                           ("params: {Kspp: 1.0}", "params.Kspp: expected a parameter name"),
+                           ("rotor: fast\nparams: {}", "rotor: expected table1 or rig"),
+                           ("[1, 2]", "expected a mapping with a 'params' mapping")):
+        path.write_text(text)
+        with pytest.raises(ScenarioError, match=expected):
+            parse_scenario({**raw, "plant": {"params": str(path)}})
+    with pytest.raises(ScenarioError, match="plant.motor_lag: rig mode has no lag filter"):
+        parse_scenario({**raw, "plant": {"params": "quanser_aero_rig", "motor_lag": 0.1}})
