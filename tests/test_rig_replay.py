@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from controllers import open_loop as ol
-from twin.analysis.replay_measured import fit_stats, replay
+from twin.analysis.replay_measured import fit_stats, log_every, replay
 from twin.config.errors import ScenarioError
 from twin.config.scenario import load_scenario, parse_scenario
 from twin.io.log import read
@@ -98,7 +98,10 @@ def test_replay_command_writes_json_png_and_a_log_with_the_measurement_as_a_ghos
     assert "/aero2/measured" in topics
     twin, ghost = load_replays([tmp_path / "rep"])
     assert ghost.label == "measured (rep)"
-    np.testing.assert_allclose(ghost.log["state.pitch"], read_measurement(tmp_path / "run").channels["pitch"])
+    measured = read_measurement(tmp_path / "run")
+    every = log_every(500.0)  # the replay log is written near 100 Hz, like a run's
+    np.testing.assert_array_equal(ghost.t, measured.t[::every])
+    np.testing.assert_array_equal(ghost.log["state.pitch"], measured.channels["pitch"][::every])
     assert not np.array_equal(twin.log["state.pitch"], ghost.log["state.pitch"])
     assert _cli("plot", tmp_path / "rep", "--out", tmp_path / "plots").returncode == 0
 

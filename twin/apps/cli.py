@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from twin.apps import cli_rig
 from twin.config.errors import ScenarioError
 
 __all__ = ["main", "build_parser"]
@@ -62,9 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_sweep_parser(sub)  # defined below, with _cmd_sweep
     _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
-    from twin.apps import cli_rig  # replay, identify, excite: twin/apps/cli_rig.py
-
-    cli_rig.add_parsers(sub)
+    cli_rig.add_parsers(sub)  # replay, identify, excite: twin/apps/cli_rig.py
     return p
 
 
@@ -386,7 +385,7 @@ def _cmd_plot(args) -> int:
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "linearize": _cmd_linearize, "compare": _cmd_compare}
 COMMANDS["sweep"] = _cmd_sweep
 COMMANDS.update(view=_cmd_view, render=_cmd_render, plot=_cmd_plot)
-COMMANDS.update(__import__("twin.apps.cli_rig", fromlist=["COMMANDS"]).COMMANDS)
+COMMANDS.update(cli_rig.COMMANDS)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
