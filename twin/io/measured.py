@@ -132,6 +132,9 @@ def _check(source: str, t: np.ndarray, volts: dict[str, np.ndarray], channels: d
         k = int(np.flatnonzero(steps <= 0)[0]) + 1
         raise ScenarioError(source, "t", f"expected strictly increasing times, got {t[k]:g} s after "
                                          f"{t[k - 1]:g} s at sample {k}")
+    if float(np.median(steps)) >= 1.0 and t[-1] - t[0] > 3600.0:
+        raise ScenarioError(source, "t", f"expected seconds, got samples {np.median(steps):g} apart over "
+                                         f"{t[-1] - t[0]:g} (milliseconds?)")
     for name, v in volts.items():
         if np.max(np.abs(v)) > _MAX_PLAUSIBLE_V:
             raise ScenarioError(source, name, f"expected volts within +-24 V, got {np.max(np.abs(v)):.4g} "
