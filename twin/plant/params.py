@@ -139,7 +139,8 @@ RIG_FIELDS = ("Cp", "Cy", "pitch_limit", "J_roll", "Jr", "rotor_mass", "Km", "Rm
 """The fields of the rig physics (see :class:`PlantParams`)."""
 
 # The rig set, from the open-loop measurements of a real Aero (DESIGN.md, "The real rig"):
-# * rotor: Rm 8.4 Ohm (the Aero's coreless DC motor, vendor datasheet value); Km and kQ so
+# * rotor: Rm 8.4 Ohm (the armature resistance Quanser gives for its small coreless DC motors,
+#   e.g. the QUBE-Servo 2's; not checked for the Aero: only Km/Rm and Km^2/Rm enter); Km and kQ so
 #   that the steady speed is 180 rad/s at 10 V and 300 rad/s at 18 V with the dead zone
 #   at 1.5 V (Cr = 1.5 Km / Rm): (Km/Rm)(V - 1.5) = (Km^2/Rm) w + kQ w^2 at both points
 #   gives Km = 0.0356 V s/rad, kQ = 2.75e-7 N m s^2; Jr so that the speed time constant
@@ -151,7 +152,13 @@ RIG_FIELDS = ("Cp", "Cy", "pitch_limit", "J_roll", "Jr", "rotor_mass", "Km", "Rm
 #   seen in the data (not measured values: identify them on your rig); inertias as Table 1
 #   (only ratios to the inertias are identifiable from angle data).
 # * reverse coefficients equal to forward ones (no reverse data: identify them).
-_RIG = dict(Ksp=0.040, Dp=0.0020, Dy=0.012, Cp=0.0015, Cy=0.004, tau_m=0.154, v_max=24.0)
+# * Kpp .. Kyy, tau_m: the rig physics linearised at 10 V (the design model a controller gets;
+#   rig mode itself does not use them): thrust kT w^2 / 10 V = 0.00959 N/V, drag
+#   kQ w^2 / (10 V Dt) = 0.00532 N/V, tau_m the measured 0.154 s.
+_W10 = 180.0  # rad/s at 10 V
+_RIG = dict(Ksp=0.040, Dp=0.0020, Dy=0.012, Cp=0.0015, Cy=0.004, tau_m=0.154, v_max=24.0,
+            Kpp=2.96e-6 * _W10**2 / 10.0, Kyy=2.96e-6 * _W10**2 / 10.0,
+            Kyp=-2.75e-7 * _W10**2 / (10.0 * 0.1674), Kpy=2.75e-7 * _W10**2 / (10.0 * 0.1674))
 
 PARAMETER_SETS: dict[str, PlantParams] = {
     # Table 1 of Fellag & Belhocine (2024); mass, tau_m, limits and encoders as above.
