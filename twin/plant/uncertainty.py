@@ -6,7 +6,10 @@ multiplies each named parameter of the resolved parameter set by an independent 
 stream of a ``numpy.random.SeedSequence``, so the draw does not depend on the noise
 settings, and the same seed gives the same plant). Seed 001 perturbs drag, aerodynamic
 centre and control-moment magnitude by +-20 %; the Aero 2 counterparts are the damping,
-stiffness, thrust/cross gains, inertias and the motor lag.
+stiffness, thrust/cross gains, inertias and the motor lag. In rig mode (``plant.rotor:
+rig``) the forces come from the rig parameters instead: name them, e.g.
+``parameters: [Cp, Cy, Jr, Km, kT_fwd, kQ_fwd]`` (Coulomb friction, rotor inertia, motor
+constant, thrust and drag coefficients).
 """
 
 from __future__ import annotations
@@ -21,8 +24,11 @@ from twin.plant.params import PlantParams
 
 __all__ = ["UncertaintyConfig", "PERTURBABLE", "draw_factors", "perturb", "perturbed_params", "stream"]
 
-PERTURBABLE = ("Jp", "Jy", "Dp", "Dy", "Ksp", "Kpp", "Kpy", "Kyp", "Kyy", "Dt", "mass", "tau_m")
-"""Parameters a scenario may perturb (the amplifier limit is not model error)."""
+PERTURBABLE = ("Jp", "Jy", "Dp", "Dy", "Ksp", "Kpp", "Kpy", "Kyp", "Kyy", "Dt", "mass", "tau_m",
+               "Cp", "Cy", "Jr", "Km", "Rm", "Dr", "Cr", "kT_fwd", "kT_rev", "kQ_fwd", "kQ_rev")
+"""Parameters a scenario may perturb (the amplifier limit is not model error); the names
+after ``tau_m`` are the rig set's (``plant.rotor: rig``, twin/plant/params.py RIG_FIELDS).
+New names go at the end: each name's draw is its position's, so older draws stay."""
 
 STREAM_UNCERTAINTY, STREAM_RATE_NOISE, STREAM_DUMMY_MASS = 1, 2, 3
 """Spawn keys of the independent random streams derived from a scenario seed."""

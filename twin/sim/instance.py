@@ -30,7 +30,7 @@ from twin.plant.references import Profile
 from twin.plant.sensors import encoder_noise
 from twin.plant.uncertainty import STREAM_RATE_NOISE, perturbed_params, stream
 from twin.sim.kernels.layout import TAIL
-from twin.sim.kernels.pack import tail_size
+from twin.sim.kernels.pack import law_tail_size, tail_size
 
 __all__ = ["PlantInstance", "InitialState"]
 
@@ -77,16 +77,17 @@ class PlantInstance:
         ref_p, ref_y = scenario.reference.pitch.profile(), scenario.reference.yaw.profile()
         n_delay = int(actuator_params(plant.actuator, scenario.control_period)[0]) if plant.actuator.active else 0
         disturbances = DisturbanceSet([d.build() for d in scenario.disturbances])
-        nuserdata = TAIL + tail_size(ref_p, ref_y, disturbances, n_delay)
+        nuserdata = TAIL + tail_size(ref_p, ref_y, disturbances, n_delay) + law_tail_size(scenario.controller)
         if plant.dummy_mass is not None:
             modifiers = (*modifiers, dummy_mass_modifier(plant.dummy_mass))
-        key = (params, plant.stiffness, scenario.physics.timestep, scenario.physics.integrator, nuserdata,
+        rotor = plant.resolved_rotor()
+        key = (params, plant.stiffness, rotor, scenario.physics.timestep, scenario.physics.integrator, nuserdata,
                plant.dummy_mass.model_dump_json() if plant.dummy_mass is not None else None)
         cacheable = model_cache is not None and len(modifiers) == (plant.dummy_mass is not None)
         if cacheable and key in model_cache:
             model = model_cache[key]
         else:
-            model = build_model(params, stiffness_mode=plant.stiffness, timestep=scenario.physics.timestep,
+            model = build_model(params, stiffness_mode=plant.stiffness, rotor=rotor, timestep=scenario.physics.timestep,
                                 integrator=scenario.physics.integrator, nuserdata=nuserdata, modifiers=modifiers)
             if cacheable:
                 model_cache[key] = model

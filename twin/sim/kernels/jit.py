@@ -35,7 +35,7 @@ from twin.sim.kernels.layout import (HAS_NOISE, HAS_RATE_NOISE, N_COLUMNS, N_TIC
 
 __all__ = ["jitted", "entries", "buffers", "f64_at", "i64_at", "KERNEL_MODULES", "source_digest"]
 
-KERNEL_MODULES = ("controllers.kernels", "twin.plant.references", "twin.plant.disturbances", "twin.plant.sensors",
+KERNEL_MODULES = ("controllers.kernels", "controllers.open_loop", "twin.plant.references", "twin.plant.disturbances", "twin.plant.sensors",
                   "twin.plant.actuator", "twin.plant.dummy_mass", "twin.sim.kernels.layout",
                   "twin.sim.kernels.tick", "twin.sim.kernels.jit")
 """The modules whose plain functions make the tick (their files make the cache digest)."""
