@@ -132,3 +132,70 @@ def test_rates_differentiated_from_the_encoders_run_the_same_on_both_backends(la
     # r[k] - a r[k-1] = (1 - a) (y[k] - y[k-1]) / T: the filter's equation on the recorded angles
     np.testing.assert_allclose(rec["meas.pitch_rate"][1:] - a * rec["meas.pitch_rate"][:-1],
                                (1 - a) * np.diff(rec["meas.pitch"]) / T, rtol=0, atol=1e-9)
+
+
+# ---- open-loop programs and rig mode (issue 9 on the kernel) -------------------------------
+
+PROGRAMS = {
+    "type": "open_loop", "rate": 500,
+    "front": [{"type": "step", "time": 0.1, "value_V": 4.0}, {"type": "pulse", "start": 0.3, "width_s": 0.2, "value_V": -3.0},
+              {"type": "chirp", "amplitude_V": 2.0, "offset_V": 1.0, "f0_hz": 0.5, "f1_hz": 4.0, "start": 0.5,
+               "duration_s": 0.8},
+              {"type": "samples", "times": [0.0, 0.2, 0.25, 0.9], "values_V": [0.5, -1.0, 2.0, 0.0]}],
+    "back": [{"type": "prbs", "amplitude_V": 5.0, "bit_s": 0.05, "start": 0.2, "duration_s": 1.0, "seed": 3},
+             {"type": "multisine", "amplitude_V": 6.0, "frequencies_hz": [0.7, 1.9, 3.1], "start": 0.0,
+              "duration_s": 1.4, "offset_V": -0.5}],
+}
+RIG = {"params": "quanser_aero_rig", "rotor": "rig"}
+
+
+def test_the_packed_programs_give_the_programs_values():
+    from controllers.open_loop import pack_program, program_value
+    from twin.config.controller_configs import OpenLoopConfig
+    from twin.sim.kernels.jit import jitted
+
+    fast = jitted(program_value)
+    times = np.linspace(-0.1, 1.6, 1701)
+    for program in OpenLoopConfig(**PROGRAMS).programs():
+        table = np.array(pack_program(program))
+        want = program.sample(times)
+        assert np.abs(want).max() > 1.0
+        assert np.array_equal([program_value(table, 0, float(t)) for t in times], want)
+        assert np.array_equal([fast(table, 0, float(t)) for t in times], want)
+
+
+def test_open_loop_programs_give_the_same_recording_on_both_backends():
+    cc, py, cls = _three_runs(PROGRAMS, disturbances=[])
+    assert cc.status == py.status == cls.status == "ok"
+    assert np.array_equal(cc.recording.data, py.recording.data)
+    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    assert np.abs(py.recording["u_cmd.back"]).max() > 5.0
+
+
+@pytest.mark.parametrize("law", ["open_loop", "pd"])
+def test_rig_mode_gives_the_same_recording_on_both_backends_and_in_a_batch(law):
+    from twin.sim.batch import run_batch
+
+    plant = dict(RIG, uncertainty={"percent": 10.0, "parameters": ["Cp", "Jr", "Km", "kT_fwd", "kQ_fwd"]})
+    cc, py, cls = _three_runs(PROGRAMS if law == "open_loop" else LAWS[law], plant=plant, disturbances=[])
+    assert cc.status == py.status == cls.status == "ok"
+    assert np.array_equal(cc.recording.data, py.recording.data)
+    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    speed = py.recording["rotor.front_speed"]
+    assert np.abs(speed).max() > 10.0  # rad/s: the rotor spins
+    batch = run_batch([_scenario(PROGRAMS if law == "open_loop" else LAWS[law], "compiled", plant=plant,
+                                 disturbances=[])] * 2, nthread=2)
+    for out in batch:
+        assert np.array_equal(out.recording.data, py.recording.data)
+
+
+def test_the_rig_parameters_are_perturbed_and_the_table1_draw_is_unchanged():
+    from twin.plant.params import get_params
+    from twin.plant.uncertainty import UncertaintyConfig, draw_factors, perturbed_params
+
+    nominal = get_params("quanser_aero_rig")
+    params, factors = perturbed_params(nominal, UncertaintyConfig(percent=10.0, parameters=["Jr", "kT_fwd", "Dp"]), 4)
+    assert params.Jr != nominal.Jr and params.kT_fwd != nominal.kT_fwd
+    assert params.Jr == nominal.Jr * factors["Jr"]
+    # a name's factor does not depend on the other names asked for (one draw per position)
+    assert draw_factors(UncertaintyConfig(percent=10.0, parameters=["Dp"]), 4)["Dp"] == factors["Dp"]

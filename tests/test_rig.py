@@ -173,16 +173,6 @@ def test_table1_builds_ignore_the_rig_fields():
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
 
 
-def test_rig_mode_is_refused_by_the_compiled_backend():
-    from twin.config.errors import ScenarioError
-    from twin.config.scenario import parse_scenario
-
-    raw = {"name": "x", "duration": 10.0, "plant": {"params": "quanser_aero_rig"},
-           "controller": {"type": "sta3", "backend": "compiled"}}
-    with pytest.raises(ScenarioError, match="plant.rotor: the compiled backend has no rig"):
-        parse_scenario(raw)
-
-
 def test_rotor_forces_follow_the_integrator_stages():
     """The w|w| forces are evaluated at every stage (user bias), so RK4 and Euler agree to
     their integration error rather than to a stale-force error."""
