@@ -8,7 +8,8 @@ noise; the measurement keeps the encoder angles only. Printed:
 
 * replay: the 35 s two-step test replayed open loop on the rig set (the simulation,
   best of ``--repeats``; and the whole ``replay()`` with its JSON, PNG and MCAP), beside the
-  goal of 0.2 s, and a bare ``mujoco.rollout`` of the same steps with no rotor callback
+  goal of 0.2 s, the same with collision detection on (the rig model before it was switched
+  off: no geom of the twin can touch), and a bare ``mujoco.rollout`` of the same steps with no rotor callback
   (Table-1 model) for scale;
 * identification: the default fit (twin/analysis/identify.py) on the pitch pulse and yaw
   pulse, then on all three, wall time beside the goal of 120 s, and the RMS of the
@@ -62,13 +63,18 @@ def main() -> None:
         two = data["rig_two_step"]
         rig = get_params("quanser_aero_rig")
         model = build_model(rig, rotor="rig", scene=False)
+        collide = build_model(rig, rotor="rig", scene=False)  # as before: collision detection on
+        collide.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         table1 = build_model(get_params("fellag2024"), scene=False)
         simulate(two, rig, "rig", model=model)  # warm-up (numba cfunc of the rotor callback)
-        sim_s, bare_s = [], []
+        sim_s, collide_s, bare_s = [], [], []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
             simulate(two, rig, "rig", model=model)
             sim_s.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            simulate(two, rig, "rig", model=collide)
+            collide_s.append(time.perf_counter() - t0)
             ctrl, _ = step_controls(table1, two)
             t0 = time.perf_counter()
             rollout.rollout(table1, mujoco.MjData(table1), initial_state(table1, two), ctrl)
@@ -78,6 +84,8 @@ def main() -> None:
         full = time.perf_counter() - t0
         print(f"replay of the {two.duration:.0f} s two-step test ({len(two.t)} samples, 1 ms physics):")
         print(f"  simulation (rig model, rotor callback): {min(sim_s):.3f} s  = {min(sim_s) / 0.2:.2f} x the 0.2 s goal")
+        print(f"  the same with collision detection on:   {min(collide_s):.3f} s  (the model before; now / before = "
+              f"{min(sim_s) / min(collide_s):.2f})")
         print(f"  bare rollout of the Table-1 model:      {min(bare_s):.3f} s  (rig / bare = "
               f"{min(sim_s) / min(bare_s):.2f})")
         print(f"  whole replay() with replay.json, replay.png, log.mcap: {full:.2f} s")

@@ -315,11 +315,17 @@ def _add_rig_physics(spec: mujoco.MjSpec, params: PlantParams) -> None:
 
 
 def _finish_rig(model: mujoco.MjModel) -> None:
-    """Write each aero actuator's spin dof into ``biasprm[2]`` (known once compiled)."""
+    """Write each aero actuator's spin dof into ``biasprm[2]`` (known once compiled); no collision
+    detection when no geom pair can touch."""
     for name in rotor_physics.ROTORS:
         dof = float(model.joint(rotor_physics.SPIN_JOINTS[name]).dofadr[0])
         for kind in ("thrust", "drag"):
             model.actuator(f"{name}_{kind}").biasprm[2] = dof
+    ct, ca = model.geom_contype, model.geom_conaffinity
+    if model.npair == 0 and not ((ct[:, None] & ca[None, :]) | (ca[:, None] & ct[None, :])).any():
+        # no geom pair can touch: skip collision detection (the same trajectory, a faster step;
+        # the replay and identification roll rig models out at every evaluation)
+        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
 
 
 def build_model(params: PlantParams, **kwargs) -> mujoco.MjModel:
