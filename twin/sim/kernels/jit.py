@@ -87,13 +87,13 @@ def _i64_ptr(typingctx, addr):
     return sig, codegen
 
 
-@njit(**OPTIONS)
+@njit(cache=True, **OPTIONS)
 def f64_at(address, n):
     """A float64 view of ``n`` values at ``address`` (an integer)."""
     return carray(_f64_ptr(address), n)
 
 
-@njit(**OPTIONS)
+@njit(cache=True, **OPTIONS)
 def i64_at(address):
     """The int64 (a pointer of a C struct, say) stored at ``address``."""
     return carray(_i64_ptr(address), 1)[0]
