@@ -206,3 +206,25 @@ def test_parameter_files_round_trip_and_bad_ones_are_one_line(tmp_path):
             parse_scenario({**raw, "plant": {"params": str(path)}})
     with pytest.raises(ScenarioError, match="plant.motor_lag: rig mode has no lag filter"):
         parse_scenario({**raw, "plant": {"params": "quanser_aero_rig", "motor_lag": 0.1}})
+
+
+def test_rig_models_skip_collision_detection_with_the_same_trajectory():
+    """No geom pair of the twin can touch, so rig models skip collision detection (the
+    replay's speed); with it on, every sensor of every step is the same."""
+    fast = _model()
+    assert fast.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    slow = _model()
+    slow.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    a, b = _run(fast, 10.0, -6.0, 1.0)[1], _run(slow, 10.0, -6.0, 1.0)[1]
+    assert np.abs(a).max() > 1.0
+    assert np.array_equal(a, b)
+
+
+def test_a_geom_that_can_touch_keeps_collision_detection():
+    def touching(spec):
+        body = spec.worldbody.add_body(name="block", pos=[0, 0, -5])
+        body.add_geom(name="block", size=[0.1, 0.1, 0.1], type=mujoco.mjtGeom.mjGEOM_BOX, contype=1, conaffinity=1)
+        other = spec.worldbody.add_body(name="block2", pos=[0, 0, -5.1])
+        other.add_geom(name="block2", size=[0.1, 0.1, 0.1], type=mujoco.mjtGeom.mjGEOM_BOX, contype=1, conaffinity=1)
+
+    assert not _model(modifiers=(touching,)).opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
