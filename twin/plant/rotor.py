@@ -88,12 +88,12 @@ def compiled_bias():
     is what :func:`install` gives MuJoCo). It reads ``mjModel.actuator_biasprm`` and
     ``mjData.qvel`` through their pointers, at the struct offsets of
     :func:`twin.sim.mjdata_layout.checked_offsets` (declared layout, checked once), with the
-    pointer helpers of :mod:`twin.sim.kernels.jit`."""
+    pointer helpers of :mod:`twin.sim.pointers`."""
     global _COMPILED
     if _COMPILED is None:
         from numba import cfunc, njit, types
 
-        from twin.sim.kernels.jit import f64_at, i64_at
+        from twin.sim.pointers import f64_at, i64_at
         from twin.sim.mjdata_layout import checked_offsets
 
         off = checked_offsets()

@@ -58,7 +58,8 @@ def callback_pointer():
     if _CALLBACK is None:
         from numba import cfunc, types
 
-        from twin.sim.kernels.jit import OPTIONS, buffers, entries, f64_at, i64_at
+        from twin.sim.kernels.jit import OPTIONS, buffers, entries
+        from twin.sim.pointers import f64_at, i64_at
         from twin.sim.mjdata_layout import checked_offsets
 
         t0 = time.perf_counter()

@@ -111,7 +111,7 @@ def checked_offsets() -> MjDataOffsets:
     from numba import cfunc, types
 
     from twin.sim.callback import control_callback
-    from twin.sim.kernels.jit import f64_at, i64_at
+    from twin.sim.pointers import f64_at, i64_at
 
     off = field_offsets()
     words = np.zeros(len(FIELDS) + 2)

@@ -25,19 +25,18 @@ import sys
 import types
 from pathlib import Path
 
-from numba import carray, njit
-from numba.core import types as nbtypes
-from numba.extending import intrinsic
+from numba import njit
 
 from twin.sim.kernels import tick as _tick
+from twin.sim.pointers import f64_at, i64_at
 from twin.sim.kernels.layout import (HAS_NOISE, HAS_RATE_NOISE, N_COLUMNS, N_TICKS, PTR_DATA, PTR_NOISE,
                                      PTR_RATE_NOISE, PTR_REC, SIZES)
 
-__all__ = ["jitted", "entries", "buffers", "f64_at", "i64_at", "KERNEL_MODULES", "source_digest"]
+__all__ = ["jitted", "entries", "buffers", "KERNEL_MODULES", "source_digest"]
 
 KERNEL_MODULES = ("controllers.kernels", "controllers.open_loop", "twin.plant.references", "twin.plant.disturbances", "twin.plant.sensors",
                   "twin.plant.actuator", "twin.plant.dummy_mass", "twin.sim.kernels.layout",
-                  "twin.sim.kernels.tick", "twin.sim.kernels.jit")
+                  "twin.sim.kernels.tick", "twin.sim.kernels.jit", "twin.sim.pointers")
 """The modules whose plain functions make the tick (their files make the cache digest)."""
 OPTIONS = dict(error_model="numpy", nogil=True)
 _JITTED: dict = {}
@@ -65,38 +64,6 @@ def source_digest() -> str:
     for name in KERNEL_MODULES:
         h.update(Path(sys.modules[name].__file__).read_bytes())
     return h.hexdigest()
-
-
-@intrinsic
-def _f64_ptr(typingctx, addr):
-    sig = nbtypes.CPointer(nbtypes.float64)(addr)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(nbtypes.CPointer(nbtypes.float64)))
-
-    return sig, codegen
-
-
-@intrinsic
-def _i64_ptr(typingctx, addr):
-    sig = nbtypes.CPointer(nbtypes.int64)(addr)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(nbtypes.CPointer(nbtypes.int64)))
-
-    return sig, codegen
-
-
-@njit(cache=True, **OPTIONS)
-def f64_at(address, n):
-    """A float64 view of ``n`` values at ``address`` (an integer)."""
-    return carray(_f64_ptr(address), n)
-
-
-@njit(cache=True, **OPTIONS)
-def i64_at(address):
-    """The int64 (a pointer of a C struct, say) stored at ``address``."""
-    return carray(_i64_ptr(address), 1)[0]
 
 
 @njit(**OPTIONS)
