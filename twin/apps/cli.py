@@ -1,7 +1,7 @@
 """``aero2-twin``: the command line, a thin layer over the Python API.
 
 Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``, ``view``, ``render``,
-``plot``. Bad input prints one line
+``plot``, and ``replay``, ``identify``, ``excite`` (twin/apps/cli_rig.py). Bad input prints one line
 (``aero2-twin: error: FILE: key.path: expected ...``) and exits with status 2; a run whose
 state became non-finite exits with status 3 after writing what it recorded; Ctrl-C, 130.
 """
@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
+from twin.apps import cli_rig
 from twin.config.errors import ScenarioError
 
 __all__ = ["main", "build_parser"]
@@ -66,6 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep_parser(sub)  # defined below, with _cmd_sweep
     _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
     add_analyze_parser(sub)  # analyze stability|poles|limit-cycle: twin/apps/cli_analyze.py
+    cli_rig.add_parsers(sub)  # replay, identify, excite: twin/apps/cli_rig.py
     return p
 
 
@@ -399,6 +401,7 @@ COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "linearize": _cmd_linear
 COMMANDS["sweep"] = _cmd_sweep
 COMMANDS.update(view=_cmd_view, render=_cmd_render, plot=_cmd_plot)
 COMMANDS["analyze"] = cmd_analyze
+COMMANDS.update(cli_rig.COMMANDS)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
