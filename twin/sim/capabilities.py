@@ -4,7 +4,8 @@ Kept apart from :mod:`twin.sim.compiled` (numba, the C callback) so that validat
 scenario imports neither numba nor the simulation host. Every built-in law compiles,
 with every plant feature (encoders and noise, rate sensors or rates differentiated from
 the encoders, motor lag, stiffness modes, parameter uncertainty, the actuator stage, the
-dummy mass), either voltage map and every reference type (waypoints included), any
+dummy mass, the rig's rotor physics ``plant.rotor: rig``: its rotor forces are a C
+callback of MuJoCo's, twin/plant/rotor.py), either voltage map and every reference type (waypoints included), any
 number of disturbances.
 """
 
@@ -14,8 +15,9 @@ from twin.config.errors import ScenarioError
 
 __all__ = ["COMPILED_LAWS", "check_compilable"]
 
-COMPILED_LAWS = ("sta3", "pd", "sta", "adaptive_sta", "smc_barrier", "pi_observer_smc")
-"""Controller types with a kernel (controllers/kernels.py): all the built-in laws."""
+COMPILED_LAWS = ("sta3", "pd", "sta", "adaptive_sta", "smc_barrier", "pi_observer_smc", "open_loop")
+"""Controller types with a kernel (controllers/kernels.py; open_loop: controllers/open_loop.py): all the
+built-in laws."""
 
 
 def check_compilable(scenario, source: str = "<scenario>") -> None:

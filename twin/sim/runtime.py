@@ -45,6 +45,7 @@ from controllers.base import Controller
 from twin.config.errors import CallbackSequenceError, ControllerError, NonFiniteStateError
 from twin.config.scenario import Scenario
 from twin.plant.model import SpecModifier
+from twin.plant.rotor import rotor_dofs
 from twin.sim.callback import control_callback
 from twin.sim.capabilities import COMPILED_LAWS
 from twin.sim.instance import PlantInstance
@@ -139,7 +140,8 @@ class Simulation:
         self.dummy_mass = self.instance.dummy_mass
         self.rate_input = self.law.rate_input
         columns, _ = L.row_columns(self.law.signal_names, rate_input=self.rate_input,
-                                   actuator=scenario.plant.actuator.active, dummy=self.dummy_mass is not None)
+                                   actuator=scenario.plant.actuator.active, dummy=self.dummy_mass is not None,
+                                   rotor=bool(rotor_dofs(self.model)))
         self.recording = Recording.from_arrays(columns, np.full((self.n_ticks, len(columns)), np.nan))
         self._entries = entries()
         self.reset()

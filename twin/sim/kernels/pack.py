@@ -20,6 +20,7 @@ from controllers.adaptive_sta import AdaptiveStaAxis
 from controllers.axis_law import AxisLawController
 from controllers.base import Controller
 from controllers.linear_model import LinearModel
+from controllers.open_loop import OpenLoopController, program_table
 from controllers.pd import PDAxis
 from controllers.smc_barrier import BarrierSMCAxis
 from controllers.sta import StaAxis
@@ -27,10 +28,12 @@ from controllers.sta3 import Sta3Controller
 from twin.plant.actuator import ACT_PAR_SIZE, ACT_STATE_SIZE, actuator_params
 from twin.plant.disturbances import DisturbanceSet
 from twin.plant.references import REF_HOST, REF_SIZE, Profile
+from twin.plant.rotor import rotor_dofs
 from twin.plant.sensors import rate_diff_params
 from twin.sim.kernels import layout as L
 
-__all__ = ["LawPack", "law_pack", "host_law_pack", "PackedRun", "pack_run", "tail_size", "write_addresses"]
+__all__ = ["LawPack", "law_pack", "host_law_pack", "PackedRun", "pack_run", "tail_size", "law_tail_size",
+           "write_addresses"]
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,8 @@ class LawPack:
     rate_input: bool
     voltage_map: tuple[float, ...] = ()
     """The law's voltage map (controllers.kernels VMAP block: inverse, then cancelled rows); () for a host law."""
+    tables: tuple[float, ...] = ()
+    """Slots the law reads in the tail (the open-loop programs; ``params`` hold offsets into them)."""
 
 
 def _flat(m) -> list[float]:
@@ -78,7 +83,7 @@ def _axis_law(law) -> tuple[float, list[float], list[float]]:
 def law_pack(config, model: LinearModel, period: float, v_max: float) -> LawPack:
     """The kernel form of the built-in law of a ``controller`` config (twin.config.controller_configs)."""
     ctrl = config.build(model, period, v_max)
-    x0 = [float(v) for v in config.initial_estimate]
+    x0 = [float(v) for v in getattr(config, "initial_estimate", ())]  # open_loop: no observer
     if isinstance(ctrl, Sta3Controller):
         gp, gy = ctrl.gains
         obs = ctrl.observer
@@ -114,7 +119,15 @@ def law_pack(config, model: LinearModel, period: float, v_max: float) -> LawPack
         params[lk.AX_FLAGS:lk.AX_FLAGS + 4] = [obs, kinds[0], kinds[1], 1.0 if ctrl.h_feedback else 0.0]
         return LawPack(L.LAW_AXIS_FRAME, tuple(float(v) for v in params), tuple(state), tuple(ctrl.signal_names),
                        tuple(ctrl.sliding_names), bool(ctrl.rate_input), _voltage_map(ctrl))
+    if isinstance(ctrl, OpenLoopController):
+        table, back_at = program_table(ctrl.front, ctrl.back)
+        return LawPack(L.LAW_OPEN_LOOP, (0.0, float(back_at)), (), (), (), False, (), tuple(table))
     raise TypeError(f"no kernel for the controller {type(ctrl).__name__}")
+
+
+def law_tail_size(config) -> int:
+    """Tail slots of the law of a ``controller`` config (its open-loop programs)."""
+    return len(program_table(*config.programs())[0]) if config.type == "open_loop" else 0
 
 
 def host_law_pack(controller: Controller) -> LawPack:
@@ -192,6 +205,14 @@ def pack_run(instance, law: LawPack, *, host_reference: tuple[bool, bool] = (Fal
     ud[L.N_DIST] = len(dist.items)
     ud[L.HAS_TORQUE] = dist.has_torque
     ud[L.HOST_DIST] = host_disturbances
+    # the law's tables
+    ud[L.LAW_AT] = tail
+    ud[tail:tail + len(law.tables)] = law.tables
+    tail += len(law.tables)
+    # rig mode: the rotor speeds
+    spin = rotor_dofs(m)
+    if spin:
+        ud[L.UD["rotor"]] = (1.0, *spin)
     # actuator stage
     act = sc.plant.actuator
     if act.active:
@@ -207,11 +228,12 @@ def pack_run(instance, law: LawPack, *, host_reference: tuple[bool, bool] = (Fal
     if dummy is not None:
         ud[L.UD["dummy"]] = (1.0, dummy.qpos_adr, dummy.site, dummy.body)
     columns, at = L.row_columns(law.signal_names, rate_input=law.rate_input, actuator=act.active,
-                                dummy=dummy is not None)
+                                dummy=dummy is not None, rotor=bool(spin))
     ud[L.N_COLUMNS] = len(columns)
     ud[L.N_SIGNALS] = len(law.signal_names)
     ud[L.COL_CTRL], ud[L.COL_RATE], ud[L.COL_ACTUATOR], ud[L.COL_DUMMY] = at["ctrl"], at["rate"], at["actuator"], \
         at["dummy"]
+    ud[L.COL_ROTOR] = at["rotor"]
     ud[L.SIZE] = tail
     if tail > instance.nuserdata:  # pragma: no cover - sized by tail_size
         raise ValueError("userdata too small for the run")
