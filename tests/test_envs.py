@@ -242,10 +242,12 @@ def pd_policy(tmp_path, monkeypatch):
     ("hold", {"sets": {"plant.dummy_mass.random_azimuth": False}, "observer": True}),
     ("recover", {}),
     ("track", {"sets": {"plant.actuator": {"delay": 0.03, "second_order": {}, "notch": {}}}}),
+    ("track", {"sets": {"plant.params": "quanser_aero_rig", "duration": 12.0, "metrics.settle_window": 2.0}}),
 ])
 def test_a_policy_in_a_scenario_run_sees_the_environment_plant(pd_policy, task, options):
     """The same policy, rolled out in the environment and run as ``controller.type: policy`` by
-    the twin's runtime, gives the same trajectory to the last bit (noise-free encoders)."""
+    the twin's runtime, gives the same trajectory to the last bit (noise-free encoders); rig
+    physics (the quanser_aero_rig set) reaches the environment through the one plant build."""
     spec = task_spec(task, **options)
     scenario = trial_scenarios(spec, policy_controller(spec, "aero2_test_policies:pd"), seed=3)[0]
     result = run_scenario(scenario).result
