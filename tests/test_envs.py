@@ -51,7 +51,7 @@ def test_gymnasium_check_env_passes(env_id):
 
 
 def test_observations_are_clipped_to_the_documented_bounds():
-    from twin.envs.core import OBSERVATION_BOUNDS, observation
+    from twin.envs.observation import OBSERVATION_BOUNDS, observation
 
     y, y_prev = np.array([[7.0, -0.1]]), np.array([[0.0, -4.0]])  # 7 rad, and a 390 rad/s difference
     obs = observation(y, y_prev, np.array([[0.1, 0.2, 0.0, 0.0]]), np.array([[0.5, -1.0]]), None, 0.01)[0]

@@ -10,10 +10,12 @@
 * :func:`evaluate_policy`: any policy through a scenario run, with the twin's metrics
   (:mod:`twin.envs.evaluate`).
 
-The plant interface (observation, action, reward) is documented in :mod:`twin.envs.core`.
+The plant interface is documented in :mod:`twin.envs.observation` (the observation) and
+:mod:`twin.envs.core` (action, reward, episode).
 """
 
-from twin.envs.core import OBSERVATION_NAMES, PlantIO
+from twin.envs.core import PlantIO
+from twin.envs.observation import OBSERVATION_NAMES
 from twin.envs.gym_env import Aero2Env
 from twin.envs.physics import Aero2Physics
 from twin.envs.randomization import ParameterRandomizer, from_identified, from_uncertainty

@@ -15,32 +15,7 @@ code serves a single MjData (N = 1: the Gymnasium and dm_control environments) a
 writes the bound ``qpos``, ``qvel``, ``ctrl``, ``qfrc_applied`` rows; its owner steps the
 physics. References and disturbances are tabulated once on the tick grid.
 
-Observation (float, in this order; :data:`OBSERVATION_NAMES`), each entry clipped to its
-bound (:data:`OBSERVATION_BOUNDS`; the Box of the Gymnasium spaces):
-
-=====  ======================  =======  =====  =====================================
-index  name                    unit     bound  source
-=====  ======================  =======  =====  =====================================
-0, 1   pitch, yaw              rad      2 pi   encoders (quantized, noisy), joints
-                                               ``pitch``, ``yaw``
-2, 3   pitch_rate, yaw_rate    rad/s    200    backward difference of the encoder
-                                               angles over T
-4, 5   ref_pitch, ref_yaw      rad      2 pi   the task's references at this tick
-6, 7   ref_pitch_rate, ...     rad/s    200    their rates
-8, 9   last_front, last_back   1        1      the previous action (the motors lag it
-                                               by 0.155 s)
-10-13  xhat (optional)         rad,     2 pi,  Luenberger estimate [theta, psi, theta',
-                               rad/s    200    psi'], eqs. (5)-(7) of seed 000, exact at
-                                               T, fed with the clipped command and the
-                                               encoder angles
-=====  ======================  =======  =====  =====================================
-
-Both joints turn freely, so the bounds are a choice, not physics: one turn for the angles
-(a run that leaves it has crashed or run away, and the reward still sees the true angle),
-and 200 rad/s for the rates, above the terminal rates at full voltage (K v_max / D: 38 rad/s
-pitch, 77 rad/s yaw on the fellag2024 set, about 1.5 x that at +-20 % uncertainty). The
-clip is part of :func:`observation`, which a policy in a scenario run
-(:mod:`twin.envs.policy`) sees too.
+Observation: :mod:`twin.envs.observation` (what a policy in a scenario run sees too).
 
 Action: (front, back) motor voltages over v_max, in [-1, 1] (clipped).
 
@@ -61,9 +36,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from controllers.linear_model import LinearModel
-from controllers.luenberger import LuenbergerObserver
 from twin.config.errors import NonFiniteStateError
+from twin.envs.observation import ESTIMATE_NAMES, OBSERVATION_NAMES, observation, observer_matrices, observer_step
 from twin.envs.randomization import ParameterRandomizer, from_uncertainty
 from twin.envs.spec import EnvSpec
 from twin.plant.actuator import ActuatorStage
@@ -71,18 +45,9 @@ from twin.plant.dummy_mass import DummyMass
 from twin.plant.params import PlantParams
 from twin.sim.instance import PlantInstance
 
-__all__ = ["PlantIO", "Episode", "plant_instance", "OBSERVATION_NAMES", "ESTIMATE_NAMES", "observation",
-           "observer_matrices", "observer_step", "OBSERVATION_BOUNDS"]
+__all__ = ["PlantIO", "Episode", "plant_instance"]
 
-OBSERVATION_NAMES = ("pitch", "yaw", "pitch_rate", "yaw_rate", "ref_pitch", "ref_yaw", "ref_pitch_rate",
-                     "ref_yaw_rate", "last_front", "last_back")
-ESTIMATE_NAMES = ("xhat_pitch", "xhat_yaw", "xhat_pitch_rate", "xhat_yaw_rate")
 D2R = math.pi / 180.0
-ANGLE_BOUND_RAD, RATE_BOUND_RAD_S = 2 * math.pi, 200.0
-OBSERVATION_BOUNDS = np.array([ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2 + [ANGLE_BOUND_RAD] * 2
-                              + [RATE_BOUND_RAD_S] * 2 + [1.0] * 2 + [ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2)
-"""|entry| of the 14 observation entries (module docstring; the first 10 without the observer)."""
-_LOWER = -OBSERVATION_BOUNDS
 
 
 def plant_instance(spec: EnvSpec, params: PlantParams | None = None) -> PlantInstance:
@@ -93,32 +58,6 @@ def plant_instance(spec: EnvSpec, params: PlantParams | None = None) -> PlantIns
     ``plant.uncertainty`` draw."""
     return PlantInstance.from_scenario(spec.scenario, params=params if params is not None
                                        else spec.scenario.plant.resolved_params())
-
-
-def observer_matrices(model: LinearModel, poles, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Ad^T, Bd^T, Ld^T) of the sampled Luenberger observer on the (nominal) linear model."""
-    obs = LuenbergerObserver(model, poles, period)
-    return obs.Ad.T.copy(), obs.Bd.T.copy(), obs.Ld.T.copy()
-
-
-def observer_step(xhat: np.ndarray, u: np.ndarray, y: np.ndarray, mats) -> np.ndarray:
-    """xhat[k+1] = Ad xhat[k] + Bd u[k] + Ld y[k], rows of (N, 4), (N, 2), (N, 2)."""
-    adt, bdt, ldt = mats
-    return xhat @ adt + u @ bdt + y @ ldt
-
-
-def observation(y: np.ndarray, y_prev: np.ndarray, ref: np.ndarray, last_action: np.ndarray,
-                xhat: np.ndarray | None, period: float) -> np.ndarray:
-    """The (N, 10) or (N, 14) observation rows (module docstring) from (N, 2) angles, the
-    previous angles, (N, >= 4) reference rows (pitch, yaw, pitch rate, yaw rate, ...), the
-    previous action and the estimate, each entry clipped to its bound."""
-    parts = [y, (y - y_prev) / period, ref[:, :4], last_action]
-    if xhat is not None:
-        parts.append(xhat)
-    obs = np.concatenate(parts, axis=1)
-    n = obs.shape[1]
-    np.maximum(obs, _LOWER[:n], out=obs)
-    return np.minimum(obs, OBSERVATION_BOUNDS[:n], out=obs)
 
 
 @dataclass

@@ -1,0 +1,80 @@
+"""The observation of every Aero 2 environment, and of a policy run in a scenario.
+
+Built from the encoder angles, the references, the previous action and (optionally) the
+Luenberger estimate by :func:`observation`, the one function both the environments
+(:mod:`twin.envs.core`) and :class:`twin.envs.policy.PolicyController` call.
+
+Entries (float, in this order; :data:`OBSERVATION_NAMES`), each clipped to its bound
+(:data:`OBSERVATION_BOUNDS`; the Box of the Gymnasium spaces):
+
+=====  ======================  =======  =====  =====================================
+index  name                    unit     bound  source
+=====  ======================  =======  =====  =====================================
+0, 1   pitch, yaw              rad      2 pi   encoders (quantized, noisy), joints
+                                               ``pitch``, ``yaw``
+2, 3   pitch_rate, yaw_rate    rad/s    200    backward difference of the encoder
+                                               angles over T
+4, 5   ref_pitch, ref_yaw      rad      2 pi   the task's references at this tick
+6, 7   ref_pitch_rate, ...     rad/s    200    their rates
+8, 9   last_front, last_back   1        1      the previous action (the motors lag it
+                                               by 0.155 s)
+10-13  xhat (optional)         rad,     2 pi,  Luenberger estimate [theta, psi, theta',
+                               rad/s    200    psi'], eqs. (5)-(7) of seed 000, exact at
+                                               T, fed with the clipped command and the
+                                               encoder angles
+=====  ======================  =======  =====  =====================================
+
+Both joints turn freely, so the bounds are a choice, not physics: one turn for the angles
+(a run that leaves it has crashed or run away, and the reward still sees the true angle),
+and 200 rad/s for the rates, above the terminal rates at full voltage (K v_max / D: 38 rad/s
+pitch, 77 rad/s yaw on the fellag2024 set, about 1.5 x that at +-20 % uncertainty). The
+clip is part of :func:`observation`, which a policy in a scenario run
+(:mod:`twin.envs.policy`) sees too.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers.linear_model import LinearModel
+from controllers.luenberger import LuenbergerObserver
+
+__all__ = ["OBSERVATION_NAMES", "ESTIMATE_NAMES", "OBSERVATION_BOUNDS", "ANGLE_BOUND_RAD", "RATE_BOUND_RAD_S",
+           "observation", "observer_matrices", "observer_step"]
+
+OBSERVATION_NAMES = ("pitch", "yaw", "pitch_rate", "yaw_rate", "ref_pitch", "ref_yaw", "ref_pitch_rate",
+                     "ref_yaw_rate", "last_front", "last_back")
+ESTIMATE_NAMES = ("xhat_pitch", "xhat_yaw", "xhat_pitch_rate", "xhat_yaw_rate")
+ANGLE_BOUND_RAD, RATE_BOUND_RAD_S = 2 * math.pi, 200.0
+OBSERVATION_BOUNDS = np.array([ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2 + [ANGLE_BOUND_RAD] * 2
+                              + [RATE_BOUND_RAD_S] * 2 + [1.0] * 2 + [ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2)
+"""|entry| of the 14 observation entries (module docstring; the first 10 without the observer)."""
+_LOWER = -OBSERVATION_BOUNDS
+
+
+def observer_matrices(model: LinearModel, poles, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Ad^T, Bd^T, Ld^T) of the sampled Luenberger observer on the (nominal) linear model."""
+    obs = LuenbergerObserver(model, poles, period)
+    return obs.Ad.T.copy(), obs.Bd.T.copy(), obs.Ld.T.copy()
+
+
+def observer_step(xhat: np.ndarray, u: np.ndarray, y: np.ndarray, mats) -> np.ndarray:
+    """xhat[k+1] = Ad xhat[k] + Bd u[k] + Ld y[k], rows of (N, 4), (N, 2), (N, 2)."""
+    adt, bdt, ldt = mats
+    return xhat @ adt + u @ bdt + y @ ldt
+
+
+def observation(y: np.ndarray, y_prev: np.ndarray, ref: np.ndarray, last_action: np.ndarray,
+                xhat: np.ndarray | None, period: float) -> np.ndarray:
+    """The (N, 10) or (N, 14) observation rows (module docstring) from (N, 2) angles, the
+    previous angles, (N, >= 4) reference rows (pitch, yaw, pitch rate, yaw rate, ...), the
+    previous action and the estimate, each entry clipped to its bound."""
+    parts = [y, (y - y_prev) / period, ref[:, :4], last_action]
+    if xhat is not None:
+        parts.append(xhat)
+    obs = np.concatenate(parts, axis=1)
+    n = obs.shape[1]
+    np.maximum(obs, _LOWER[:n], out=obs)
+    return np.minimum(obs, OBSERVATION_BOUNDS[:n], out=obs)
