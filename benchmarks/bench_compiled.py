@@ -1,14 +1,18 @@
 """Microseconds per physics step of every law: bare mj_step vs the compiled callback vs the Python backend.
 
 For each built-in law (the scenario's plant, references and disturbances with that
-law's default settings; sta3 with the scenario's own gains), in one process, rounds
-interleaved, best of ``--repeat``: bare ``mj_step`` of the same model (no callback),
-the compiled C callback (``controller.backend: compiled``) and the Python backend (the
-same jitted tick called from a Python callback). Printed side by side as ratios to
-bare MuJoCo, with the goals (compiled <= 1.15x, Python 3-STA <= 3x). Also prints how
-long the kernel took to compile or to load from its disk cache.
+law's default settings; sta3 with the scenario's own gains), in one process: bare
+``mj_step`` of the same model (no callback), the compiled C callback
+(``controller.backend: compiled``) and the Python backend (the same jitted tick called
+from a Python callback). ``--repeat`` rounds, the three measured one after the other in
+each round (the order rotating from round to round), so that the bare step is measured
+beside each law under the same load; a run is timed whole (``Simulation.run``, its reset
+included). Reported: the best of the rounds, in CPU time of the thread (what the run
+costs; a shared, loaded machine mostly adds time the thread waits for a core) and in
+wall time, as ratios to bare MuJoCo, with the goals (compiled <= 1.15x, Python 3-STA
+<= 3x). Also prints how long the C callback took to compile or to load from its disk cache.
 
-    python benchmarks/bench_compiled.py [--scenario scenarios/sta3_tracking.yaml] [--duration 20] [--repeat 3]
+    python benchmarks/bench_compiled.py [--scenario scenarios/sta3_tracking.yaml] [--duration 5] [--repeat 20]
 """
 
 from __future__ import annotations
@@ -28,61 +32,79 @@ from twin.sim.capabilities import COMPILED_LAWS  # noqa: E402
 from twin.sim.compiled import CompiledSimulation, compile_info  # noqa: E402
 from twin.sim.runtime import Simulation  # noqa: E402
 
+KINDS = ("bare", "compiled", "python")
+
 
 def scenario_for(raw: dict, law: str, backend: str, duration: float):
     ctrl = dict(raw["controller"]) if law == raw["controller"]["type"] else {"type": law}
-    return parse_scenario({**raw, "duration": duration, "controller": {**ctrl, "backend": backend}})
+    metrics = {**raw.get("metrics", {}), "settle_window": min(raw.get("metrics", {}).get("settle_window", 1.0),
+                                                               0.5 * duration)}
+    return parse_scenario({**raw, "duration": duration, "metrics": metrics,
+                           "controller": {**ctrl, "backend": backend}})
+
+
+def measure(law: str, raw: dict, duration: float, repeat: int) -> tuple[int, dict[str, dict[str, float]]]:
+    """Best (cpu, wall) seconds of each kind over ``repeat`` interleaved rounds; and the steps per run."""
+    cc = CompiledSimulation(scenario_for(raw, law, "compiled", duration))
+    py = Simulation(scenario_for(raw, law, "python", duration))
+    sc = cc.scenario
+    steps = sc.n_ticks * sc.steps_per_tick
+    m, d = cc.model, mujoco.MjData(cc.model)  # the same model, no callback
+
+    def bare() -> None:
+        mujoco.mj_resetData(m, d)
+        d.ctrl[:] = [5.0, -3.0]
+        mujoco.mj_step(m, d, nstep=steps)
+
+    def run(sim) -> None:
+        r = sim.run()
+        if r.status != "ok":
+            raise RuntimeError(f"{law}: {r.error}")
+
+    work = {"bare": bare, "compiled": lambda: run(cc), "python": lambda: run(py)}
+    for fn in work.values():  # warm-up: first calls, first touch of the recordings
+        fn()
+    best = {k: {"cpu": float("inf"), "wall": float("inf")} for k in KINDS}
+    for i in range(repeat):
+        for k in KINDS[i % 3:] + KINDS[:i % 3]:
+            c, w = time.thread_time(), time.perf_counter()
+            work[k]()
+            c, w = time.thread_time() - c, time.perf_counter() - w
+            best[k]["cpu"] = min(best[k]["cpu"], c)
+            best[k]["wall"] = min(best[k]["wall"], w)
+    return steps, best
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "sta3_tracking.yaml"))
-    ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per measurement")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run")
+    ap.add_argument("--repeat", type=int, default=20, help="interleaved rounds (best of)")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
     info = compile_info()
     print(f"compiled callback ready in {time.perf_counter() - t0:.2f} s: kernel {info['kernel_s']:.2f} s "
           f"({'loaded from the disk cache' if info['kernel_from_cache'] else 'compiled, now cached'} in "
-          f"{info['cache_dir']}), C wrapper {info['wrapper_s']:.2f} s")
+          f"{info['cache_dir']}), mjData layout check {info['check_s']:.2f} s")
     raw = load_yaml(args.scenario)
     rows = []
     for law in COMPILED_LAWS:
-        cc = CompiledSimulation(scenario_for(raw, law, "compiled", args.duration))
-        py = Simulation(scenario_for(raw, law, "python", args.duration))
-        sc = cc.scenario
-        steps = sc.n_ticks * sc.steps_per_tick
-        m, d = cc.model, mujoco.MjData(cc.model)  # the same model, no callback
-
-        def bare() -> float:
-            mujoco.mj_resetData(m, d)
-            d.ctrl[:] = [5.0, -3.0]
-            t = time.perf_counter()
-            mujoco.mj_step(m, d, nstep=steps)
-            return time.perf_counter() - t
-
-        cc.run()
-        py.run()  # warm-up: first calls, first touch of the recordings
-        best = {"bare": [], "compiled": [], "python": []}
-        for _ in range(args.repeat):
-            best["bare"].append(bare())
-            for key, sim in (("compiled", cc), ("python", py)):
-                r = sim.run()
-                assert r.status == "ok", r.error
-                best[key].append(r.wall_s)
-        us = {k: min(v) / steps * 1e6 for k, v in best.items()}
-        rows.append((law, us))
+        steps, best = measure(law, raw, args.duration, args.repeat)
+        rows.append((law, {k: {c: v / steps * 1e6 for c, v in best[k].items()} for k in KINDS}))
+    sc = scenario_for(raw, COMPILED_LAWS[0], "compiled", args.duration)
     print(f"\n{Path(args.scenario).stem}: {steps} steps of {sc.physics.timestep * 1e3:g} ms "
-          f"({sc.physics.integrator}), controller at {sc.controller.rate:g} Hz, best of {args.repeat}")
-    print(f"{'law':<17}{'bare us/step':>13}{'compiled':>10}{'x bare':>8}{'Python':>9}{'x bare':>8}")
-    for law, us in rows:
-        print(f"{law:<17}{us['bare']:>13.2f}{us['compiled']:>10.2f}{us['compiled'] / us['bare']:>8.2f}"
-              f"{us['python']:>9.2f}{us['python'] / us['bare']:>8.2f}")
-    worst = max(us["compiled"] / us["bare"] for _, us in rows)
-    sta3 = next(us for law, us in rows if law == "sta3")
-    print(f"\nworst compiled law: {worst:.2f}x bare (goal <= 1.15x); "
-          f"Python 3-STA: {sta3['python'] / sta3['bare']:.2f}x bare (goal <= 3x)")
+          f"({sc.physics.integrator}), controller at {sc.controller.rate:g} Hz, best of {args.repeat} "
+          "interleaved rounds")
+    for clock, title in (("cpu", "CPU time of the thread"), ("wall", "wall time")):
+        print(f"\n{title}:\n{'law':<17}{'bare us/step':>13}{'compiled':>10}{'x bare':>8}{'Python':>9}{'x bare':>8}")
+        for law, us in rows:
+            b, c, p = us["bare"][clock], us["compiled"][clock], us["python"][clock]
+            print(f"{law:<17}{b:>13.2f}{c:>10.2f}{c / b:>8.2f}{p:>9.2f}{p / b:>8.2f}")
+        worst = max(us["compiled"][clock] / us["bare"][clock] for _, us in rows)
+        sta3 = next(us for law, us in rows if law == "sta3")
+        print(f"worst compiled law: {worst:.3f}x bare (goal <= 1.15x); "
+              f"Python 3-STA: {sta3['python'][clock] / sta3['bare'][clock]:.2f}x bare (goal <= 3x)")
 
 
 if __name__ == "__main__":

@@ -26,7 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from controllers.base import check_gains, sign
+from controllers import kernels
+from controllers.base import KernelBlock, check_gains, state_slot
 
 __all__ = ["AdaptiveStaGains", "AdaptiveStaAxis"]
 
@@ -53,42 +54,32 @@ class AdaptiveStaGains:
             raise ValueError("alpha0: expected alpha_min <= alpha0 <= alpha_max")
 
 
-class AdaptiveStaAxis:
-    """One axis of the adaptive STA (module docstring)."""
+class AdaptiveStaAxis(KernelBlock):
+    """One axis of the adaptive STA (module docstring): :func:`controllers.kernels.adaptive_sta_output`,
+    ``adaptive_sta_advance``, ``adaptive_sta_beta``."""
 
+    kind = kernels.LAW_ADAPTIVE_STA
     names = ("s", "w", "alpha", "beta")
     sliding = "s"
 
     def __init__(self, gains: AdaptiveStaGains) -> None:
-        self.g = gains
-        self._rate = gains.omega1 * math.sqrt(gains.gamma1 / 2.0)
-        self.reset()
+        self.g = g = gains
+        rate = g.omega1 * math.sqrt(g.gamma1 / 2.0)
+        self._own((g.lam, g.mu, g.alpha_min, g.alpha_max, rate, g.eps_b, g.lambda_b, g.eta), (0.0, 0.0, g.alpha0))
 
-    def reset(self) -> None:
-        self.s = 0.0
-        self.w = 0.0
-        self.alpha = self.g.alpha0
+    s = state_slot(0, "The sliding variable s = e' + lam e (rad/s).")
+    w = state_slot(1, "The integral term w (rad/s^2).")
+    alpha = state_slot(2, "The adapted gain alpha (rad^(1/2)/s^(3/2)).")
 
     @property
     def beta(self) -> float:
-        g = self.g
-        return 2.0 * g.eps_b * self.alpha + g.lambda_b + 4.0 * g.eps_b ** 2
+        return float(kernels.adaptive_sta_beta(self.a, self.par_at, self.state_at))
 
     def output(self, e: float, e_rate: float) -> float:
-        g = self.g
-        s = self.s = e_rate + g.lam * e
-        return -g.lam * e_rate - self.alpha * math.copysign(math.sqrt(abs(s)), s) + self.w
+        return kernels.adaptive_sta_output(self.a, self.par_at, self.state_at, e, e_rate)
 
     def advance(self, period: float, frozen: bool) -> None:
-        if frozen:
-            return
-        g = self.g
-        self.w -= self.beta * sign(self.s) * period
-        if self.alpha > g.alpha_min:
-            da = self._rate * sign(abs(self.s) - g.mu)
-        else:
-            da = g.eta
-        self.alpha = min(max(self.alpha + da * period, g.alpha_min), g.alpha_max)
+        kernels.adaptive_sta_advance(self.a, self.par_at, self.state_at, period, frozen)
 
     def signals(self) -> tuple[float, ...]:
         return (self.s, self.w, self.alpha, self.beta)

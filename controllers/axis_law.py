@@ -30,6 +30,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Literal, Protocol
 
+import numpy as np
+
+from controllers import kernels as k
 from controllers.base import Reference
 from controllers.linear_model import LinearModel
 from controllers.pi_observer import AxisObserverPair
@@ -41,10 +44,14 @@ ObserverKind = Literal["none", "p", "pi"]
 
 
 class AxisLaw(Protocol):
-    """One axis of a law: ``v = law.output(e, e_rate)`` then ``law.advance(T, frozen)``."""
+    """One axis of a law (a :class:`~controllers.base.KernelBlock` of one of the kernels' law kinds):
+    ``v = law.output(e, e_rate)`` then ``law.advance(T, frozen)``."""
 
+    kind: float                  # controllers.kernels.LAW_*
     names: tuple[str, ...]       # per-axis signal names, first the sliding variable
     sliding: str                 # the name (in ``names``) of the sliding variable
+
+    def bind(self, a, par_at: int, state_at: int) -> None: ...
 
     def reset(self) -> None: ...
 
@@ -55,8 +62,15 @@ class AxisLaw(Protocol):
     def signals(self) -> tuple[float, ...]: ...
 
 
+_OBSERVER_KINDS = {"none": k.OBS_NONE, "p": k.OBS_P, "pi": k.OBS_PI}
+
+
 class AxisLawController:
     """Two :class:`AxisLaw` objects, a state source and the voltage map (module docstring).
+
+    One tick is :func:`controllers.kernels.axis_frame_update` on the controller's array
+    ``IO block | voltage map | the kernels' axis-frame parameters | its state``; the laws,
+    the observers and the voltage map work on their parts of it.
 
     Args:
         model: the nominal linear plant (the controller never sees the perturbed one).
@@ -70,10 +84,14 @@ class AxisLawController:
         x0: initial estimate.
     """
 
+    VM, PAR = k.IO_SIZE, k.IO_SIZE + k.VMAP_SIZE
+    ST = PAR + k.AX_PAR_SIZE
+    """Bases of the voltage map, the parameters and the state in the array (the IO block at 0)."""
+
     def __init__(self, model: LinearModel, laws: Sequence[AxisLaw], *, observer: ObserverKind = "none",
                  poles: str | Sequence[float] = "fast", h_feedback: bool = False, period: float,
                  v_max: float, x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> None:
-        if observer not in ("none", "p", "pi"):
+        if observer not in _OBSERVER_KINDS:
             raise ValueError(f"observer: expected 'none', 'p' or 'pi', got {observer!r}")
         if h_feedback and observer != "pi":
             raise ValueError("h_feedback needs the PI observer (observer: pi)")
@@ -86,6 +104,18 @@ class AxisLawController:
         self.voltage_map = VoltageMap(model)
         self.period = float(period)
         self.v_max = float(v_max)
+        self.a = a = np.zeros(self.ST + k.AX_STATE_SIZE)
+        a[self.VM:self.VM + k.VMAP_SIZE] = self.voltage_map.packed
+        par, st = self.PAR, self.ST
+        bl = model.input_block
+        a[par + k.AX_B:par + k.AX_B + 4] = np.ravel(bl)
+        a[par + k.AX_BINV:par + k.AX_BINV + 4] = np.ravel(np.linalg.inv(bl))
+        if self.observer is not None:
+            self.observer.bind(a, par + k.AX_OBS, st + k.AX_Z)
+        for i, law in enumerate(self.laws):
+            law.bind(a, par + k.AX_LAW + i * k.AX_LAW_STRIDE, st + k.AX_LS + i * k.AX_LS_STRIDE)
+        a[par + k.AX_FLAGS:par + k.AX_FLAGS + 4] = [_OBSERVER_KINDS[observer], self.laws[0].kind,
+                                                    self.laws[1].kind, 1.0 if h_feedback else 0.0]
         per_axis = []
         for axis, law in zip(("pitch", "yaw"), self.laws):
             per_axis += [f"{n}.{axis}" for n in law.names]
@@ -99,32 +129,36 @@ class AxisLawController:
             self.observer.reset()
         for law in self.laws:
             law.reset()
-        self.v = [0.0, 0.0]
-        self.h = (0.0, 0.0)
-        self._x_used = [0.0, 0.0, 0.0, 0.0] if self.observer is None else self.observer.x
+        a, st = self.a, self.ST
+        a[st + k.AX_V:st + k.AX_V + 2] = 0.0
+        a[st + k.AX_H:st + k.AX_H + 2] = 0.0
+        x = [0.0] * 4 if self.observer is None else self.observer.x
+        sig = [*x, 0.0, 0.0, 0.0, 0.0, *self.laws[0].signals(), *self.laws[1].signals()]
+        a[k.IO_SIG:k.IO_SIG + len(sig)] = sig
+
+    @property
+    def v(self) -> list[float]:
+        return self.a[self.ST + k.AX_V:self.ST + k.AX_V + 2].tolist()
+
+    @property
+    def h(self) -> tuple[float, float]:
+        return tuple(self.a[self.ST + k.AX_H:self.ST + k.AX_H + 2].tolist())
+
+    def kernel_params(self) -> tuple[float, ...]:
+        """The law's parameters as the tick's kernel takes them."""
+        return tuple(self.a[self.PAR:self.ST].tolist())
+
+    def kernel_state(self) -> tuple[float, ...]:
+        """The law's state now (its initial state after :meth:`reset`)."""
+        return tuple(self.a[self.ST:].tolist())
 
     def update(self, t: float, y: tuple[float, ...], r: Reference) -> tuple[float, float]:
-        obs = self.observer
-        x = self._x_used = [y[0], y[1], y[2], y[3]] if obs is None else obs.x
-        v = self.v
-        for axis in (0, 1):
-            v[axis] = self.laws[axis].output(x[axis] - r[axis], x[axis + 2] - r[axis + 2])
-        u0, u1 = self.voltage_map.volts(v[0] + r[4], v[1] + r[5], x)
-        if self.h_feedback:
-            self.h = obs.h_volts()
-            u0 += self.h[0]
-            u1 += self.h[1]
-        vm = self.v_max
-        frozen = not (-vm <= u0 <= vm and -vm <= u1 <= vm)
-        T = self.period
-        for law in self.laws:
-            law.advance(T, frozen)
-        if obs is not None:
-            obs.step(min(max(u0, -vm), vm), min(max(u1, -vm), vm), y[0], y[1])
-        return u0, u1
+        a = self.a
+        n = 4 if self.observer is None else 2
+        a[k.IO_Y:k.IO_Y + n] = y[:n]
+        a[k.IO_R:k.IO_R + 6] = r
+        u0, u1 = k.axis_frame_update(a, self.PAR, self.ST, 0, self.VM, self.period, self.v_max)
+        return float(u0), float(u1)
 
     def signals(self) -> tuple[float, ...]:
-        x = self._x_used
-        p, q = self.laws
-        return (x[0], x[1], x[2], x[3], self.v[0], self.v[1], self.h[0], self.h[1],
-                *p.signals(), *q.signals())
+        return tuple(self.a[k.IO_SIG:k.IO_SIG + len(self.signal_names)].tolist())

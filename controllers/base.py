@@ -10,16 +10,22 @@ A controller is a plain Python object (no MuJoCo) called once per control tick:
 * ``signal_names`` / ``signals()`` name and return the internal signals to log
   (estimates ``xhat.*``, sliding variables ``phi.*``, integral states ``P.*``, gains).
 
-Scalars are Python floats: at 1 kHz the per-tick cost of small numpy arrays would
-dominate the physics step.
+The built-in laws are written once, as the plain functions of :mod:`controllers.kernels`
+over one flat array (what the twin compiles for its tick); their classes keep their
+numbers in such an array (:class:`KernelBlock`) and call those functions.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
-__all__ = ["Controller", "Reference", "sign", "check_gains"]
+import numpy as np
+
+from controllers.kernels import sign
+
+__all__ = ["Controller", "Reference", "KernelBlock", "state_slot", "sign", "check_gains"]
 
 Reference = tuple[float, float, float, float, float, float]
 """(theta_d, psi_d, theta_d', psi_d', theta_d'', psi_d''): rad, rad/s, rad/s^2."""
@@ -39,9 +45,39 @@ class Controller(Protocol):
     def signals(self) -> tuple[float, ...]: ...
 
 
-def sign(x: float) -> float:
-    """sign(x) with sign(0) = 0."""
-    return float((x > 0.0) - (x < 0.0))
+def state_slot(i: int, doc: str) -> property:
+    """A read-only property of a :class:`KernelBlock`: its state slot ``i`` (a float)."""
+    return property(lambda self: float(self.a[self.state_at + i]), doc=doc)
+
+
+class KernelBlock:
+    """Parameters and state of a law piece, at ``a[par_at:]`` and ``a[state_at:]`` of a flat float64 array ``a``
+    in the layout of its functions in :mod:`controllers.kernels`, which the piece's methods call.
+
+    A piece owns its array until a controller gathers its pieces into one (:meth:`bind`: the
+    values are copied there and the piece works on them in place), as the kernel runs them.
+    """
+
+    def _own(self, params: Sequence[float], state: Sequence[float]) -> None:
+        self.initial_state = tuple(float(v) for v in state)
+        self.a = np.array([*params, *state], dtype=float)
+        self.par_at, self.state_at = 0, len(params)
+        self.n_params, self.n_state = len(params), len(state)
+
+    def bind(self, a: np.ndarray, par_at: int, state_at: int) -> None:
+        """Move the parameters to ``a[par_at:]`` and the state to ``a[state_at:]``; work there from now on."""
+        a[par_at:par_at + self.n_params] = self.params()
+        a[state_at:state_at + self.n_state] = self.state()
+        self.a, self.par_at, self.state_at = a, par_at, state_at
+
+    def reset(self) -> None:
+        self.a[self.state_at:self.state_at + self.n_state] = self.initial_state
+
+    def params(self) -> tuple[float, ...]:
+        return tuple(self.a[self.par_at:self.par_at + self.n_params].tolist())
+
+    def state(self) -> tuple[float, ...]:
+        return tuple(self.a[self.state_at:self.state_at + self.n_state].tolist())
 
 
 def check_gains(obj: object, *, positive: tuple[str, ...] = (), nonnegative: tuple[str, ...] = ()) -> None:

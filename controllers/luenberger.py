@@ -19,6 +19,8 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.signal import place_poles
 
+from controllers import kernels
+from controllers.base import KernelBlock
 from controllers.linear_model import LinearModel
 
 __all__ = ["LuenbergerObserver", "observer_gain", "discretize_observer"]
@@ -49,8 +51,10 @@ def discretize_observer(model: LinearModel, L: np.ndarray, period: float):
     return E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
 
 
-class LuenbergerObserver:
+class LuenbergerObserver(KernelBlock):
     """Sampled Luenberger observer, eqs. (5)-(7), exact at the controller period.
+
+    :func:`controllers.kernels.luenberger_step` on the block ``Ad (4x4) Bd Ld (4x2), row-major | xhat``.
 
     Args:
         model: the linear plant (eq. 4) the observer copies.
@@ -64,27 +68,16 @@ class LuenbergerObserver:
         self.L = observer_gain(model, poles)
         Ad, Bd, Ld = discretize_observer(model, self.L, period)
         self.Ad, self.Bd, self.Ld = Ad, Bd, Ld
-        # Plain nested tuples: scalar arithmetic beats 4x4 numpy calls at 1 kHz.
-        self._ad = tuple(tuple(float(v) for v in row) for row in Ad)
-        self._bd = tuple(tuple(float(v) for v in row) for row in Bd)
-        self._ld = tuple(tuple(float(v) for v in row) for row in Ld)
-        self._x0 = tuple(float(v) for v in x0)
-        if len(self._x0) != 4:
+        if len(x0) != 4:
             raise ValueError("x0: expected 4 values")
-        self.x = list(self._x0)
+        self._own(np.concatenate([Ad.ravel(), Bd.ravel(), Ld.ravel()]), x0)
 
-    def reset(self) -> None:
-        self.x = list(self._x0)
+    @property
+    def x(self) -> list[float]:
+        """The estimate [theta, psi, theta', psi'] (rad, rad/s)."""
+        return self.a[self.state_at:self.state_at + 4].tolist()
 
     def step(self, u0: float, u1: float, y0: float, y1: float) -> None:
         """Advance one period: x <- Ad x + Bd u + Ld y (u applied volts, y measured rad)."""
-        x0, x1, x2, x3 = self.x
-        a0, a1, a2, a3 = self._ad
-        b0, b1, b2, b3 = self._bd
-        c0, c1, c2, c3 = self._ld
-        self.x = [
-            a0[0] * x0 + a0[1] * x1 + a0[2] * x2 + a0[3] * x3 + b0[0] * u0 + b0[1] * u1 + c0[0] * y0 + c0[1] * y1,
-            a1[0] * x0 + a1[1] * x1 + a1[2] * x2 + a1[3] * x3 + b1[0] * u0 + b1[1] * u1 + c1[0] * y0 + c1[1] * y1,
-            a2[0] * x0 + a2[1] * x1 + a2[2] * x2 + a2[3] * x3 + b2[0] * u0 + b2[1] * u1 + c2[0] * y0 + c2[1] * y1,
-            a3[0] * x0 + a3[1] * x1 + a3[2] * x2 + a3[3] * x3 + b3[0] * u0 + b3[1] * u1 + c3[0] * y0 + c3[1] * y1,
-        ]
+        p = self.par_at
+        kernels.luenberger_step(self.a, p, p + 16, p + 24, self.state_at, u0, u1, y0, y1)

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from controllers.base import check_gains
+from controllers import kernels
+from controllers.base import KernelBlock, check_gains, state_slot
 
 __all__ = ["PDGains", "PDAxis"]
 
@@ -30,27 +31,24 @@ class PDGains:
         check_gains(self, nonnegative=("kp", "kd"))
 
 
-class PDAxis:
-    """One axis of the PD law (module docstring)."""
+class PDAxis(KernelBlock):
+    """One axis of the PD law (module docstring): :func:`controllers.kernels.pd_output`."""
 
+    kind = kernels.LAW_PD
     names = ("s",)
     sliding = "s"
 
     def __init__(self, gains: PDGains) -> None:
         self.g = gains
-        self.reset()
+        self._own((gains.kp, gains.kd), (0.0,))
 
-    def reset(self) -> None:
-        self.s = 0.0
+    s = state_slot(0, "The PD's error combination e' + (kp/kd) e (rad/s), logged like a sliding variable.")
 
     def output(self, e: float, e_rate: float) -> float:
-        # "s" (rad/s^2 / kd): the PD's error combination e' + (kp/kd) e, logged like a sliding variable
-        g = self.g
-        self.s = e_rate + (g.kp / g.kd) * e if g.kd > 0 else e
-        return -g.kp * e - g.kd * e_rate
+        return kernels.pd_output(self.a, self.par_at, self.state_at, e, e_rate)
 
     def advance(self, period: float, frozen: bool) -> None:
-        pass
+        pass  # no state to integrate
 
     def signals(self) -> tuple[float, ...]:
-        return (self.s,)
+        return self.state()

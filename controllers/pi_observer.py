@@ -40,6 +40,8 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.signal import place_poles
 
+from controllers import kernels
+from controllers.base import KernelBlock
 from controllers.linear_model import LinearModel
 
 __all__ = ["POLE_SETS", "axis_poles", "AxisObserver", "AxisObserverPair"]
@@ -72,8 +74,11 @@ def axis_poles(poles: str | Sequence[float], *, integral: bool) -> tuple[float, 
     return p
 
 
-class AxisObserver:
+class AxisObserver(KernelBlock):
     """One axis' P or PI observer (module docstring), exact ZOH at ``period``.
+
+    :func:`controllers.kernels.axis_observer_step` on the block ``Ad (3x3, row-major; the P
+    observer's 2x2 in its top left) bw ly | z``.
 
     Args:
         a0, a1: the axis row of ``A_lower`` (1/s^2, 1/s): angle'' = a0 angle + a1 angle' + ...
@@ -98,38 +103,45 @@ class AxisObserver:
         M[:n, n:n + 1] = Bw
         M[:n, n + 1:] = L
         E = expm(M * period)
-        self._ad = tuple(tuple(float(v) for v in row) for row in E[:n, :n])
-        self._bw = tuple(float(v) for v in E[:n, n])
-        self._ly = tuple(float(v) for v in E[:n, n + 1])
+        ad, bw, ly = np.zeros((3, 3)), np.zeros(3), np.zeros(3)
+        ad[:n, :n], bw[:n], ly[:n] = E[:n, :n], E[:n, n], E[:n, n + 1]
         self.n = n
         self.integral = integral
-        self.reset()
+        self._own(np.concatenate([ad.ravel(), bw, ly]), (0.0, 0.0, 0.0))
 
     def reset(self, angle: float = 0.0, rate: float = 0.0) -> None:
-        self.z = [angle, rate, 0.0][: self.n]
+        self.a[self.state_at:self.state_at + 3] = (angle, rate, 0.0)
 
     @property
-    def discrete(self) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...], tuple[float, ...]]:
+    def z(self) -> list[float]:
+        """The estimate (angle rad, rate rad/s[, dhat rad/s^2])."""
+        return self.a[self.state_at:self.state_at + self.n].tolist()
+
+    @property
+    def discrete(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(Ad, bw, ly) of the exact discretisation: ``z <- Ad z + bw w + ly y``."""
-        return self._ad, self._bw, self._ly
+        p, n = self.par_at, self.n
+        return (self.a[p:p + 9].reshape(3, 3)[:n, :n].copy(), self.a[p + 9:p + 9 + n].copy(),
+                self.a[p + 12:p + 12 + n].copy())
 
     @property
     def disturbance(self) -> float:
         """dhat, rad/s^2 (0 for the P observer)."""
-        return self.z[2] if self.integral else 0.0
+        return float(self.a[self.state_at + 2]) if self.integral else 0.0
 
     def step(self, w: float, y: float) -> None:
         """Advance one period with the axis acceleration input w (rad/s^2) and measured angle y (rad)."""
-        z = self.z
-        self.z = [sum(a * zi for a, zi in zip(row, z)) + b * w + c * y
-                  for row, b, c in zip(self._ad, self._bw, self._ly)]
+        kernels.axis_observer_step(self.a, self.par_at, self.state_at, self.n, w, y)
 
 
-class AxisObserverPair:
+class AxisObserverPair(KernelBlock):
     """P or PI observers on both axes fed with the voltages (V) through ``B_lower``.
 
     ``x`` is the estimate ``[pitch, yaw, pitch_rate, yaw_rate]``; ``dhat`` the integral
     states (rad/s^2); ``h_volts`` eq. (21)'s h in volts, ``-B_lower^-1 dhat``.
+    :func:`controllers.kernels.axis_observers_step` and ``h_volts`` on the block
+    ``(the two axes' parameters) B_lower B_lower^-1 | (the two axes' z)`` (the leading
+    slots of the kernels' axis-frame layout).
     """
 
     def __init__(self, model: LinearModel, poles: str | Sequence[float], *, integral: bool,
@@ -138,14 +150,20 @@ class AxisObserverPair:
         p = axis_poles(poles, integral=integral)
         self.axes = (AxisObserver(float(al[0, 0]), float(al[0, 2]), p, integral=integral, period=period),
                      AxisObserver(float(al[1, 1]), float(al[1, 3]), p, integral=integral, period=period))
-        bl = model.input_block
-        self._b = tuple(tuple(float(v) for v in row) for row in bl)
-        self._binv = tuple(tuple(float(v) for v in row) for row in np.linalg.inv(bl))
         self._x0 = tuple(float(v) for v in x0)
         if len(self._x0) != 4:
             raise ValueError("x0: expected 4 values")
         self.integral = integral
+        bl = model.input_block
+        self._own([*self.axes[0].params(), *self.axes[1].params(), *np.ravel(bl), *np.ravel(np.linalg.inv(bl))],
+                  [0.0] * 6)
+        self.bind(self.a, self.par_at, self.state_at)
         self.reset()
+
+    def bind(self, a: np.ndarray, par_at: int, state_at: int) -> None:
+        super().bind(a, par_at, state_at)
+        for i, axis in enumerate(self.axes):
+            axis.bind(a, par_at + kernels.AX_OBS + i * kernels.AX_OBS_STRIDE, state_at + 3 * i)
 
     def reset(self) -> None:
         x0 = self._x0
@@ -163,10 +181,9 @@ class AxisObserverPair:
 
     def h_volts(self) -> tuple[float, float]:
         d0, d1 = self.dhat
-        (i00, i01), (i10, i11) = self._binv
-        return -(i00 * d0 + i01 * d1), -(i10 * d0 + i11 * d1)
+        return kernels.h_volts(self.a, self.par_at + kernels.AX_BINV, d0, d1)
 
     def step(self, u0: float, u1: float, y0: float, y1: float) -> None:
-        (b00, b01), (b10, b11) = self._b
-        self.axes[0].step(b00 * u0 + b01 * u1, y0)
-        self.axes[1].step(b10 * u0 + b11 * u1, y1)
+        p = self.par_at
+        kernels.axis_observers_step(self.a, p + kernels.AX_OBS, p + kernels.AX_B, self.state_at, self.axes[0].n,
+                                    u0, u1, y0, y1)

@@ -35,7 +35,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from controllers.base import check_gains, sign
+from controllers import kernels
+from controllers.base import KernelBlock, check_gains, state_slot
 
 __all__ = ["BarrierGains", "BarrierGain", "BarrierSMCAxis"]
 
@@ -64,64 +65,56 @@ class BarrierGains:
         check_gains(self, positive=("lam", "eps", "m_scale", "m_max"), nonnegative=("m_bar", "m0"))
 
 
-class BarrierGain:
-    """The two-phase gain M(s) of eq. (43) (module docstring); ``phase`` is 0 (a) or 1 (b)."""
+class BarrierGain(KernelBlock):
+    """The two-phase gain M(s) of eq. (43) (module docstring); ``phase`` is 0 (a) or 1 (b).
 
-    def __init__(self, eps: float, m_bar: float, m0: float, m_scale: float, m_max: float) -> None:
+    :func:`controllers.kernels.barrier_gain` and ``barrier_gain_advance`` on the block
+    ``lam eps m_bar m_scale m_max | s M phase Ma s_prev has_prev`` (``lam``: the manifold
+    slope of the law that uses the gain, unused by the gain itself).
+    """
+
+    def __init__(self, eps: float, m_bar: float, m0: float, m_scale: float, m_max: float, *,
+                 lam: float = 0.0) -> None:
         self.eps, self.m_bar, self.m0, self.m_scale, self.m_max = eps, m_bar, m0, m_scale, m_max
-        self.reset()
+        self._own((lam, eps, m_bar, m_scale, m_max), (0.0, min(m0, m_max), 0.0, m0, 0.0, 0.0))
 
-    def reset(self) -> None:
-        self.phase = 0
-        self.Ma = self.m0
-        self.M = min(self.m0, self.m_max)
-        self._s_prev: float | None = None
+    M = state_slot(1, "The gain M (rad/s^2) of the last value().")
+    Ma = state_slot(3, "Phase a's gain Ma (rad/s^2).")
+
+    @property
+    def phase(self) -> int:
+        return int(self.a[self.state_at + 2])
 
     def value(self, s: float) -> float:
         """M for the current s (switches to phase b the first time |s| <= eps/2)."""
-        a = abs(s)
-        if self.phase == 0 and a <= 0.5 * self.eps:
-            self.phase = 1
-        if self.phase == 0:
-            m = self.Ma
-        elif a >= self.eps:
-            m = self.m_max
-        else:
-            m = self.m_scale * a / (self.eps - a)
-        self.M = m if m < self.m_max else self.m_max
-        self._s_now = s
-        return self.M
+        self.a[self.state_at] = s
+        return float(kernels.barrier_gain(self.a, self.par_at, self.state_at, s))
 
     def advance(self, period: float, frozen: bool) -> None:
         """Integrate Ma' = m_bar |s'| over one period (not while frozen, not in phase b)."""
-        s = self._s_now
-        if self.phase == 0 and not frozen and self._s_prev is not None:
-            self.Ma = min(self.Ma + self.m_bar * abs(s - self._s_prev), self.m_max)
-        self._s_prev = s
+        kernels.barrier_gain_advance(self.a, self.par_at, self.state_at, frozen)
 
 
-class BarrierSMCAxis:
-    """One axis of eq. (42) with the barrier gain of eq. (43) (module docstring)."""
+class BarrierSMCAxis(BarrierGain):
+    """One axis of eq. (42) with the barrier gain of eq. (43) (module docstring):
+    :func:`controllers.kernels.barrier_output`; the axis is its gain's block, with ``lam``."""
 
+    kind = kernels.LAW_BARRIER
     names = ("s", "M", "phase")
     sliding = "s"
 
     def __init__(self, gains: BarrierGains) -> None:
         self.g = gains
-        self.gain = BarrierGain(gains.eps, gains.m_bar, gains.m0, gains.m_scale, gains.m_max)
-        self.reset()
+        super().__init__(gains.eps, gains.m_bar, gains.m0, gains.m_scale, gains.m_max, lam=gains.lam)
 
-    def reset(self) -> None:
-        self.gain.reset()
-        self.s = 0.0
+    @property
+    def gain(self) -> BarrierGain:
+        return self
+
+    s = state_slot(0, "The sliding variable s = e' + lam e (rad/s).")
 
     def output(self, e: float, e_rate: float) -> float:
-        lam = self.g.lam
-        s = self.s = e_rate + lam * e
-        return -lam * e_rate - self.gain.value(s) * sign(s)
-
-    def advance(self, period: float, frozen: bool) -> None:
-        self.gain.advance(period, frozen)
+        return kernels.barrier_output(self.a, self.par_at, self.state_at, e, e_rate)
 
     def signals(self) -> tuple[float, ...]:
-        return (self.s, self.gain.M, float(self.gain.phase))
+        return (self.s, self.M, float(self.phase))

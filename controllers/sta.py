@@ -16,10 +16,10 @@ saturate (anti-windup, as sta3). Sliding region for the metrics: seed 001 Table 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from controllers.base import check_gains, sign
+from controllers import kernels
+from controllers.base import KernelBlock, check_gains, state_slot
 
 __all__ = ["StaGains", "StaAxis"]
 
@@ -36,28 +36,25 @@ class StaGains:
         check_gains(self, positive=("lam", "k1", "k2"))
 
 
-class StaAxis:
-    """One axis of the STA (module docstring)."""
+class StaAxis(KernelBlock):
+    """One axis of the STA (module docstring): :func:`controllers.kernels.sta_output`, ``sta_advance``."""
 
+    kind = kernels.LAW_STA
     names = ("s", "w")
     sliding = "s"
 
     def __init__(self, gains: StaGains) -> None:
         self.g = gains
-        self.reset()
+        self._own((gains.lam, gains.k1, gains.k2), (0.0, 0.0))
 
-    def reset(self) -> None:
-        self.s = 0.0
-        self.w = 0.0
+    s = state_slot(0, "The sliding variable s = e' + lam e (rad/s).")
+    w = state_slot(1, "The integral term w (rad/s^2).")
 
     def output(self, e: float, e_rate: float) -> float:
-        g = self.g
-        s = self.s = e_rate + g.lam * e
-        return -g.lam * e_rate - g.k1 * math.copysign(math.sqrt(abs(s)), s) + self.w
+        return kernels.sta_output(self.a, self.par_at, self.state_at, e, e_rate)
 
     def advance(self, period: float, frozen: bool) -> None:
-        if not frozen:
-            self.w -= self.g.k2 * sign(self.s) * period
+        kernels.sta_advance(self.a, self.par_at, self.state_at, period, frozen)
 
     def signals(self) -> tuple[float, ...]:
-        return (self.s, self.w)
+        return self.state()

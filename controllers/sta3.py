@@ -24,11 +24,13 @@ the controller expects the amplifier to apply, ``clip(u, -v_max, v_max)``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from controllers.base import Reference, check_gains, sign
+import numpy as np
+
+from controllers import kernels as k
+from controllers.base import Reference, check_gains
 from controllers.linear_model import LinearModel
 from controllers.luenberger import LuenbergerObserver
 from controllers.voltage_map import VoltageMap
@@ -55,6 +57,10 @@ PAPER_GAINS = {"pitch": Sta3Gains(2.0, 12.0, 1.0), "yaw": Sta3Gains(2.0, 10.0, 1
 class Sta3Controller:
     """Observer + 3-STA on both axes (see the module docstring for the law).
 
+    One tick is :func:`controllers.kernels.sta3_update` on the controller's array
+    ``IO block | voltage map | k1 k2 k3 per axis, Ad Bd Ld | xhat P phi v`` (the kernels'
+    layouts; the observer and the voltage map work on their parts of it).
+
     Args:
         model: linear plant (eq. 4) used by the observer and the voltage map.
         pitch, yaw: the per-axis gains (Table 2 by default).
@@ -68,6 +74,10 @@ class Sta3Controller:
                     "phi.pitch", "phi.yaw", "P.pitch", "P.yaw", "v.pitch", "v.yaw")
     sliding_names = ("phi.pitch", "phi.yaw")
 
+    VM, PAR = k.IO_SIZE, k.IO_SIZE + k.VMAP_SIZE
+    ST = PAR + k.S3_PAR_SIZE
+    """Bases of the voltage map, the parameters and the state in the array (the IO block at 0)."""
+
     def __init__(self, model: LinearModel, *, pitch: Sta3Gains = PAPER_GAINS["pitch"],
                  yaw: Sta3Gains = PAPER_GAINS["yaw"], observer_poles: Sequence[float],
                  period: float, v_max: float, x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> None:
@@ -76,35 +86,45 @@ class Sta3Controller:
         self.gains = (pitch, yaw)
         self.period = float(period)
         self.v_max = float(v_max)
+        self.a = a = np.zeros(self.ST + k.S3_STATE_SIZE)
+        a[self.VM:self.VM + k.VMAP_SIZE] = self.voltage_map.packed
+        a[self.PAR + k.S3_K:self.PAR + k.S3_K + 6] = [pitch.k1, pitch.k2, pitch.k3, yaw.k1, yaw.k2, yaw.k3]
+        self.observer.bind(a, self.PAR + k.S3_AD, self.ST + k.S3_X)
         self.reset()
 
     def reset(self) -> None:
         self.observer.reset()
-        self.P = [0.0, 0.0]
-        self.phi = [0.0, 0.0]
-        self.v = [0.0, 0.0]
-        self._x_used = list(self.observer.x)
+        a, st = self.a, self.ST
+        a[st + k.S3_P:st + k.S3_STATE_SIZE] = 0.0
+        a[k.IO_SIG:k.IO_SIG + 10] = [*self.observer.x, *([0.0] * 6)]
+
+    @property
+    def P(self) -> list[float]:
+        return self.a[self.ST + k.S3_P:self.ST + k.S3_P + 2].tolist()
+
+    @property
+    def phi(self) -> list[float]:
+        return self.a[self.ST + k.S3_PHI:self.ST + k.S3_PHI + 2].tolist()
+
+    @property
+    def v(self) -> list[float]:
+        return self.a[self.ST + k.S3_V:self.ST + k.S3_V + 2].tolist()
+
+    def kernel_params(self) -> tuple[float, ...]:
+        """The law's parameters as the tick's kernel takes them."""
+        return tuple(self.a[self.PAR:self.ST].tolist())
+
+    def kernel_state(self) -> tuple[float, ...]:
+        """The law's state now (its initial state after :meth:`reset`)."""
+        return tuple(self.a[self.ST:].tolist())
 
     def update(self, t: float, y: tuple[float, float], r: Reference) -> tuple[float, float]:
-        x = self._x_used = self.observer.x
-        v = self.v
-        for axis in (0, 1):
-            k = self.gains[axis]
-            z1 = x[axis] - r[axis]                      # (8)
-            z2 = x[axis + 2] - r[axis + 2]              # (9)
-            phi = z2 + k.k2 * math.copysign(abs(z1) ** (2.0 / 3.0), z1)
-            self.phi[axis] = phi
-            v[axis] = -k.k1 * math.copysign(math.sqrt(abs(phi)), phi) + self.P[axis]
-        u0, u1 = self.voltage_map.volts(v[0] + r[4], v[1] + r[5], x)
-        vm = self.v_max
-        if -vm <= u0 <= vm and -vm <= u1 <= vm:         # anti-windup: integrate only unsaturated
-            T = self.period
-            self.P[0] -= self.gains[0].k3 * sign(self.phi[0]) * T
-            self.P[1] -= self.gains[1].k3 * sign(self.phi[1]) * T
-        self.observer.step(min(max(u0, -vm), vm), min(max(u1, -vm), vm), y[0], y[1])
-        return u0, u1
+        a = self.a
+        a[k.IO_Y], a[k.IO_Y + 1] = y[0], y[1]
+        a[k.IO_R:k.IO_R + 6] = r
+        u0, u1 = k.sta3_update(a, self.PAR, self.ST, 0, self.VM, self.period, self.v_max)
+        return float(u0), float(u1)
 
     def signals(self) -> tuple[float, ...]:
-        x = self._x_used  # the estimate this tick's control was computed from
-        return (x[0], x[1], x[2], x[3], self.phi[0], self.phi[1], self.P[0], self.P[1],
-                self.v[0], self.v[1])
+        """The estimate this tick's control was computed from, phi, P and v."""
+        return tuple(self.a[k.IO_SIG:k.IO_SIG + 10].tolist())

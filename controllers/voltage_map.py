@@ -18,28 +18,25 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers import kernels
 from controllers.linear_model import LinearModel
 
 __all__ = ["VoltageMap"]
 
 
 class VoltageMap:
-    """``u = B_lower^-1 (a - A_lower x)``; see the module docstring."""
+    """``u = B_lower^-1 (a - A_lower x)``; see the module docstring.
+
+    ``packed``: ``B_lower^-1`` (row-major) then ``A_lower`` (the kernels' voltage-map block,
+    :func:`controllers.kernels.volts`).
+    """
 
     def __init__(self, model: LinearModel) -> None:
         bl = model.input_block
         if abs(np.linalg.det(bl)) < 1e-12:
             raise ValueError("the input block of B is singular: the rotors cannot be decoupled")
-        inv = np.linalg.inv(bl)
-        self._inv = tuple(tuple(float(v) for v in row) for row in inv)
-        al = model.axis_stiffness()
-        self._al = tuple(tuple(float(v) for v in row) for row in al)
+        self.packed = np.concatenate([np.linalg.inv(bl).ravel(), np.asarray(model.axis_stiffness()).ravel()])
 
-    def volts(self, a0: float, a1: float, x: list[float]) -> tuple[float, float]:
+    def volts(self, a0: float, a1: float, x) -> tuple[float, float]:
         """Voltages (V) that produce accelerations (a0, a1) rad/s^2 at estimated state x."""
-        (p0, p1, p2, p3), (q0, q1, q2, q3) = self._al
-        x0, x1, x2, x3 = x
-        r0 = a0 - (p0 * x0 + p1 * x1 + p2 * x2 + p3 * x3)
-        r1 = a1 - (q0 * x0 + q1 * x1 + q2 * x2 + q3 * x3)
-        (i00, i01), (i10, i11) = self._inv
-        return i00 * r0 + i01 * r1, i10 * r0 + i11 * r1
+        return kernels.volts(self.packed, 0, x[0], x[1], x[2], x[3], a0, a1)

@@ -117,7 +117,7 @@ def test_mjdata_offsets_come_from_the_declared_layout_and_match_the_bindings():
 def test_compilation_time_is_reported_and_the_kernel_is_cached_on_disk():
     callback_pointer()
     info = compile_info()
-    assert info["total_s"] >= 0 and info["kernel_s"] >= 0 and info["wrapper_s"] >= 0
+    assert info["total_s"] >= 0 and info["kernel_s"] >= 0 and info["check_s"] >= 0
     assert isinstance(info["kernel_from_cache"], bool)
 
 

@@ -3,22 +3,26 @@
 Three runs of each case: the compiled backend (the C callback in mjcb_control), the
 Python backend (the same tick called from a Python callback) and the Python backend
 driving the law's class (controllers/*.py, through the Controller protocol) instead of
-its kernel (controllers/kernels.py). Claims: the two backends agree to the last bit;
-the kernel agrees with its class within 1e-9 (bit-identical on this machine: the same
-operations in the same order).
+its kernel. The classes are wrappers over the kernel functions (controllers/kernels.py),
+so the third run checks how a class packs its numbers and calls them, and the host's
+controller path. Claims: all three agree to the last bit; and the whole tick run as
+plain Python (the uncompiled source of twin.sim.kernels.tick) gives the jitted tick's
+recording to the last bit.
 """
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
 from conftest import small_scenario
 from twin.config.scenario import parse_scenario
+from twin.sim.callback import control_callback
 from twin.sim.compiled import CompiledSimulation
-from twin.sim.runtime import Simulation
+from twin.sim.kernels import tick
+from twin.sim.runtime import Simulation, ticks_done
 
-TOL = 1e-9
 WAYPOINTS = {"type": "waypoints", "points_deg": [[0.0, 0.0], [0.5, 4.0], [1.0, -3.0], [1.5, 2.0]]}
 FEATURES = {"dummy_mass": {}, "uncertainty": {"percent": 20.0},
             "actuator": {"delay": 0.01, "notch": {"frequency_hz": 12.5}, "second_order": {}},
@@ -53,7 +57,7 @@ def test_each_law_gives_the_same_recording_compiled_in_python_and_as_its_class(l
     assert cc.recording.columns == py.recording.columns == cls.recording.columns
     assert cc.recording.n == py.recording.n == cls.recording.n == py.scenario.n_ticks
     assert np.array_equal(cc.recording.data, py.recording.data)
-    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    assert np.array_equal(cls.recording.data, py.recording.data)
     assert cc.sliding_names == py.sliding_names == cls.sliding_names
 
 
@@ -65,7 +69,35 @@ def test_every_plant_feature_runs_the_same_on_both_backends(law):
     for extra in ("dummy.swing", "u_actuator.front"):
         assert extra in py.recording
     assert np.array_equal(cc.recording.data, py.recording.data)
-    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    assert np.array_equal(cls.recording.data, py.recording.data)
+
+
+def _plain_python_recording(sim: Simulation) -> np.ndarray:
+    """The run of ``sim`` with the tick's plain Python source (no numba) in the callback."""
+    sim.reset()
+    m, d, ud, rec, inst = sim.model, sim.data, sim.data.userdata, sim.recording, sim.instance
+    flat = [np.zeros(0) if x is None else x.reshape(-1) for x in (inst.encoder_noise, inst.rate_noise)]
+
+    def callback(m, d):
+        status = tick.control(ud, d.time, d.qpos, d.qvel, d.act, d.ctrl, d.qfrc_applied, d.xpos.reshape(-1),
+                              d.site_xpos.reshape(-1), rec.buffer.reshape(-1), *flat)
+        assert status == 0
+
+    with control_callback(callback):
+        mujoco.mj_step(m, d, nstep=sim.n_ticks * sim.scenario.steps_per_tick)
+    rec.n = ticks_done(ud, rec)
+    return rec.data.copy()
+
+
+@pytest.mark.parametrize("law", ["sta3", "adaptive_sta", "pi_observer_smc"])
+def test_the_whole_tick_uncompiled_gives_the_jitted_ticks_recording(law):
+    sim = Simulation(parse_scenario(small_scenario(
+        duration=1.0, controller={**LAWS[law], "backend": "python"}, plant=FEATURES,
+        reference={"pitch": WAYPOINTS, "yaw": dict(WAYPOINTS, interpolation="pchip")})))
+    plain = _plain_python_recording(sim)
+    jitted = sim.run().recording
+    assert jitted.n == sim.n_ticks == plain.shape[0]
+    assert np.array_equal(plain, jitted.data)
 
 
 def test_the_explicit_loop_gives_the_callbacks_recording_with_every_feature():

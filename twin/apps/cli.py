@@ -145,7 +145,7 @@ def _cmd_run(args) -> int:
         info = compile_info()
         print(f"compiled callback: kernel {info['kernel_s']:.2f} s "
               f"({'disk cache' if info['kernel_from_cache'] else 'compiled, now cached'}), "
-              f"cfunc {info['wrapper_s']:.2f} s")
+              f"mjData layout check {info['check_s']:.2f} s")
     print(_summary(output.metrics, out_dir))
     if output.result.status == "failed":
         return _fail(f"{args.scenario}: run failed: {output.result.error} (log so far in {out_dir})",

@@ -18,8 +18,8 @@ row straight into the :class:`~twin.sim.recording.Recording`. The host steps abo
 :data:`CHUNK_S` of simulation at a time and checks the status the kernel flags
 (non-finite state or command, callback out of sequence); if MuJoCo resets a diverging
 simulation (which zeroes userdata) the lost configuration is detected the same way.
-The tick entry point is cached on disk by numba; the thin C wrapper around it is
-built per process. :func:`compile_info` reports both times.
+The callback is cached on disk by numba (keyed by the kernel sources and the
+offsets); :func:`compile_info` reports how long it took to compile or load.
 """
 
 from __future__ import annotations
@@ -56,47 +56,24 @@ def callback_pointer():
     """The C callback (a ctypes function pointer for ``mujoco.set_mjcb_control``), built once per process."""
     global _CALLBACK
     if _CALLBACK is None:
-        from numba import cfunc, types
-
-        from twin.sim.kernels.jit import OPTIONS, buffers, entries, f64_at, i64_at
+        from twin.sim.kernels.jit import c_callback, cache_dir
         from twin.sim.mjdata_layout import checked_offsets
 
         t0 = time.perf_counter()
-        control = entries()["control"]
-        t1 = time.perf_counter()
         off = checked_offsets()
-        o_time, o_qpos, o_qvel, o_act, o_ctrl, o_qfrc = off.time, off.qpos, off.qvel, off.act, off.ctrl, \
-            off.qfrc_applied
-        o_xpos, o_sxpos, o_ud, o_nud = off.xpos, off.site_xpos, off.userdata, off.model_nuserdata
-        head, magic, size, sizes = L.HEADER_SIZE, L.MAGIC_VALUE, L.SIZE, L.SIZES
-
-        @cfunc(types.void(types.intp, types.intp), **OPTIONS)
-        def mjcb_control(m, d):  # pragma: no cover - runs as C
-            if i64_at(m + o_nud) < head:
-                return  # not a twin's model
-            udp = i64_at(d + o_ud)
-            ud = f64_at(udp, head)
-            if ud[0] != magic:
-                return  # not packed (or reset by MuJoCo after a divergence)
-            ud = f64_at(udp, int(ud[size]))
-            nq, nv, na, nu = int(ud[sizes]), int(ud[sizes + 1]), int(ud[sizes + 2]), int(ud[sizes + 3])
-            nb, ns = int(ud[sizes + 4]), int(ud[sizes + 5])
-            rec, noise, rate_noise = buffers(ud)
-            control(ud, f64_at(d + o_time, 1)[0], f64_at(i64_at(d + o_qpos), nq), f64_at(i64_at(d + o_qvel), nv),
-                    f64_at(i64_at(d + o_act), na), f64_at(i64_at(d + o_ctrl), nu), f64_at(i64_at(d + o_qfrc), nv),
-                    f64_at(i64_at(d + o_xpos), 3 * nb), f64_at(i64_at(d + o_sxpos), 3 * ns), rec, noise,
-                    rate_noise)
-
+        t1 = time.perf_counter()
+        mjcb_control = c_callback((off.time, off.qpos, off.qvel, off.act, off.ctrl, off.qfrc_applied, off.xpos,
+                                   off.site_xpos, off.userdata, off.model_nuserdata))
         t2 = time.perf_counter()
-        cached = bool(control.stats.cache_hits)
-        _COMPILE_INFO.update(kernel_s=t1 - t0, kernel_from_cache=cached, wrapper_s=t2 - t1, total_s=t2 - t0,
-                             cache_dir=control.stats.cache_path)
+        _COMPILE_INFO.update(check_s=t1 - t0, kernel_s=t2 - t1, kernel_from_cache=bool(mjcb_control.cache_hits),
+                             total_s=t2 - t0, cache_dir=cache_dir())
         _CALLBACK = mjcb_control
     return _CALLBACK.ctypes
 
 
 def compile_info() -> dict:
-    """How long the kernel took to compile or load from the on-disk cache, and the C wrapper."""
+    """How long the C callback (the whole tick) took to compile or to load from the on-disk cache
+    (``kernel_s``, ``kernel_from_cache``, ``cache_dir``), and the mjData layout check (``check_s``)."""
     callback_pointer()
     return dict(_COMPILE_INFO)
 

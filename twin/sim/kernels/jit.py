@@ -2,17 +2,24 @@
 
 :func:`jitted` compiles a plain function of the kernel sources (and, recursively, the
 plain functions of those sources it calls) without changing the source modules, which
-stay importable and runnable without numba. The entry points (:func:`entries`) are
-cached on disk (numba's ``cache=True``, in ``__pycache__``): they are closures over a
-digest of every kernel source file, and numba keys its cache by a function's bytecode
-and closure, so editing any piece recompiles them.
+stay importable and runnable without numba. Every such function is inlined into its
+caller (numba's ``inline="always"``), so an entry point compiles to one function with no
+calls between the pieces: the tick runs inside ``mj_step`` between the physics, with
+cold caches and branch predictors, where each call and each array handed over (its
+reference count) costs; inlining took the compiled sta3 tick from about 0.43 to 0.27 us
+per step (``benchmarks/bench_compiled.py``). The entry points (:func:`entries`) and
+the C callback (:func:`c_callback`) are cached on disk (numba's ``cache=True``, in
+``__pycache__``): they are closures over a digest of every kernel source file, and
+numba keys its cache by a function's bytecode and closure, so editing any piece
+recompiles them (about a minute on a loaded 2-core machine; loading takes milliseconds).
 
 Entry points (``ud``: the run's userdata; addresses of the arrays in its header):
 
-* ``control(ud, time, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)``:
-  one ``mjcb_control`` call (the compiled backend's C callback passes views of mjData);
-* ``control_at(ud, time)``: the same with the arrays at the addresses the host wrote
-  into ``ud`` (the Python backend's callback: one array argument, cheap to dispatch);
+* ``c_callback(offsets)``: the compiled backend's ``mjcb_control``, reading mjData's
+  arrays at the struct offsets of :mod:`twin.sim.mjdata_layout`;
+* ``control_at(ud, time)``: one ``mjcb_control`` call with the arrays at the addresses
+  the host wrote into ``ud`` (the Python backend's callback: one array argument, cheap
+  to dispatch);
 * ``tick_at(ud)``: one whole tick now, without call counting (the explicit loop driver);
 * ``due_at(ud, time)``, ``begin_at(ud)``, ``law_at(ud)``, ``end_at(ud)``: the pieces,
   for a host that runs its own Controller or feeds references or disturbances.
@@ -25,15 +32,16 @@ import sys
 import types
 from pathlib import Path
 
-from numba import carray, njit
+from numba import carray, cfunc, njit
+from numba.core import config as numba_config
 from numba.core import types as nbtypes
 from numba.extending import intrinsic
 
 from twin.sim.kernels import tick as _tick
-from twin.sim.kernels.layout import (HAS_NOISE, HAS_RATE_NOISE, N_COLUMNS, N_TICKS, PTR_DATA, PTR_NOISE,
-                                     PTR_RATE_NOISE, PTR_REC, SIZES)
+from twin.sim.kernels.layout import (HAS_NOISE, HAS_RATE_NOISE, HEADER_SIZE, MAGIC, MAGIC_VALUE, N_COLUMNS,
+                                     N_TICKS, PTR_DATA, PTR_NOISE, PTR_RATE_NOISE, PTR_REC, SIZE, SIZES)
 
-__all__ = ["jitted", "entries", "buffers", "f64_at", "i64_at", "KERNEL_MODULES", "source_digest"]
+__all__ = ["jitted", "entries", "c_callback", "cache_dir", "buffers", "f64_at", "i64_at", "KERNEL_MODULES", "source_digest"]
 
 KERNEL_MODULES = ("controllers.kernels", "twin.plant.references", "twin.plant.disturbances", "twin.plant.sensors",
                   "twin.plant.actuator", "twin.plant.dummy_mass", "twin.sim.kernels.layout",
@@ -44,8 +52,8 @@ _JITTED: dict = {}
 
 
 def jitted(fn: types.FunctionType):
-    """A numba dispatcher of the plain function ``fn``; the plain kernel functions it calls are
-    compiled the same way (a copy of its globals points them to their dispatchers)."""
+    """A numba dispatcher (inlined into its callers) of the plain function ``fn``; the plain kernel
+    functions it calls are compiled the same way (a copy of its globals points them to their dispatchers)."""
     if fn in _JITTED:
         return _JITTED[fn]
     glob = dict(fn.__globals__)
@@ -55,8 +63,13 @@ def jitted(fn: types.FunctionType):
             glob[name] = jitted(obj)
     clone = types.FunctionType(fn.__code__, glob, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__qualname__, clone.__module__ = fn.__qualname__, fn.__module__
-    _JITTED[fn] = out = njit(**OPTIONS)(clone)
+    _JITTED[fn] = out = njit(inline="always", **OPTIONS)(clone)
     return out
+
+
+def cache_dir() -> str:
+    """Where numba caches the compiled entry points (``NUMBA_CACHE_DIR``, or ``__pycache__`` beside this file)."""
+    return numba_config.CACHE_DIR or str(Path(__file__).resolve().parent / "__pycache__")
 
 
 def source_digest() -> str:
@@ -108,6 +121,18 @@ def buffers(ud):
             f64_at(int(ud[PTR_RATE_NOISE]), 2 * n if ud[HAS_RATE_NOISE] != 0.0 else 0))
 
 
+@njit(**OPTIONS)
+def data_views(ud):
+    """Views of mjData's qpos, qvel, act, ctrl, qfrc_applied, xpos and site_xpos at the addresses in ``ud``
+    (written by the Python backend's host)."""
+    d = PTR_DATA
+    nq, nv, na, nu = int(ud[SIZES]), int(ud[SIZES + 1]), int(ud[SIZES + 2]), int(ud[SIZES + 3])
+    nb, ns = int(ud[SIZES + 4]), int(ud[SIZES + 5])
+    return (f64_at(int(ud[d]), nq), f64_at(int(ud[d + 1]), nv), f64_at(int(ud[d + 2]), na),
+            f64_at(int(ud[d + 3]), nu), f64_at(int(ud[d + 4]), nv), f64_at(int(ud[d + 5]), 3 * nb),
+            f64_at(int(ud[d + 6]), 3 * ns))
+
+
 control, tick, due, begin, law, end = (jitted(f) for f in (_tick.control, _tick.tick, _tick.due, _tick.begin,
                                                            _tick.law, _tick.end))
 """Dispatchers of the tick's functions (module globals: numba's cache key holds closures, not globals)."""
@@ -116,27 +141,17 @@ control, tick, due, begin, law, end = (jitted(f) for f in (_tick.control, _tick.
 def _make_entries(digest: str) -> dict:
     """The entry points as closures over ``digest`` alone (each names it: numba's cache key follows the sources)."""
 
-    def control_c(ud, time, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise):
-        _ = digest
-        return control(ud, time, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)
-
     def control_at(ud, time):
         _ = digest
-        d = PTR_DATA
-        nq, nv, na, nu = int(ud[SIZES]), int(ud[SIZES + 1]), int(ud[SIZES + 2]), int(ud[SIZES + 3])
-        nb, ns = int(ud[SIZES + 4]), int(ud[SIZES + 5])
-        return control(ud, time, f64_at(int(ud[d]), nq), f64_at(int(ud[d + 1]), nv), f64_at(int(ud[d + 2]), na),
-                       f64_at(int(ud[d + 3]), nu), f64_at(int(ud[d + 4]), nv), f64_at(int(ud[d + 5]), 3 * nb),
-                       f64_at(int(ud[d + 6]), 3 * ns), *buffers(ud))
+        qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
+        rec, noise, rate_noise = buffers(ud)
+        return control(ud, time, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)
 
     def tick_at(ud):
         _ = digest
-        d = PTR_DATA
-        nq, nv, na, nu = int(ud[SIZES]), int(ud[SIZES + 1]), int(ud[SIZES + 2]), int(ud[SIZES + 3])
-        nb, ns = int(ud[SIZES + 4]), int(ud[SIZES + 5])
-        return tick(ud, f64_at(int(ud[d]), nq), f64_at(int(ud[d + 1]), nv), f64_at(int(ud[d + 2]), na),
-                    f64_at(int(ud[d + 3]), nu), f64_at(int(ud[d + 4]), nv), f64_at(int(ud[d + 5]), 3 * nb),
-                    f64_at(int(ud[d + 6]), 3 * ns), *buffers(ud))
+        qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
+        rec, noise, rate_noise = buffers(ud)
+        return tick(ud, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)
 
     def due_at(ud, time):
         _ = digest
@@ -144,10 +159,9 @@ def _make_entries(digest: str) -> dict:
 
     def begin_at(ud):
         _ = digest
-        d = PTR_DATA
+        qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
         rec, noise, rate_noise = buffers(ud)
-        return begin(ud, f64_at(int(ud[d]), int(ud[SIZES])), f64_at(int(ud[d + 1]), int(ud[SIZES + 1])), noise,
-                     rate_noise)
+        return begin(ud, qpos, qvel, noise, rate_noise)
 
     def law_at(ud):
         _ = digest
@@ -155,15 +169,46 @@ def _make_entries(digest: str) -> dict:
 
     def end_at(ud):
         _ = digest
-        d = PTR_DATA
+        qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
+        rec, noise, rate_noise = buffers(ud)
+        return end(ud, qpos, act, ctrl, qfrc, xpos, site_xpos, rec)
+
+    return {"control_at": control_at, "tick_at": tick_at, "due_at": due_at,
+            "begin_at": begin_at, "law_at": law_at, "end_at": end_at}
+
+
+def _make_c_callback(digest: str, offsets: tuple[int, ...]):
+    """``void mjcb_control(const mjModel* m, mjData* d)`` over the mjData byte ``offsets``
+    (time, qpos, qvel, act, ctrl, qfrc_applied, xpos, site_xpos, userdata; mjModel.nuserdata),
+    a closure over them and ``digest`` (numba's cache key follows both)."""
+    o_time, o_qpos, o_qvel, o_act, o_ctrl, o_qfrc, o_xpos, o_sxpos, o_ud, o_nud = offsets
+
+    def mjcb_control(m, d):  # pragma: no cover - runs as C
+        _ = digest
+        if i64_at(m + o_nud) < HEADER_SIZE:
+            return  # not a twin's model
+        udp = i64_at(d + o_ud)
+        ud = f64_at(udp, HEADER_SIZE)
+        if ud[MAGIC] != MAGIC_VALUE:
+            return  # not packed (or reset by MuJoCo after a divergence)
+        ud = f64_at(udp, int(ud[SIZE]))
+        if due(ud, f64_at(d + o_time, 1)[0]) != _tick.TICK_DUE:
+            return  # between ticks (or a failure, flagged in ud)
         nq, nv, na, nu = int(ud[SIZES]), int(ud[SIZES + 1]), int(ud[SIZES + 2]), int(ud[SIZES + 3])
         nb, ns = int(ud[SIZES + 4]), int(ud[SIZES + 5])
-        return end(ud, f64_at(int(ud[d]), nq), f64_at(int(ud[d + 2]), na), f64_at(int(ud[d + 3]), nu),
-                   f64_at(int(ud[d + 4]), nv), f64_at(int(ud[d + 5]), 3 * nb), f64_at(int(ud[d + 6]), 3 * ns),
-                   buffers(ud)[0])
+        rec, noise, rate_noise = buffers(ud)
+        tick(ud, f64_at(i64_at(d + o_qpos), nq), f64_at(i64_at(d + o_qvel), nv), f64_at(i64_at(d + o_act), na),
+             f64_at(i64_at(d + o_ctrl), nu), f64_at(i64_at(d + o_qfrc), nv), f64_at(i64_at(d + o_xpos), 3 * nb),
+             f64_at(i64_at(d + o_sxpos), 3 * ns), rec, noise, rate_noise)
 
-    return {"control": control_c, "control_at": control_at, "tick_at": tick_at, "due_at": due_at,
-            "begin_at": begin_at, "law_at": law_at, "end_at": end_at}
+    return mjcb_control
+
+
+def c_callback(offsets: tuple[int, ...]):
+    """The compiled backend's C callback (a numba ``cfunc``, cached on disk like the entry points)
+    for the mjData byte offsets ``offsets`` (see :func:`_make_c_callback`)."""
+    return cfunc(nbtypes.void(nbtypes.intp, nbtypes.intp), cache=True, **OPTIONS)(
+        _make_c_callback(source_digest(), tuple(int(o) for o in offsets)))
 
 
 _ENTRIES: dict | None = None

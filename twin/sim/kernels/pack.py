@@ -1,8 +1,8 @@
 """Host side of the kernel: a run's initial userdata, packed by the names of :mod:`twin.sim.kernels.layout`.
 
 The law's numbers come from the validated controller config: the law object it builds
-(:mod:`controllers`) is read through public attributes only, and the voltage map from
-the nominal linear model. The plant's numbers come from the
+(:mod:`controllers`) keeps them in the kernels' layout (``kernel_params``,
+``kernel_state``), and the voltage map from the nominal linear model. The plant's numbers come from the
 :class:`~twin.sim.instance.PlantInstance`. Addresses (recording, noise, and for the
 Python backend the arrays of mjData) are written by :func:`write_addresses` once a run's
 buffers exist.
@@ -16,14 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers import kernels as lk
-from controllers.adaptive_sta import AdaptiveStaAxis
 from controllers.axis_law import AxisLawController
 from controllers.base import Controller
 from controllers.linear_model import LinearModel
-from controllers.pd import PDAxis
-from controllers.smc_barrier import BarrierSMCAxis
-from controllers.sta import StaAxis
 from controllers.sta3 import Sta3Controller
+from controllers.voltage_map import VoltageMap
 from twin.plant.actuator import ACT_PAR_SIZE, ACT_STATE_SIZE, actuator_params
 from twin.plant.disturbances import DisturbanceSet
 from twin.plant.references import REF_HOST, REF_SIZE, Profile
@@ -44,67 +41,16 @@ class LawPack:
     rate_input: bool
 
 
-def _flat(m) -> list[float]:
-    return [float(v) for row in np.asarray(m) for v in row]
-
-
-def _axis_law(law) -> tuple[float, list[float], list[float]]:
-    """(kind, parameters, initial state) of one per-axis law object (its public gains ``g``)."""
-    g = law.g
-    if isinstance(law, PDAxis):
-        return lk.LAW_PD, [g.kp, g.kd], [0.0]
-    if isinstance(law, StaAxis):
-        return lk.LAW_STA, [g.lam, g.k1, g.k2], [0.0, 0.0]
-    if isinstance(law, AdaptiveStaAxis):
-        rate = g.omega1 * math.sqrt(g.gamma1 / 2.0)
-        return (lk.LAW_ADAPTIVE_STA, [g.lam, g.mu, g.alpha_min, g.alpha_max, rate, g.eps_b, g.lambda_b, g.eta],
-                [0.0, 0.0, g.alpha0])
-    if isinstance(law, BarrierSMCAxis):
-        return (lk.LAW_BARRIER, [g.lam, g.eps, g.m_bar, g.m_scale, g.m_max],
-                [0.0, min(g.m0, g.m_max), 0.0, g.m0, 0.0, 0.0])
-    raise TypeError(f"no kernel for the per-axis law {type(law).__name__}")
-
-
 def law_pack(config, model: LinearModel, period: float, v_max: float) -> LawPack:
-    """The kernel form of the built-in law of a ``controller`` config (twin.config.controller_configs)."""
+    """The kernel form of the built-in law of a ``controller`` config (twin.config.controller_configs):
+    the parameters and initial state the law's class keeps in the kernels' layout."""
     ctrl = config.build(model, period, v_max)
-    x0 = [float(v) for v in config.initial_estimate]
-    if isinstance(ctrl, Sta3Controller):
-        gp, gy = ctrl.gains
-        obs = ctrl.observer
-        params = [gp.k1, gp.k2, gp.k3, gy.k1, gy.k2, gy.k3] + _flat(obs.Ad) + _flat(obs.Bd) + _flat(obs.Ld)
-        state = x0 + [0.0] * (lk.S3_STATE_SIZE - 4)
-        return LawPack(L.LAW_STA3, tuple(params), tuple(state), tuple(ctrl.signal_names),
-                       tuple(ctrl.sliding_names), False)
-    if isinstance(ctrl, AxisLawController):
-        params = [0.0] * lk.AX_PAR_SIZE
-        state = [0.0] * lk.AX_STATE_SIZE
-        obs = {"none": lk.OBS_NONE, "p": lk.OBS_P, "pi": lk.OBS_PI}[ctrl.observer_kind]
-        if ctrl.observer is not None:
-            for i, axis in enumerate(ctrl.observer.axes):
-                ad, bw, ly = axis.discrete
-                b = lk.AX_OBS + i * lk.AX_OBS_STRIDE
-                for r, row in enumerate(ad):
-                    params[b + 3 * r:b + 3 * r + len(row)] = row
-                params[b + 9:b + 9 + len(bw)] = bw
-                params[b + 12:b + 12 + len(ly)] = ly
-            state[lk.AX_Z:lk.AX_Z + 2] = [x0[0], x0[2]]
-            state[lk.AX_Z + 3:lk.AX_Z + 5] = [x0[1], x0[3]]
-        bl = model.input_block
-        params[lk.AX_B:lk.AX_B + 4] = _flat(bl)
-        params[lk.AX_BINV:lk.AX_BINV + 4] = _flat(np.linalg.inv(bl))
-        kinds = []
-        for i, law in enumerate(ctrl.laws):
-            kind, p, s = _axis_law(law)
-            kinds.append(kind)
-            b = lk.AX_LAW + i * lk.AX_LAW_STRIDE
-            params[b:b + len(p)] = p
-            b = lk.AX_LS + i * lk.AX_LS_STRIDE
-            state[b:b + len(s)] = s
-        params[lk.AX_FLAGS:lk.AX_FLAGS + 4] = [obs, kinds[0], kinds[1], 1.0 if ctrl.h_feedback else 0.0]
-        return LawPack(L.LAW_AXIS_FRAME, tuple(float(v) for v in params), tuple(state), tuple(ctrl.signal_names),
-                       tuple(ctrl.sliding_names), bool(ctrl.rate_input))
-    raise TypeError(f"no kernel for the controller {type(ctrl).__name__}")
+    kinds = ((Sta3Controller, L.LAW_STA3), (AxisLawController, L.LAW_AXIS_FRAME))
+    kind = next((kind for cls, kind in kinds if isinstance(ctrl, cls)), None)
+    if kind is None:
+        raise TypeError(f"no kernel for the controller {type(ctrl).__name__}")
+    return LawPack(kind, ctrl.kernel_params(), ctrl.kernel_state(), tuple(ctrl.signal_names),
+                   tuple(ctrl.sliding_names), bool(getattr(ctrl, "rate_input", False)))
 
 
 def host_law_pack(controller: Controller) -> LawPack:
@@ -155,8 +101,7 @@ def pack_run(instance, law: LawPack, *, host_reference: tuple[bool, bool] = (Fal
     ud[L.HAS_RATE_NOISE] = law.rate_input and instance.rate_noise is not None
     ud[L.LAW] = law.kind
     # the law
-    ud[L.VMAP:L.VMAP + 4] = _flat(np.linalg.inv(instance.linear_model.input_block))
-    ud[L.VMAP + 4:L.VMAP + 12] = _flat(instance.linear_model.axis_stiffness())
+    ud[L.VMAP:L.VMAP + lk.VMAP_SIZE] = VoltageMap(instance.linear_model).packed
     ud[L.LAW_PAR:L.LAW_PAR + len(law.params)] = law.params
     ud[L.LAW_STATE:L.LAW_STATE + len(law.state)] = law.state
     # references and the tail
