@@ -6,8 +6,9 @@ stay importable and runnable without numba. Every such function is inlined into 
 caller (numba's ``inline="always"``), so an entry point compiles to one function with no
 calls between the pieces: the tick runs inside ``mj_step`` between the physics, with
 cold caches and branch predictors, where each call and each array handed over (its
-reference count) costs; inlining took the compiled sta3 tick from about 0.43 to 0.27 us
-per step (``benchmarks/bench_compiled.py``). The entry points (:func:`entries`) and
+reference count) costs: inlining, with the C callback calling the tick itself, took the
+compiled sta3 tick from about 0.43 to 0.24-0.27 us per step over a bare ``mj_step``
+(best of interleaved rounds, CPU time; ``benchmarks/bench_compiled.py``). The entry points (:func:`entries`) and
 the C callback (:func:`c_callback`) are cached on disk (numba's ``cache=True``, in
 ``__pycache__``): they are closures over a digest of every kernel source file, and
 numba keys its cache by a function's bytecode and closure, so editing any piece
