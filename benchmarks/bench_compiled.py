@@ -12,7 +12,7 @@ costs; a shared, loaded machine mostly adds time the thread waits for a core) an
 wall time, as ratios to bare MuJoCo, with the goals (compiled <= 1.15x, Python 3-STA
 <= 3x). Also prints how long the C callback took to compile or to load from its disk cache.
 
-    python benchmarks/bench_compiled.py [--scenario scenarios/sta3_tracking.yaml] [--duration 5] [--repeat 20]
+    python benchmarks/bench_compiled.py [--scenario scenarios/sta3_tracking.yaml] [--duration 3] [--repeat 30]
 """
 
 from __future__ import annotations
@@ -78,8 +78,8 @@ def measure(law: str, raw: dict, duration: float, repeat: int) -> tuple[int, dic
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "sta3_tracking.yaml"))
-    ap.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run")
-    ap.add_argument("--repeat", type=int, default=20, help="interleaved rounds (best of)")
+    ap.add_argument("--duration", type=float, default=3.0, help="simulated seconds per run")
+    ap.add_argument("--repeat", type=int, default=30, help="interleaved rounds (best of)")
     args = ap.parse_args()
 
     t0 = time.perf_counter()

@@ -112,10 +112,15 @@ def luenberger_step(a, ad, bd, ld, x, u0, u1, y0, y1):
     """``xhat <- Ad xhat + Bd u + Ld y`` (eqs. 5-7 discretised) on the estimate at ``a[x:x + 4]``;
     ``Ad`` (4x4), ``Bd``, ``Ld`` (4x2) row-major at ``ad``, ``bd``, ``ld``."""
     x0, x1, x2, x3 = a[x], a[x + 1], a[x + 2], a[x + 3]
-    for i in range(4):
-        r, b, c = ad + 4 * i, bd + 2 * i, ld + 2 * i
-        a[x + i] = (a[r] * x0 + a[r + 1] * x1 + a[r + 2] * x2 + a[r + 3] * x3
-                    + a[b] * u0 + a[b + 1] * u1 + a[c] * y0 + a[c + 1] * y1)
+    # the rows written out: a loop here is vectorised by LLVM into gathers and scatters, slower
+    a[x] = (a[ad] * x0 + a[ad + 1] * x1 + a[ad + 2] * x2 + a[ad + 3] * x3
+            + a[bd] * u0 + a[bd + 1] * u1 + a[ld] * y0 + a[ld + 1] * y1)
+    a[x + 1] = (a[ad + 4] * x0 + a[ad + 5] * x1 + a[ad + 6] * x2 + a[ad + 7] * x3
+                + a[bd + 2] * u0 + a[bd + 3] * u1 + a[ld + 2] * y0 + a[ld + 3] * y1)
+    a[x + 2] = (a[ad + 8] * x0 + a[ad + 9] * x1 + a[ad + 10] * x2 + a[ad + 11] * x3
+                + a[bd + 4] * u0 + a[bd + 5] * u1 + a[ld + 4] * y0 + a[ld + 5] * y1)
+    a[x + 3] = (a[ad + 12] * x0 + a[ad + 13] * x1 + a[ad + 14] * x2 + a[ad + 15] * x3
+                + a[bd + 6] * u0 + a[bd + 7] * u1 + a[ld + 6] * y0 + a[ld + 7] * y1)
 
 
 def sta3_axis(k1, k2, P, z1, z2):
@@ -288,12 +293,13 @@ def axis_observer_step(a, p, z, n, w, y):
     """One axis' P (n = 2) or PI (n = 3) observer over one period: z <- Ad z + bw w + ly y
     (``Ad`` 3x3 row-major, ``bw``, ``ly`` at ``p``, ``p + 9``, ``p + 12``; seed 001 eqs. 20-21)."""
     z0, z1, z2 = a[z], a[z + 1], a[z + 2]
-    for i in range(n):
-        row = p + 3 * i
-        acc = a[row] * z0 + a[row + 1] * z1
-        if n == 3:
-            acc += a[row + 2] * z2
-        a[z + i] = acc + a[p + 9 + i] * w + a[p + 12 + i] * y
+    if n == 3:  # the rows written out (see luenberger_step)
+        a[z] = a[p] * z0 + a[p + 1] * z1 + a[p + 2] * z2 + a[p + 9] * w + a[p + 12] * y
+        a[z + 1] = a[p + 3] * z0 + a[p + 4] * z1 + a[p + 5] * z2 + a[p + 10] * w + a[p + 13] * y
+        a[z + 2] = a[p + 6] * z0 + a[p + 7] * z1 + a[p + 8] * z2 + a[p + 11] * w + a[p + 14] * y
+    else:
+        a[z] = a[p] * z0 + a[p + 1] * z1 + a[p + 9] * w + a[p + 12] * y
+        a[z + 1] = a[p + 3] * z0 + a[p + 4] * z1 + a[p + 10] * w + a[p + 13] * y
 
 
 def axis_observers_step(a, obs, b, z, n, u0, u1, y0, y1):

@@ -129,7 +129,7 @@ class RunPlan:
             # rows past recording.n are never read: no need to fill them (np.full costs a pass)
             self.recording = Recording.from_arrays(self.columns, np.empty((self.n_ticks, len(self.columns))))
         self.instance.set_initial(qpos, qvel)
-        self.recording.buffer[:, L.R_T] = np.nan  # see twin.sim.runtime.ticks_done
+        self.recording.buffer[0, L.R_T] = np.nan  # see twin.sim.runtime.ticks_done
         userdata[:] = self.packed.userdata
         write_addresses(userdata, recording=self.recording.buffer, noise=self.instance.encoder_noise,
                         rate_noise=self.instance.rate_noise)

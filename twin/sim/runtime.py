@@ -87,7 +87,8 @@ def failure_of(ud: np.ndarray) -> Exception | None:
 def ticks_done(ud: np.ndarray, recording: Recording) -> int:
     """Rows the kernel has written: its tick count, or, if MuJoCo reset the simulation after a
     bad acceleration (which zeroes userdata), the rows before the first one whose time is
-    still unset (the host sets the time column to NaN when it packs a run)."""
+    NaN (the host marks the first row so when it packs a run, the kernel the next row after
+    each row it writes; rows further on may hold anything)."""
     if ud[L.MAGIC] == L.MAGIC_VALUE:
         return int(ud[L.TICK])
     unset = np.flatnonzero(np.isnan(recording.buffer[:, L.R_T]))
@@ -154,7 +155,7 @@ class Simulation:
         d.userdata[:] = packed.userdata
         write_addresses(d.userdata, recording=self.recording.buffer, noise=inst.encoder_noise,
                         rate_noise=inst.rate_noise, data=d)
-        self.recording.buffer[:, L.R_T] = np.nan  # see ticks_done
+        self.recording.buffer[0, L.R_T] = np.nan  # see ticks_done
         if self.host_controller is not None:
             self.host_controller.reset()
         self._host = self.host_controller is not None or any(host_ref) or host_dist

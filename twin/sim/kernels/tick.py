@@ -170,6 +170,8 @@ def end(ud, qpos, act, ctrl, qfrc, xpos, site_xpos, rec):
         rec[col + 3] = swing_angle(px, py, pz, xpos[body], xpos[body + 1], xpos[body + 2])
         for i in range(4):
             rec[col + 4 + i] = qpos[q + i]
+    if k + 1 < ud[N_TICKS]:
+        rec[row + int(ud[N_COLUMNS]) + R_T] = math.nan  # the next row: not written yet (see runtime.ticks_done)
     ud[TICK] = k + 1
     return STATUS_OK
 
