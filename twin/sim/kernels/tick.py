@@ -180,6 +180,8 @@ def end(ud, qpos, act, ctrl, qfrc, xpos, site_xpos, rec):
     if ud[COL_ROTOR] >= 0.0:
         col = row + int(ud[COL_ROTOR])
         rec[col], rec[col + 1] = ud[ROTOR_IO], ud[ROTOR_IO + 1]
+    if k + 1 < ud[N_TICKS]:
+        rec[row + int(ud[N_COLUMNS]) + R_T] = math.nan  # the next row: not written yet (see runtime.ticks_done)
     ud[TICK] = k + 1
     return STATUS_OK
 
