@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.base import Reference
-from controllers.kernels import IO_U
+from controllers.kernels import IO_SIZE, IO_U
 
 __all__ = ["Step", "Pulse", "Chirp", "Prbs", "Multisine", "Samples", "Program", "OpenLoopController",
            "pack_program", "program_table", "program_value", "open_loop_update"]
@@ -154,19 +154,37 @@ class Program:
 
 
 class OpenLoopController:
-    """Plays ``front`` and ``back`` programs (V); the measurements are not used."""
+    """Plays ``front`` and ``back`` programs (V); the measurements are not used.
+
+    One tick is :func:`open_loop_update` on the controller's array ``IO block | front
+    program | back program`` (:func:`program_table`), as the kernel runs it:
+    ``kernel_params`` are the programs' offsets from the first one, ``kernel_tables`` the
+    programs' slots.
+    """
 
     signal_names: tuple[str, ...] = ()
     sliding_names: tuple[str, ...] = ()
 
     def __init__(self, front: Program, back: Program) -> None:
         self.front, self.back = front, back
+        table, self.back_at = program_table(front, back)
+        self.a = np.concatenate([np.zeros(IO_SIZE), table])
+
+    def kernel_params(self) -> tuple[float, ...]:
+        return (0.0, float(self.back_at))
+
+    def kernel_state(self) -> tuple[float, ...]:
+        return ()
+
+    def kernel_tables(self) -> tuple[float, ...]:
+        return tuple(self.a[IO_SIZE:].tolist())
 
     def reset(self) -> None:
         pass
 
     def update(self, t: float, y: tuple[float, float], r: Reference) -> tuple[float, float]:
-        return self.front(t), self.back(t)
+        open_loop_update(self.a, IO_SIZE, IO_SIZE + self.back_at, 0, t)
+        return float(self.a[IO_U]), float(self.a[IO_U + 1])
 
     def signals(self) -> tuple[float, ...]:
         return ()

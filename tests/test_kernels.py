@@ -126,7 +126,7 @@ def test_the_barrier_gains_reaching_laws_run_the_same_on_both_backends(adapt):
     cc, py, cls = _three_runs(law, plant={"initial": {"pitch_deg": 3.0}})
     assert cc.status == py.status == cls.status == "ok"
     assert np.array_equal(cc.recording.data, py.recording.data)
-    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    assert np.array_equal(cls.recording.data, py.recording.data)
     rec = py.recording
     reaching = rec["ctrl.phase.pitch"] == 0.0
     assert reaching[0] and np.ptp(rec["ctrl.M.pitch"][reaching]) > 0.0   # the phase-a gain adapted
@@ -144,7 +144,7 @@ def test_the_decoupled_voltage_map_runs_the_same_on_both_backends(law):
     cc, py, cls = _three_runs({**LAWS[law], "voltage_map": "decoupled"})
     assert cc.status == py.status == cls.status == "ok"
     assert np.array_equal(cc.recording.data, py.recording.data)
-    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    assert np.array_equal(cls.recording.data, py.recording.data)
     full = CompiledSimulation(_scenario(LAWS[law], "compiled")).run()
     assert not np.allclose(full.recording["u_cmd.front"], cc.recording["u_cmd.front"])  # the map is used
 
@@ -156,7 +156,7 @@ def test_rates_differentiated_from_the_encoders_run_the_same_on_both_backends(la
     cc, py, cls = _three_runs({**LAWS[law], "observer": "none"}, plant={"sensors": sensors})
     assert cc.status == py.status == cls.status == "ok"
     assert np.array_equal(cc.recording.data, py.recording.data)
-    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    assert np.array_equal(cls.recording.data, py.recording.data)
     rec = py.recording
     assert rec["meas.pitch_rate"][0] == rec["meas.yaw_rate"][0] == 0.0   # no previous sample on tick 0
     T = py.scenario.control_period
@@ -200,7 +200,7 @@ def test_open_loop_programs_give_the_same_recording_on_both_backends():
     cc, py, cls = _three_runs(PROGRAMS, disturbances=[])
     assert cc.status == py.status == cls.status == "ok"
     assert np.array_equal(cc.recording.data, py.recording.data)
-    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    assert np.array_equal(cls.recording.data, py.recording.data)
     assert np.abs(py.recording["u_cmd.back"]).max() > 5.0
 
 
@@ -212,7 +212,7 @@ def test_rig_mode_gives_the_same_recording_on_both_backends_and_in_a_batch(law):
     cc, py, cls = _three_runs(PROGRAMS if law == "open_loop" else LAWS[law], plant=plant, disturbances=[])
     assert cc.status == py.status == cls.status == "ok"
     assert np.array_equal(cc.recording.data, py.recording.data)
-    np.testing.assert_allclose(cls.recording.data, py.recording.data, rtol=0, atol=TOL)
+    assert np.array_equal(cls.recording.data, py.recording.data)
     speed = py.recording["rotor.front_speed"]
     assert np.abs(speed).max() > 10.0  # rad/s: the rotor spins
     batch = run_batch([_scenario(PROGRAMS if law == "open_loop" else LAWS[law], "compiled", plant=plant,

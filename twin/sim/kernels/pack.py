@@ -53,8 +53,8 @@ def law_pack(config, model: LinearModel, period: float, v_max: float) -> LawPack
     the parameters and initial state the law's class keeps in the kernels' layout."""
     ctrl = config.build(model, period, v_max)
     if isinstance(ctrl, OpenLoopController):
-        table, back_at = program_table(ctrl.front, ctrl.back)
-        return LawPack(L.LAW_OPEN_LOOP, (0.0, float(back_at)), (), (), (), False, (), tuple(table))
+        return LawPack(L.LAW_OPEN_LOOP, ctrl.kernel_params(), ctrl.kernel_state(), (), (), False, (),
+                       ctrl.kernel_tables())
     kinds = ((Sta3Controller, L.LAW_STA3), (AxisLawController, L.LAW_AXIS_FRAME))
     kind = next((kind for cls, kind in kinds if isinstance(ctrl, cls)), None)
     if kind is None:
