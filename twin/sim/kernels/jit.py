@@ -102,25 +102,33 @@ def data_views(ud):
             f64_at(int(ud[d + 6]), 3 * ns))
 
 
-control, tick, due, begin, law, end = (jitted(f) for f in (_tick.control, _tick.tick, _tick.due, _tick.begin,
-                                                           _tick.law, _tick.end))
+tick, due, begin, law, end = (jitted(f) for f in (_tick.tick, _tick.due, _tick.begin, _tick.law, _tick.end))
 """Dispatchers of the tick's functions (module globals: numba's cache key holds closures, not globals)."""
+
+
+@njit(**OPTIONS)
+def tick_views(ud):
+    """One whole tick on the arrays at the addresses in ``ud``: the body ``control_at`` and ``tick_at``
+    share (compiled once for both, not inlined into each: a cold start compiles the tick
+    once less, about 45 s of CPU; one call per tick from a Python-dispatched entry costs nothing measurable)."""
+    qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
+    rec, noise, rate_noise = buffers(ud)
+    return tick(ud, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)
 
 
 def _make_entries(digest: str) -> dict:
     """The entry points as closures over ``digest`` alone (each names it: numba's cache key follows the sources)."""
 
-    def control_at(ud, time):
+    def control_at(ud, time):  # twin.sim.kernels.tick.control
         _ = digest
-        qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
-        rec, noise, rate_noise = buffers(ud)
-        return control(ud, time, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)
+        status = due(ud, time)
+        if status != _tick.TICK_DUE:
+            return status
+        return tick_views(ud)
 
     def tick_at(ud):
         _ = digest
-        qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
-        rec, noise, rate_noise = buffers(ud)
-        return tick(ud, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)
+        return tick_views(ud)
 
     def due_at(ud, time):
         _ = digest
