@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers import kernels
 from controllers.linear_model import LinearModel
 
 __all__ = ["VoltageMap", "VOLTAGE_MAPS", "uncancelled_acceleration"]
@@ -61,25 +62,18 @@ def uncancelled_acceleration(model: LinearModel, mode: str, x: np.ndarray, u: np
 
 class VoltageMap:
     """``u = B_lower^-1 (a - A_lower x)`` (``full``) or ``diag(B_lower)^-1 a`` (``decoupled``);
-    see the module docstring."""
+    see the module docstring.
+
+    ``packed``: the inverse input matrix (V s^2/rad, row-major) then the 2x4 rows of A the
+    map cancels, ``u = inverse (a - cancelled x)`` (the kernels' voltage-map block,
+    :func:`controllers.kernels.volts`).
+    """
 
     def __init__(self, model: LinearModel, mode: str = "full") -> None:
         inv, al = _map_matrices(model, mode)
         self.mode = mode
-        self._inv = tuple(tuple(float(v) for v in row) for row in inv)
-        self._al = tuple(tuple(float(v) for v in row) for row in al)
+        self.packed = np.concatenate([inv.ravel(), np.asarray(al, dtype=float).ravel()])
 
-    @property
-    def matrices(self) -> tuple[tuple[tuple[float, ...], ...], tuple[tuple[float, ...], ...]]:
-        """(inverse, cancelled): the 2x2 inverse input matrix (V s^2/rad) and the 2x4 rows of A
-        the map cancels, ``u = inverse (a - cancelled x)``."""
-        return self._inv, self._al
-
-    def volts(self, a0: float, a1: float, x: list[float]) -> tuple[float, float]:
+    def volts(self, a0: float, a1: float, x) -> tuple[float, float]:
         """Voltages (V) that produce accelerations (a0, a1) rad/s^2 at estimated state x."""
-        (p0, p1, p2, p3), (q0, q1, q2, q3) = self._al
-        x0, x1, x2, x3 = x
-        r0 = a0 - (p0 * x0 + p1 * x1 + p2 * x2 + p3 * x3)
-        r1 = a1 - (q0 * x0 + q1 * x1 + q2 * x2 + q3 * x3)
-        (i00, i01), (i10, i11) = self._inv
-        return i00 * r0 + i01 * r1, i10 * r0 + i11 * r1
+        return kernels.volts(self.packed, 0, x[0], x[1], x[2], x[3], a0, a1)
