@@ -132,9 +132,10 @@ def test_run_writes_log_metrics_and_resolved_scenario(tmp_path, capsys):
 def test_a_failed_run_exits_non_zero_and_keeps_a_readable_log(tmp_path, capsys):
     from twin.io.log import read
 
-    # an absurd torque kick at 1 s drives the state to a non-finite value
-    raw = small_scenario(duration=5.0, disturbances=[
-        {"type": "step", "axis": "yaw", "channel": "torque", "time": 1.0, "value": 1e300}])
+    # a torque kick at 1 s on a spring too stiff for the 1 ms Euler step diverges
+    raw = small_scenario(duration=5.0, plant={"stiffness": "spring", "overrides": {"Ksp": 1e6}}, reference={},
+                         disturbances=[
+        {"type": "step", "axis": "pitch", "channel": "torque", "time": 1.0, "value": 1e3}])
     path = _write(tmp_path, raw)
     out = tmp_path / "out"
     code = main(["run", str(path), "--out", str(out)])
@@ -144,6 +145,10 @@ def test_a_failed_run_exits_non_zero_and_keeps_a_readable_log(tmp_path, capsys):
     log = read(out / "log.mcap")
     assert log.status == "failed"
     assert 0 < log.recording.n < 500
+    t_fail = float(err.split("non-finite state at t = ")[1].split()[0])
+    assert 1.0 <= t_fail < 1.2, err  # the divergence time, not the time after MuJoCo's reset
+    # the log ends at the last logged tick before the divergence (not at MuJoCo's reset state after it)
+    assert t_fail - 0.011 < log.recording["t"][-1] <= t_fail
     assert json.loads((out / "metrics.json").read_text())["status"] == "failed"
 
 

@@ -3,13 +3,18 @@
 Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``, ``view``, ``render``,
 ``plot``. Bad input prints one line
 (``aero2-twin: error: FILE: key.path: expected ...``) and exits with status 2; a run whose
-state became non-finite exits with status 3 after writing what it recorded; Ctrl-C, 130.
+state became non-finite exits with status 3 after writing what it recorded; SIGINT (Ctrl-C)
+and SIGTERM exit with 130 and 143 after writing what ran (twin/sim/interrupts.py). No
+error prints a traceback (``AERO2_TWIN_TRACEBACK=1`` shows it for an unexpected one).
+Output folders of run, compare and sweep are replaced whole (twin/io/files.py).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -17,13 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.config.errors import ScenarioError
+from twin.config.errors import OutputError, ScenarioError
+from twin.io.files import staged_folder
+from twin.sim import interrupts
 
 __all__ = ["main", "build_parser"]
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
-EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -65,20 +71,25 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+_OPEN_LINE = [False]  # a progress line (``\r...``) is on stderr without its newline yet
+
+
+def _progress_write(text: str) -> None:
+    sys.stderr.write(text)
+    sys.stderr.flush()
+    _OPEN_LINE[0] = True
+
+
+def _end_progress_line() -> None:
+    if _OPEN_LINE[0]:
+        sys.stderr.write("\n")
+        _OPEN_LINE[0] = False
+
+
 def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
+    _end_progress_line()  # never run an error into a progress line
     print(f"aero2-twin: error: {message}", file=sys.stderr)
     return code
-
-
-def _make_out_dir(out_dir: Path) -> str | None:
-    """Create the output folder; the one-line problem if it cannot be, else None."""
-    if out_dir.exists() and not out_dir.is_dir():
-        return f"--out {out_dir}: expected a folder, found a file"
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        return f"--out {out_dir}: cannot create the folder ({err.strerror})"
-    return None
 
 
 def _progress_printer(duration: float):
@@ -89,22 +100,26 @@ def _progress_printer(duration: float):
         if time.perf_counter() - start < 1.0:
             return  # only runs longer than a second show progress
         shown[0] = True
-        sys.stderr.write(f"\r  simulating {fraction * duration:7.1f} / {duration:.1f} s")
-        sys.stderr.flush()
+        _progress_write(f"\r  simulating {fraction * duration:7.1f} / {duration:.1f} s")
 
     def close() -> None:
-        if shown[0]:
-            sys.stderr.write("\n")
+        _end_progress_line()
 
     return show, close
 
 
+def _cell(value, fmt: str) -> str:
+    """A number of the summary (``-`` where the run gave none, e.g. shorter than the settle window)."""
+    return "-" if value is None else format(value, fmt)
+
+
 def _summary(metrics: dict, out_dir: Path) -> str:
     rows = [("", "pitch", "yaw")]
-    rows.append(("RMSE (deg)", *(f"{metrics['rmse_deg'][a]:.3f}" for a in ("pitch", "yaw"))))
-    rows.append(("max |error| (deg)", *(f"{metrics['max_abs_error_deg'][a]:.3f}" for a in ("pitch", "yaw"))))
-    rows.append(("max |V| (front/back)", *(f"{metrics['max_abs_voltage'][m]:.2f}" for m in ("front", "back"))))
-    rows.append(("saturated (front/back)", *(f"{100 * metrics['saturation_fraction'][m]:.1f} %"
+    rows.append(("RMSE (deg)", *(_cell(metrics['rmse_deg'][a], ".3f") for a in ("pitch", "yaw"))))
+    rows.append(("max |error| (deg)", *(_cell(metrics['max_abs_error_deg'][a], ".3f") for a in ("pitch", "yaw"))))
+    rows.append(("max |V| (front/back)", *(_cell(metrics['max_abs_voltage'][m], ".2f") for m in ("front", "back"))))
+    rows.append(("saturated (front/back)", *(_cell(metrics['saturation_fraction'][m] and
+                                                   100 * metrics['saturation_fraction'][m], ".1f") + " %"
                                             for m in ("front", "back"))))
     reach = metrics.get("reaching_time_s", {})
     if reach:
@@ -117,9 +132,12 @@ def _summary(metrics: dict, out_dir: Path) -> str:
         rows.append(("|phi| < eps reached & held", *cells))
     width = [max(len(r[i]) for r in rows) for i in range(3)]
     lines = [f"{r[0]:<{width[0]}}  {r[1]:>{width[1]}}  {r[2]:>{width[2]}}" for r in rows]
-    lines.append(f"control effort {metrics['control_effort']:.1f} V, simulated {metrics['simulated_s']:.1f} s "
-                 f"in {metrics['wall_s']:.2f} s ({metrics['realtime_factor']:.0f}x real time), "
+    lines.append(f"control effort {_cell(metrics['control_effort'], '.1f')} V, simulated "
+                 f"{metrics['simulated_s']:.1f} s in {metrics['wall_s']:.2f} s "
+                 f"({_cell(metrics['realtime_factor'], '.0f')}x real time), "
                  f"log written in {metrics['log_write_s']:.2f} s")
+    if metrics.get("warnings"):
+        lines.append(metrics["warnings"])
     lines.append(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
     return "\n".join(lines)
 
@@ -133,10 +151,8 @@ def _cmd_run(args) -> int:
         return _fail(f"{args.scenario}: controller.backend: compiled runs in the control callback only "
                      "(drop --driver loop or use backend: python)")
     out_dir = Path(args.out) if args.out else Path("runs") / scenario.name
-    if (problem := _make_out_dir(out_dir)) is not None:
-        return _fail(problem)
     show, close = _progress_printer(scenario.duration)
-    output = run_scenario(scenario, out_dir, driver=args.driver, progress=show)
+    output = run_scenario(scenario, out_dir, driver=args.driver, progress=show)  # checks out_dir first
     close()
     print(f"{scenario.name}: {output.result.status}")
     if scenario.controller.backend == "compiled":
@@ -151,7 +167,7 @@ def _cmd_run(args) -> int:
         return _fail(f"{args.scenario}: run failed: {output.result.error} (log so far in {out_dir})",
                      EXIT_RUN_FAILED)
     if output.result.status == "interrupted":
-        return _fail(f"interrupted (log so far in {out_dir})", EXIT_INTERRUPTED)
+        return _fail(f"{output.result.error} (log so far in {out_dir})", interrupts.exit_status())
     if getattr(args, "plot", False):
         return _plot_run(out_dir, out_dir / "plots", "png")
     return 0
@@ -212,18 +228,16 @@ def _cmd_compare(args) -> int:
     if args.workers is not None and args.workers < 1:
         return _fail(f"--workers: expected a positive number, got {args.workers}")
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
-    if (problem := _make_out_dir(out_dir)) is not None:
-        return _fail(problem)
     total = spec.trials * len(spec.scenarios)
     done = [0]
 
     def show(res: dict) -> None:
         done[0] += 1
-        sys.stderr.write(f"\r  {done[0]}/{total} runs ({res['label']} trial {res['trial']}: {res['status']})   ")
-        sys.stderr.flush()
+        _progress_write(f"\r  {done[0]}/{total} runs ({res['label']} trial {res['trial']}: {res['status']})   ")
 
-    summary = run_compare(spec, out_dir, workers=args.workers, progress=show)
-    sys.stderr.write("\n")
+    with staged_folder(out_dir) as stage:  # replaced whole when complete
+        summary = run_compare(spec, stage.path, workers=args.workers, progress=show)
+    _end_progress_line()
     cols = [("rmse_deg.pitch", "RMSE pitch", 3), ("rmse_deg.yaw", "RMSE yaw", 3), ("control_effort", "effort V", 0),
             ("max_abs_voltage.front", "max|V| f", 1), ("saturation_fraction.front", "sat f", 3),
             ("chattering.front", "chat f V/s", 0), ("dominant_frequency_hz.pitch", "f_dom p Hz", 2),
@@ -267,8 +281,13 @@ def _cmd_sweep(args) -> int:
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
     if args.workers is not None and args.workers < 1:
         return _fail(f"--workers: expected a positive number, got {args.workers}")
-    summary = run_sweep(args.file, out_dir, backend=args.backend, workers=args.workers, address=args.address,
-                        resume=args.resume, logs=args.logs, progress=not args.no_progress)
+    with contextlib.nullcontext(None) if args.resume else staged_folder(out_dir) as stage:
+        # replaced whole at the end (also when interrupted: the finished runs, for --resume)
+        summary = run_sweep(args.file, stage.path if stage else out_dir, backend=args.backend,
+                            workers=args.workers, address=args.address, resume=args.resume, logs=args.logs,
+                            progress=not args.no_progress)
+    if stage is not None and summary.table is not None:
+        summary.table = out_dir / Path(summary.table).name
     print(f"{spec.name}: {summary.n_runs} runs on {summary.backend} ({summary.workers} workers): "
           f"{summary.ran} ran ({summary.ok} ok, {summary.failed} failed), {summary.skipped} already done")
     if summary.ran:
@@ -278,7 +297,8 @@ def _cmd_sweep(args) -> int:
     if args.plot and summary.table is not None:
         print(f"wrote {plot_rmse_map(summary.table, out_dir / 'rmse_map.png')}")
     if summary.interrupted:
-        return _fail(f"interrupted: {out_dir} holds the finished runs (--resume runs the rest)", EXIT_INTERRUPTED)
+        return _fail(f"interrupted: {out_dir} holds the finished runs (--resume runs the rest)",
+                     interrupts.exit_status())
     if summary.failed:
         return _fail(f"{args.file}: {summary.failed} run(s) failed (see {summary.table})", EXIT_RUN_FAILED)
     return 0
@@ -344,9 +364,7 @@ def _cmd_render(args) -> int:
         if done == total or done % 10 == 0:
             bar = "#" * int(30 * done / total)
             rate = done / max(time.perf_counter() - start, 1e-9)
-            sys.stderr.write(f"\r  rendering [{bar:<30}] {done}/{total} frames ({rate:.0f} fps)")
-            sys.stderr.flush()
-            progress.shown = True
+            _progress_write(f"\r  rendering [{bar:<30}] {done}/{total} frames ({rate:.0f} fps)")
 
     try:
         stats = render_video(replay, args.out, fps=args.fps, width=args.width, height=args.height,
@@ -355,8 +373,7 @@ def _cmd_render(args) -> int:
     except RenderError as err:
         return _fail(str(err))
     finally:
-        if time.perf_counter() - start > 0 and getattr(progress, "shown", False):
-            sys.stderr.write("\n")
+        _end_progress_line()
     print(f"wrote {stats.path}: {stats.frames} frames {stats.width}x{stats.height} at {stats.fps:g} fps "
           f"({stats.frames_per_second:.1f} frames/s rendered, MUJOCO_GL={stats.backend})")
     return 0
@@ -386,13 +403,26 @@ COMMANDS.update(view=_cmd_view, render=_cmd_render, plot=_cmd_plot)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    interrupts.install()  # SIGTERM stops a run like Ctrl-C: what ran is written
     try:
+        args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)
-    except ScenarioError as err:
+    except (ScenarioError, OutputError) as err:
         return _fail(str(err))
     except KeyboardInterrupt:
-        return _fail("interrupted", EXIT_INTERRUPTED)
+        return _fail("interrupted (nothing was written)", interrupts.exit_status())
+    except MemoryError:
+        return _fail("out of memory (try a shorter duration or fewer runs)")
+    except OSError as err:
+        where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+        return _fail(f"{where}{err.strerror or err}")
+    except Exception as err:  # noqa: BLE001 - a bug: one line, the traceback on request
+        if os.environ.get("AERO2_TWIN_TRACEBACK"):
+            raise
+        message = " ".join(str(err).split())[:300]
+        return _fail(f"unexpected {type(err).__name__}: {message} (AERO2_TWIN_TRACEBACK=1 shows where)", 1)
+    finally:
+        _end_progress_line()
 
 
 if __name__ == "__main__":  # pragma: no cover

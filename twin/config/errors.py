@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ScenarioError", "NonFiniteStateError", "CallbackSequenceError"]
+__all__ = ["ScenarioError", "KeyedError", "NonFiniteStateError", "CallbackSequenceError", "OutputError"]
 
 
 class ScenarioError(ValueError):
@@ -13,6 +13,27 @@ class ScenarioError(ValueError):
         self.source, self.key, self.expected = source, key, expected
         where = f"{source}: {key}" if key else source
         super().__init__(f"{where}: {expected}")
+
+
+class KeyedError(ValueError):
+    """Raised inside pydantic validators: carries the key path below the model being
+    validated, which :func:`twin.config.scenario.validation_error` joins to the model's path."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(message)
+        self.key, self.message = key, message
+
+
+class OutputError(OSError):
+    """An output folder or file that cannot be written (``str(err)`` is one line naming the
+    ``--out`` path and what was expected); raised before the simulation starts."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
 
 
 class NonFiniteStateError(FloatingPointError):

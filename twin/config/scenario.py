@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import yaml
-from pydantic import Field, NonNegativeFloat, PositiveFloat, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from twin.plant import references as refs
 from twin.config.controller_configs import ControllerConfig, ControllerConfigBase
@@ -43,7 +43,8 @@ from twin.config.strict import StrictModel
 from twin.plant.actuator import ActuatorConfig
 from twin.plant.disturbances import Sinusoid, StepDisturbance
 from twin.plant.dummy_mass import DummyMassConfig
-from twin.config.errors import ScenarioError
+from twin.config.errors import KeyedError, ScenarioError
+from twin.config.yaml_load import MAX_DEPTH, file_kind, load_yaml, parse_yaml_text
 from twin.plant.params import PARAMETER_SETS, PlantParams, get_params
 from twin.plant.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
 from twin.plant.uncertainty import UncertaintyConfig
@@ -52,33 +53,42 @@ __all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario
 
 D2R = math.pi / 180.0
 
+# Physical sanity bounds shared by several fields (the README's scenario reference lists them all).
+MAX_DURATION_S = 1e6       # s of simulated time (about 11.6 days)
+ANGLE_DEG = 3600.0         # deg: ten turns, for references and the yaw start
+ANGULAR_RATE_DEG_S = 1e5   # deg/s
+AngleDeg = Annotated[float, Field(ge=-ANGLE_DEG, le=ANGLE_DEG)]
+TimeS = Annotated[float, Field(ge=0.0, le=MAX_DURATION_S)]
+PeriodS = Annotated[float, Field(ge=1e-4, le=MAX_DURATION_S)]
+DisturbanceValue = Annotated[float, Field(ge=-1e3, le=1e3)]  # V or N m
+
 
 class PhysicsConfig(StrictModel):
-    timestep: PositiveFloat = 0.001
+    timestep: Annotated[float, Field(ge=1e-6, le=0.1)] = 0.001  # s
     integrator: Literal["Euler", "implicitfast", "implicit", "RK4"] = "Euler"
 
 
 class SensorsConfig(StrictModel):
-    pitch_counts_per_rev: Annotated[int, Field(ge=0)] = PITCH_COUNTS_PER_REV
-    yaw_counts_per_rev: Annotated[int, Field(ge=0)] = YAW_COUNTS_PER_REV
-    noise_std_deg: NonNegativeFloat = 0.0
-    rate_noise_std_deg_s: NonNegativeFloat = 0.0  # on the measured rates of laws with observer: none
+    pitch_counts_per_rev: Annotated[int, Field(ge=0, le=1 << 24)] = PITCH_COUNTS_PER_REV
+    yaw_counts_per_rev: Annotated[int, Field(ge=0, le=1 << 24)] = YAW_COUNTS_PER_REV
+    noise_std_deg: Annotated[float, Field(ge=0.0, le=90.0)] = 0.0
+    rate_noise_std_deg_s: Annotated[float, Field(ge=0.0, le=ANGULAR_RATE_DEG_S)] = 0.0  # on the measured rates of laws with observer: none
 
     def spec(self) -> EncoderSpec:
         return EncoderSpec(self.pitch_counts_per_rev, self.yaw_counts_per_rev, self.noise_std_deg * D2R)
 
 
 class InitialConfig(StrictModel):
-    pitch_deg: float = 0.0
-    yaw_deg: float = 0.0
-    pitch_rate_deg_s: float = 0.0
-    yaw_rate_deg_s: float = 0.0
+    pitch_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
+    yaw_deg: Annotated[float, Field(ge=-ANGLE_DEG, le=ANGLE_DEG)] = 0.0
+    pitch_rate_deg_s: Annotated[float, Field(ge=-ANGULAR_RATE_DEG_S, le=ANGULAR_RATE_DEG_S)] = 0.0
+    yaw_rate_deg_s: Annotated[float, Field(ge=-ANGULAR_RATE_DEG_S, le=ANGULAR_RATE_DEG_S)] = 0.0
 
 
 class PlantConfig(StrictModel):
     params: str = "fellag2024"
     overrides: dict[str, float] = Field(default_factory=dict)
-    motor_lag: NonNegativeFloat | None = None
+    motor_lag: Annotated[float, Field(ge=0.0, le=10.0)] | None = None
     stiffness: Literal["gravity", "spring"] = "gravity"
     sensors: SensorsConfig = Field(default_factory=SensorsConfig)
     initial: InitialConfig = Field(default_factory=InitialConfig)
@@ -114,7 +124,7 @@ class PlantConfig(StrictModel):
 
 class ConstantRef(StrictModel):
     type: Literal["constant"]
-    value_deg: float = 0.0
+    value_deg: AngleDeg = 0.0
 
     def profile(self) -> refs.Profile:
         return refs.Constant(self.value_deg * D2R)
@@ -122,9 +132,9 @@ class ConstantRef(StrictModel):
 
 class StepRef(StrictModel):
     type: Literal["step"]
-    initial_deg: float = 0.0
-    final_deg: float
-    time: NonNegativeFloat = 0.0
+    initial_deg: AngleDeg = 0.0
+    final_deg: AngleDeg
+    time: TimeS = 0.0
 
     def profile(self) -> refs.Profile:
         return refs.Step(self.initial_deg * D2R, self.final_deg * D2R, self.time)
@@ -132,9 +142,9 @@ class StepRef(StrictModel):
 
 class SquareRef(StrictModel):
     type: Literal["square"]
-    amplitude_deg: float
-    period: PositiveFloat
-    offset_deg: float = 0.0
+    amplitude_deg: AngleDeg
+    period: PeriodS
+    offset_deg: AngleDeg = 0.0
 
     def profile(self) -> refs.Profile:
         return refs.Square(self.amplitude_deg * D2R, self.period, self.offset_deg * D2R)
@@ -142,10 +152,10 @@ class SquareRef(StrictModel):
 
 class SineRef(StrictModel):
     type: Literal["sine"]
-    amplitude_deg: float
-    frequency_hz: PositiveFloat
-    phase_deg: float = 0.0
-    offset_deg: float = 0.0
+    amplitude_deg: AngleDeg
+    frequency_hz: Annotated[float, Field(gt=0.0, le=1e3)]
+    phase_deg: AngleDeg = 0.0
+    offset_deg: AngleDeg = 0.0
 
     def profile(self) -> refs.Profile:
         return refs.Sine(self.amplitude_deg * D2R, self.frequency_hz, self.phase_deg * D2R, self.offset_deg * D2R)
@@ -153,11 +163,11 @@ class SineRef(StrictModel):
 
 class SmoothedSquareRef(StrictModel):
     type: Literal["smoothed_square"]
-    amplitude_deg: float
-    period: PositiveFloat
-    max_rate_deg_s: PositiveFloat
-    max_accel_deg_s2: PositiveFloat
-    offset_deg: float = 0.0
+    amplitude_deg: AngleDeg
+    period: PeriodS
+    max_rate_deg_s: Annotated[float, Field(gt=0.0, le=ANGULAR_RATE_DEG_S)]
+    max_accel_deg_s2: Annotated[float, Field(gt=0.0, le=1e6)]
+    offset_deg: AngleDeg = 0.0
 
     def profile(self) -> refs.Profile:
         return refs.SmoothedSquare(self.amplitude_deg * D2R, self.period, self.max_rate_deg_s * D2R,
@@ -174,7 +184,7 @@ class SmoothedSquareRef(StrictModel):
 
 class WaypointsRef(StrictModel):
     type: Literal["waypoints"]
-    points_deg: list[Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(min_length=2)
+    points_deg: list[Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(min_length=2, max_length=100_000)
     interpolation: Literal["linear", "pchip"] = "linear"
 
     @model_validator(mode="after")
@@ -182,6 +192,10 @@ class WaypointsRef(StrictModel):
         times = [p[0] for p in self.points_deg]
         if any(b <= a for a, b in zip(times, times[1:])):
             raise _KeyedError("points_deg", "expected [time s, angle deg] pairs with strictly increasing times")
+        for i, (t, angle) in enumerate(self.points_deg):
+            if not (0.0 <= t <= MAX_DURATION_S and abs(angle) <= ANGLE_DEG):
+                raise _KeyedError(f"points_deg.{i}", f"expected a time in [0, {MAX_DURATION_S:g}] s and an angle "
+                                                     f"in [-{ANGLE_DEG:g}, {ANGLE_DEG:g}] deg")
         return self
 
     def profile(self) -> refs.Profile:
@@ -208,10 +222,10 @@ class SinusoidDist(StrictModel):
     type: Literal["sinusoid"]
     axis: Literal["pitch", "yaw"]
     channel: Literal["voltage", "torque"] = "voltage"
-    amplitude: float = 0.0
-    omega_rad_s: NonNegativeFloat = 0.0
-    phase_rad: float = 0.0
-    offset: float = 0.0
+    amplitude: DisturbanceValue = 0.0
+    omega_rad_s: Annotated[float, Field(ge=0.0, le=1e4)] = 0.0
+    phase_rad: Annotated[float, Field(ge=-1e3, le=1e3)] = 0.0
+    offset: DisturbanceValue = 0.0
 
     def build(self) -> Sinusoid:
         return Sinusoid(self.axis, self.channel, self.amplitude, self.omega_rad_s, self.phase_rad, self.offset)
@@ -221,8 +235,8 @@ class StepDist(StrictModel):
     type: Literal["step"]
     axis: Literal["pitch", "yaw"]
     channel: Literal["voltage", "torque"] = "voltage"
-    time: NonNegativeFloat = 0.0
-    value: float
+    time: TimeS = 0.0
+    value: DisturbanceValue
 
     def build(self) -> StepDisturbance:
         return StepDisturbance(self.axis, self.channel, self.time, self.value)
@@ -235,11 +249,11 @@ class LogConfig(StrictModel):
     """MCAP message rate, Hz: the controller rate divided by a whole number. Left out, the
     divisor nearest to 100 Hz (see :meth:`Scenario._default_log_rate`)."""
 
-    rate: PositiveFloat = 100.0
+    rate: Annotated[float, Field(gt=0.0, le=1e5)] = 100.0
 
 
 class MetricsConfig(StrictModel):
-    settle_window: NonNegativeFloat = 5.0
+    settle_window: TimeS = 5.0
 
 
 class Scenario(StrictModel):
@@ -247,7 +261,7 @@ class Scenario(StrictModel):
 
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")]  # also the default folder name
     description: str = ""
-    duration: PositiveFloat
+    duration: Annotated[float, Field(gt=0.0, le=MAX_DURATION_S)]  # s; runs are also sized (twin/sim/sizing.py)
     seed: Annotated[int, Field(ge=0)] = 0
     physics: PhysicsConfig = Field(default_factory=PhysicsConfig)
     plant: PlantConfig = Field(default_factory=PlantConfig)
@@ -306,12 +320,7 @@ class Scenario(StrictModel):
         return int(math.floor(self.duration / self.control_period + 1e-9))
 
 
-class _KeyedError(ValueError):
-    """Raised inside validators: carries the key path below the model being validated."""
-
-    def __init__(self, key: str, message: str) -> None:
-        super().__init__(message)
-        self.key, self.message = key, message
+_KeyedError = KeyedError  # raised inside validators (twin.config.errors)
 
 
 def _format_loc(loc: tuple, raw: Any) -> str:
@@ -380,7 +389,9 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
     map; the compiled form when asked for) so that bad numbers are a one-line
     ScenarioError at validation, not a failure once the output folder exists."""
     from twin.plant.model import check_params
+    from twin.sim.sizing import check_size
 
+    check_size(scenario, source)  # ticks, steps and memory, before anything is built
     params = scenario.plant.resolved_params()
     try:
         check_params(params, scenario.plant.stiffness)
@@ -396,34 +407,19 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
         check_compilable(scenario, source)
 
 
-def load_yaml(path: str | Path) -> Any:
-    """Read YAML from a file; one-line ScenarioError for a missing file or bad syntax."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ScenarioError(str(path), "", "file not found") from None
-    except OSError as err:
-        raise ScenarioError(str(path), "", f"cannot read the file ({err.strerror})") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
-        problem = getattr(err, "problem", None) or "invalid YAML"
-        raise ScenarioError(str(path), "", f"YAML syntax error at {where}: {problem}") from None
-
-
 def apply_set(raw: dict, assignment: str, source: str) -> dict:
     """Apply one ``key.path=value`` (value parsed as YAML) to a copy of ``raw``."""
     if "=" not in assignment:
         raise ScenarioError(source, assignment, "expected --set key.path=value")
     path, _, text = assignment.partition("=")
     keys = path.strip().split(".")
+    if not all(keys) or len(keys) > MAX_DEPTH:
+        raise ScenarioError(source, path[:80], f"expected --set key.path=value with at most {MAX_DEPTH} "
+                                               "non-empty keys separated by dots")
     try:
-        value = yaml.safe_load(text) if text.strip() else None
-    except yaml.YAMLError:
-        raise ScenarioError(source, path, f"cannot parse the value {text!r} of --set") from None
+        value = parse_yaml_text(text, "--set") if text.strip() else None
+    except ScenarioError as err:
+        raise ScenarioError(source, path, f"cannot parse the value {text[:60]!r} of --set ({err.expected})") from None
     if isinstance(value, str):  # YAML 1.1 reads 1e-9 (no dot) as a string: take it as the number
         try:
             value = float(value) if math.isfinite(float(value)) else value
@@ -456,6 +452,10 @@ def load_scenario(path: str | Path, *, sets: list[str] = (), seed: int | None = 
     raw = load_yaml(path)
     if not isinstance(raw, dict):
         raise ScenarioError(source, "", "expected a mapping of scenario keys at the top level")
+    kind = file_kind(raw)
+    if kind in ("compare", "sweep"):
+        raise ScenarioError(source, "", f"expected a scenario file; this looks like a {kind} file "
+                                        f"(run it with: aero2-twin {kind} {source})")
     for assignment in sets:
         raw = apply_set(raw, assignment, source)
     if seed is not None:

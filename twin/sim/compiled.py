@@ -68,6 +68,7 @@ from twin.sim.callback import control_callback
 from twin.config.errors import CallbackSequenceError, NonFiniteStateError, ScenarioError
 from twin.plant.model import SpecModifier, build_model
 from twin.plant.naming import joint_indices
+from twin.sim.mj_warnings import WarningCapture
 from twin.sim.recording import PLANT_COLUMNS, Recording
 from twin.sim.runtime import RunResult
 from twin.config.scenario import Scenario
@@ -680,6 +681,7 @@ class CompiledSimulation:
         status, error = "ok", None
         per_second = max(1, int(round(1.0 / (plan.K * self.scenario.control_period))))
         t0 = time.perf_counter()
+        warns = WarningCapture().install()
         try:
             with control_callback(self.pointer):
                 chunk = 0
@@ -694,7 +696,9 @@ class CompiledSimulation:
             status, error = "failed", str(err)
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user"
-        return plan.result(status, error, time.perf_counter() - t0)
+        finally:
+            warns.uninstall()
+        return warns.settle(plan.result(status, error, time.perf_counter() - t0))
 
     def _check_warnings(self) -> None:
         for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,

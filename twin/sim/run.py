@@ -1,25 +1,38 @@
 """Run a scenario and write its outputs: DIR/log.mcap, DIR/metrics.json, DIR/scenario.yaml.
 
-The Python API behind ``aero2-twin run``. Every file is written atomically (temporary
-name, then rename), so a folder never holds a half-written file; a run that fails
-(non-finite state) or is interrupted still writes what it recorded, with its status.
+The Python API behind ``aero2-twin run``.
+
+* **Folders are replaced whole.** The outputs are written into a hidden staging folder
+  beside ``DIR`` which replaces ``DIR`` when they are complete (twin/io/files.py): running
+  the same command twice just gives the newer run, never a mix of two runs; a folder that
+  holds other files than an earlier output is refused. The folder is checked (writable,
+  free space for the expected log) before the simulation starts.
+* **Every file is written atomically** (temporary name, fsync, rename).
+* **Signals keep what ran.** A run interrupted by SIGINT or SIGTERM (see
+  twin/sim/interrupts.py) or that failed (non-finite state) still writes what it
+  recorded, with its status (``interrupted`` / ``failed``). A signal arriving while the
+  outputs are written does not cut them: they are completed with status ``interrupted``.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from twin.io.files import write_atomic
+from twin.io.files import staged_folder, write_atomic
 from twin.io.log import write_log
 from twin.analysis.metrics import compute_metrics
+from twin.sim import interrupts
 from twin.sim.runtime import Driver, RunResult, Simulation
+from twin.sim.sizing import log_bytes
 from twin.config.scenario import Scenario, scenario_to_yaml
 
-__all__ = ["RunOutput", "make_simulation", "run_scenario", "write_outputs"]
+__all__ = ["RunOutput", "make_simulation", "run_scenario", "write_outputs", "metrics_of", "finite_json"]
 
 
 @dataclass
@@ -29,8 +42,20 @@ class RunOutput:
     out_dir: Path | None
 
 
+def finite_json(value):
+    """``value`` with every non-finite float replaced by None (JSON has no NaN/Infinity)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_json(v) for v in value]
+    return value
+
+
 def metrics_of(result: RunResult, log_write_s: float | None = None) -> dict:
-    """metrics.json content of a run (plus status, timing)."""
+    """metrics.json content of a run (plus status, timing, MuJoCo's warnings); non-finite
+    values are null."""
     sc = result.scenario
     metrics = compute_metrics(
         result.recording, v_max=sc.plant.resolved_params().v_max,
@@ -42,28 +67,40 @@ def metrics_of(result: RunResult, log_write_s: float | None = None) -> dict:
     simulated = result.recording.n * sc.control_period
     metrics.update({
         "scenario": sc.name, "status": result.status, "error": result.error,
+        "warnings": getattr(result, "warnings", None),
         "simulated_s": simulated, "wall_s": result.wall_s,
         "realtime_factor": simulated / result.wall_s if result.wall_s > 0 else None,
     })
     if log_write_s is not None:
         metrics["log_write_s"] = log_write_s
-    return metrics
+    return finite_json(metrics)
 
 
 def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
-    """Write log.mcap, scenario.yaml and metrics.json of ``result`` into ``out_dir``."""
+    """Write log.mcap, scenario.yaml and metrics.json of ``result`` into ``out_dir``.
+
+    SIGINT/SIGTERM are held meanwhile: one arriving marks the run ``interrupted`` (the log
+    is then written again with that status) and is raised again once the files are
+    complete (see :func:`twin.sim.interrupts.held`)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sc = result.scenario
-    text = scenario_to_yaml(sc)
-    write_atomic(out / "scenario.yaml", text)
-    every = sc.ticks_per_log
-    t0 = time.perf_counter()
-    write_log(out / "log.mcap", result.recording, every=every, scenario_yaml=text,
-              status=result.status, error=result.error)
-    log_s = time.perf_counter() - t0
-    metrics = metrics_of(result, log_s)
-    write_atomic(out / "metrics.json", json.dumps(metrics, indent=2))
+    with interrupts.held() as hold:
+        text = scenario_to_yaml(sc)
+        write_atomic(out / "scenario.yaml", text)
+        every = sc.ticks_per_log
+        t0 = time.perf_counter()
+        write_log(out / "log.mcap", result.recording, every=every, scenario_yaml=text,
+                  status=result.status, error=result.error)
+        log_s = time.perf_counter() - t0
+        if hold.signum is not None and result.status == "ok":
+            result.status = "interrupted"
+            result.error = (f"{signal.Signals(hold.signum).name} while the outputs were written "
+                            "(the simulation had finished)")
+            write_log(out / "log.mcap", result.recording, every=every, scenario_yaml=text,
+                      status=result.status, error=result.error)
+        metrics = metrics_of(result, log_s)
+        write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False))
     return metrics
 
 
@@ -76,10 +113,27 @@ def make_simulation(scenario: Scenario):
     return Simulation(scenario)
 
 
+def _name_interrupt(result: RunResult) -> None:
+    """The error of an interrupted run names the signal and the simulated time reached."""
+    if result.status == "interrupted":
+        signum = interrupts.last_signal()
+        name = signal.Signals(signum).name if signum else "SIGINT"
+        reached = result.recording.n * result.scenario.control_period
+        result.error = f"interrupted by {name} at t = {reached:.3f} s of {result.scenario.duration:g} s"
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, driver: Driver = "callback",
                  progress: Callable[[float], None] | None = None) -> RunOutput:
-    """Simulate ``scenario``; write the outputs when ``out_dir`` is given."""
-    result = make_simulation(scenario).run(driver=driver, progress=progress)
+    """Simulate ``scenario``; write the outputs when ``out_dir`` is given (the folder is
+    checked first and replaced whole at the end, see the module docstring)."""
     if out_dir is None:
+        result = make_simulation(scenario).run(driver=driver, progress=progress)
+        _name_interrupt(result)
         return RunOutput(result, metrics_of(result), None)
-    return RunOutput(result, write_outputs(result, out_dir), Path(out_dir))
+    with staged_folder(out_dir, needed_bytes=log_bytes(scenario)) as stage:  # checked before the run
+        result = make_simulation(scenario).run(driver=driver, progress=progress)
+        _name_interrupt(result)
+        with interrupts.held(redeliver=False):  # a signal now: outputs completed, "interrupted"
+            metrics = write_outputs(result, stage.path)
+            stage.commit()
+    return RunOutput(result, metrics, Path(out_dir))

@@ -39,6 +39,7 @@ from twin.plant.dummy_mass import DummyMass, dummy_mass_modifier
 from twin.config.errors import CallbackSequenceError, NonFiniteStateError
 from twin.plant.model import SpecModifier, build_model
 from twin.plant.naming import joint_indices
+from twin.sim.mj_warnings import WarningCapture
 from twin.sim.recording import Recording
 from twin.config.scenario import Scenario
 from twin.plant.sensors import Encoders
@@ -62,6 +63,7 @@ class RunResult:
     controller_signals: tuple[str, ...]
     sliding_names: tuple[str, ...]
     model: mujoco.MjModel = field(repr=False)
+    warnings: str | None = None  # MuJoCo's warnings of the run, one line (twin/sim/mj_warnings.py)
 
 
 class Simulation:
@@ -248,6 +250,7 @@ class Simulation:
         chunk = max(spt, int(round(1.0 / m.opt.timestep / spt)) * spt)  # ~1 s of simulation
         status, error = "ok", None
         t0 = time.perf_counter()
+        warns = WarningCapture().install()
         try:
             if driver == "callback":
                 with control_callback(self._lean_callback() or self._callback):
@@ -275,10 +278,12 @@ class Simulation:
             status, error = "failed", str(err)
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user"
+        finally:
+            warns.uninstall()
         wall = time.perf_counter() - t0
-        return RunResult(self.scenario, self.recording, status, error, wall,
-                         tuple(self.controller.signal_names), tuple(self.controller.sliding_names),
-                         self.model)
+        return warns.settle(RunResult(self.scenario, self.recording, status, error, wall,
+                                      tuple(self.controller.signal_names), tuple(self.controller.sliding_names),
+                                      self.model))
 
     def step_ticks(self, n: int) -> int:
         """Advance up to ``n`` control ticks with the explicit loop (no callback installed),
