@@ -1,7 +1,8 @@
 """Atomic file writes and whole-folder replacement: every output of the twin goes through here.
 
-* :func:`write_atomic` writes a file as ``NAME.partial``, flushes it to disk (fsync) and
-  renames it over ``NAME``: a crash leaves the old file or the new one, never half of one.
+* :func:`write_atomic` and :func:`atomic_stream` write a file as ``NAME.partial``, flush it
+  to disk (fsync) and rename it over ``NAME``: a crash leaves the old file or the new one,
+  never half of one.
 * :func:`staged_folder` gives a command its output folder. The outputs are written into a
   hidden sibling folder (``.NAME.partial-PID``) that replaces ``NAME`` whole when the block
   ends, so a folder never mixes two runs and the new files appear together. Before any
@@ -20,10 +21,11 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import BinaryIO
 
 from twin.config.errors import OutputError
 
-__all__ = ["write_atomic", "staged_folder", "Stage", "check_output_folder", "OUTPUT_MARKERS"]
+__all__ = ["write_atomic", "atomic_stream", "staged_folder", "Stage", "check_output_folder", "OUTPUT_MARKERS"]
 
 OUTPUT_MARKERS = ("metrics.json", "log.mcap", "scenario.yaml", "comparison.json", "sweep.json", "results.csv")
 """Files at the top of a folder that make it an output of the twin (run, compare, sweep),
@@ -33,21 +35,29 @@ _PROBE_BYTES = 4096
 _SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
-def write_atomic(path: str | Path, data: str | bytes) -> None:
-    """Write ``data`` (text or bytes) to ``path`` via ``path.partial``, fsync and a rename,
-    so a reader never sees a half-written file (a crash leaves at most the ``.partial``)."""
+@contextmanager
+def atomic_stream(path: str | Path) -> Iterator[BinaryIO]:
+    """A binary stream to ``path.partial`` that is flushed to disk (fsync) and renamed over
+    ``path`` when the block ends; on an exception (a signal included) the partial file is
+    removed, so ``path`` is either the old file or the complete new one."""
     path = Path(path)
     tmp = path.with_name(path.name + ".partial")
-    raw = data if isinstance(data, bytes) else data.encode()
     try:
         with open(tmp, "wb") as stream:
-            stream.write(raw)
+            yield stream
             stream.flush()
             os.fsync(stream.fileno())
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> None:
+    """Write ``data`` (text or bytes) to ``path`` with :func:`atomic_stream` (temporary
+    name, fsync, rename): a reader never sees a half-written file."""
+    with atomic_stream(path) as stream:
+        stream.write(data if isinstance(data, bytes) else data.encode())
 
 
 def _why(err: OSError) -> str:

@@ -21,20 +21,23 @@ Every message also carries ``t`` (s). The resolved scenario is embedded twice: a
 metadata record ``scenario`` (key ``yaml``) and as the attachment ``scenario.yaml``.
 The metadata record ``aero2.columns`` maps every field back to its recording column,
 and ``aero2.run`` holds the run's status and error, so a log of a failed run says so.
-Messages are encoded after the run, from the recorded arrays (never in the loop).
+Messages are encoded after the run, from the recorded arrays (never in the loop), in bulk:
+about 1 us per message (benchmarks/bench_log.py) against 8-9 us with one
+``mcap.writer.Writer.add_message`` call per message.
 """
 
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import orjson
 from mcap.reader import make_reader
-from mcap.writer import Writer
 
+from twin.io.files import atomic_stream
+from twin.io.mcap_bulk import ChannelMessages, write_mcap
 from twin.sim.recording import Recording
 
 __all__ = ["TOPICS", "OPTIONAL_TOPICS", "write_log", "read", "LogData", "topic_columns"]
@@ -84,44 +87,40 @@ def write_log(path: str | Path, recording: Recording, *, every: int, scenario_ya
               status: str = "ok", error: str | None = None) -> None:
     """Write ``recording`` (every ``every``-th tick) to an MCAP file, atomically.
 
-    The file is written beside ``path`` and renamed over it when complete, so a reader
-    never sees a half-written log.
+    The file is written beside ``path`` (fsync) and renamed over it when complete, so a
+    reader never sees a half-written log. The JSON messages are formatted a column at a
+    time (orjson: shortest round-trip floats, NaN and infinities as null) and put into
+    one template per topic; the MCAP records are built in bulk (twin/io/mcap_bulk.py).
     """
-    path = Path(path)
-    tmp = path.with_name(path.name + ".partial")
     mapping = {topic: fields for topic, fields in topic_columns(recording.columns).items()
                if fields or topic not in OPTIONAL_TOPICS}
     rows = recording.data[::every]
     t = rows[:, recording.columns.index("t")]
-    log_ns = np.round(t * 1e9).astype(np.int64).tolist()
-    with open(tmp, "wb") as stream:
-        writer = Writer(stream)
-        writer.start(profile="", library="aero2-twin")
-        writer.add_metadata("scenario", {"yaml": scenario_yaml})
-        writer.add_metadata("aero2.columns", {"json": json.dumps(mapping)})
-        writer.add_metadata("aero2.run", {"status": status, "error": error or ""})
-        writer.add_attachment(create_time=0, log_time=0, name="scenario.yaml",
-                              media_type="application/yaml", data=scenario_yaml.encode())
-        t_list = t.tolist()
-        for topic, fields in mapping.items():
-            names = list(fields)
-            schema_id = writer.register_schema(name=topic.strip("/").replace("/", "."),
-                                               encoding="jsonschema", data=_schema(topic, names))
-            channel_id = writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
-            cols = [recording.columns.index(fields[n]) for n in names]
-            values = rows[:, cols].tolist()
-            keys = ['"t":'] + [f'"{n}":' for n in names]
-            for seq, (ns, tt, vals) in enumerate(zip(log_ns, t_list, values)):
-                body = ",".join(k + _num(v) for k, v in zip(keys, (tt, *vals)))
-                writer.add_message(channel_id=channel_id, log_time=ns, publish_time=ns,
-                                   sequence=seq, data=("{" + body + "}").encode())
-        writer.finish()
-    os.replace(tmp, path)
+    log_ns = np.round(t * 1e9).astype(np.int64)
+    channels = []
+    for topic, fields in mapping.items():
+        names = list(fields)
+        cols = [recording.columns.index("t")] + [recording.columns.index(fields[n]) for n in names]
+        channels.append(ChannelMessages(
+            topic=topic, schema_name=topic.strip("/").replace("/", "."), schema_encoding="jsonschema",
+            schema=_schema(topic, names), message_encoding="json", log_ns=log_ns,
+            data=_json_messages(["t", *names], rows[:, cols])))
+    metadata = [("scenario", {"yaml": scenario_yaml}), ("aero2.columns", {"json": json.dumps(mapping)}),
+                ("aero2.run", {"status": status, "error": error or ""})]
+    with atomic_stream(path) as stream:
+        write_mcap(stream, channels, library="aero2-twin", metadata=metadata,
+                   attachments=[("scenario.yaml", "application/yaml", scenario_yaml.encode())])
 
 
-def _num(v: float) -> str:
-    """JSON number (NaN and infinities, which JSON lacks, become null)."""
-    return repr(v) if v == v and v not in (float("inf"), float("-inf")) else "null"
+def _json_messages(names: list[str], values: np.ndarray) -> list[bytes]:
+    """One JSON object per row of ``values`` with the keys ``names`` (numbers; NaN and
+    infinities, which JSON lacks, become null)."""
+    if not len(values):
+        return []
+    template = b"{" + b",".join(f'"{n}":%s'.encode() for n in names) + b"}"
+    cols = [orjson.dumps(np.ascontiguousarray(values[:, j]), option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+            for j in range(values.shape[1])]
+    return [template % row for row in zip(*cols)]
 
 
 @dataclass(frozen=True)
