@@ -62,6 +62,7 @@ from twin.config.strict import StrictModel
 from twin.config.errors import ScenarioError
 from twin.io.files import write_atomic
 from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validation_error
+from twin.config.yaml_load import file_kind
 
 __all__ = ["CompareSpec", "load_compare", "run_compare", "METRIC_KEYS", "dominant_frequency"]
 
@@ -119,6 +120,9 @@ def load_compare(path: str | Path, *, trials: int | None = None) -> CompareSpec:
     raw = load_yaml(path)
     if not isinstance(raw, dict):
         raise ScenarioError(source, "", "expected a mapping of compare keys at the top level")
+    if file_kind(raw) in ("scenario", "sweep"):
+        raise ScenarioError(source, "", f"expected a compare file; this looks like a {file_kind(raw)} file "
+                                        f"(run it with: aero2-twin {'run' if file_kind(raw) == 'scenario' else 'sweep'} {source})")
     try:
         spec = CompareFile.model_validate(raw)
     except ValidationError as err:

@@ -67,10 +67,11 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 import yaml
-from pydantic import Discriminator, Field, Tag, ValidationError
+from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 
 from twin.config.strict import StrictModel
-from twin.config.errors import ScenarioError
+from twin.config.errors import KeyedError, ScenarioError
+from twin.config.yaml_load import file_kind
 from twin.io.files import write_atomic
 from twin.config.scenario import apply_set, load_yaml, parse_scenario, validation_error
 
@@ -83,14 +84,27 @@ RAY_MISSING = ("the ray backend needs Ray, an optional extra: pip install 'aero2
                "(or pip install 'ray>=2.9')")
 LEAD_COLUMNS = ("run", "trial", "seed")
 TAIL_COLUMNS = ("status", "error", "wall_s", "simulated_s")
+MAX_RUNS = 10_000  # runs of one sweep file
 
 
 class _Uniform(StrictModel):
     uniform: list[float] = Field(min_length=2, max_length=2)
 
+    @model_validator(mode="after")
+    def _ordered(self) -> "_Uniform":
+        if self.uniform[1] < self.uniform[0]:
+            raise KeyedError("uniform", f"expected [low, high] with low <= high, got {self.uniform}")
+        return self
+
 
 class _Normal(StrictModel):
     normal: list[float] = Field(min_length=2, max_length=2)
+
+    @model_validator(mode="after")
+    def _std(self) -> "_Normal":
+        if self.normal[1] < 0:
+            raise KeyedError("normal", f"expected [mean, std] with std >= 0, got {self.normal}")
+        return self
 
 
 def _distribution(value: Any) -> str | None:
@@ -158,6 +172,9 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, list[SweepRun]]:
     raw = load_yaml(path)
     if not isinstance(raw, dict):
         raise ScenarioError(source, "", "expected a mapping of sweep keys at the top level")
+    if file_kind(raw) in ("scenario", "compare"):
+        raise ScenarioError(source, "", f"expected a sweep file; this looks like a {file_kind(raw)} file "
+                                        f"(run it with: aero2-twin {'run' if file_kind(raw) == 'scenario' else 'compare'} {source})")
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as err:
@@ -180,6 +197,10 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, list[SweepRun]]:
     base_seed = base.get("seed", 0)
     if not isinstance(base_seed, int) or base_seed < 0:
         raise ScenarioError(source, "seed", "expected a non-negative integer seed in the base scenario")
+    n_runs = math.prod(len(v) for v in spec.grid.values()) * spec.trials  # counted before expanding
+    if n_runs > MAX_RUNS:
+        raise ScenarioError(source, "grid", f"the sweep has {n_runs:.3g} runs (grid x trials); expected at "
+                                            f"most {MAX_RUNS} (validating each takes about a millisecond)")
     grid_keys = list(spec.grid)
     combos = [dict(zip(grid_keys, c)) for c in _product([spec.grid[k] for k in grid_keys])]
     runs: list[SweepRun] = []

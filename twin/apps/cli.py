@@ -32,6 +32,10 @@ EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
 
 
+MUJOCO_GL_VALUES = ("", "egl", "osmesa", "glfw", "disable", "disabled", "off", "false", "0")
+"""What ``import mujoco`` accepts in ``$MUJOCO_GL``."""
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, no usage dump
         self.exit(EXIT_BAD_INPUT, f"aero2-twin: error: {message}\n")
@@ -406,11 +410,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupts.install()  # SIGTERM stops a run like Ctrl-C: what ran is written
     try:
         args = build_parser().parse_args(argv)
+        gl = os.environ.get("MUJOCO_GL", "").strip().lower()
+        if gl not in MUJOCO_GL_VALUES:  # else importing mujoco fails
+            return _fail(f"MUJOCO_GL={gl}: expected one of {', '.join(v for v in MUJOCO_GL_VALUES if v)} "
+                         "(environment variable)")
         return COMMANDS[args.command](args)
     except (ScenarioError, OutputError) as err:
         return _fail(str(err))
     except KeyboardInterrupt:
-        return _fail("interrupted (nothing was written)", interrupts.exit_status())
+        return _fail("interrupted", interrupts.exit_status())
     except MemoryError:
         return _fail("out of memory (try a shorter duration or fewer runs)")
     except OSError as err:

@@ -33,6 +33,9 @@ __all__ = ["RenderError", "RenderStats", "select_gl_backend", "render_video", "f
            "overlay_text", "GL_BACKENDS"]
 
 GL_BACKENDS = ("egl", "osmesa")
+MAX_SIDE_PX = 8192       # widest/tallest frame (8K; also within llvmpipe's 16384 px buffers)
+MAX_FPS = 240.0
+MAX_FRAMES = 100_000     # about 55 min of video at 30 fps: more is refused before rendering
 R2D = 180.0 / math.pi
 _PROBE = ("import mujoco\n"
           "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"1\"/></worldbody></mujoco>')\n"
@@ -184,8 +187,14 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
         raise RenderError(f"--fps: expected a positive number, got {fps}")
     if not (speed > 0 and math.isfinite(speed)):
         raise RenderError(f"--speed: expected a positive number, got {speed}")
-    if width < 16 or height < 16 or width % 2 or height % 2:
-        raise RenderError(f"--width/--height: expected even sizes of at least 16 px, got {width}x{height}")
+    if not fps <= MAX_FPS:
+        raise RenderError(f"--fps: expected at most {MAX_FPS:g} frames per second, got {fps:g}")
+    if width < 16 or height < 16 or width % 2 or height % 2 or width > MAX_SIDE_PX or height > MAX_SIDE_PX:
+        raise RenderError(f"--width/--height: expected even sizes of 16 to {MAX_SIDE_PX} px, got {width}x{height}")
+    planned = replay.duration * fps / speed
+    if not planned <= MAX_FRAMES:
+        raise RenderError(f"--speed {speed:g} / --fps {fps:g}: the {replay.duration:g} s run would take "
+                          f"{planned:.3g} frames; expected at most {MAX_FRAMES} (raise --speed or lower --fps)")
     model = replay.model
     cameras = [model.camera(i).name for i in range(model.ncam)]
     if camera not in cameras:
@@ -230,7 +239,7 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
     except BaseException as err:  # Ctrl-C included: no half-written video is left behind
         with contextlib.suppress(OSError):
             tmp.unlink(missing_ok=True)
-        if isinstance(err, (OSError, RuntimeError)):
-            raise RenderError(f"rendering {out} failed: {err}") from None
+        if isinstance(err, (OSError, RuntimeError, mujoco.FatalError)):
+            raise RenderError(f"rendering {out} failed: {' '.join(str(err).split())}") from None
         raise
     return RenderStats(out, n, width, height, fps, time.perf_counter() - t0, backend)

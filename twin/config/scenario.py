@@ -359,10 +359,11 @@ def validation_error(err: ValidationError, raw: Any, source: str) -> ScenarioErr
     """The one-line ScenarioError of a pydantic error (scenario, compare and sweep files):
     the key path of the file without union tags, what was expected, ``, got ...``."""
     first = err.errors()[0]
-    key = _format_loc(_drop_union_tags(tuple(first["loc"]), raw), raw)
     ctx_err = first.get("ctx", {}).get("error")
+    loc = tuple(first["loc"]) + ((ctx_err.key,) if isinstance(ctx_err, _KeyedError) and ctx_err.key else ())
+    key = _format_loc(_drop_union_tags(loc, raw), raw)
     if isinstance(ctx_err, _KeyedError):
-        key, msg = ".".join(p for p in (key, ctx_err.key) if p), ctx_err.message
+        msg = ctx_err.message
     elif first["type"] == "missing":
         msg = "required key is missing"
     elif first["type"] == "extra_forbidden":

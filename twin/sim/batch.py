@@ -34,6 +34,7 @@ import numpy as np
 from twin.sim.callback import control_callback
 from twin.sim.compiled import RunPlan, callback_pointer
 from twin.config.errors import CallbackSequenceError, NonFiniteStateError
+from twin.sim.mj_warnings import WarningCapture, diverged
 from twin.sim.runtime import RunResult
 from twin.config.scenario import Scenario
 
@@ -124,8 +125,10 @@ def _run_group(plans: list[RunPlan], ids: list[int], nthread: int, pointer, fini
     spt = plans[0].scenario.steps_per_tick
     active = list(range(n))
     failed: dict[int, str] = {}
+    divergence: dict[int, tuple[float, str]] = {}  # MuJoCo's bad-state warning of a run, when unambiguous
     interrupted = False
     t0 = time.perf_counter()
+    warns = WarningCapture().install()
     try:
         with control_callback(pointer):
             while active:
@@ -133,6 +136,7 @@ def _run_group(plans: list[RunPlan], ids: list[int], nthread: int, pointer, fini
                 ticks = chunk[0]  # one structure: every active simulation is at the same tick
                 if ticks <= 0 or any(c != ticks for c in chunk):
                     break
+                since, t_chunk = len(warns.events), plans[active[0]].done * plans[active[0]].scenario.control_period
                 try:
                     batch.step(ids=np.asarray(active, dtype=np.int32), nstep=ticks * spt)
                 except mujoco.batch.SimulationError as err:
@@ -147,18 +151,25 @@ def _run_group(plans: list[RunPlan], ids: list[int], nthread: int, pointer, fini
                         still.append(s)
                     except (NonFiniteStateError, CallbackSequenceError) as err:
                         failed[s] = str(err)
+                        hit = warns.divergence_in(since, t_chunk, t_chunk + ticks * plans[s].scenario.control_period)
+                        if hit is not None:
+                            divergence[s] = hit
                 done_ticks[0] += ticks * len(active)
                 active = still
                 if progress:
                     progress(done_ticks[0] / total)
     except KeyboardInterrupt:
         interrupted = True
+    finally:
+        warns.uninstall()
     wall = (time.perf_counter() - t0) / n  # a Batch steps its runs together: wall time shared equally
     for s, plan in enumerate(plans):
         if interrupted and s not in failed:
             res = plan.result("interrupted", "interrupted by the user", wall)
         elif s in failed:
             res = plan.result("failed", failed[s], wall)
+            if s in divergence:
+                res = diverged(res, *divergence[s])
         else:
             res = plan.result("ok", None, wall)
         finish(ids[s], res)

@@ -18,7 +18,7 @@ import re
 
 import mujoco
 
-__all__ = ["WarningCapture"]
+__all__ = ["WarningCapture", "diverged"]
 
 _TIME = re.compile(r"Time = (-?[0-9.eE+-]+)")
 _DIVERGED = ("QACC", "QPOS", "QVEL")  # mjWARN_BADQACC/QPOS/QVEL: the state was reset
@@ -31,15 +31,20 @@ class WarningCapture:
         self.count = 0
         self.first: str | None = None
         self.diverged_at: float | None = None  # simulated s of the first bad-state warning
+        self.events: list[tuple[float, str]] = []  # (simulated s, message) of bad-state warnings
         self._previous = None
 
     def _on_warning(self, message: str) -> None:
         self.count += 1
         if self.first is None:
             self.first = " ".join(str(message).split())
-        if self.diverged_at is None and any(k in message for k in _DIVERGED):
+        if any(k in message for k in _DIVERGED):
             match = _TIME.search(message)
-            self.diverged_at = float(match.group(1).rstrip(".")) if match else float("nan")
+            t = float(match.group(1).rstrip(".")) if match else float("nan")
+            if self.diverged_at is None:
+                self.diverged_at = t
+            if len(self.events) < 10_000:
+                self.events.append((t, " ".join(str(message).split())))
 
     def install(self) -> "WarningCapture":
         self._previous = mujoco.get_mju_user_warning()
@@ -63,12 +68,22 @@ class WarningCapture:
         result.warnings = self.summary()
         if self.diverged_at is None:
             return result
-        rec, period = result.recording, result.scenario.control_period
-        t_bad = self.diverged_at
-        if t_bad == t_bad:  # the ticks recorded up to the step that diverged (states still finite)
-            keep = int(t_bad / period + 1e-9) + 1
-            rec.n = max(0, min(rec.n, keep))
-        result.status = "failed"
-        when = f"t = {t_bad:.4f} s" if t_bad == t_bad else "an unknown time"
-        result.error = f"non-finite state at {when} ({self.first})"
-        return result
+        return diverged(result, self.diverged_at, self.first)
+
+    def divergence_in(self, since: int, t0: float, t1: float) -> tuple[float, str] | None:
+        """The one bad-state warning (time, message) among ``events[since:]`` with a time in
+        [t0, t1] (several runs of a batch may share it); None if none or ambiguous."""
+        found = {e for e in self.events[since:] if t0 - 1e-9 <= e[0] <= t1 + 1e-9}
+        return found.pop() if len(found) == 1 else None
+
+
+def diverged(result, t_bad: float, message: str | None):
+    """``result`` cut after the last tick at or before ``t_bad`` (s; the state was finite up
+    to that step), status ``failed`` and an error naming the time and MuJoCo's message."""
+    rec, period = result.recording, result.scenario.control_period
+    if t_bad == t_bad:
+        rec.n = max(0, min(rec.n, int(t_bad / period + 1e-9) + 1))
+    result.status = "failed"
+    when = f"t = {t_bad:.4f} s" if t_bad == t_bad else "an unknown time"
+    result.error = f"non-finite state at {when} ({message})"
+    return result
