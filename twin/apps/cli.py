@@ -285,6 +285,8 @@ def _cmd_sweep(args) -> int:
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
     if args.workers is not None and args.workers < 1:
         return _fail(f"--workers: expected a positive number, got {args.workers}")
+    if args.address:
+        _check_ray_address(args.address)  # before anything is made
     with contextlib.nullcontext(None) if args.resume else staged_folder(out_dir) as stage:
         # replaced whole at the end (also when interrupted: the finished runs, for --resume)
         summary = run_sweep(args.file, stage.path if stage else out_dir, backend=args.backend,
@@ -306,6 +308,48 @@ def _cmd_sweep(args) -> int:
     if summary.failed:
         return _fail(f"{args.file}: {summary.failed} run(s) failed (see {summary.table})", EXIT_RUN_FAILED)
     return 0
+
+
+RAY_CONNECT_TIMEOUT_S = 3.0   # TCP connection to the address
+RAY_PROBE_TIMEOUT_S = 10.0    # ray.init(address) in a child process, Ray's import included
+_RAY_PROBE = "import sys, ray; ray.init(address=sys.argv[1], log_to_driver=False); ray.shutdown()"
+
+
+def _check_ray_address(address: str) -> None:
+    """Refuse, within seconds and before anything is made, a Ray address (``HOST:PORT`` or
+    ``ray://HOST:PORT``) that does not answer as a Ray cluster: first a TCP connection
+    (:data:`RAY_CONNECT_TIMEOUT_S`), then ``ray.init`` in a child process that is stopped
+    after :data:`RAY_PROBE_TIMEOUT_S` (Ray itself retries for about 80 s).
+    ``auto``/``local`` are Ray's own look-ups and are not probed."""
+    import socket
+    import subprocess
+
+    if address in ("auto", "local"):
+        return
+    hostport = address.split("://", 1)[-1]
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ScenarioError("--address", "", f"expected HOST:PORT or ray://HOST:PORT, got {address!r}")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as err:
+        reason = "timed out" if isinstance(err, TimeoutError) else (err.strerror or str(err))
+        raise ScenarioError("--address", "", f"cannot reach the Ray cluster at {address} ({reason}, "
+                                             f"{RAY_CONNECT_TIMEOUT_S:g} s allowed)") from None
+    proc = subprocess.Popen([sys.executable, "-c", _RAY_PROBE, address], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        _, err = proc.communicate(timeout=RAY_PROBE_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        err = None
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, 9)
+            proc.wait()
+    if err is None or proc.returncode != 0:
+        why = f"no answer within {RAY_PROBE_TIMEOUT_S:g} s" if err is None else \
+            (err.decode(errors="replace").strip().splitlines() or ["ray.init failed"])[-1][:160]
+        raise ScenarioError("--address", "", f"{address} does not answer as a Ray cluster ({why})")
 
 
 def _add_sink_parsers(sub) -> None:
