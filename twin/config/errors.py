@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
-__all__ = ["ScenarioError", "KeyedError", "NonFiniteStateError", "CallbackSequenceError", "OutputError"]
+__all__ = ["one_line", "ScenarioError", "KeyedError", "NonFiniteStateError", "CallbackSequenceError", "OutputError"]
+
+
+_LINE_BREAKS = {c: repr(chr(c))[1:-1] for c in (0x0A, 0x0B, 0x0C, 0x0D, 0x1C, 0x1D, 0x1E, 0x85, 0x2028, 0x2029)}
+
+
+def one_line(text: str) -> str:
+    """``text`` with every character that breaks a line shown as its escape (``\\n``)."""
+    return text.translate(_LINE_BREAKS)
 
 
 class ScenarioError(ValueError):
@@ -12,7 +20,7 @@ class ScenarioError(ValueError):
     def __init__(self, source: str, key: str, expected: str) -> None:
         self.source, self.key, self.expected = source, key, expected
         where = f"{source}: {key}" if key else source
-        super().__init__(f"{where}: {expected}")
+        super().__init__(one_line(f"{where}: {expected}"))
 
 
 class KeyedError(ValueError):

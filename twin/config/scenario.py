@@ -34,6 +34,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
+import numpy as np
 import yaml
 from pydantic import Field, ValidationError, model_validator
 
@@ -385,6 +386,25 @@ def parse_scenario(raw: Any, source: str = "<scenario>") -> Scenario:
     return scenario
 
 
+_CONTROLLER_PROBLEMS: dict[tuple, str | None] = {}
+
+
+def _controller_problem(config, params: PlantParams, period: float) -> str | None:
+    """Why the controller of ``config`` cannot be built for ``params`` (None: it can);
+    remembered (512 entries), since the runs of a sweep or compare file mostly share one."""
+    key = (type(config).__name__, config.model_dump_json(), params, period)
+    if key not in _CONTROLLER_PROBLEMS:
+        try:
+            config.build(params.linear_model(), period, params.v_max)
+            problem = None
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as err:
+            problem = str(err) or type(err).__name__
+        if len(_CONTROLLER_PROBLEMS) >= 512:
+            _CONTROLLER_PROBLEMS.clear()
+        _CONTROLLER_PROBLEMS[key] = problem
+    return _CONTROLLER_PROBLEMS[key]
+
+
 def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
     """Build what a run builds from the numbers (plant inertias, observer gains, the voltage
     map; the compiled form when asked for) so that bad numbers are a one-line
@@ -398,10 +418,9 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
         check_params(params, scenario.plant.stiffness)
     except ValueError as err:
         raise ScenarioError(source, "plant.overrides", str(err)) from None
-    try:
-        scenario.controller.build(params.linear_model(), scenario.control_period, params.v_max)
-    except ValueError as err:
-        raise ScenarioError(source, "controller", f"cannot build the controller: {err}") from None
+    problem = _controller_problem(scenario.controller, params, scenario.control_period)
+    if problem is not None:
+        raise ScenarioError(source, "controller", f"cannot build the controller: {problem}")
     if getattr(scenario.controller, "backend", "python") == "compiled":
         from twin.sim.compiled import check_compilable
 
