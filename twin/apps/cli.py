@@ -20,8 +20,6 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from twin.config.errors import OutputError, ScenarioError
 from twin.io.files import staged_folder
 from twin.sim import interrupts
@@ -217,6 +215,8 @@ def _cmd_linearize(args) -> int:
     if args.json:
         print(json.dumps(lin.to_dict(), indent=2))
         return 0
+    import numpy as np  # here, not at the top: the CLI's own import stays short (signals are handled after it)
+
     np.set_printoptions(precision=6, suppress=False, linewidth=120)
     print(f"parameter set {args.params}, stiffness {args.stiffness}, theta = psi = 0")
     for name, mj, an in (("A", lin.A_mujoco, lin.A_analytic), ("B", lin.B_mujoco, lin.B_analytic)):
