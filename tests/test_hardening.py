@@ -282,3 +282,38 @@ def test_the_readme_lists_the_bounds_the_models_declare():
     listed = readme.split(README_START)[1].split(README_END)[0].strip()
     assert listed == bounds_table(), "regenerate the README's table: python -m twin.config.bounds"
     assert "| `plant.initial.pitch_deg` | >= -180 | <= 180 |" in listed
+
+
+def test_absurd_worker_and_trial_counts_are_refused(tmp_path, capsys):
+    compare = SCENARIOS / "compare_seed001.yaml"
+    _refused(["compare", str(compare), "--workers", "1000000", "--out", str(tmp_path / "o")], capsys,
+             "--workers: expected 1 to")
+    _refused(["compare", str(compare), "--trials", "1000000", "--out", str(tmp_path / "o")], capsys,
+             "trials x 7 controllers = 7000000 runs; expected at most 10000")
+    _refused(["sweep", str(SCENARIOS / "sweep_sta3_robustness.yaml"), "--workers", "0", "--out", str(tmp_path / "o")],
+             capsys, "--workers: expected 1 to")
+    assert not (tmp_path / "o").exists()
+
+
+def _compare_file(tmp_path: Path) -> Path:
+    path = tmp_path / "cmp.yaml"
+    path.write_text(yaml.safe_dump({"name": "c", "base": small_scenario(duration=1.0), "trials": 1,
+                                    "controllers": {"a": small_scenario()["controller"]}}))
+    return path
+
+
+def test_compare_and_sweep_replace_an_earlier_output_whole(tmp_path, capsys):
+    cmp, out = _compare_file(tmp_path), tmp_path / "c"
+    assert main(["compare", str(cmp), "--out", str(out), "--workers", "1"]) == 0
+    (out / "stale.txt").write_text("from the first compare")
+    assert main(["compare", str(cmp), "--out", str(out), "--workers", "1"]) == 0
+    assert not (out / "stale.txt").exists() and (out / "comparison.json").exists()
+    sweep, sout = _sweep(tmp_path, grid={"seed": [1, 2]}), tmp_path / "s"
+    assert main(["sweep", str(sweep), "--out", str(sout), "--backend", "local", "--workers", "1",
+                 "--no-progress"]) == 0
+    (sout / "stale.txt").write_text("from the first sweep")
+    assert main(["sweep", str(sweep), "--out", str(sout), "--backend", "local", "--workers", "1",
+                 "--no-progress"]) == 0
+    assert not (sout / "stale.txt").exists() and (sout / "results.csv").exists()
+    capsys.readouterr()
+    assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name or ".old-" in p.name]

@@ -94,6 +94,17 @@ def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
     return code
 
 
+MAX_COMPARE_RUNS = 10_000  # trials x controllers of one compare
+
+
+def _workers_problem(workers: int | None) -> str | None:
+    """Why ``--workers`` cannot be used (None: it can): at least 1, at most 4 per CPU core."""
+    limit = 4 * (os.cpu_count() or 1)
+    if workers is not None and not 1 <= workers <= limit:
+        return f"--workers: expected 1 to {limit} (4 per CPU core), got {workers}"
+    return None
+
+
 def _progress_printer(duration: float):
     start = time.perf_counter()
     shown = [False]
@@ -229,8 +240,11 @@ def _cmd_compare(args) -> int:
     from twin.analysis.compare import load_compare, run_compare
 
     spec = load_compare(args.file, trials=args.trials)
-    if args.workers is not None and args.workers < 1:
-        return _fail(f"--workers: expected a positive number, got {args.workers}")
+    if spec.trials * len(spec.scenarios) > MAX_COMPARE_RUNS:
+        return _fail(f"{args.file}: {spec.trials} trials x {len(spec.scenarios)} controllers = "
+                     f"{spec.trials * len(spec.scenarios)} runs; expected at most {MAX_COMPARE_RUNS}")
+    if (problem := _workers_problem(args.workers)) is not None:
+        return _fail(problem)
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
     total = spec.trials * len(spec.scenarios)
     done = [0]
@@ -283,8 +297,8 @@ def _cmd_sweep(args) -> int:
 
     spec, runs = load_sweep(args.file)
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
-    if args.workers is not None and args.workers < 1:
-        return _fail(f"--workers: expected a positive number, got {args.workers}")
+    if (problem := _workers_problem(args.workers)) is not None:
+        return _fail(problem)
     if args.address:
         _check_ray_address(args.address)  # before anything is made
     with contextlib.nullcontext(None) if args.resume else staged_folder(out_dir) as stage:
