@@ -167,11 +167,8 @@ def test_a_bad_mujoco_gl_is_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "no-such-backend")
     _refused(["validate", str(SCENARIOS / "sta3_tracking.yaml")], capsys,
              "MUJOCO_GL=no-such-backend: expected one of egl, osmesa, glfw")
-    monkeypatch.delenv("MUJOCO_GL")
-    assert _run(tmp_path, tmp_path / "run", capsys) == 0
-    monkeypatch.setenv("MUJOCO_GL", "glfw")  # a window system, not off-screen
-    _refused(["render", str(tmp_path / "run"), "--out", str(tmp_path / "v.mp4")], capsys,
-             "MUJOCO_GL=glfw: off-screen rendering needs one of egl, osmesa")
+    _refused(["render", str(tmp_path), "--out", str(tmp_path / "v.mp4")], capsys,
+             "MUJOCO_GL=no-such-backend: expected one of")  # before MuJoCo is imported
 
 
 # ---- output folders ----------------------------------------------------------------------

@@ -151,6 +151,11 @@ def _swap_in(stage: Path, out: Path) -> None:
     if main:
         signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
     try:
+        if out.is_dir() and not out.is_symlink() and not any(out.iterdir()):
+            for entry in stage.iterdir():  # an empty folder (a mount point, say) is kept and filled
+                os.replace(entry, out / entry.name)
+            stage.rmdir()
+            return
         if out.is_dir() and not out.is_symlink():
             os.replace(out, old)
         elif out.exists() or out.is_symlink():
