@@ -260,7 +260,7 @@ class MetricsConfig(StrictModel):
 class Scenario(StrictModel):
     """A validated scenario (see the module docstring for the keys)."""
 
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")]  # also the default folder name
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=120)]  # also the default folder name
     description: str = ""
     duration: Annotated[float, Field(gt=0.0, le=MAX_DURATION_S)]  # s; runs are also sized (twin/sim/sizing.py)
     seed: Annotated[int, Field(ge=0)] = 0

@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import Annotated
 
 import numpy as np
-from pydantic import NonNegativeFloat, PositiveFloat
+from pydantic import Field, PositiveFloat
 from scipy.linalg import expm
 
 from twin.config.strict import StrictModel
@@ -45,7 +46,7 @@ class NotchConfig(StrictModel):
 class ActuatorConfig(StrictModel):
     """``plant.actuator`` keys (all optional; none = identity)."""
 
-    delay: NonNegativeFloat = 0.0
+    delay: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0  # s; a 10 s delay line is already absurd
     notch: NotchConfig | None = None
     second_order: SecondOrderConfig | None = None
 

@@ -68,7 +68,7 @@ class WarningCapture:
         result.warnings = self.summary()
         if self.diverged_at is None:
             return result
-        return diverged(result, self.diverged_at, self.first)
+        return diverged(result, self.diverged_at, self.events[0][1] if self.events else self.first)
 
     def divergence_in(self, since: int, t0: float, t1: float) -> tuple[float, str] | None:
         """The one bad-state warning (time, message) among ``events[since:]`` with a time in
