@@ -314,3 +314,12 @@ def test_compare_and_sweep_replace_an_earlier_output_whole(tmp_path, capsys):
     assert not (sout / "stale.txt").exists() and (sout / "results.csv").exists()
     capsys.readouterr()
     assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name or ".old-" in p.name]
+
+
+@pytest.mark.parametrize("command", ["plot", "render", "view"])
+def test_a_fifo_or_device_given_as_a_log_is_refused_without_blocking(command, tmp_path, capsys):
+    fifo = tmp_path / "log.mcap"
+    os.mkfifo(fifo)
+    extra = {"render": ["--out", str(tmp_path / "v.mp4")], "view": ["--port", "8765"], "plot": []}[command]
+    _refused([command, str(fifo), *extra], capsys, f"{fifo}: expected an MCAP log file, found a FIFO")
+    _refused([command, "/dev/zero", *extra], capsys, "/dev/zero: expected an MCAP log file, found a character device")

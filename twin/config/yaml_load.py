@@ -21,7 +21,6 @@ What :func:`load_yaml` refuses (each a :class:`~twin.config.errors.ScenarioError
 from __future__ import annotations
 
 import os
-import stat
 import sys
 from pathlib import Path
 from typing import Any
@@ -29,6 +28,7 @@ from typing import Any
 import yaml
 
 from twin.config.errors import ScenarioError
+from twin.io.files import not_regular
 
 __all__ = ["load_yaml", "parse_yaml_text", "file_kind", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_NODES"]
 
@@ -142,10 +142,6 @@ def parse_yaml_text(text: str, source: str) -> Any:
         raise ScenarioError(source, "", f"cannot read a value ({message[:120]})") from None
 
 
-_KINDS = {stat.S_IFDIR: "a folder", stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFCHR: "a character device",
-          stat.S_IFBLK: "a block device", stat.S_IFSOCK: "a socket"}
-
-
 def _read_text(path: Path, source: str) -> str:
     try:
         st = os.stat(path)
@@ -153,8 +149,7 @@ def _read_text(path: Path, source: str) -> str:
         raise ScenarioError(source, "", "file not found") from None
     except OSError as err:
         raise ScenarioError(source, "", f"cannot read the file ({err.strerror or err})") from None
-    if not stat.S_ISREG(st.st_mode):
-        kind = _KINDS.get(stat.S_IFMT(st.st_mode), "not a regular file")
+    if (kind := not_regular(st)) is not None:
         raise ScenarioError(source, "", f"expected a YAML file, found {kind}")
     if st.st_size > MAX_FILE_BYTES:
         raise ScenarioError(source, "", f"the file has {st.st_size / 1e6:.1f} MB; expected a YAML file of at "

@@ -17,6 +17,7 @@ import errno
 import os
 import shutil
 import signal
+import stat
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -25,7 +26,7 @@ from typing import BinaryIO
 
 from twin.config.errors import OutputError
 
-__all__ = ["write_atomic", "atomic_stream", "staged_folder", "Stage", "check_output_folder", "OUTPUT_MARKERS"]
+__all__ = ["write_atomic", "atomic_stream", "not_regular", "staged_folder", "Stage", "check_output_folder", "OUTPUT_MARKERS"]
 
 OUTPUT_MARKERS = ("metrics.json", "log.mcap", "scenario.yaml", "comparison.json", "sweep.json", "results.csv")
 """Files at the top of a folder that make it an output of the twin (run, compare, sweep),
@@ -58,6 +59,19 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
     name, fsync, rename): a reader never sees a half-written file."""
     with atomic_stream(path) as stream:
         stream.write(data if isinstance(data, bytes) else data.encode())
+
+
+_KINDS = {stat.S_IFDIR: "a folder", stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFCHR: "a character device",
+          stat.S_IFBLK: "a block device", stat.S_IFSOCK: "a socket"}
+
+
+def not_regular(st: os.stat_result) -> str | None:
+    """What a file of this ``os.stat`` result is when it is no regular file ("a FIFO (named
+    pipe)", "a character device", ...), else None: input files are read only when regular,
+    since opening a FIFO blocks and ``/dev/zero`` never ends."""
+    if stat.S_ISREG(st.st_mode):
+        return None
+    return _KINDS.get(stat.S_IFMT(st.st_mode), "not a regular file")
 
 
 def _why(err: OSError) -> str:

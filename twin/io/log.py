@@ -29,6 +29,7 @@ about 1 us per message (benchmarks/bench_log.py) against 8-9 us with one
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,7 +37,8 @@ import numpy as np
 import orjson
 from mcap.reader import make_reader
 
-from twin.io.files import atomic_stream
+from twin.config.errors import ScenarioError
+from twin.io.files import atomic_stream, not_regular
 from twin.io.mcap_bulk import ChannelMessages, write_mcap
 from twin.sim.recording import Recording
 
@@ -137,7 +139,17 @@ class LogData:
 
 
 def read(path: str | Path) -> LogData:
-    """Read an MCAP log written by :func:`write_log` into numpy arrays (one column each)."""
+    """Read an MCAP log written by :func:`write_log` into numpy arrays (one column each).
+
+    Raises:
+        ScenarioError: ``path`` is no regular file (a FIFO would block, a device never end).
+    """
+    try:
+        kind = not_regular(os.stat(path))
+    except FileNotFoundError:
+        raise ScenarioError(str(path), "", "file not found") from None
+    if kind is not None:
+        raise ScenarioError(str(path), "", f"expected an MCAP log file, found {kind}")
     with open(path, "rb") as stream:
         reader = make_reader(stream)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
