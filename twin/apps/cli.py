@@ -20,7 +20,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from twin.config.errors import OutputError, ScenarioError
+from twin.config.errors import OutputError, ScenarioError, one_line
 from twin.io.files import staged_folder
 from twin.sim import interrupts
 
@@ -90,7 +90,7 @@ def _end_progress_line() -> None:
 
 def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
     _end_progress_line()  # never run an error into a progress line
-    print(f"aero2-twin: error: {message}", file=sys.stderr)
+    print(f"aero2-twin: error: {one_line(message)}", file=sys.stderr)
     return code
 
 
