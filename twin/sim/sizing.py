@@ -7,7 +7,8 @@ crashing or running for days once started:
   wall time at 2-4 us per step);
 * memory above half of what the machine has available now (``MemAvailable``): the
   recording keeps every control tick in memory (at most :data:`BYTES_PER_TICK`, an upper
-  estimate: about 60 float64 columns plus the noise streams) and the log is encoded from it.
+  estimate: about 60 float64 columns plus the noise streams) and the log is encoded from it
+  in memory (:data:`LOG_MEMORY_PER_MESSAGE` per message).
 
 :func:`log_bytes` is the expected size of ``log.mcap`` on disk, which the output-folder
 check compares with the free space.
@@ -26,6 +27,7 @@ MAX_STEPS = 1_000_000_000
 BYTES_PER_TICK = 1024
 LOG_BYTES_PER_MESSAGE = 120  # zstd-compressed JSON message of one topic (measured: 40-60)
 LOG_TOPICS = 8
+LOG_MEMORY_PER_MESSAGE = 800  # bytes while the log is encoded (measured peak: about 280 B per message)
 
 
 @dataclass(frozen=True)
@@ -41,7 +43,8 @@ def run_size(scenario) -> RunSize:
     ticks = scenario.n_ticks
     steps = ticks * scenario.steps_per_tick
     messages = -(-ticks // scenario.ticks_per_log) * LOG_TOPICS
-    return RunSize(ticks, steps, ticks * BYTES_PER_TICK + messages * 400, messages * LOG_BYTES_PER_MESSAGE)
+    return RunSize(ticks, steps, ticks * BYTES_PER_TICK + messages * LOG_MEMORY_PER_MESSAGE,
+                   messages * LOG_BYTES_PER_MESSAGE)
 
 
 def log_bytes(scenario) -> int:
