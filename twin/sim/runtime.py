@@ -291,9 +291,13 @@ class Simulation:
         :class:`NonFiniteStateError` like :meth:`run` (used by the live viewer)."""
         n = max(0, min(n, self.n_ticks - self.recording.n))
         tick, m, d, spt = self._tick, self.model, self.data, self.scenario.steps_per_tick
-        for _ in range(n):
-            tick()
-            mujoco.mj_step(m, d, nstep=spt)
+        warns = WarningCapture().install()  # no MUJOCO_LOG.TXT, nothing printed
+        try:
+            for _ in range(n):
+                tick()
+                mujoco.mj_step(m, d, nstep=spt)
+        finally:
+            warns.uninstall()
         self._check_warnings()
         return n
 
