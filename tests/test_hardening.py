@@ -26,6 +26,7 @@ TEXT_CASES = {  # file content -> what the line says
     "deep nesting": ("a: " + "[" * 50_000 + "]" * 50_000, "nested deeper than"),
     "deep block nesting": ("".join("  " * i + f"k{i}:\n" for i in range(100)), "nested deeper than"),
     "recursive alias": ("a: &a [*a]\n", "recursive"),
+    "undefined alias": ("name: *nowhere\n", "found undefined alias"),
     "duplicate key": ("name: a\nduration: 1\nname: b\n", "duplicate key 'name' at line 3"),
     "binary": (b"\x7fELF\x02\x01\x01\x00\x00", "binary data"),
     "latin-1": ("name: caf\xe9\n".encode("latin-1"), "expected UTF-8 text"),

@@ -93,10 +93,10 @@ def _check_shape(text: str, source: str) -> None:
                 if ev.anchor:
                     sizes[ev.anchor] = (1, 1)
             elif isinstance(ev, yaml.AliasEvent):
-                if ev.anchor not in sizes:
+                if any(open_[0] == ev.anchor for open_ in stack):
                     raise ScenarioError(source, "", f"alias *{ev.anchor} refers to a collection it is part of "
                                                     f"(a recursive document){_where(ev.start_mark)}")
-                n, h = sizes[ev.anchor]
+                n, h = sizes.get(ev.anchor, (1, 1))  # an undefined alias: the parser says so next
                 total += n
                 if len(stack) + h > MAX_DEPTH:
                     raise ScenarioError(source, "", f"alias *{ev.anchor} nests the document deeper than "
