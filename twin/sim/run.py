@@ -86,17 +86,25 @@ def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     sc = result.scenario
     with interrupts.held() as hold:
+
+        def signalled() -> bool:
+            """A signal has come since the run ended: the run is ``interrupted`` from now on."""
+            if hold.signum is None or result.status != "ok":
+                return False
+            result.status = "interrupted"
+            result.error = (f"{signal.Signals(hold.signum).name} while the outputs were written "
+                            "(the simulation had finished)")
+            return True
+
         text = scenario_to_yaml(sc)
         write_atomic(out / "scenario.yaml", text)
         every = sc.ticks_per_log
         t0 = time.perf_counter()
+        signalled()
         write_log(out / "log.mcap", result.recording, every=every, scenario_yaml=text,
                   status=result.status, error=result.error)
         log_s = time.perf_counter() - t0
-        if hold.signum is not None and result.status == "ok":
-            result.status = "interrupted"
-            result.error = (f"{signal.Signals(hold.signum).name} while the outputs were written "
-                            "(the simulation had finished)")
+        if signalled():  # during the log write: written again with the status
             write_log(out / "log.mcap", result.recording, every=every, scenario_yaml=text,
                       status=result.status, error=result.error)
         metrics = metrics_of(result, log_s)
