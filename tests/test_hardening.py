@@ -29,6 +29,7 @@ TEXT_CASES = {  # file content -> what the line says
     "undefined alias": ("name: *nowhere\n", "found undefined alias"),
     "duplicate key": ("name: a\nduration: 1\nname: b\n", "duplicate key 'name' at line 3"),
     "binary": (b"\x7fELF\x02\x01\x01\x00\x00", "binary data"),
+    "an MCAP log": (b"\x89MCAP0\r\n\x01\x00", "this is an MCAP log (open it with aero2-twin view"),
     "latin-1": ("name: caf\xe9\n".encode("latin-1"), "expected UTF-8 text"),
     "huge integer": ("duration: " + "9" * 6000 + "\n", "an integer of more than"),
     "bad date": ("duration: 2001-13-45\n", "cannot read a value"),

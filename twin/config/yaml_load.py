@@ -162,6 +162,9 @@ def _read_text(path: Path, source: str) -> str:
         raise ScenarioError(source, "", f"cannot read the file ({err.strerror or err})") from None
     if len(data) > MAX_FILE_BYTES:
         raise ScenarioError(source, "", f"expected a YAML file of at most {MAX_FILE_BYTES >> 20} MiB")
+    if data.startswith(b"\x89MCAP"):
+        raise ScenarioError(source, "", "expected a YAML file; this is an MCAP log (open it with aero2-twin "
+                                        "view, render or plot)")
     nul = data.find(b"\0")
     if nul >= 0:
         raise ScenarioError(source, "", f"expected a YAML text file, found binary data (a NUL byte at offset {nul})")
