@@ -77,9 +77,9 @@ _OPEN_LINE = [False]  # a progress line (``\r...``) is on stderr without its new
 
 
 def _progress_write(text: str) -> None:
+    _OPEN_LINE[0] = True  # first: a signal may stop this function after the write
     sys.stderr.write(text)
     sys.stderr.flush()
-    _OPEN_LINE[0] = True
 
 
 def _end_progress_line() -> None:
