@@ -3,28 +3,36 @@
 Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``, ``view``, ``render``,
 ``plot``. Bad input prints one line
 (``aero2-twin: error: FILE: key.path: expected ...``) and exits with status 2; a run whose
-state became non-finite exits with status 3 after writing what it recorded; Ctrl-C, 130.
+state became non-finite exits with status 3 after writing what it recorded; SIGINT (Ctrl-C)
+and SIGTERM exit with 130 and 143 after writing what ran (twin/sim/interrupts.py). No
+error prints a traceback (``AERO2_TWIN_TRACEBACK=1`` shows it for an unexpected one).
+Output folders of run, compare and sweep are replaced whole (twin/io/files.py).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
-from twin.config.errors import ScenarioError
+from twin.config.errors import OutputError, ScenarioError, one_line
+from twin.io.files import staged_folder
+from twin.sim import interrupts
 
 __all__ = ["main", "build_parser"]
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
-EXIT_INTERRUPTED = 130
+
+
+MUJOCO_GL_VALUES = ("", "egl", "osmesa", "glfw", "disable", "disabled", "off", "false", "0")
+"""What ``import mujoco`` accepts in ``$MUJOCO_GL``."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -74,19 +82,35 @@ def _add_backend_flag(parser) -> None:
                         help="controller.backend of every run (default: the file's)")
 
 
+_OPEN_LINE = [False]  # a progress line (``\r...``) is on stderr without its newline yet
+
+
+def _progress_write(text: str) -> None:
+    _OPEN_LINE[0] = True  # first: a signal may stop this function after the write
+    sys.stderr.write(text)
+    sys.stderr.flush()
+
+
+def _end_progress_line() -> None:
+    if _OPEN_LINE[0]:
+        sys.stderr.write("\n")
+        _OPEN_LINE[0] = False
+
+
 def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
-    print(f"aero2-twin: error: {message}", file=sys.stderr)
+    _end_progress_line()  # never run an error into a progress line
+    print(f"aero2-twin: error: {one_line(message)}", file=sys.stderr)
     return code
 
 
-def _make_out_dir(out_dir: Path) -> str | None:
-    """Create the output folder; the one-line problem if it cannot be, else None."""
-    if out_dir.exists() and not out_dir.is_dir():
-        return f"--out {out_dir}: expected a folder, found a file"
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        return f"--out {out_dir}: cannot create the folder ({err.strerror})"
+MAX_COMPARE_RUNS = 10_000  # trials x controllers of one compare
+
+
+def _workers_problem(workers: int | None) -> str | None:
+    """Why ``--workers`` cannot be used (None: it can): at least 1, at most 4 per CPU core."""
+    limit = 4 * (os.cpu_count() or 1)
+    if workers is not None and not 1 <= workers <= limit:
+        return f"--workers: expected 1 to {limit} (4 per CPU core), got {workers}"
     return None
 
 
@@ -98,22 +122,26 @@ def _progress_printer(duration: float):
         if time.perf_counter() - start < 1.0:
             return  # only runs longer than a second show progress
         shown[0] = True
-        sys.stderr.write(f"\r  simulating {fraction * duration:7.1f} / {duration:.1f} s")
-        sys.stderr.flush()
+        _progress_write(f"\r  simulating {fraction * duration:7.1f} / {duration:.1f} s")
 
     def close() -> None:
-        if shown[0]:
-            sys.stderr.write("\n")
+        _end_progress_line()
 
     return show, close
 
 
+def _cell(value, fmt: str) -> str:
+    """A number of the summary (``-`` where the run gave none, e.g. shorter than the settle window)."""
+    return "-" if value is None else format(value, fmt)
+
+
 def _summary(metrics: dict, out_dir: Path) -> str:
     rows = [("", "pitch", "yaw")]
-    rows.append(("RMSE (deg)", *(f"{metrics['rmse_deg'][a]:.3f}" for a in ("pitch", "yaw"))))
-    rows.append(("max |error| (deg)", *(f"{metrics['max_abs_error_deg'][a]:.3f}" for a in ("pitch", "yaw"))))
-    rows.append(("max |V| (front/back)", *(f"{metrics['max_abs_voltage'][m]:.2f}" for m in ("front", "back"))))
-    rows.append(("saturated (front/back)", *(f"{100 * metrics['saturation_fraction'][m]:.1f} %"
+    rows.append(("RMSE (deg)", *(_cell(metrics['rmse_deg'][a], ".3f") for a in ("pitch", "yaw"))))
+    rows.append(("max |error| (deg)", *(_cell(metrics['max_abs_error_deg'][a], ".3f") for a in ("pitch", "yaw"))))
+    rows.append(("max |V| (front/back)", *(_cell(metrics['max_abs_voltage'][m], ".2f") for m in ("front", "back"))))
+    rows.append(("saturated (front/back)", *(_cell(metrics['saturation_fraction'][m] and
+                                                   100 * metrics['saturation_fraction'][m], ".1f") + " %"
                                             for m in ("front", "back"))))
     reach = metrics.get("reaching_time_s", {})
     if reach:
@@ -126,9 +154,12 @@ def _summary(metrics: dict, out_dir: Path) -> str:
         rows.append(("|phi| < eps reached & held", *cells))
     width = [max(len(r[i]) for r in rows) for i in range(3)]
     lines = [f"{r[0]:<{width[0]}}  {r[1]:>{width[1]}}  {r[2]:>{width[2]}}" for r in rows]
-    lines.append(f"control effort {metrics['control_effort_pooled']:.1f} V, simulated {metrics['simulated_s']:.1f} s "
-                 f"in {metrics['wall_s']:.2f} s ({metrics['realtime_factor']:.0f}x real time), "
+    lines.append(f"control effort {_cell(metrics['control_effort_pooled'], '.1f')} V, simulated "
+                 f"{metrics['simulated_s']:.1f} s in {metrics['wall_s']:.2f} s "
+                 f"({_cell(metrics['realtime_factor'], '.0f')}x real time), "
                  f"log written in {metrics['log_write_s']:.2f} s")
+    if metrics.get("warnings"):
+        lines.append(metrics["warnings"])
     lines.append(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
     return "\n".join(lines)
 
@@ -143,10 +174,8 @@ def _cmd_run(args) -> int:
         return _fail(f"{args.scenario}: controller.backend: compiled runs in the control callback only "
                      "(drop --driver loop or use backend: python)")
     out_dir = Path(args.out) if args.out else Path("runs") / scenario.name
-    if (problem := _make_out_dir(out_dir)) is not None:
-        return _fail(problem)
     show, close = _progress_printer(scenario.duration)
-    output = run_scenario(scenario, out_dir, driver=args.driver, progress=show)
+    output = run_scenario(scenario, out_dir, driver=args.driver, progress=show)  # checks out_dir first
     close()
     print(f"{scenario.name}: {output.result.status}")
     if scenario.controller.backend == "compiled":
@@ -161,7 +190,7 @@ def _cmd_run(args) -> int:
         return _fail(f"{args.scenario}: run failed: {output.result.error} (log so far in {out_dir})",
                      EXIT_RUN_FAILED)
     if output.result.status == "interrupted":
-        return _fail(f"interrupted (log so far in {out_dir})", EXIT_INTERRUPTED)
+        return _fail(f"{output.result.error} (log so far in {out_dir})", interrupts.exit_status())
     if getattr(args, "plot", False):
         return _plot_run(out_dir, out_dir / "plots", "png")
     return 0
@@ -207,6 +236,8 @@ def _cmd_linearize(args) -> int:
     if args.json:
         print(json.dumps(lin.to_dict(), indent=2))
         return 0
+    import numpy as np  # here, not at the top: the CLI's own import stays short (signals are handled after it)
+
     np.set_printoptions(precision=6, suppress=False, linewidth=120)
     print(f"parameter set {args.params}, stiffness {args.stiffness}, theta = psi = 0")
     for name, mj, an in (("A", lin.A_mujoco, lin.A_analytic), ("B", lin.B_mujoco, lin.B_analytic)):
@@ -220,21 +251,22 @@ def _cmd_compare(args) -> int:
     from twin.config.compare_spec import load_compare
 
     spec = load_compare(args.file, trials=args.trials, backend=args.backend)
-    if args.workers is not None and args.workers < 1:
-        return _fail(f"--workers: expected a positive number, got {args.workers}")
-    out_dir = Path(args.out) if args.out else Path("runs") / spec.name
-    if (problem := _make_out_dir(out_dir)) is not None:
+    if spec.trials * len(spec.scenarios) > MAX_COMPARE_RUNS:
+        return _fail(f"{args.file}: {spec.trials} trials x {len(spec.scenarios)} controllers = "
+                     f"{spec.trials * len(spec.scenarios)} runs; expected at most {MAX_COMPARE_RUNS}")
+    if (problem := _workers_problem(args.workers)) is not None:
         return _fail(problem)
+    out_dir = Path(args.out) if args.out else Path("runs") / spec.name
     total = spec.trials * len(spec.scenarios)
     done = [0]
 
     def show(res: dict) -> None:
         done[0] += 1
-        sys.stderr.write(f"\r  {done[0]}/{total} runs ({res['label']} trial {res['trial']}: {res['status']})   ")
-        sys.stderr.flush()
+        _progress_write(f"\r  {done[0]}/{total} runs ({res['label']} trial {res['trial']}: {res['status']})   ")
 
-    summary = run_compare(spec, out_dir, workers=args.workers, progress=show)
-    sys.stderr.write("\n")
+    with staged_folder(out_dir) as stage:  # replaced whole when complete
+        summary = run_compare(spec, stage.path, workers=args.workers, progress=show)
+    _end_progress_line()
     cols = [("rmse_deg.pitch", "RMSE pitch", 3), ("rmse_deg.yaw", "RMSE yaw", 3), ("control_effort_pooled", "effort V", 0),
             ("max_abs_voltage.front", "max|V| f", 1), ("saturation_fraction.front", "sat f", 3),
             ("chattering.front", "chat f V/s", 0), ("dominant_frequency_hz.pitch", "f_dom p Hz", 2),
@@ -280,10 +312,17 @@ def _cmd_sweep(args) -> int:
     loaded = load_sweep(args.file, backend=args.backend)
     spec = loaded[0]
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
-    if args.workers is not None and args.workers < 1:
-        return _fail(f"--workers: expected a positive number, got {args.workers}")
-    summary = run_sweep(args.file, out_dir, executor=args.executor, workers=args.workers, address=args.address,
-                        resume=args.resume, logs=args.logs, progress=not args.no_progress, loaded=loaded)
+    if (problem := _workers_problem(args.workers)) is not None:
+        return _fail(problem)
+    if args.address:
+        _check_ray_address(args.address)  # before anything is made
+    with contextlib.nullcontext(None) if args.resume else staged_folder(out_dir) as stage:
+        # replaced whole at the end (also when interrupted: the finished runs, for --resume)
+        summary = run_sweep(args.file, stage.path if stage else out_dir, executor=args.executor,
+                            workers=args.workers, address=args.address, resume=args.resume, logs=args.logs,
+                            progress=not args.no_progress, loaded=loaded)
+    if stage is not None and summary.table is not None:
+        summary.table = out_dir / Path(summary.table).name
     print(f"{spec.name}: {summary.n_runs} runs on {summary.executor} ({summary.workers} workers): "
           f"{summary.ran} ran ({summary.ok} ok, {summary.failed} failed), {summary.skipped} already done")
     if summary.ran:
@@ -293,10 +332,53 @@ def _cmd_sweep(args) -> int:
     if args.plot and summary.table is not None:
         print(f"wrote {plot_rmse_map(summary.table, out_dir / 'rmse_map.png')}")
     if summary.interrupted:
-        return _fail(f"interrupted: {out_dir} holds the finished runs (--resume runs the rest)", EXIT_INTERRUPTED)
+        return _fail(f"interrupted: {out_dir} holds the finished runs (--resume runs the rest)",
+                     interrupts.exit_status())
     if summary.failed:
         return _fail(f"{args.file}: {summary.failed} run(s) failed (see {summary.table})", EXIT_RUN_FAILED)
     return 0
+
+
+RAY_CONNECT_TIMEOUT_S = 3.0   # TCP connection to the address
+RAY_PROBE_TIMEOUT_S = 10.0    # ray.init(address) in a child process, Ray's import included
+_RAY_PROBE = "import sys, ray; ray.init(address=sys.argv[1], log_to_driver=False); ray.shutdown()"
+
+
+def _check_ray_address(address: str) -> None:
+    """Refuse, within seconds and before anything is made, a Ray address (``HOST:PORT`` or
+    ``ray://HOST:PORT``) that does not answer as a Ray cluster: first a TCP connection
+    (:data:`RAY_CONNECT_TIMEOUT_S`), then ``ray.init`` in a child process that is stopped
+    after :data:`RAY_PROBE_TIMEOUT_S` (Ray itself retries for about 80 s).
+    ``auto``/``local`` are Ray's own look-ups and are not probed."""
+    import socket
+    import subprocess
+
+    if address in ("auto", "local"):
+        return
+    hostport = address.split("://", 1)[-1]
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ScenarioError("--address", "", f"expected HOST:PORT or ray://HOST:PORT, got {address!r}")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as err:
+        reason = "timed out" if isinstance(err, TimeoutError) else (err.strerror or str(err))
+        raise ScenarioError("--address", "", f"cannot reach the Ray cluster at {address} ({reason}, "
+                                             f"{RAY_CONNECT_TIMEOUT_S:g} s allowed)") from None
+    proc = subprocess.Popen([sys.executable, "-c", _RAY_PROBE, address], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        _, err = proc.communicate(timeout=RAY_PROBE_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        err = None
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, 9)
+            proc.wait()
+    if err is None or proc.returncode != 0:
+        why = f"no answer within {RAY_PROBE_TIMEOUT_S:g} s" if err is None else \
+            (err.decode(errors="replace").strip().splitlines() or ["ray.init failed"])[-1][:160]
+        raise ScenarioError("--address", "", f"{address} does not answer as a Ray cluster ({why})")
 
 
 def _add_sink_parsers(sub) -> None:
@@ -359,9 +441,7 @@ def _cmd_render(args) -> int:
         if done == total or done % 10 == 0:
             bar = "#" * int(30 * done / total)
             rate = done / max(time.perf_counter() - start, 1e-9)
-            sys.stderr.write(f"\r  rendering [{bar:<30}] {done}/{total} frames ({rate:.0f} fps)")
-            sys.stderr.flush()
-            progress.shown = True
+            _progress_write(f"\r  rendering [{bar:<30}] {done}/{total} frames ({rate:.0f} fps)")
 
     try:
         stats = render_video(replay, args.out, fps=args.fps, width=args.width, height=args.height,
@@ -370,8 +450,7 @@ def _cmd_render(args) -> int:
     except RenderError as err:
         return _fail(str(err))
     finally:
-        if time.perf_counter() - start > 0 and getattr(progress, "shown", False):
-            sys.stderr.write("\n")
+        _end_progress_line()
     print(f"wrote {stats.path}: {stats.frames} frames {stats.width}x{stats.height} at {stats.fps:g} fps "
           f"({stats.frames_per_second:.1f} frames/s rendered, MUJOCO_GL={stats.backend})")
     return 0
@@ -402,13 +481,30 @@ COMMANDS["analyze"] = cmd_analyze
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    interrupts.install()  # SIGTERM stops a run like Ctrl-C: what ran is written
     try:
+        args = build_parser().parse_args(argv)
+        gl = os.environ.get("MUJOCO_GL", "").strip().lower()
+        if gl not in MUJOCO_GL_VALUES:  # else importing mujoco fails
+            return _fail(f"MUJOCO_GL={gl}: expected one of {', '.join(v for v in MUJOCO_GL_VALUES if v)} "
+                         "(environment variable)")
         return COMMANDS[args.command](args)
-    except ScenarioError as err:
+    except (ScenarioError, OutputError) as err:
         return _fail(str(err))
     except KeyboardInterrupt:
-        return _fail("interrupted", EXIT_INTERRUPTED)
+        return _fail("interrupted", interrupts.exit_status())
+    except MemoryError:
+        return _fail("out of memory (try a shorter duration or fewer runs)")
+    except OSError as err:
+        where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+        return _fail(f"{where}{err.strerror or err}")
+    except Exception as err:  # noqa: BLE001 - a bug: one line, the traceback on request
+        if os.environ.get("AERO2_TWIN_TRACEBACK"):
+            raise
+        message = " ".join(str(err).split())[:300]
+        return _fail(f"unexpected {type(err).__name__}: {message} (AERO2_TWIN_TRACEBACK=1 shows where)", 1)
+    finally:
+        _end_progress_line()
 
 
 if __name__ == "__main__":  # pragma: no cover
