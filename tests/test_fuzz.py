@@ -22,8 +22,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import small_scenario
-from twin.analysis.compare import load_compare
-from twin.analysis.sweep import load_sweep
+from twin.config.compare_spec import load_compare
+from twin.config.sweep_spec import load_sweep
 from twin.config.errors import ScenarioError
 from twin.config.scenario import apply_set, load_scenario, parse_scenario
 from twin.config.yaml_load import parse_yaml_text

@@ -143,7 +143,7 @@ def test_sweep_axes_are_checked_and_a_huge_grid_is_counted_before_it_is_expanded
 
 def test_an_unreachable_ray_address_is_refused_quickly_and_nothing_is_made(tmp_path, capsys):
     path = _sweep(tmp_path)
-    _refused(["sweep", str(path), "--backend", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path / "o")],
+    _refused(["sweep", str(path), "--executor", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path / "o")],
              capsys, "--address: cannot reach the Ray cluster at 127.0.0.1:1")
     _refused(["sweep", str(path), "--address", "nonsense", "--out", str(tmp_path / "o")], capsys,
              "expected HOST:PORT")
@@ -308,10 +308,10 @@ def test_compare_and_sweep_replace_an_earlier_output_whole(tmp_path, capsys):
     assert main(["compare", str(cmp), "--out", str(out), "--workers", "1"]) == 0
     assert not (out / "stale.txt").exists() and (out / "comparison.json").exists()
     sweep, sout = _sweep(tmp_path, grid={"seed": [1, 2]}), tmp_path / "s"
-    assert main(["sweep", str(sweep), "--out", str(sout), "--backend", "local", "--workers", "1",
+    assert main(["sweep", str(sweep), "--out", str(sout), "--executor", "local", "--workers", "1",
                  "--no-progress"]) == 0
     (sout / "stale.txt").write_text("from the first sweep")
-    assert main(["sweep", str(sweep), "--out", str(sout), "--backend", "local", "--workers", "1",
+    assert main(["sweep", str(sweep), "--out", str(sout), "--executor", "local", "--workers", "1",
                  "--no-progress"]) == 0
     assert not (sout / "stale.txt").exists() and (sout / "results.csv").exists()
     capsys.readouterr()
