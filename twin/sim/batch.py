@@ -165,15 +165,21 @@ def _run_group(plans: list[RunPlan], ids: list[int], nthread: int, pointer, fini
     finally:
         warns.uninstall()
     wall = (time.perf_counter() - t0) / n  # a Batch steps its runs together: wall time shared equally
+    others = warns.unattributed(set(divergence.values()), n) if n > 1 else None
     for s, plan in enumerate(plans):
         if interrupted and s not in failed:
             res = plan.result("interrupted", "interrupted by the user", wall)
         elif s in failed:
             res = plan.result("failed", failed[s], wall)
-            if s in divergence:
-                res = diverged(res, *divergence[s])
         else:
             res = plan.result("ok", None, wall)
+        if n == 1:
+            res = warns.settle(res)  # a lone simulation: its warnings are all its own
+        elif s in divergence:
+            res = diverged(res, *divergence[s])
+            res.warnings = f"MuJoCo: {divergence[s][1]}"
+        else:
+            res.warnings = others
         finish(ids[s], res)
     if interrupted:
         raise KeyboardInterrupt

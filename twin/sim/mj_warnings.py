@@ -5,11 +5,15 @@ Left alone, MuJoCo prints each warning and appends it to ``MUJOCO_LOG.TXT`` in t
 working directory. On a bad acceleration (``mjWARN_BADQACC``, "Nan, Inf or huge value in
 QACC ... Time = t.") it also resets the data, so the run goes on from the initial
 state with ``mjData.time`` reset to 0: the rows recorded after that are no part of the
-run. :class:`WarningCapture` installs ``mju_user_warning`` for a run (nothing printed,
-no file), keeps the first message, its simulated time and the count, and
-:meth:`WarningCapture.settle` turns a run that hit one into ``status = "failed"`` with
-the recording cut after the last tick before the divergence and the error naming the
-divergence time.
+run, and neither are the warnings after it: a run's line counts the warnings up to and
+including the first bad-state one. :class:`WarningCapture` installs ``mju_user_warning``
+for a run (nothing printed, no file), keeps the first message, its simulated time and the
+count, and :meth:`WarningCapture.settle` turns a run that hit one into ``status =
+"failed"`` with the recording cut after the last tick before the divergence and the error
+naming the divergence time. Runs stepped together on ``mujoco.batch`` share one capture
+(MuJoCo has one warning handler per process): :mod:`twin.sim.batch` attributes each bad
+state to its run by time (:meth:`WarningCapture.divergence_in`) and reports the rest as
+the batch's (:meth:`WarningCapture.unattributed`).
 """
 
 from __future__ import annotations
@@ -28,23 +32,28 @@ class WarningCapture:
     """MuJoCo warnings of one run (install, run, uninstall, settle)."""
 
     def __init__(self) -> None:
-        self.count = 0
+        self.count = 0  # warnings up to and including the first bad-state one
         self.first: str | None = None
         self.diverged_at: float | None = None  # simulated s of the first bad-state warning
-        self.events: list[tuple[float, str]] = []  # (simulated s, message) of bad-state warnings
+        self.total = 0  # every warning received
+        self.events: list[tuple[float, str, bool]] = []  # (simulated s, message, bad state?), first 10,000
         self._previous = None
 
     def _on_warning(self, message: str) -> None:
+        text = " ".join(str(message).split())
+        bad = any(k in text for k in _DIVERGED)
+        match = _TIME.search(text)
+        t = float(match.group(1).rstrip(".")) if match else float("nan")
+        self.total += 1
+        if len(self.events) < 10_000:
+            self.events.append((t, text, bad))
+        if self.diverged_at is not None:
+            return  # after MuJoCo's reset: no part of the run
         self.count += 1
         if self.first is None:
-            self.first = " ".join(str(message).split())
-        if any(k in message for k in _DIVERGED):
-            match = _TIME.search(message)
-            t = float(match.group(1).rstrip(".")) if match else float("nan")
-            if self.diverged_at is None:
-                self.diverged_at = t
-            if len(self.events) < 10_000:
-                self.events.append((t, " ".join(str(message).split())))
+            self.first = text
+        if bad:
+            self.diverged_at = t
 
     def install(self) -> "WarningCapture":
         self._previous = mujoco.get_mju_user_warning()
@@ -68,13 +77,25 @@ class WarningCapture:
         result.warnings = self.summary()
         if self.diverged_at is None:
             return result
-        return diverged(result, self.diverged_at, self.events[0][1] if self.events else self.first)
+        message = next((e[1] for e in self.events if e[2]), self.first)
+        return diverged(result, self.diverged_at, message)
 
     def divergence_in(self, since: int, t0: float, t1: float) -> tuple[float, str] | None:
         """The one bad-state warning (time, message) among ``events[since:]`` with a time in
         [t0, t1] (several runs of a batch may share it); None if none or ambiguous."""
-        found = {e for e in self.events[since:] if t0 - 1e-9 <= e[0] <= t1 + 1e-9}
+        found = {(e[0], e[1]) for e in self.events[since:] if e[2] and t0 - 1e-9 <= e[0] <= t1 + 1e-9}
         return found.pop() if len(found) == 1 else None
+
+    def unattributed(self, attributed: set[tuple[float, str]], n_runs: int) -> str | None:
+        """One line for the warnings of ``n_runs`` runs stepped together that are not the
+        ``attributed`` bad states (time, message) of single runs; None if there are none."""
+        rest = [e for e in self.events if not (e[2] and (e[0], e[1]) in attributed)]
+        count = len(rest) + self.total - len(self.events)  # the events kept are the first 10,000
+        if not count:
+            return None
+        first = rest[0][1] if rest else "(beyond the first 10,000)"
+        return (f"MuJoCo, in one of the {n_runs} runs stepped with this one: {first} "
+                f"({count} warning{'s' if count > 1 else ''} not attributable to a run)")
 
 
 def diverged(result, t_bad: float, message: str | None):

@@ -8,7 +8,9 @@ worker processes, one run per task:
   callback build), else ``spawn``;
 * Ctrl-C: the workers start with SIGINT ignored (the parent ignores it while it starts
   them, and the initializer again), so a terminal's Ctrl-C reaches only the parent,
-  which stops them: no traceback from a worker;
+  which stops them: no traceback from a worker. SIGTERM, which the CLI turns into an
+  interrupt (twin/sim/interrupts.py), is blocked in the parent while it starts them and
+  back to its default (end the process) in the workers, so that stopping them works;
 * every task ends with the control callback cleared, so a reused worker starts clean;
 * :func:`run_batch_shards`: compiled runs dealt into shards, each worker stepping its
   shard on ``mujoco.batch`` with one thread and handling (writing) each run as it ends,
@@ -89,6 +91,8 @@ def error_line(err: BaseException) -> str:
 
 def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the workers
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's interrupt: terminate() ends a worker
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
     single_threaded_blas()
 
 
@@ -115,11 +119,13 @@ def _submit_all(pool: cf.ProcessPoolExecutor, fn, items: list) -> dict:
     mask = threading.current_thread() is threading.main_thread() and old is not None
     if mask:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # held, not lost: delivered below
     try:
         return {pool.submit(run_clean, fn, item): item for item in items}
     finally:
         if mask:
             signal.signal(signal.SIGINT, old)
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
 
 
 def _stop(pool: cf.ProcessPoolExecutor) -> None:
