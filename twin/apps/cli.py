@@ -1,7 +1,7 @@
 """``aero2-twin``: the command line, a thin layer over the Python API.
 
 Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``, ``view``, ``render``,
-``plot``. Bad input prints one line
+``plot``, and ``replay``, ``identify``, ``excite`` (twin/apps/cli_rig.py). Bad input prints one line
 (``aero2-twin: error: FILE: key.path: expected ...``) and exits with status 2; a run whose
 state became non-finite exits with status 3 after writing what it recorded; SIGINT (Ctrl-C)
 and SIGTERM exit with 130 and 143 after writing what ran (twin/sim/interrupts.py). No
@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
+from twin.apps import cli_rig
 from twin.config.errors import OutputError, ScenarioError, one_line
 from twin.io.files import staged_folder
 from twin.sim import interrupts
@@ -74,6 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep_parser(sub)  # defined below, with _cmd_sweep
     _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
     add_analyze_parser(sub)  # analyze stability|poles|limit-cycle: twin/apps/cli_analyze.py
+    cli_rig.add_parsers(sub)  # replay, identify, excite: twin/apps/cli_rig.py
     return p
 
 
@@ -478,6 +480,7 @@ COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "linearize": _cmd_linear
 COMMANDS["sweep"] = _cmd_sweep
 COMMANDS.update(view=_cmd_view, render=_cmd_render, plot=_cmd_plot)
 COMMANDS["analyze"] = cmd_analyze
+COMMANDS.update(cli_rig.COMMANDS)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -4,7 +4,7 @@
 (field order and C types); :func:`field_offsets` lays ``mjData`` out by the C rules
 (each field at the next multiple of its alignment, a struct aligned to its widest
 member) -- what a C compiler does with ``mjdata.h``. No memory is scanned. The result
-(and of ``mjModel.nuserdata``) is checked once per process by :func:`checked_offsets`: a probe C callback, run by
+(and of ``mjModel.nuserdata`` and ``mjModel.actuator_biasprm``) is checked once per process by :func:`checked_offsets`: a probe C callback, run by
 ``mj_forward`` on a small model, copies the words at those offsets, which must equal
 the addresses numpy reports for the bindings' arrays (``.ctypes.data``) and the time.
 """
@@ -40,6 +40,7 @@ class MjDataOffsets:
     site_xpos: int
     userdata: int
     model_nuserdata: int   # in mjModel
+    model_actuator_biasprm: int   # in mjModel (a pointer): the rig's rotor bias callback reads it
 
 
 def _size_align(t) -> tuple[int, int]:
@@ -51,6 +52,8 @@ def _size_align(t) -> tuple[int, int]:
     if kind == "ArrayType":
         size, align = _size_align(t.inner_type)
         return size * math.prod(t.extents), align
+    if kind == "AnonymousStructDecl":  # mjVisual's nested structs
+        return _fields_layout(t.fields)[1:]
     if kind != "ValueType":
         raise TypeError(f"unexpected declaration {t!r}")
     if t.name in _PRIMITIVE:
@@ -68,8 +71,12 @@ def _struct_layout(name: str, until: str | None = None) -> tuple[dict[str, int],
     ``until``, the offsets of the fields up to that one only."""
     from mujoco.introspect import structs
 
+    return _fields_layout(structs.STRUCTS[name].fields, until)
+
+
+def _fields_layout(fields, until: str | None = None) -> tuple[dict[str, int], int, int]:
     offsets, at, widest = {}, 0, 1
-    for f in structs.STRUCTS[name].fields:
+    for f in fields:
         size, align = _size_align(f.type)
         at = -(-at // align) * align
         offsets[f.name] = at
@@ -84,7 +91,9 @@ def field_offsets() -> MjDataOffsets:
     """The offsets of :data:`FIELDS` in ``mjData`` as declared (module docstring)."""
     offsets = _struct_layout("mjData")[0]
     return MjDataOffsets(**{name: offsets[name] for name in FIELDS},
-                         model_nuserdata=_struct_layout("mjModel", until="nuserdata")[0]["nuserdata"])
+                         model_nuserdata=_struct_layout("mjModel", until="nuserdata")[0]["nuserdata"],
+                         model_actuator_biasprm=_struct_layout("mjModel", until="actuator_biasprm")[0][
+                             "actuator_biasprm"])
 
 
 _PROBE_XML = """<mujoco><worldbody><body><joint name="a"/><geom size=".1" mass="1"/><site name="s"/>
@@ -102,31 +111,33 @@ def checked_offsets() -> MjDataOffsets:
     from numba import cfunc, types
 
     from twin.sim.callback import control_callback
-    from twin.sim.kernels.jit import f64_at, i64_at
+    from twin.sim.pointers import f64_at, i64_at
 
     off = field_offsets()
-    words = np.zeros(len(FIELDS) + 1)
+    words = np.zeros(len(FIELDS) + 2)
     out = float(words.ctypes.data)
     o = tuple(getattr(off, name) for name in FIELDS)
-    onu = off.model_nuserdata
+    onu, obp = off.model_nuserdata, off.model_actuator_biasprm
 
     @cfunc(types.void(types.intp, types.intp))
     def probe(m, d):  # pragma: no cover - runs as C
-        w = f64_at(int(out), len(o) + 1)
+        w = f64_at(int(out), len(o) + 2)
         w[0] = f64_at(d + o[0], 1)[0]
         for i in range(1, len(o)):
             w[i] = float(i64_at(d + o[i]))
         w[len(o)] = float(i64_at(m + onu))
+        w[len(o) + 1] = float(i64_at(m + obp))
 
     model = mujoco.MjModel.from_xml_string(_PROBE_XML)
     data = mujoco.MjData(model)
     data.time = 1234.5678125
     with control_callback(probe.ctypes):
         mujoco.mj_forward(model, data)
-    expected = [data.time] + [float(getattr(data, name).ctypes.data) for name in FIELDS[1:]] + [model.nuserdata]
-    for name, got, want in zip(FIELDS + ("mjModel.nuserdata",), words, expected):
+    expected = [data.time] + [float(getattr(data, name).ctypes.data) for name in FIELDS[1:]] + [
+        model.nuserdata, float(model.actuator_biasprm.ctypes.data)]
+    for name, got, want in zip(FIELDS + ("mjModel.nuserdata", "mjModel.actuator_biasprm"), words, expected):
         if got != want:
             raise RuntimeError(f"mjData.{name}: the declared layout (mujoco.introspect) does not match this "
-                               f"MuJoCo build (offset {getattr(off, name)}); the compiled backend cannot run")
+                               f"MuJoCo build (offset {getattr(off, name, '?')}); the compiled backend cannot run")
     _CHECKED = off
     return off

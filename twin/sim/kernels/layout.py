@@ -14,7 +14,7 @@ stage's parameters and states, the rate differentiator, then a variable tail (wa
 whose positions the header holds.
 
 Recording row: the plant columns of :data:`ROW` (fixed), then the law's signals
-(``ctrl.*``), then the optional groups (measured rates, actuator outputs, dummy mass)
+(``ctrl.*``), then the optional groups (measured rates, actuator outputs, dummy mass, rotor speeds)
 at the columns the header holds.
 """
 
@@ -26,11 +26,12 @@ from controllers import kernels as laws
 from twin.plant.actuator import ACT_PAR_SIZE, ACT_STATE_SIZE
 from twin.plant.dummy_mass import QUAT_COLUMNS
 from twin.plant.references import REF_SIZE
+from twin.plant.rotor import SPEED_COLUMNS
 from twin.plant.sensors import RATE_DIFF_SIZE
 
 __all__ = ["Layout", "UD", "ROW", "PLANT_COLUMNS", "MAGIC_VALUE", "row_columns",
            "STATUS_OK", "STATUS_NONFINITE_STATE", "STATUS_NONFINITE_OUTPUT", "STATUS_SEQUENCE",
-           "LAW_HOST", "LAW_STA3", "LAW_AXIS_FRAME", "DUMMY_COLUMNS"]
+           "LAW_HOST", "LAW_STA3", "LAW_AXIS_FRAME", "LAW_OPEN_LOOP", "DUMMY_COLUMNS"]
 
 
 class Layout:
@@ -55,8 +56,9 @@ class Layout:
 MAGIC_VALUE = 20261214.0
 """Marks a packed userdata (MuJoCo zeroes userdata when it resets a diverging simulation)."""
 STATUS_OK, STATUS_NONFINITE_STATE, STATUS_NONFINITE_OUTPUT, STATUS_SEQUENCE = 0, 1, 2, 3
-LAW_HOST, LAW_STA3, LAW_AXIS_FRAME = 0.0, 1.0, 2.0
-"""Law slot: a Python controller of the host, the 3-STA, the per-axis frame (pd, sta, ...)."""
+LAW_HOST, LAW_STA3, LAW_AXIS_FRAME, LAW_OPEN_LOOP = 0.0, 1.0, 2.0, 3.0
+"""Law slot: a Python controller of the host, the 3-STA, the per-axis frame (pd, sta, ...),
+open-loop voltage programs (controllers/open_loop.py)."""
 
 # ---- userdata ---------------------------------------------------------------------------
 UD = Layout()
@@ -87,12 +89,15 @@ DIST_AT = UD.add("dist_at")             # the packed disturbances (in the tail)
 HAS_TORQUE = UD.add("has_torque")
 HAS_STAGE = UD.add("has_stage")
 DUMMY = UD.add("dummy", 4)             # on, qpos address, site id, body id
+ROTOR = UD.add("rotor", 3)             # rig mode (twin/plant/rotor.py): on, qvel front spin, back spin
+LAW_AT = UD.add("law_at")              # the law's tables (open-loop programs) in the tail
 N_COLUMNS = UD.add("n_columns")
 N_SIGNALS = UD.add("n_signals")
 COL_CTRL = UD.add("col_ctrl")
 COL_RATE = UD.add("col_rate")
 COL_ACTUATOR = UD.add("col_actuator")
 COL_DUMMY = UD.add("col_dummy")
+COL_ROTOR = UD.add("col_rotor")
 PTR_REC = UD.add("ptr_recording")      # (n_ticks, n_columns) rows
 PTR_NOISE = UD.add("ptr_noise")        # (n_ticks, 2) encoder noise, rad
 PTR_RATE_NOISE = UD.add("ptr_rate_noise")  # (n_ticks, 2) rate noise, rad/s
@@ -100,6 +105,7 @@ PTR_DATA = UD.add("ptr_data", 7)       # qpos qvel act ctrl qfrc_applied xpos si
 HEADER_SIZE = UD.size
 IO = UD.add("io", laws.IO_SIZE)        # y, r, u, signals (controllers.kernels)
 TICK_IO = UD.add("tick_io", 5)         # t, then the true state of the tick
+ROTOR_IO = UD.add("rotor_io", 2)       # rad/s: the rotor speeds of the tick (rig mode)
 HOST_DIST_IO = UD.add("host_dist_io", 4)
 VMAP = UD.add("voltage_map", laws.VMAP_SIZE)
 LAW_PAR = UD.add("law_params", max(laws.S3_PAR_SIZE, laws.AX_PAR_SIZE))
@@ -109,7 +115,7 @@ REF_YAW = UD.add("ref_yaw", REF_SIZE)
 ACT_PAR = UD.add("actuator_params", ACT_PAR_SIZE)
 ACT_STATE = UD.add("actuator_state", 2 * ACT_STATE_SIZE)
 RATE_DIFF = UD.add("rate_diff", RATE_DIFF_SIZE)   # twin.plant.sensors.differentiate
-TAIL = UD.size                         # disturbances, waypoint tables, delay lines
+TAIL = UD.size                         # disturbances, waypoint tables, delay lines, the law's tables
 
 # ---- recording row ----------------------------------------------------------------------
 ROW = Layout()
@@ -136,13 +142,13 @@ DUMMY_COLUMNS = ("dummy.x", "dummy.y", "dummy.z", "dummy.swing") + QUAT_COLUMNS
 
 
 def row_columns(signals: Sequence[str], *, rate_input: bool, actuator: bool,
-                dummy: bool) -> tuple[tuple[str, ...], dict[str, int]]:
+                dummy: bool, rotor: bool = False) -> tuple[tuple[str, ...], dict[str, int]]:
     """The run's column names and the first column of each variable group (-1: absent)."""
     cols = list(PLANT_COLUMNS)
     at = {"ctrl": len(cols)}
     cols += [f"ctrl.{s}" for s in signals]
     for name, on, group in (("rate", rate_input, RATE_COLUMNS), ("actuator", actuator, ACTUATOR_COLUMNS),
-                            ("dummy", dummy, DUMMY_COLUMNS)):
+                            ("dummy", dummy, DUMMY_COLUMNS), ("rotor", rotor, SPEED_COLUMNS)):
         at[name] = len(cols) if on else -1
         if on:
             cols += group

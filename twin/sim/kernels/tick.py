@@ -28,18 +28,19 @@ from __future__ import annotations
 import math
 
 from controllers.kernels import IO_R, IO_SIG, IO_U, IO_Y, axis_frame_update, sta3_update
+from controllers.open_loop import open_loop_update
 from twin.plant.actuator import actuator_step
 from twin.plant.disturbances import disturbance_sum
 from twin.plant.dummy_mass import swing_angle
 from twin.plant.references import REF_HOST, sample
 from twin.plant.sensors import differentiate, quantize
 from twin.sim.kernels.layout import (ACT_PAR, ACT_STATE, CALLS, CALLS_PER_STEP, COL_ACTUATOR, COL_CTRL, COL_DUMMY,
-                                     COL_RATE, DIST_AT, DUMMY, FAIL_T, HAS_NOISE, HAS_RATE_DIFF, HAS_RATE_NOISE,
+                                     COL_RATE, COL_ROTOR, DIST_AT, DUMMY, FAIL_T, HAS_NOISE, HAS_RATE_DIFF, HAS_RATE_NOISE,
                                      HAS_STAGE, HAS_TORQUE, HOST_DIST, HOST_DIST_IO, IO, JOINTS, LAW,
-                                     LAW_AXIS_FRAME, LAW_PAR, LAW_STA3, LAW_STATE, MAGIC, MAGIC_VALUE, MOTORS,
+                                     LAW_AT, LAW_AXIS_FRAME, LAW_OPEN_LOOP, LAW_PAR, LAW_STA3, LAW_STATE, MAGIC, MAGIC_VALUE, MOTORS,
                                      N_COLUMNS, N_DIST, N_SIGNALS, N_TICKS, PERIOD, QUANTA, R_ACT, R_DIST, R_MEAS,
                                      R_REF, R_STATE, R_T, R_U_APPLIED, R_U_CMD, RATE_DIFF, RATE_INPUT, REF_PITCH,
-                                     REF_YAW, STATUS, STATUS_NONFINITE_OUTPUT, STATUS_NONFINITE_STATE, STATUS_OK,
+                                     REF_YAW, ROTOR, ROTOR_IO, STATUS, STATUS_NONFINITE_OUTPUT, STATUS_NONFINITE_STATE, STATUS_OK,
                                      STATUS_SEQUENCE, STEPS_PER_TICK, TICK, TICK_IO, TIMESTEP, V_MAX, VMAP)
 
 __all__ = ["TICK_DUE", "control", "due", "begin", "law", "end", "tick"]
@@ -82,6 +83,8 @@ def begin(ud, qpos, qvel, noise, rate_noise):
         ud[FAIL_T] = t
         return STATUS_NONFINITE_STATE
     ud[TICK_IO], ud[TICK_IO + 1], ud[TICK_IO + 2], ud[TICK_IO + 3], ud[TICK_IO + 4] = t, th, ps, thd, psd
+    if ud[ROTOR] != 0.0:  # rig mode: the rotor speeds (rad/s), logged by end
+        ud[ROTOR_IO], ud[ROTOR_IO + 1] = qvel[int(ud[ROTOR + 1])], qvel[int(ud[ROTOR + 2])]
     y = IO + IO_Y
     y0 = quantize(th, ud[QUANTA])
     y1 = quantize(ps, ud[QUANTA + 1])
@@ -111,6 +114,9 @@ def law(ud):
         sta3_update(ud, LAW_PAR, LAW_STATE, IO, VMAP, ud[PERIOD], ud[V_MAX])
     elif kind == LAW_AXIS_FRAME:
         axis_frame_update(ud, LAW_PAR, LAW_STATE, IO, VMAP, ud[PERIOD], ud[V_MAX])
+    elif kind == LAW_OPEN_LOOP:  # the programs' offsets in LAW_PAR, relative to LAW_AT
+        at = int(ud[LAW_AT])
+        open_loop_update(ud, at + int(ud[LAW_PAR]), at + int(ud[LAW_PAR + 1]), IO, ud[TICK_IO])
 
 
 def end(ud, qpos, act, ctrl, qfrc, xpos, site_xpos, rec):
@@ -171,6 +177,9 @@ def end(ud, qpos, act, ctrl, qfrc, xpos, site_xpos, rec):
         rec[col + 3] = swing_angle(px, py, pz, xpos[body], xpos[body + 1], xpos[body + 2])
         for i in range(4):
             rec[col + 4 + i] = qpos[q + i]
+    if ud[COL_ROTOR] >= 0.0:
+        col = row + int(ud[COL_ROTOR])
+        rec[col], rec[col + 1] = ud[ROTOR_IO], ud[ROTOR_IO + 1]
     ud[TICK] = k + 1
     return STATUS_OK
 
