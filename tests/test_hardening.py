@@ -18,6 +18,7 @@ import yaml
 from conftest import SCENARIOS, small_scenario
 from twin.apps import cli
 from twin.apps.cli import main
+from twin.config.scenario import parse_scenario
 
 BOMB = "a: &a [x,x,x,x,x,x,x,x,x,x]\n" + "".join(
     f"{c}: &{c} [{', '.join([f'*{p}'] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
@@ -325,3 +326,26 @@ def test_a_fifo_or_device_given_as_a_log_is_refused_without_blocking(command, tm
     extra = {"render": ["--out", str(tmp_path / "v.mp4")], "view": ["--port", "8765"], "plot": []}[command]
     _refused([command, str(fifo), *extra], capsys, f"{fifo}: expected an MCAP log file, found a FIFO")
     _refused([command, "/dev/zero", *extra], capsys, "/dev/zero: expected an MCAP log file, found a character device")
+
+
+def test_a_batch_reports_each_runs_divergence_and_warnings_as_it_would_alone():
+    """Runs stepped together on mujoco.batch share MuJoCo's one warning handler: the run that
+    diverges gets its own line, error and cut (as CompiledSimulation alone), the others none."""
+    from twin.sim.batch import run_batch
+    from twin.sim.compiled import CompiledSimulation
+
+    def scenario(ksp: float, pitch_deg: float):
+        raw = small_scenario(duration=1.0)
+        raw["controller"]["backend"] = "compiled"
+        raw["plant"] = {"stiffness": "spring", "overrides": {"Ksp": ksp}, "initial": {"pitch_deg": pitch_deg}}
+        return parse_scenario(raw, "batch")
+
+    runs = [scenario(0.0074, 0.0), scenario(1.0e6, 10.0), scenario(0.0074, 5.0)]
+    together = run_batch(runs, nthread=1)
+    for sc, res in zip(runs, together):
+        alone = CompiledSimulation(sc).run()
+        assert (res.status, res.error, res.warnings, res.recording.n) == \
+            (alone.status, alone.error, alone.warnings, alone.recording.n)
+    assert together[1].status == "failed" and together[1].warnings.startswith("MuJoCo: Nan, Inf or huge value in QACC")
+    assert "non-finite state at t = " in together[1].error
+    assert together[0].warnings is None and together[2].warnings is None and together[0].status == "ok"
