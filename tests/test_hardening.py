@@ -349,3 +349,18 @@ def test_a_batch_reports_each_runs_divergence_and_warnings_as_it_would_alone():
     assert together[1].status == "failed" and together[1].warnings.startswith("MuJoCo: Nan, Inf or huge value in QACC")
     assert "non-finite state at t = " in together[1].error
     assert together[0].warnings is None and together[2].warnings is None and together[0].status == "ok"
+
+
+def test_a_hostile_parameter_file_is_one_line(tmp_path, capsys):
+    """plant.params may name a parameter file (twin/plant/params.py): it goes through the same
+    safe loader as scenarios (a FIFO is not opened, an alias bomb is refused)."""
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + "".join(
+        f"{n}: &{n} [{', '.join([f'*{p}'] * 9)}]\n" for p, n in zip("abcdef", "bcdefg")))
+    for path, expected in ((fifo, "plant.params"), (bomb, "expands to more than")):
+        t0 = time.monotonic()
+        _refused(["validate", str(SCENARIOS / "sta3_tracking.yaml"), "--set", f"plant.params={path}"], capsys,
+                 expected)
+        assert time.monotonic() - t0 < 5.0

@@ -189,13 +189,10 @@ def load_params_file(path: str | Path) -> tuple[PlantParams, str]:
     Raises:
         ValueError: one line naming the file and what was expected.
     """
+    from twin.config.yaml_load import load_yaml  # the input loader (size, special files, aliases)
+
     path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise ValueError(f"{path}: cannot read the parameter file ({err.strerror})") from None
-    except yaml.YAMLError:
-        raise ValueError(f"{path}: expected a YAML parameter file") from None
+    raw = load_yaml(path)  # a ScenarioError (a ValueError), one line
     if not isinstance(raw, dict) or not isinstance(raw.get("params"), dict):
         raise ValueError(f"{path}: expected a mapping with a 'params' mapping of PlantParams fields")
     rotor = raw.get("rotor", "table1")
