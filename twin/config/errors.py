@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-__all__ = ["one_line", "ScenarioError", "KeyedError", "NonFiniteStateError", "CallbackSequenceError", "OutputError"]
+__all__ = ["one_line", "ScenarioError", "KeyedError", "NonFiniteStateError", "CallbackSequenceError", "OutputError",
+           "ControllerError"]
 
 
 _LINE_BREAKS = {c: repr(chr(c))[1:-1] for c in (0x0A, 0x0B, 0x0C, 0x0D, 0x1C, 0x1D, 0x1E, 0x85, 0x2028, 0x2029)}
@@ -50,3 +51,8 @@ class NonFiniteStateError(FloatingPointError):
 
 class CallbackSequenceError(RuntimeError):
     """The control callback was called out of the physics step sequence."""
+
+
+class ControllerError(RuntimeError):
+    """A user's controller (a Python law, a policy) raised during a run; ``str(err)`` is one
+    line naming the law, the exception and the time."""

@@ -42,12 +42,13 @@ import numpy as np
 
 from controllers import kernels as lk
 from controllers.base import Controller
-from twin.config.errors import CallbackSequenceError, NonFiniteStateError
+from twin.config.errors import CallbackSequenceError, ControllerError, NonFiniteStateError
 from twin.sim.mj_warnings import WarningCapture
 from twin.config.scenario import Scenario
 from twin.plant.model import SpecModifier
 from twin.plant.rotor import rotor_dofs
 from twin.sim.callback import control_callback
+from twin.sim.capabilities import COMPILED_LAWS
 from twin.sim.instance import PlantInstance
 from twin.sim.kernels import layout as L
 from twin.sim.kernels.pack import host_law_pack, law_pack, pack_run, write_addresses
@@ -128,6 +129,8 @@ class Simulation:
         self.data = mujoco.MjData(self.model)
         self.idx = self.instance.idx
         T, vmax, lin = scenario.control_period, self.params.v_max, self.params.linear_model()
+        if controller is None and scenario.controller.type not in COMPILED_LAWS:  # no kernel (policy): host
+            controller = scenario.controller.build(lin, T, vmax)
         self.host_controller = controller
         self.controller: Controller = controller if controller is not None else scenario.controller.build(
             lin, T, vmax)
@@ -193,8 +196,12 @@ class Simulation:
         else:
             y = tuple(ud[io + lk.IO_Y:io + lk.IO_Y + (4 if self.rate_input else 2)].tolist())
             r = tuple(ud[io + lk.IO_R:io + lk.IO_R + 6].tolist())
-            ud[io + lk.IO_U:io + lk.IO_U + 2] = c.update(t, y, r)
-            sig = c.signals()
+            try:
+                ud[io + lk.IO_U:io + lk.IO_U + 2] = c.update(t, y, r)
+                sig = c.signals()
+            except Exception as err:  # noqa: BLE001 - whatever the user's law raises ends the run, recorded so far
+                raise ControllerError(f"the controller {type(c).__name__} raised {type(err).__name__}: {err} "
+                                      f"at t = {t:.4f} s") from err
             ud[io + lk.IO_SIG:io + lk.IO_SIG + len(sig)] = sig
         if e["end_at"](ud):
             self._raise_failure()
@@ -264,7 +271,7 @@ class Simulation:
                         progress(rec.n / self.n_ticks)
             else:
                 raise ValueError(f"driver: expected 'callback' or 'loop', got {driver!r}")
-        except (NonFiniteStateError, CallbackSequenceError) as err:
+        except (NonFiniteStateError, CallbackSequenceError, ControllerError) as err:
             status, error = "failed", str(err)
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user"
