@@ -73,7 +73,7 @@ def test_scenario_env_is_any_scenario_file():
 
 
 def test_bad_scenario_and_control_period_are_one_line_errors(tmp_path):
-    with pytest.raises(ScenarioError, match="duration: required key is missing"):
+    with pytest.raises(ScenarioError, match="expected a scenario file; this looks like a compare file"):
         gym.make("Aero2Scenario-v0", scenario=str(SCENARIOS / "compare_seed001.yaml"))
     with pytest.raises(ScenarioError, match="control_timestep: expected a whole multiple"):
         gym.make("Aero2Scenario-v0", scenario=str(SCENARIOS / "sta3_tracking.yaml"), control_timestep=0.0025)
