@@ -27,24 +27,33 @@ every draw does).
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
-from pydantic import Discriminator, Field, Tag, ValidationError
+from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 
-from twin.config.errors import ScenarioError
+from twin.config.errors import KeyedError, ScenarioError
 from twin.config.scenario import load_yaml, validation_error
 from twin.config.strict import StrictModel
 from twin.config.sweep_runs import SweepRun, assign, expand_runs
+from twin.config.yaml_load import file_kind
 
-__all__ = ["SweepSpec", "load_sweep", "ControllerBackend"]
+__all__ = ["SweepSpec", "load_sweep", "ControllerBackend", "MAX_RUNS"]
 
 ControllerBackend = Literal["python", "compiled"]
+MAX_RUNS = 10_000  # runs of one sweep file
 
 
 class _Uniform(StrictModel):
     uniform: list[float] = Field(min_length=2, max_length=2)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "_Uniform":
+        if self.uniform[1] < self.uniform[0]:
+            raise KeyedError("uniform", f"expected [low, high] with low <= high, got {self.uniform}")
+        return self
 
     def draw(self, rng: np.random.Generator) -> float:
         return float(rng.uniform(*self.uniform))
@@ -52,6 +61,12 @@ class _Uniform(StrictModel):
 
 class _Normal(StrictModel):
     normal: list[float] = Field(min_length=2, max_length=2)  # mean, standard deviation
+
+    @model_validator(mode="after")
+    def _std(self) -> "_Normal":
+        if self.normal[1] < 0:
+            raise KeyedError("normal", f"expected [mean, std] with std >= 0, got {self.normal}")
+        return self
 
     def draw(self, rng: np.random.Generator) -> float:
         return float(rng.normal(*self.normal))
@@ -102,6 +117,9 @@ def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
     raw = load_yaml(path)
     if not isinstance(raw, dict):
         raise ScenarioError(source, "", "expected a mapping of sweep keys at the top level")
+    if file_kind(raw) in ("scenario", "compare"):
+        raise ScenarioError(source, "", f"expected a sweep file; this looks like a {file_kind(raw)} file "
+                                        f"(run it with: aero2-twin {'run' if file_kind(raw) == 'scenario' else 'compare'} {source})")
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as err:
@@ -128,6 +146,10 @@ def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
     base_seed = base.get("seed", 0)
     if not isinstance(base_seed, int) or base_seed < 0:
         raise ScenarioError(source, "seed", "expected a non-negative integer seed in the base scenario")
+    n_runs = math.prod(len(v) for v in spec.grid.values()) * spec.trials  # counted before expanding
+    if n_runs > MAX_RUNS:
+        raise ScenarioError(source, "grid", f"the sweep has {n_runs:.3g} runs (grid x trials); expected at "
+                                            f"most {MAX_RUNS} (validating each takes about a millisecond)")
     runs = expand_runs(spec.name, base, grid=spec.grid, random_seed=spec.random.seed if spec.random else 0,
                        random_axes=dict(spec.random.axes) if spec.random else {}, trials=spec.trials,
                        set_keys=list(sets), source=source, base_source=base_source, base_prefix=base_prefix)

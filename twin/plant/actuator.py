@@ -27,9 +27,10 @@ both channels with scalar arithmetic (``twin.sim.kernels`` compiles it);
 from __future__ import annotations
 
 import math
+from typing import Annotated
 
 import numpy as np
-from pydantic import NonNegativeFloat, PositiveFloat
+from pydantic import Field, PositiveFloat
 from scipy.linalg import expm
 
 from twin.config.strict import StrictModel
@@ -56,7 +57,7 @@ class NotchConfig(StrictModel):
 class ActuatorConfig(StrictModel):
     """``plant.actuator`` keys (all optional; none = identity)."""
 
-    delay: NonNegativeFloat = 0.0
+    delay: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0  # s; a 10 s delay line is already absurd
     notch: NotchConfig | None = None
     second_order: SecondOrderConfig | None = None
 

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from twin.config.errors import CallbackSequenceError, NonFiniteStateError, ScenarioError
+from twin.sim.mj_warnings import WarningCapture
 from twin.config.scenario import Scenario
 from twin.plant.model import SpecModifier
 from twin.sim.callback import control_callback
@@ -199,6 +200,7 @@ class CompiledSimulation:
         status, error = "ok", None
         per_second = max(1, int(round(1.0 / (plan.K * self.scenario.control_period))))
         t0 = time.perf_counter()
+        warns = WarningCapture().install()
         try:
             with control_callback(self.pointer):
                 chunk = 0
@@ -213,4 +215,6 @@ class CompiledSimulation:
             status, error = "failed", str(err)
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user"
-        return plan.result(status, error, time.perf_counter() - t0)
+        finally:
+            warns.uninstall()
+        return warns.settle(plan.result(status, error, time.perf_counter() - t0))

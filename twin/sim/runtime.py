@@ -43,6 +43,7 @@ import numpy as np
 from controllers import kernels as lk
 from controllers.base import Controller
 from twin.config.errors import CallbackSequenceError, ControllerError, NonFiniteStateError
+from twin.sim.mj_warnings import WarningCapture
 from twin.config.scenario import Scenario
 from twin.plant.model import SpecModifier
 from twin.plant.rotor import rotor_dofs
@@ -70,6 +71,7 @@ class RunResult:
     controller_signals: tuple[str, ...]
     sliding_names: tuple[str, ...]
     model: mujoco.MjModel = field(repr=False)
+    warnings: str | None = None  # MuJoCo's warnings of the run, one line (twin/sim/mj_warnings.py)
 
 
 def failure_of(ud: np.ndarray) -> Exception | None:
@@ -245,6 +247,7 @@ class Simulation:
         chunk = max(spt, int(round(1.0 / m.opt.timestep / spt)) * spt)  # ~1 s of simulation
         status, error = "ok", None
         t0 = time.perf_counter()
+        warns = WarningCapture().install()
         try:
             if driver == "callback":
                 with control_callback(self._callback()):
@@ -264,7 +267,7 @@ class Simulation:
             elif driver == "loop":
                 per_chunk = chunk // spt
                 while rec.n < self.n_ticks:
-                    self.step_ticks(per_chunk)
+                    self._advance(per_chunk)  # under this run's warning capture
                     if progress:
                         progress(rec.n / self.n_ticks)
             else:
@@ -275,14 +278,22 @@ class Simulation:
             status, error = "interrupted", "interrupted by the user"
         finally:
             rec.n = ticks_done(ud, rec)
+            warns.uninstall()
         wall = time.perf_counter() - t0
-        return RunResult(self.scenario, rec, status, error, wall, self.law.signal_names, self.law.sliding_names,
-                         self.model)
+        return warns.settle(RunResult(self.scenario, rec, status, error, wall, self.law.signal_names,
+                                      self.law.sliding_names, self.model))
 
     def step_ticks(self, n: int) -> int:
         """Advance up to ``n`` control ticks with the explicit loop (no callback installed),
         stopping at the scenario's end; returns the ticks done. Raises
         :class:`NonFiniteStateError` like :meth:`run` (used by the live viewer)."""
+        warns = WarningCapture().install()  # no MUJOCO_LOG.TXT, nothing printed
+        try:
+            return self._advance(n)
+        finally:
+            warns.uninstall()
+
+    def _advance(self, n: int) -> int:
         rec, ud = self.recording, self.data.userdata
         n = max(0, min(n, self.n_ticks - rec.n))
         m, d, spt = self.model, self.data, self.scenario.steps_per_tick
