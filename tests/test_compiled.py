@@ -95,7 +95,10 @@ def test_every_built_in_law_has_a_compiled_form():
 
     union = get_args(get_args(ControllerConfig)[0])
     types = {cls.model_fields["type"].annotation.__args__[0] for cls in union}
-    assert types == set(COMPILED_LAWS)
+    # `policy` runs the user's own code (a Python callable or a saved SB3 model) on the host,
+    # like any user Controller; every law the project ships has a compiled form.
+    assert types - {"policy"} == set(COMPILED_LAWS)
+    assert "policy" in types and "policy" not in COMPILED_LAWS
 
 
 def test_a_waypoint_reference_runs_compiled_as_in_python():
