@@ -27,7 +27,7 @@ from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_v
 from twin.config.errors import ScenarioError
 from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validation_error
 from twin.config.strict import StrictModel
-from twin.config.yaml_load import file_kind
+from twin.config.yaml_load import load_mapping
 
 __all__ = ["SpectrumConfig", "CompareSpec", "load_compare"]
 
@@ -84,12 +84,7 @@ def load_compare(path: str | Path, *, trials: int | None = None,
     ``controller.backend`` of every controller (a law without a compiled form is then a
     one-line error naming it)."""
     source = str(path)
-    raw = load_yaml(path)
-    if not isinstance(raw, dict):
-        raise ScenarioError(source, "", "expected a mapping of compare keys at the top level")
-    if file_kind(raw) in ("scenario", "sweep"):
-        raise ScenarioError(source, "", f"expected a compare file; this looks like a {file_kind(raw)} file "
-                                        f"(run it with: aero2-twin {'run' if file_kind(raw) == 'scenario' else 'sweep'} {source})")
+    raw = load_mapping(path, "compare")
     try:
         spec = _CompareFile.model_validate(raw)
     except ValidationError as err:

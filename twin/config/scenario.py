@@ -48,7 +48,7 @@ from twin.plant.actuator import ActuatorConfig
 from twin.plant.disturbances import Sinusoid, StepDisturbance
 from twin.plant.dummy_mass import DummyMassConfig
 from twin.config.errors import KeyedError, ScenarioError
-from twin.config.yaml_load import MAX_DEPTH, file_kind, load_yaml, parse_yaml_text
+from twin.config.yaml_load import MAX_DEPTH, load_mapping, load_yaml, parse_yaml_text
 from twin.plant.params import PARAMETER_SETS, PlantParams, resolve_params
 from twin.plant.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
 from twin.plant.uncertainty import UncertaintyConfig
@@ -488,13 +488,7 @@ def apply_set(raw: dict, assignment: str, source: str) -> dict:
 def load_scenario(path: str | Path, *, sets: list[str] = (), seed: int | None = None) -> Scenario:
     """Load, apply ``--set`` assignments and ``--seed``, and validate a scenario file."""
     source = str(path)
-    raw = load_yaml(path)
-    if not isinstance(raw, dict):
-        raise ScenarioError(source, "", "expected a mapping of scenario keys at the top level")
-    kind = file_kind(raw)
-    if kind in ("compare", "sweep"):
-        raise ScenarioError(source, "", f"expected a scenario file; this looks like a {kind} file "
-                                        f"(run it with: aero2-twin {kind} {source})")
+    raw = load_mapping(path, "scenario")
     for assignment in sets:
         raw = apply_set(raw, assignment, source)
     if seed is not None:

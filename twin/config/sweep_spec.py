@@ -38,7 +38,7 @@ from twin.config.errors import KeyedError, ScenarioError
 from twin.config.scenario import load_yaml, validation_error
 from twin.config.strict import StrictModel
 from twin.config.sweep_runs import SweepRun, assign, expand_runs
-from twin.config.yaml_load import file_kind
+from twin.config.yaml_load import load_mapping
 
 __all__ = ["SweepSpec", "load_sweep", "ControllerBackend", "MAX_RUNS"]
 
@@ -114,12 +114,7 @@ def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
     """
     path = Path(path)
     source = str(path)
-    raw = load_yaml(path)
-    if not isinstance(raw, dict):
-        raise ScenarioError(source, "", "expected a mapping of sweep keys at the top level")
-    if file_kind(raw) in ("scenario", "compare"):
-        raise ScenarioError(source, "", f"expected a sweep file; this looks like a {file_kind(raw)} file "
-                                        f"(run it with: aero2-twin {'run' if file_kind(raw) == 'scenario' else 'compare'} {source})")
+    raw = load_mapping(path, "sweep")
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as err:

@@ -30,7 +30,7 @@ import yaml
 from twin.config.errors import ScenarioError
 from twin.io.files import not_regular
 
-__all__ = ["load_yaml", "parse_yaml_text", "file_kind", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_NODES"]
+__all__ = ["load_yaml", "load_mapping", "parse_yaml_text", "file_kind", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_NODES"]
 
 MAX_FILE_BYTES = 1 << 20
 """Largest input file read, bytes (1 MiB; the shipped files are 1-5 kB)."""
@@ -178,6 +178,23 @@ def _read_text(path: Path, source: str) -> str:
 def load_yaml(path: str | Path) -> Any:
     """Read one YAML document from a file (raises ScenarioError, one line)."""
     return parse_yaml_text(_read_text(Path(path), str(path)), str(path))
+
+
+_COMMAND = {"scenario": "run", "compare": "compare", "sweep": "sweep"}
+
+
+def load_mapping(path: str | Path, kind: str) -> dict:
+    """Read a YAML file that must be a mapping of ``kind`` keys (``"scenario"``, ``"compare"``
+    or ``"sweep"``); a file of another kind is one line naming the command that runs it."""
+    source = str(path)
+    raw = load_yaml(path)
+    if not isinstance(raw, dict):
+        raise ScenarioError(source, "", f"expected a mapping of {kind} keys at the top level")
+    found = file_kind(raw)
+    if found is not None and found != kind:
+        raise ScenarioError(source, "", f"expected a {kind} file; this looks like a {found} file "
+                                        f"(run it with: aero2-twin {_COMMAND[found]} {source})")
+    return raw
 
 
 def file_kind(raw: Any) -> str | None:
