@@ -111,3 +111,13 @@ def test_empty_file_and_wrong_suffix_and_bad_mat(tmp_path):
         parse_columns("pitch")
     with pytest.raises(ScenarioError, match="expected one of t, front_V"):
         parse_columns("roll=x")
+
+
+def test_a_fifo_a_device_or_a_folder_is_refused_in_one_line_without_blocking(tmp_path):
+    import os
+
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    for path, kind in ((fifo, "a FIFO"), ("/dev/zero", "a character device"), (tmp_path, "a folder")):
+        with pytest.raises(ScenarioError, match=f"{kind}.*, not a file"):
+            read_measurement(path)

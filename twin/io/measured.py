@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from twin.config.errors import ScenarioError
+from twin.io.files import not_regular
 
 __all__ = ["Measurement", "CHANNELS", "read_measurement", "parse_columns"]
 
@@ -253,8 +254,11 @@ def read_measurement(path: str | Path, *, columns: Mapping[str, str] | None = No
         raise ScenarioError("--angle-unit", "", f"expected rad or deg, got {angle_unit!r}")
     if p.is_dir() and (p / "log.mcap").is_file():
         p = p / "log.mcap"
-    if not p.is_file():
+    if not p.exists():
         raise ScenarioError(str(path), "", "no such file (expected a .csv, .mat or .mcap experiment)")
+    kind = not_regular(p.stat())
+    if kind is not None:
+        raise ScenarioError(str(path), "", f"{kind}, not a file (expected a .csv, .mat or .mcap experiment)")
     suffix = p.suffix.lower()
     if suffix == ".csv":
         return _read_csv(p, columns or {}, angle_unit)
