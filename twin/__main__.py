@@ -1,7 +1,5 @@
 """``python -m twin`` = ``aero2-twin``."""
 
-import sys
+from twin.apps.cli import entry
 
-from twin.apps.cli import main
-
-sys.exit(main())
+entry()

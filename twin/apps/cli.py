@@ -26,7 +26,7 @@ from twin.config.errors import OutputError, ScenarioError, one_line
 from twin.io.files import staged_folder
 from twin.sim import interrupts
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "entry", "build_parser"]
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
@@ -512,3 +512,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
+
+
+def entry() -> None:
+    """The console script and ``python -m twin``: ``sys.exit(main())``, except that an
+    interrupted command (130 or 143) leaves at once after flushing its output, with what ran
+    already written: a process-pool thread still tearing down workers that were killed in
+    the middle of a long C call (a ``mujoco.batch`` shard) cannot then hold the process open."""
+    code = main()
+    if code in (130, 143):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
