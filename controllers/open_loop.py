@@ -36,7 +36,7 @@ and a program is ``[n_items, item, item, ...]``.
 
 from __future__ import annotations
 
-import bisect
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -51,27 +51,29 @@ __all__ = ["Step", "Pulse", "Chirp", "Prbs", "Multisine", "Samples", "Program", 
 ITEM_STEP, ITEM_PULSE, ITEM_CHIRP, ITEM_PRBS, ITEM_MULTISINE, ITEM_SAMPLES = 1.0, 2.0, 3.0, 4.0, 5.0, 6.0
 
 
+class _Item:
+    """A program item: its value at time ``t`` (s), V, is its packed form's (one formula,
+    :func:`_item_value`, shared with the kernel)."""
+
+    def __call__(self, t: float) -> float:
+        return _item_value(_pack_item(self), 0, t)
+
+
 @dataclass(frozen=True)
-class Step:
+class Step(_Item):
     time: float
     value: float
 
-    def __call__(self, t: float) -> float:
-        return self.value if t >= self.time else 0.0
-
 
 @dataclass(frozen=True)
-class Pulse:
+class Pulse(_Item):
     start: float
     width: float
     value: float
 
-    def __call__(self, t: float) -> float:
-        return self.value if self.start <= t < self.start + self.width else 0.0
-
 
 @dataclass(frozen=True)
-class Chirp:
+class Chirp(_Item):
     amplitude: float
     f0_hz: float
     f1_hz: float
@@ -79,16 +81,9 @@ class Chirp:
     duration: float
     offset: float = 0.0
 
-    def __call__(self, t: float) -> float:
-        tau = t - self.start
-        if not 0.0 <= tau < self.duration:
-            return 0.0
-        phase = self.f0_hz * tau + (self.f1_hz - self.f0_hz) * tau * tau / (2.0 * self.duration)
-        return self.offset + self.amplitude * math.sin(2.0 * math.pi * phase)
-
 
 @dataclass(frozen=True)
-class Prbs:
+class Prbs(_Item):
     amplitude: float
     bit: float
     start: float
@@ -102,41 +97,22 @@ class Prbs:
         bits = np.random.default_rng(self.seed).integers(0, 2, n)
         object.__setattr__(self, "_signs", tuple(float(2 * b - 1) for b in bits))
 
-    def __call__(self, t: float) -> float:
-        tau = t - self.start
-        if not 0.0 <= tau < self.duration:
-            return 0.0
-        return self.offset + self.amplitude * self._signs[min(int(tau / self.bit), len(self._signs) - 1)]
-
 
 @dataclass(frozen=True)
-class Multisine:
+class Multisine(_Item):
     amplitude: float
     frequencies_hz: tuple[float, ...]
     start: float
     duration: float
     offset: float = 0.0
 
-    def __call__(self, t: float) -> float:
-        tau = t - self.start
-        if not 0.0 <= tau < self.duration:
-            return 0.0
-        n = len(self.frequencies_hz)
-        s = sum(math.sin(2.0 * math.pi * f * tau - math.pi * k * (k - 1) / n)
-                for k, f in enumerate(self.frequencies_hz, start=1))
-        return self.offset + self.amplitude * s / n
-
 
 @dataclass(frozen=True)
-class Samples:
+class Samples(_Item):
     """Recorded (time s, volts) samples, held from each sample to the next; 0 before the first."""
 
     times: tuple[float, ...]
     values: tuple[float, ...]
-
-    def __call__(self, t: float) -> float:
-        i = bisect.bisect_right(self.times, t + 1e-9) - 1
-        return self.values[i] if i >= 0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -145,8 +121,13 @@ class Program:
 
     items: tuple
 
+    @functools.cached_property
+    def packed(self) -> list[float]:
+        """The slots of the program (:func:`pack_program`)."""
+        return pack_program(self)
+
     def __call__(self, t: float) -> float:
-        return sum(item(t) for item in self.items) if self.items else 0.0
+        return program_value(self.packed, 0, t)
 
     def sample(self, times: np.ndarray) -> np.ndarray:
         """The program at each of ``times`` (s), V."""
