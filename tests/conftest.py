@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+
+# off-screen rendering without a display (Mesa's EGL), as .ci/run sets it: before any test imports mujoco
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest
 

@@ -117,6 +117,19 @@ def test_mjdata_offsets_come_from_the_declared_layout_and_match_the_bindings():
     assert all(v % 8 == 0 for v in vars(off).values())
 
 
+@pytest.mark.parametrize("field", ["qvel", "userdata", "model_nuserdata"])
+def test_a_declared_offset_that_does_not_match_the_bindings_is_refused(monkeypatch, field):
+    import dataclasses
+
+    import twin.sim.mjdata_layout as layout
+
+    wrong = dataclasses.replace(layout.field_offsets(), **{field: getattr(layout.field_offsets(), field) + 8})
+    monkeypatch.setattr(layout, "_CHECKED", None)
+    monkeypatch.setattr(layout, "field_offsets", lambda: wrong)
+    with pytest.raises(RuntimeError, match="does not match this MuJoCo build"):
+        layout.checked_offsets()
+
+
 def test_compilation_time_is_reported_and_the_kernel_is_cached_on_disk():
     callback_pointer()
     info = compile_info()

@@ -280,6 +280,23 @@ def test_each_run_is_parsed_once_and_the_executors_parse_none(tmp_path, monkeypa
     assert summary.ran == 8 and len(calls) == 8
 
 
+def test_workers_are_not_forked_from_a_process_that_loaded_ray_and_give_the_same_table(tmp_path, monkeypatch):
+    """A forked child of a process that ran Ray may crash in _raylet.so (twin.sim.pool.start_method):
+    once Ray is loaded the pools start from a fork server, with the same results."""
+    import sys
+    import types
+
+    from twin.sim import pool
+
+    path = _sweep_file(tmp_path)
+    sw.run_sweep(path, tmp_path / "fork", executor="batch", workers=2, progress=False)
+    monkeypatch.setitem(sys.modules, "ray", sys.modules.get("ray") or types.ModuleType("ray"))
+    assert pool.start_method() == "forkserver"
+    for executor in ("batch", "local"):
+        sw.run_sweep(path, tmp_path / executor, executor=executor, workers=2, progress=False)
+        assert _table(tmp_path / executor) == _table(tmp_path / "fork"), executor
+
+
 def test_backend_python_runs_the_sweep_on_python_callbacks_with_the_same_table(tmp_path, capsys):
     path = _sweep_file(tmp_path, trials=1)
     compiled = sw.run_sweep(path, tmp_path / "c", progress=False)
@@ -287,7 +304,8 @@ def test_backend_python_runs_the_sweep_on_python_callbacks_with_the_same_table(t
     assert (compiled.executor, python.executor) == ("batch", "local")
     assert all(r.scenario.controller.backend == "python" for r in load_sweep(path, backend="python")[1])
     a, b = _table(tmp_path / "c"), _table(tmp_path / "p")
-    assert [r["status"] for r in a] == [r["status"] for r in b] and len(a) == 4
+    assert [r["status"] for r in a] == [r["status"] for r in b] and len(a) == 4, \
+        [(r["status"], r.get("error")) for r in a + b]
     for ra, rb in zip(a, b):
         if ra["status"] == "ok":
             for key in ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort.front", "control_effort.back",

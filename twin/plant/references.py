@@ -20,7 +20,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 __all__ = ["Profile", "Constant", "Step", "Square", "Sine", "SmoothedSquare", "Waypoints", "sample",
            "REF_SIZE", "REF_CONSTANT", "REF_STEP", "REF_SQUARE", "REF_SINE", "REF_SMOOTHED_SQUARE",
@@ -181,7 +180,11 @@ class Waypoints(Profile):
         self.times = np.asarray(times, dtype=float)
         self.values = np.asarray(values, dtype=float)
         self.interpolation = interpolation
-        self._coefficients = PchipInterpolator(self.times, self.values).c if interpolation == "pchip" else None
+        self._coefficients = None
+        if interpolation == "pchip":
+            from scipy.interpolate import PchipInterpolator  # 0.2-0.4 s to import: only when used
+
+            self._coefficients = PchipInterpolator(self.times, self.values).c
 
     def pack(self, table_at: int = 0) -> list[float]:
         return _fill([REF_WAYPOINTS, table_at, len(self.times), 1.0 if self._coefficients is not None else 0.0])

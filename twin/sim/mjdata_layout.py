@@ -4,18 +4,19 @@
 (field order and C types); :func:`field_offsets` lays ``mjData`` out by the C rules
 (each field at the next multiple of its alignment, a struct aligned to its widest
 member) -- what a C compiler does with ``mjdata.h``. No memory is scanned. The result
-(and of ``mjModel.nuserdata`` and ``mjModel.actuator_biasprm``) is checked once per process by :func:`checked_offsets`: a probe C callback, run by
-``mj_forward`` on a small model, copies the words at those offsets, which must equal
-the addresses numpy reports for the bindings' arrays (``.ctypes.data``) and the time.
+(and of ``mjModel.nuserdata`` and ``mjModel.actuator_biasprm``) is checked once per
+process by :func:`checked_offsets`: a probe callback, run by ``mj_forward`` on a small
+model, reads the words at those offsets, which must equal the addresses numpy reports
+for the bindings' arrays (``.ctypes.data``) and the time.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 
 import mujoco
-import numpy as np
 
 __all__ = ["FIELDS", "MjDataOffsets", "field_offsets", "checked_offsets"]
 
@@ -104,39 +105,41 @@ _CHECKED: MjDataOffsets | None = None
 
 
 def checked_offsets() -> MjDataOffsets:
-    """:func:`field_offsets`, checked against the bindings once per process (module docstring)."""
+    """:func:`field_offsets`, checked against the bindings once per process (module docstring).
+
+    The probe is a ``ctypes`` callback (a Python function behind a C pointer, as MuJoCo
+    calls any ``mjcb_control``): nothing to compile, so the check costs a millisecond.
+    """
     global _CHECKED
     if _CHECKED is not None:
         return _CHECKED
-    from numba import cfunc, types
-
     from twin.sim.callback import control_callback
-    from twin.sim.pointers import f64_at, i64_at
 
     off = field_offsets()
-    words = np.zeros(len(FIELDS) + 2)
-    out = float(words.ctypes.data)
-    o = tuple(getattr(off, name) for name in FIELDS)
-    onu, obp = off.model_nuserdata, off.model_actuator_biasprm
+    got: list = []
 
-    @cfunc(types.void(types.intp, types.intp))
-    def probe(m, d):  # pragma: no cover - runs as C
-        w = f64_at(int(out), len(o) + 2)
-        w[0] = f64_at(d + o[0], 1)[0]
-        for i in range(1, len(o)):
-            w[i] = float(i64_at(d + o[i]))
-        w[len(o)] = float(i64_at(m + onu))
-        w[len(o) + 1] = float(i64_at(m + obp))
+    def probe(m: int, d: int) -> None:
+        try:
+            got[:] = ([ctypes.c_double.from_address(d + off.time).value]
+                      + [ctypes.c_int64.from_address(d + getattr(off, name)).value for name in FIELDS[1:]]
+                      + [ctypes.c_int64.from_address(m + off.model_nuserdata).value,
+                         ctypes.c_int64.from_address(m + off.model_actuator_biasprm).value])
+        except Exception as err:  # noqa: BLE001 - ctypes would print it and go on: report it below
+            got[:] = [err]
 
+    pointer = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(probe)
     model = mujoco.MjModel.from_xml_string(_PROBE_XML)
     data = mujoco.MjData(model)
     data.time = 1234.5678125
-    with control_callback(probe.ctypes):
+    with control_callback(pointer):
         mujoco.mj_forward(model, data)
-    expected = [data.time] + [float(getattr(data, name).ctypes.data) for name in FIELDS[1:]] + [
-        model.nuserdata, float(model.actuator_biasprm.ctypes.data)]
-    for name, got, want in zip(FIELDS + ("mjModel.nuserdata", "mjModel.actuator_biasprm"), words, expected):
-        if got != want:
+    expected = [data.time] + [getattr(data, name).ctypes.data for name in FIELDS[1:]] + [
+        model.nuserdata, model.actuator_biasprm.ctypes.data]
+    if len(got) != len(expected):
+        raise RuntimeError(f"the mjData layout probe did not run ({got[0] if got else 'no call'}); "
+                           "the compiled backend cannot run")
+    for name, value, want in zip(FIELDS + ("mjModel.nuserdata", "mjModel.actuator_biasprm"), got, expected):
+        if value != want:
             raise RuntimeError(f"mjData.{name}: the declared layout (mujoco.introspect) does not match this "
                                f"MuJoCo build (offset {getattr(off, name, '?')}); the compiled backend cannot run")
     _CHECKED = off

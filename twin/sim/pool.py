@@ -5,7 +5,8 @@ worker processes, one run per task:
 
 * start method: ``fork`` where the platform has it (the workers inherit the imported
   modules, and what :func:`warm_up` loaded: no per-worker import, numba cache load or
-  callback build), else ``spawn``;
+  callback build), else ``spawn``; but never ``fork`` once Ray is loaded in this process
+  (:func:`start_method`);
 * Ctrl-C: the workers start with SIGINT ignored (the parent ignores it while it starts
   them, and the initializer again), so a terminal's Ctrl-C reaches only the parent,
   which stops them: no traceback from a worker. SIGTERM, which the CLI turns into an
@@ -26,6 +27,7 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
@@ -50,7 +52,20 @@ def default_workers() -> int:
 
 
 def start_method() -> str:
-    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    """``fork`` where the platform has it and Ray is not loaded in this process, else
+    ``forkserver`` (else ``spawn``).
+
+    A process that has run Ray (the ``ray`` executor, a user's notebook) keeps Ray's C++
+    objects; a forked child that finalizes one crashes in ``_raylet.so`` (segfaults seen
+    here, at a moment set by the child's garbage collection: now and then in the middle of
+    a run, which broke the pool and failed the runs still queued). A fork server is a
+    fresh process that has never loaded Ray; its workers load the twin's modules and
+    numba cache themselves.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and "ray" not in sys.modules:
+        return "fork"
+    return "forkserver" if "forkserver" in methods else "spawn"
 
 
 def single_threaded_blas() -> None:
@@ -109,6 +124,8 @@ def run_clean(fn: Callable[[Any], Any], arg: Any) -> Any:
 
 def _new_pool(workers: int) -> cf.ProcessPoolExecutor:
     ctx = multiprocessing.get_context(start_method())
+    if ctx.get_start_method() == "forkserver":  # the server imports these once, its workers inherit them
+        ctx.set_forkserver_preload(["twin.sim.batch", "twin.sim.run", "twin.analysis.sweep_executors"])
     return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
 
 
