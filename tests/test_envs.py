@@ -338,9 +338,10 @@ def test_bad_policy_reference_is_a_one_line_scenario_error(tmp_path):
         assert "\n" not in str(err.value)
 
 
-def test_a_saved_sb3_model_runs_as_a_scenario_controller(tmp_path):
+def test_a_saved_sb3_model_runs_as_a_scenario_controller(tmp_path, monkeypatch):
     """A real stable-baselines3 .zip (the rl extra) acts in a scenario run as it acts in the env."""
     sb3 = pytest.importorskip("stable_baselines3")
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path / "sb3_log"))  # not a fresh SB3-<date> folder in /tmp
     spec = task_spec("track", control_timestep=0.05, sets={"duration": 6.0})
     env = Aero2Env(spec=spec)
     model = sb3.PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu")
