@@ -515,13 +515,5 @@ if __name__ == "__main__":  # pragma: no cover
 
 
 def entry() -> None:
-    """The console script and ``python -m twin``: ``sys.exit(main())``, except that an
-    interrupted command (130 or 143) leaves at once after flushing its output, with what ran
-    already written: a process-pool thread still tearing down workers that were killed in
-    the middle of a long C call (a ``mujoco.batch`` shard) cannot then hold the process open."""
-    code = main()
-    if code in (130, 143):
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
-    sys.exit(code)
+    """The console script and ``python -m twin``: ``sys.exit(main())``."""
+    sys.exit(main())

@@ -16,24 +16,30 @@ worker processes, one run per task:
 * :func:`run_batch_shards`: compiled runs dealt into shards, each worker stepping its
   shard on ``mujoco.batch`` with one thread and handling (writing) each run as it ends,
   so that stepping and the per-run work (metrics, logs) are both spread over the workers;
-* teardown: on an exception in the parent (Ctrl-C included) the queued tasks are
-  cancelled and the workers terminated and joined before the exception goes on; a worker
-  that dies is reported (``on_crash``) with every task it left unfinished.
+* the pool is this module's own (``multiprocessing.Process`` workers, one pipe each, the
+  parent waiting on the pipes and the process sentinels in its main thread): no helper
+  thread, so nothing holds the process open after an interrupt;
+* a worker that dies (a crash in native code, a kill) fails only the task it was
+  running, reported (``on_crash``) with its exit status; a fresh worker takes its place
+  for the tasks left;
+* teardown: on an exception in the parent (Ctrl-C included) the workers are terminated
+  and joined before the exception goes on; at the end they are told to stop and joined.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import multiprocessing
+import multiprocessing.connection
 import os
 import signal
 import sys
 import threading
+from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
 
 __all__ = ["run_pool", "run_batch_shards", "warm_up", "run_clean", "error_line", "default_workers",
-           "single_threaded_blas", "start_method"]
+           "single_threaded_blas", "start_method", "WorkerDied"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -122,36 +128,132 @@ def run_clean(fn: Callable[[Any], Any], arg: Any) -> Any:
         mujoco.set_mjcb_control(None)  # a reused worker starts clean
 
 
-def _new_pool(workers: int) -> cf.ProcessPoolExecutor:
-    ctx = multiprocessing.get_context(start_method())
-    if ctx.get_start_method() == "forkserver":  # the server imports these once, its workers inherit them
-        ctx.set_forkserver_preload(["twin.sim.batch", "twin.sim.run", "twin.analysis.sweep_executors"])
-    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+class WorkerDied(RuntimeError):
+    """The worker process running a task ended without answering (a crash, a kill)."""
 
 
-def _submit_all(pool: cf.ProcessPoolExecutor, fn, items: list) -> dict:
-    """Submit every item with SIGINT ignored meanwhile: the pool starts its workers here,
-    and they inherit the ignored signal (kept across exec, so also while spawned ones import)."""
-    old = signal.getsignal(signal.SIGINT)
-    mask = threading.current_thread() is threading.main_thread() and old is not None
-    if mask:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # held, not lost: delivered below
-    try:
-        return {pool.submit(run_clean, fn, item): item for item in items}
-    finally:
+def _worker_main(conn) -> None:
+    """A worker: run ``fn(item)`` for each ``(fn, item)`` received, answer ``(True, result)`` or
+    ``(False, exception)``; stop on ``None`` or when the parent's end of the pipe closes."""
+    _worker_init()
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        fn, item = task
+        try:
+            answer = (True, run_clean(fn, item))
+        except Exception as err:  # noqa: BLE001 - the task's error goes back to the parent
+            answer = (False, err)
+        try:
+            conn.send(answer)
+        except Exception as err:  # noqa: BLE001 - an answer that does not pickle: its error instead
+            conn.send((False, RuntimeError(f"the result could not be sent back: {error_line(err)}")))
+
+
+def _exit_text(code: int | None) -> str:
+    if code is not None and code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
+
+
+class _Workers:
+    """The pool's processes: start, hand out tasks, replace the dead, stop (module docstring)."""
+
+    def __init__(self, n: int) -> None:
+        self.ctx = multiprocessing.get_context(start_method())
+        if self.ctx.get_start_method() == "forkserver":  # the server imports these once, its workers inherit them
+            self.ctx.set_forkserver_preload(["twin.sim.batch", "twin.sim.run", "twin.analysis.sweep_executors"])
+        self.idle: list = []  # connections of the workers waiting for a task
+        self.busy: dict = {}  # connection -> index of the task its worker runs
+        self.proc_of: dict = {}  # connection -> its worker process
+        self.procs: list = []
+        for _ in range(n):
+            self.start()
+
+    def start(self) -> None:
+        """One more worker, started with SIGINT ignored and SIGTERM held in this process meanwhile:
+        it inherits the ignored SIGINT (kept across exec, so also while a spawned one imports)."""
+        ours, theirs = self.ctx.Pipe()
+        proc = self.ctx.Process(target=_worker_main, args=(theirs,), daemon=True)
+        old = signal.getsignal(signal.SIGINT)
+        mask = threading.current_thread() is threading.main_thread() and old is not None
         if mask:
-            signal.signal(signal.SIGINT, old)
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # held, not lost: delivered below
+        try:
+            proc.start()
+        finally:
+            if mask:
+                signal.signal(signal.SIGINT, old)
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+        theirs.close()
+        self.proc_of[ours] = proc
+        self.procs.append(proc)
+        self.idle.append(ours)
 
+    def give(self, fn, item, index: int) -> None:
+        conn = self.idle.pop()
+        try:
+            conn.send((fn, item))
+        except (BrokenPipeError, ConnectionResetError):  # it died after its last answer: replace it
+            self._replace(conn)
+            conn = self.idle.pop()
+            conn.send((fn, item))
+        self.busy[conn] = index
 
-def _stop(pool: cf.ProcessPoolExecutor) -> None:
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in procs:  # a task already running in a worker cannot be cancelled: stop the worker
-        proc.terminate()
-    for proc in procs:
-        proc.join(timeout=5)
+    def _replace(self, conn) -> None:
+        self.proc_of.pop(conn).join(timeout=5)
+        conn.close()
+        self.start()
+
+    def wait(self) -> list:
+        """[(task index, ok, result or exception)] of the tasks that ended, waiting for one at least."""
+        busy = list(self.busy)
+        ready = set(multiprocessing.connection.wait(busy + [self.proc_of[c].sentinel for c in busy]))
+        ended = []
+        for conn in busy:
+            proc = self.proc_of[conn]
+            answered = conn in ready or conn.poll(0)
+            if not answered and proc.sentinel not in ready:
+                continue
+            index = self.busy.pop(conn)
+            try:
+                if not answered:
+                    raise EOFError
+                ok, value = conn.recv()
+            except (EOFError, OSError):  # the worker died: its task fails, a fresh worker takes its place
+                self._replace(conn)
+                ended.append((index, False, WorkerDied(f"the worker process died ({_exit_text(proc.exitcode)})")))
+                continue
+            self.idle.append(conn)
+            ended.append((index, ok, value))
+        return ended
+
+    def stop(self, *, force: bool) -> None:
+        """End the workers: told to stop (``force``: terminated), then joined."""
+        for conn in self.idle + list(self.busy):
+            if not force:
+                try:
+                    conn.send(None)
+                except OSError:
+                    pass
+        for proc in self.procs:
+            if force and proc.is_alive():
+                proc.terminate()  # a task already running cannot be cancelled: stop the worker
+        for proc in self.procs:
+            proc.join(timeout=5)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(timeout=5)
+        for conn in self.idle + list(self.busy):
+            conn.close()
 
 
 def warm_up(scenarios: Iterable[Any], *, batch: bool = False) -> None:
@@ -186,27 +288,28 @@ def warm_up(scenarios: Iterable[Any], *, batch: bool = False) -> None:
 def run_pool(fn: Callable[[T], R], items: Iterable[T], workers: int, *, on_result: Callable[[R], None],
              on_crash: Callable[[T, BaseException], None]) -> None:
     """Run ``fn(item)`` for every item on ``workers`` processes; ``on_result`` gets each
-    return value as it arrives (in the parent), ``on_crash`` each item whose worker died
-    (a dead worker breaks the pool: the tasks not finished then fail too) or whose result
-    could not come back. ``fn`` must be a module-level function."""
+    return value as it arrives (in the parent), ``on_crash`` each item whose ``fn`` raised
+    or whose worker died (:class:`WorkerDied`, with its exit status; the other items go on).
+    ``fn`` must be a module-level function."""
     todo = list(items)
     if not todo:
         return
     single_threaded_blas()  # before the fork: the workers inherit the limit
-    pool = _new_pool(max(1, min(workers, len(todo))))
+    pool = _Workers(max(1, min(workers, len(todo))))
+    queue = deque(range(len(todo)))
     try:
-        futures = _submit_all(pool, fn, todo)
-        for fut in cf.as_completed(futures):
-            try:
-                res = fut.result()
-            except Exception as err:  # noqa: BLE001 - the worker died: record and go on
-                on_crash(futures[fut], err)
-                continue
-            on_result(res)
-        pool.shutdown(wait=True)
+        while queue or pool.busy:
+            while queue and pool.idle:
+                pool.give(fn, todo[queue[0]], queue.popleft())
+            for index, ok, value in pool.wait():
+                if ok:
+                    on_result(value)
+                else:
+                    on_crash(todo[index], value)
     except BaseException:
-        _stop(pool)
+        pool.stop(force=True)
         raise
+    pool.stop(force=False)
 
 
 def _shard(task: tuple) -> list:
