@@ -100,3 +100,4 @@ def test_cli_identify_bad_parameter_name_is_one_line(tmp_path):
                           env={"PYTHONPATH": str(ROOT), "PATH": ""})
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "bogus: expected a rig parameter" in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv"]  # no output folder, no staging folder

@@ -104,6 +104,19 @@ def test_replay_command_writes_json_png_and_a_log_with_the_measurement_as_a_ghos
     np.testing.assert_array_equal(ghost.log["state.pitch"], measured.channels["pitch"][::every])
     assert not np.array_equal(twin.log["state.pitch"], ghost.log["state.pitch"])
     assert _cli("plot", tmp_path / "rep", "--out", tmp_path / "plots").returncode == 0
+    # a second replay into the folder replaces it whole (as run, compare and sweep do) ...
+    (tmp_path / "rep" / "stale_from_before.png").write_bytes(b"old")
+    again = _cli("replay", tmp_path / "run", "--params", "quanser_aero_rig", "--out", tmp_path / "rep")
+    assert again.returncode == 0, again.stderr
+    assert not (tmp_path / "rep" / "stale_from_before.png").exists()
+    assert json.loads((tmp_path / "rep" / "replay.json").read_text())["rmse_rad"] != summary["rmse_rad"]
+    # ... and a folder of other files is refused in one line, untouched
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep")
+    refused = _cli("replay", tmp_path / "run", "--out", tmp_path / "mine")
+    assert refused.returncode == 2 and "no output of aero2-twin" in refused.stderr
+    assert len(refused.stderr.strip().splitlines()) == 1 and (tmp_path / "mine" / "notes.txt").read_text() == "keep"
+    assert not list(tmp_path.glob(".*partial*"))
 
 
 def test_fit_percent_is_matlab_compare_nrmse():

@@ -17,6 +17,8 @@ import json
 import sys
 from pathlib import Path
 
+from twin.io.files import staged_folder
+
 __all__ = ["add_parsers", "COMMANDS"]
 
 
@@ -81,7 +83,8 @@ def _cmd_replay(args) -> int:
     if (problem := _check_timestep(args)) is not None:
         return _fail(problem)
     measurement, = _read_all([args.data], args)
-    result = replay(measurement, args.params, args.out, timestep=args.timestep)
+    with staged_folder(args.out) as stage:  # replaced whole when complete, as run/compare/sweep
+        result = replay(measurement, args.params, stage.path, timestep=args.timestep)
     s = result.summary
     for axis, rmse in s["rmse_rad"].items():
         print(f"{axis}: RMS error {rmse:.4f} rad over a measured range of {s['range_rad'][axis]:.3f} rad, "
@@ -107,9 +110,10 @@ def _cmd_identify(args) -> int:
     if args.starts is not None and args.starts < 1:
         return _fail(f"--starts: expected a positive number, got {args.starts}")
     measurements = _read_all(args.data, args)
-    result = identify(measurements, args.out, base=args.params, fit=_names(args.fit), fix=_names(args.fix),
-                      starts=args.starts, timestep=args.timestep, report=not args.no_report,
-                      echo=lambda msg: print(msg, file=sys.stderr))
+    with staged_folder(args.out) as stage:  # replaced whole when complete, as run/compare/sweep
+        result = identify(measurements, stage.path, base=args.params, fit=_names(args.fit), fix=_names(args.fix),
+                          starts=args.starts, timestep=args.timestep, report=not args.no_report,
+                          echo=lambda msg: print(msg, file=sys.stderr))
     summary = result.summary
     for warning in summary["warnings"]:
         print(f"aero2-twin: warning: {warning}", file=sys.stderr)

@@ -28,9 +28,10 @@ from twin.config.errors import OutputError
 
 __all__ = ["write_atomic", "atomic_stream", "not_regular", "staged_folder", "Stage", "check_output_folder", "OUTPUT_MARKERS"]
 
-OUTPUT_MARKERS = ("metrics.json", "log.mcap", "scenario.yaml", "comparison.json", "sweep.json", "results.csv")
-"""Files at the top of a folder that make it an output of the twin (run, compare, sweep),
-which a new output may replace."""
+OUTPUT_MARKERS = ("metrics.json", "log.mcap", "scenario.yaml", "comparison.json", "sweep.json", "results.csv",
+                  "replay.json", "identify.json")
+"""Files at the top of a folder that make it an output of the twin (run, compare, sweep,
+replay, identify), which a new output may replace."""
 
 _PROBE_BYTES = 4096
 _SIGNALS = {signal.SIGINT, signal.SIGTERM}
