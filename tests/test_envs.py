@@ -274,9 +274,9 @@ def test_a_policy_raising_partway_ends_the_run_with_one_line_and_keeps_the_log(t
     (tmp_path / "aero2_raising_policy.py").write_text(textwrap.dedent("""
         calls = [0]
 
-        def act(obs):  # two probes (validation, the run's build), then ticks 0..299, then raises
+        def act(obs):  # one probe (validation and the run's build share it), then ticks 0..299, then raises
             calls[0] += 1
-            if calls[0] > 302:
+            if calls[0] > 301:
                 raise RuntimeError("policy blew up")
             return [0.0, 0.0]
     """))

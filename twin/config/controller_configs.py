@@ -240,10 +240,11 @@ class PolicyConfig(ControllerConfigBase):
         default=[-20.0, -21.0, -22.0, -23.0], min_length=4, max_length=4)
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        from twin.envs.policy import PolicyController, load_policy  # gymnasium and torch only when used
+        from twin.envs.policy import PolicyController, checked_policy  # gymnasium and torch only when used
 
-        return PolicyController(load_policy(self.policy, algorithm=self.algorithm), model, period, v_max,
-                                observer=self.observer, observer_poles=self.observer_poles)
+        policy = checked_policy(self.policy, algorithm=self.algorithm, observer=self.observer)
+        return PolicyController(policy, model, period, v_max, observer=self.observer,
+                                observer_poles=self.observer_poles, checked=True)
 
 
 # ---- open-loop voltage programs (controllers/open_loop.py) -------------------------------

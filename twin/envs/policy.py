@@ -28,10 +28,42 @@ from controllers.base import Reference
 from controllers.linear_model import LinearModel
 from twin.envs.observation import observation, observer_matrices, observer_step
 
-__all__ = ["PolicyController", "load_policy", "SB3_ALGORITHMS"]
+__all__ = ["PolicyController", "load_policy", "checked_policy", "observation_size", "SB3_ALGORITHMS"]
 
 SB3_ALGORITHMS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
 Policy = Callable[[np.ndarray], Sequence[float]]
+_CHECKED: dict[tuple[str, str, int], Policy] = {}
+
+
+def observation_size(observer: bool) -> int:
+    """Values in a policy's observation: 10, or 14 with the Luenberger estimate."""
+    return 14 if observer else 10
+
+
+def probe_policy(policy: Policy, n_obs: int) -> None:
+    """Call ``policy`` once on a zero observation of ``n_obs`` values: ``ValueError`` with one line
+    unless it returns two actions (a policy that cannot act is a bad input, found when the
+    scenario is validated)."""
+    try:
+        probe = np.asarray(policy(np.zeros(n_obs, dtype=np.float32)), dtype=float)
+    except Exception as err:  # noqa: BLE001 - whatever the user's callable raises
+        raise ValueError(f"policy: calling it on a zero observation of {n_obs} values raised "
+                         f"{type(err).__name__}: {err}") from None
+    if probe.shape != (2,):
+        raise ValueError(f"policy: expected 2 actions (front, back) from an observation of {n_obs} "
+                         f"values, got shape {probe.shape}")
+
+
+def checked_policy(ref: str, *, algorithm: str = "PPO", observer: bool = False) -> Policy:
+    """:func:`load_policy` then :func:`probe_policy`, once per process and policy: the scenario's
+    validation and its run's build share the loaded policy, so a stateful one is called once
+    (on the zero observation) before the run, not once per build."""
+    key = (str(Path(ref).resolve()) if ref.endswith(".zip") else ref, algorithm, observation_size(observer))
+    if key not in _CHECKED:
+        policy = load_policy(ref, algorithm=algorithm)
+        probe_policy(policy, key[2])
+        _CHECKED[key] = policy
+    return _CHECKED[key]
 
 
 def load_policy(ref: str, *, algorithm: str = "PPO") -> Policy:
@@ -79,24 +111,20 @@ class PolicyController:
         v_max: the amplifier limit, V (actions are volts over it).
         observer: add the Luenberger estimate to the observation.
         observer_poles: 1/s.
+        checked: the policy was already probed (:func:`checked_policy`); otherwise it is here.
     """
 
     sliding_names: tuple[str, ...] = ()
 
     def __init__(self, policy: Policy, model: LinearModel, period: float, v_max: float, *,
-                 observer: bool = False, observer_poles: Sequence[float] = (-20.0, -21.0, -22.0, -23.0)) -> None:
+                 observer: bool = False, observer_poles: Sequence[float] = (-20.0, -21.0, -22.0, -23.0),
+                 checked: bool = False) -> None:
         self.policy, self.period, self.v_max = policy, period, v_max
         self.obs_mats = observer_matrices(model, observer_poles, period) if observer else None
         self.signal_names = ("xhat.pitch", "xhat.yaw", "xhat.pitch_rate", "xhat.yaw_rate") if observer else ()
-        self.n_obs = 14 if observer else 10
-        try:  # a policy that cannot act is a bad input, found when the scenario is validated
-            probe = np.asarray(policy(np.zeros(self.n_obs, dtype=np.float32)), dtype=float)
-        except Exception as err:  # noqa: BLE001 - whatever the user's callable raises
-            raise ValueError(f"policy: calling it on a zero observation of {self.n_obs} values raised "
-                             f"{type(err).__name__}: {err}") from None
-        if probe.shape != (2,):
-            raise ValueError(f"policy: expected 2 actions (front, back) from an observation of {self.n_obs} "
-                             f"values, got shape {probe.shape}")
+        self.n_obs = observation_size(observer)
+        if not checked:
+            probe_policy(policy, self.n_obs)
         self.reset()
 
     def reset(self) -> None:
