@@ -25,8 +25,10 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
-import numpy as np
+os.environ.setdefault("MUJOCO_GL", "egl")  # off-screen GL without a display, before mujoco loads its GL module
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
