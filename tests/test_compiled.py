@@ -126,7 +126,8 @@ def test_a_declared_offset_that_does_not_match_the_bindings_is_refused(monkeypat
     wrong = dataclasses.replace(layout.field_offsets(), **{field: getattr(layout.field_offsets(), field) + 8})
     monkeypatch.setattr(layout, "_CHECKED", None)
     monkeypatch.setattr(layout, "field_offsets", lambda: wrong)
-    with pytest.raises(RuntimeError, match="does not match this MuJoCo build"):
+    name = "mjModel.nuserdata" if field == "model_nuserdata" else f"mjData.{field}"
+    with pytest.raises(RuntimeError, match=f"^{name}: .* does not match this MuJoCo build"):
         layout.checked_offsets()
 
 

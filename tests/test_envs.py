@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import textwrap
 import unittest
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -390,3 +392,28 @@ def test_rgb_array_render_shows_the_rig_and_follows_a_new_model():
     env.reset(seed=1)  # a new parameter draw: a new model, a new renderer
     assert env.render().shape == (480, 640, 3)
     env.close()
+
+
+def test_a_policy_file_saved_over_is_loaded_anew_and_few_policies_stay_loaded(tmp_path, monkeypatch):
+    import twin.envs.policy as pol
+
+    loads = []
+
+    def fake_load(ref, algorithm="PPO"):
+        value = float(Path(ref).read_text())
+        loads.append(value)
+        return lambda obs: [value, 0.0]
+
+    monkeypatch.setattr(pol, "load_policy", fake_load)
+    monkeypatch.setattr(pol, "_CHECKED", {})
+    path = tmp_path / "m.zip"
+    path.write_text("0.25")
+    assert pol.checked_policy(str(path))(None) == [0.25, 0.0]
+    assert pol.checked_policy(str(path))(None) == [0.25, 0.0] and loads == [0.25]  # loaded and probed once
+    path.write_text("0.5")  # retrained and saved over the same file
+    os.utime(path, ns=(path.stat().st_atime_ns, path.stat().st_mtime_ns + 10**9))
+    assert pol.checked_policy(str(path))(None) == [0.5, 0.0] and loads == [0.25, 0.5]
+    for i in range(20):
+        (tmp_path / f"c{i}.zip").write_text("0.1")
+        pol.checked_policy(str(tmp_path / f"c{i}.zip"))
+    assert len(pol._CHECKED) == pol._CHECKED_MAX

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from twin.analysis.identify import DEFAULT_FIT, data_warnings, identify
 from twin.config.scenario import load_scenario
@@ -90,6 +91,21 @@ def test_data_that_cannot_pin_a_parameter_is_named():
     assert "front volts with yaw measured" in why["kQ_fwd"]
     assert "negative volts" in why["kT_rev"]
     assert "only ratios to the inertias" in why["Jp"]
+
+
+def test_cli_identify_names_the_set_after_its_folder_and_replaces_the_folder_whole(tmp_path):
+    sc = load_scenario(ROOT / "scenarios" / "rig_pitch_pulse.yaml", sets=["duration=3.0"])
+    run_scenario(sc, tmp_path / "data")
+    env = {"PYTHONPATH": str(ROOT), "PATH": ""}
+    cmd = [sys.executable, "-m", "twin", "identify", str(tmp_path / "data"), "--out", str(tmp_path / "fit"),
+           "--fit", "Ksp", "--starts", "1", "--no-report"]
+    first = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env)
+    assert first.returncode == 0, first.stderr
+    assert yaml.safe_load((tmp_path / "fit" / "params.yaml").read_text())["name"] == "identified_fit"
+    (tmp_path / "fit" / "stale_from_before.png").write_bytes(b"old")
+    assert subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env).returncode == 0
+    assert sorted(p.name for p in (tmp_path / "fit").iterdir()) == ["identify.json", "overlay_data.png",
+                                                                   "params.yaml"]
 
 
 def test_cli_identify_bad_parameter_name_is_one_line(tmp_path):

@@ -129,6 +129,29 @@ def test_run_writes_log_metrics_and_resolved_scenario(tmp_path, capsys):
     assert resolved["physics"] == {"timestep": 0.001, "integrator": "Euler"}  # defaults filled in
 
 
+def test_run_loads_the_tick_after_the_folder_check_and_before_the_timed_simulation(tmp_path, capsys, monkeypatch):
+    """A first run on a machine compiles the tick (about a minute): done before the simulation's
+    clock starts and said in one line, never for a folder that is refused."""
+    import twin.apps.cli as cli
+    import twin.sim.run as run_mod
+
+    calls = []
+    real = run_mod.load_tick
+    monkeypatch.setattr(run_mod, "load_tick", lambda sc: calls.append(sc.duration) or real(sc) + 50.0)
+    path = _write(tmp_path, small_scenario())
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "notes.txt").write_text("keep")
+    assert main(["run", str(path), "--out", str(tmp_path / "foreign")]) == 2 and calls == []
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert calls == [3.0] and "the control tick was compiled in 5" in out  # the monkeypatched +50 s
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert metrics["wall_s"] < 30.0  # the simulation's own time, not the load's
+    monkeypatch.setattr(cli, "COMPILE_NOTICE_S", 1e9)
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
+    assert "compiled in" not in capsys.readouterr().out
+
+
 def test_a_failed_run_exits_non_zero_and_keeps_a_readable_log(tmp_path, capsys):
     from twin.io.log import read
 

@@ -301,7 +301,8 @@ def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: 
              fit: Sequence[str] | None = None, fix: Sequence[str] | None = None, starts: int | None = None,
              timestep: float = 0.001, coarse_timestep: float = COARSE_TIMESTEP, report: bool = True,
              seed: int = 0, max_iters: int = MAX_ITERS,
-             n_threads: int = 2, echo: Callable[[str], None] = lambda _: None) -> IdentifyResult:
+             n_threads: int = 2, echo: Callable[[str], None] = lambda _: None,
+             name: str | None = None) -> IdentifyResult:
     """Fit the rig parameters to ``measurements`` and write the outputs to ``out_dir``.
 
     Args:
@@ -318,6 +319,8 @@ def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: 
         max_iters: Gauss-Newton iterations per start.
         n_threads: rollout threads (``mujoco.rollout``).
         echo: progress lines.
+        name: the fitted set's name in params.yaml (default ``identified_<out_dir's name>``; the
+            CLI names it after ``--out``, as it writes into a staging folder).
 
     Raises:
         ScenarioError: an unknown or unusable parameter name, or a bad base set.
@@ -414,7 +417,7 @@ def identify(measurements: Sequence[Measurement], out_dir: str | Path, *, base: 
                "sysid": {"optimizer": "mujoco", "max_iters": max_iters, "coarse_timestep_s": coarse.timestep,
                          "multiplier_bounds": list(MULTIPLIER_BOUNDS)}}
     source = f"aero2-twin identify on {', '.join(m.source for m in measurements)} from {base}"
-    write_atomic(out / "params.yaml", params_to_yaml(fitted, rotor="rig", name=f"identified_{out.name}",
+    write_atomic(out / "params.yaml", params_to_yaml(fitted, rotor="rig", name=name or f"identified_{out.name}",
                                                       source=source))
     write_atomic(out / "identify.json", json.dumps(summary, indent=2))
     if report:

@@ -177,9 +177,14 @@ def _cmd_run(args) -> int:
                      "(drop --driver loop or use backend: python)")
     out_dir = Path(args.out) if args.out else Path("runs") / scenario.name
     show, close = _progress_printer(scenario.duration)
-    output = run_scenario(scenario, out_dir, driver=args.driver, progress=show)  # checks out_dir first
+    loaded: list[float] = []
+    output = run_scenario(scenario, out_dir, driver=args.driver, progress=show,  # checks out_dir first
+                          before_run=lambda: loaded.append(_load_tick(scenario)))
     close()
     print(f"{scenario.name}: {output.result.status}")
+    if loaded and loaded[0] > COMPILE_NOTICE_S:
+        print(f"first run on this machine: the control tick was compiled in {loaded[0]:.0f} s before the "
+              f"simulation (cached on disk from now on)")
     if scenario.controller.backend == "compiled":
         from twin.sim.compiled import compile_info
 
@@ -196,6 +201,30 @@ def _cmd_run(args) -> int:
     if getattr(args, "plot", False):
         return _plot_run(out_dir, out_dir / "plots", "png")
     return 0
+
+
+COMPILE_NOTICE_S = 2.0
+"""A tick that takes longer than this to load was compiled (the first run on a machine): say so."""
+
+
+def _load_tick(scenario) -> float:
+    """:func:`twin.sim.run.load_tick` (not for a learned policy: that would call it once more
+    before its run), with a notice on a terminal once it has taken :data:`COMPILE_NOTICE_S`."""
+    import threading
+
+    from twin.sim.run import load_tick
+
+    if scenario.controller.type == "policy":
+        return 0.0
+    notice = threading.Timer(COMPILE_NOTICE_S, lambda: print(
+        "aero2-twin: compiling the control tick for this machine (the first run only: about a minute "
+        "on 2 cores; cached on disk after)", file=sys.stderr, flush=True))
+    if sys.stderr.isatty():
+        notice.start()
+    try:
+        return load_tick(scenario)
+    finally:
+        notice.cancel()
 
 
 def _cmd_validate(args) -> int:

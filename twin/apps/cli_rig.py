@@ -113,7 +113,7 @@ def _cmd_identify(args) -> int:
     with staged_folder(args.out) as stage:  # replaced whole when complete, as run/compare/sweep
         result = identify(measurements, stage.path, base=args.params, fit=_names(args.fit), fix=_names(args.fix),
                           starts=args.starts, timestep=args.timestep, report=not args.no_report,
-                          echo=lambda msg: print(msg, file=sys.stderr))
+                          echo=lambda msg: print(msg, file=sys.stderr), name=f"identified_{Path(args.out).name}")
     summary = result.summary
     for warning in summary["warnings"]:
         print(f"aero2-twin: warning: {warning}", file=sys.stderr)

@@ -32,7 +32,9 @@ __all__ = ["PolicyController", "load_policy", "checked_policy", "observation_siz
 
 SB3_ALGORITHMS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
 Policy = Callable[[np.ndarray], Sequence[float]]
-_CHECKED: dict[tuple[str, str, int], Policy] = {}
+_CHECKED: dict[tuple, Policy] = {}
+_CHECKED_MAX = 8
+"""Policies kept loaded per process at most (a sweep over many checkpoints holds only these)."""
 
 
 def observation_size(observer: bool) -> int:
@@ -57,11 +59,18 @@ def probe_policy(policy: Policy, n_obs: int) -> None:
 def checked_policy(ref: str, *, algorithm: str = "PPO", observer: bool = False) -> Policy:
     """:func:`load_policy` then :func:`probe_policy`, once per process and policy: the scenario's
     validation and its run's build share the loaded policy, so a stateful one is called once
-    (on the zero observation) before the run, not once per build."""
-    key = (str(Path(ref).resolve()) if ref.endswith(".zip") else ref, algorithm, observation_size(observer))
+    (on the zero observation) before its first run in a process, not once per build. A saved
+    model is known by its path, size and modification time: a file saved over is loaded anew."""
+    key: tuple = (ref, algorithm, observation_size(observer))
+    if ref.endswith(".zip"):
+        path = Path(ref).resolve()
+        stat = path.stat() if path.is_file() else None
+        key = (str(path), stat and stat.st_size, stat and stat.st_mtime_ns, *key[1:])
     if key not in _CHECKED:
         policy = load_policy(ref, algorithm=algorithm)
-        probe_policy(policy, key[2])
+        probe_policy(policy, key[-1])
+        if len(_CHECKED) >= _CHECKED_MAX:
+            _CHECKED.pop(next(iter(_CHECKED)))  # the oldest
         _CHECKED[key] = policy
     return _CHECKED[key]
 

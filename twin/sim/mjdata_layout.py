@@ -138,9 +138,11 @@ def checked_offsets() -> MjDataOffsets:
     if len(got) != len(expected):
         raise RuntimeError(f"the mjData layout probe did not run ({got[0] if got else 'no call'}); "
                            "the compiled backend cannot run")
-    for name, value, want in zip(FIELDS + ("mjModel.nuserdata", "mjModel.actuator_biasprm"), got, expected):
+    names = [(f"mjData.{n}", getattr(off, n)) for n in FIELDS] + [
+        ("mjModel.nuserdata", off.model_nuserdata), ("mjModel.actuator_biasprm", off.model_actuator_biasprm)]
+    for (name, offset), value, want in zip(names, got, expected):
         if value != want:
-            raise RuntimeError(f"mjData.{name}: the declared layout (mujoco.introspect) does not match this "
-                               f"MuJoCo build (offset {getattr(off, name, '?')}); the compiled backend cannot run")
+            raise RuntimeError(f"{name}: the declared layout (mujoco.introspect) does not match this "
+                               f"MuJoCo build (offset {offset}); the compiled backend cannot run")
     _CHECKED = off
     return off

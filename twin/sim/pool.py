@@ -31,11 +31,13 @@ from __future__ import annotations
 import multiprocessing
 import multiprocessing.connection
 import os
+import pickle
 import signal
 import sys
 import threading
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
+from multiprocessing.reduction import ForkingPickler
 from typing import Any, TypeVar
 
 __all__ = ["run_pool", "run_batch_shards", "warm_up", "run_clean", "error_line", "default_workers",
@@ -110,11 +112,28 @@ def error_line(err: BaseException) -> str:
     return (f"{type(err).__name__}: {err}".splitlines() or [type(err).__name__])[0]
 
 
-def _worker_init() -> None:
+def _worker_init(parent: int | None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the workers
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's interrupt: terminate() ends a worker
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+    _end_with_parent(parent)
     single_threaded_blas()
+
+
+def _end_with_parent(parent: int | None) -> None:
+    """SIGTERM this worker when its parent process dies, even by SIGKILL (Linux
+    ``prctl(PR_SET_PDEATHSIG)``): a forked worker holds copies of the pipes, so it would not
+    see their other end close. ``parent``: the pid it must have (None for a fork server's
+    worker, whose parent is the server: the server ends with the pool's process)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no prctl
+            return
+        if parent is not None and os.getppid() != parent:  # the parent died before prctl took effect
+            os._exit(1)
 
 
 def run_clean(fn: Callable[[Any], Any], arg: Any) -> Any:
@@ -132,21 +151,25 @@ class WorkerDied(RuntimeError):
     """The worker process running a task ended without answering (a crash, a kill)."""
 
 
-def _worker_main(conn) -> None:
+def _worker_main(conn, parent: int | None) -> None:
     """A worker: run ``fn(item)`` for each ``(fn, item)`` received, answer ``(True, result)`` or
-    ``(False, exception)``; stop on ``None`` or when the parent's end of the pipe closes."""
-    _worker_init()
+    ``(False, exception)``; stop on ``None`` or when the pipe breaks (its parent's death ends
+    it too: :func:`_end_with_parent`)."""
+    _worker_init(parent)
     while True:
         try:
             task = conn.recv()
         except (EOFError, OSError):
             return
+        except Exception as err:  # noqa: BLE001 - a task that does not unpickle here (not importable, say)
+            conn.send((False, RuntimeError(f"the task could not be read in the worker: {error_line(err)}")))
+            continue
         if task is None:
             return
         fn, item = task
         try:
             answer = (True, run_clean(fn, item))
-        except Exception as err:  # noqa: BLE001 - the task's error goes back to the parent
+        except BaseException as err:  # noqa: BLE001 - the task's error (even an exit) goes back to the parent
             answer = (False, err)
         try:
             conn.send(answer)
@@ -166,7 +189,7 @@ def _exit_text(code: int | None) -> str:
 class _Workers:
     """The pool's processes: start, hand out tasks, replace the dead, stop (module docstring)."""
 
-    def __init__(self, n: int) -> None:
+    def __init__(self) -> None:
         self.ctx = multiprocessing.get_context(start_method())
         if self.ctx.get_start_method() == "forkserver":  # the server imports these once, its workers inherit them
             self.ctx.set_forkserver_preload(["twin.sim.batch", "twin.sim.run", "twin.analysis.sweep_executors"])
@@ -174,47 +197,50 @@ class _Workers:
         self.busy: dict = {}  # connection -> index of the task its worker runs
         self.proc_of: dict = {}  # connection -> its worker process
         self.procs: list = []
-        for _ in range(n):
-            self.start()
 
     def start(self) -> None:
         """One more worker, started with SIGINT ignored and SIGTERM held in this process meanwhile:
         it inherits the ignored SIGINT (kept across exec, so also while a spawned one imports)."""
         ours, theirs = self.ctx.Pipe()
-        proc = self.ctx.Process(target=_worker_main, args=(theirs,), daemon=True)
-        old = signal.getsignal(signal.SIGINT)
-        mask = threading.current_thread() is threading.main_thread() and old is not None
-        if mask:
+        parent = None if self.ctx.get_start_method() == "forkserver" else os.getpid()
+        proc = self.ctx.Process(target=_worker_main, args=(theirs, parent), daemon=True)
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.getsignal(signal.SIGINT) if main else None
+        if old is not None:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
-            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # held, not lost: delivered below
+            mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # held, not lost: delivered below
         try:
             proc.start()
         finally:
-            if mask:
+            if old is not None:
                 signal.signal(signal.SIGINT, old)
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         theirs.close()
         self.proc_of[ours] = proc
         self.procs.append(proc)
         self.idle.append(ours)
 
-    def give(self, fn, item, index: int) -> None:
+    def give(self, payload: bytes, index: int) -> None:
+        """Send a pickled task to an idle worker (one that died after its last answer is replaced)."""
         conn = self.idle.pop()
         try:
-            conn.send((fn, item))
-        except (BrokenPipeError, ConnectionResetError):  # it died after its last answer: replace it
-            self._replace(conn)
+            conn.send_bytes(payload)
+        except (BrokenPipeError, ConnectionResetError):
+            self._replace(conn, again=True)
             conn = self.idle.pop()
-            conn.send((fn, item))
+            conn.send_bytes(payload)
         self.busy[conn] = index
 
-    def _replace(self, conn) -> None:
+    def _replace(self, conn, *, again: bool) -> None:
+        """Forget a dead worker; start a fresh one if tasks are left (``again``)."""
         self.proc_of.pop(conn).join(timeout=5)
         conn.close()
-        self.start()
+        if again:
+            self.start()
 
-    def wait(self) -> list:
-        """[(task index, ok, result or exception)] of the tasks that ended, waiting for one at least."""
+    def wait(self, more: bool) -> list:
+        """[(task index, ok, result or exception)] of the tasks that ended, waiting for one at least;
+        ``more``: tasks are still queued (a dead worker is then replaced)."""
         busy = list(self.busy)
         ready = set(multiprocessing.connection.wait(busy + [self.proc_of[c].sentinel for c in busy]))
         ended = []
@@ -227,12 +253,16 @@ class _Workers:
             try:
                 if not answered:
                     raise EOFError
-                ok, value = conn.recv()
+                data = conn.recv_bytes()
             except (EOFError, OSError):  # the worker died: its task fails, a fresh worker takes its place
-                self._replace(conn)
+                self._replace(conn, again=more)
                 ended.append((index, False, WorkerDied(f"the worker process died ({_exit_text(proc.exitcode)})")))
                 continue
             self.idle.append(conn)
+            try:
+                ok, value = pickle.loads(data)
+            except Exception as err:  # noqa: BLE001 - an answer that does not unpickle here
+                ok, value = False, RuntimeError(f"the answer could not be read: {error_line(err)}")
             ended.append((index, ok, value))
         return ended
 
@@ -261,7 +291,9 @@ def warm_up(scenarios: Iterable[Any], *, batch: bool = False) -> None:
     first run of a process loads (numba caches, the compiled callback): of the first
     scenario of each ``controller.backend``, or with ``batch`` of the first on mujoco.batch.
     A scenario that fails here is left to its own run to report."""
-    from twin.sim.run import make_simulation
+    import mujoco
+
+    from twin.sim.run import load_tick
 
     seen: set[str] = set()
     for sc in scenarios:
@@ -269,19 +301,16 @@ def warm_up(scenarios: Iterable[Any], *, batch: bool = False) -> None:
         if key in seen:
             continue
         seen.add(key)
-        one = sc.model_copy(update={"duration": sc.control_period})  # one tick
         try:
             if batch:
                 from twin.sim.batch import run_batch
 
-                run_batch([one], nthread=1)
+                run_batch([sc.model_copy(update={"duration": sc.control_period})], nthread=1)  # one tick
             else:
-                make_simulation(one).run()
+                load_tick(sc)
         except Exception:  # noqa: BLE001 - the run itself records what is wrong
             pass
         finally:
-            import mujoco
-
             mujoco.set_mjcb_control(None)
 
 
@@ -295,17 +324,26 @@ def run_pool(fn: Callable[[T], R], items: Iterable[T], workers: int, *, on_resul
     if not todo:
         return
     single_threaded_blas()  # before the fork: the workers inherit the limit
-    pool = _Workers(max(1, min(workers, len(todo))))
+    pool = _Workers()
     queue = deque(range(len(todo)))
     try:
+        for _ in range(max(1, min(workers, len(todo)))):
+            pool.start()
         while queue or pool.busy:
             while queue and pool.idle:
-                pool.give(fn, todo[queue[0]], queue.popleft())
-            for index, ok, value in pool.wait():
-                if ok:
-                    on_result(value)
-                else:
-                    on_crash(todo[index], value)
+                index = queue.popleft()
+                try:
+                    payload = bytes(ForkingPickler.dumps((fn, todo[index])))
+                except Exception as err:  # noqa: BLE001 - an item that cannot be sent fails alone
+                    on_crash(todo[index], err)
+                    continue
+                pool.give(payload, index)
+            if pool.busy:
+                for index, ok, value in pool.wait(more=bool(queue)):
+                    if ok:
+                        on_result(value)
+                    else:
+                        on_crash(todo[index], value)
     except BaseException:
         pool.stop(force=True)
         raise

@@ -32,7 +32,8 @@ from twin.sim.runtime import Driver, RunResult, Simulation
 from twin.sim.sizing import log_bytes
 from twin.config.scenario import Scenario, scenario_to_yaml
 
-__all__ = ["RunOutput", "make_simulation", "run_scenario", "write_outputs", "metrics_of", "finite_json"]
+__all__ = ["RunOutput", "make_simulation", "load_tick", "run_scenario", "write_outputs", "metrics_of",
+           "finite_json"]
 
 
 @dataclass
@@ -130,15 +131,34 @@ def _name_interrupt(result: RunResult) -> None:
         result.error = f"interrupted by {name} at t = {reached:.3f} s of {result.scenario.duration:g} s"
 
 
+def load_tick(scenario: Scenario) -> float:
+    """Run one control tick of ``scenario`` and throw it away, so that what a first tick compiles
+    or loads (its backend's numba tick: from the disk cache, or compiled for this machine on
+    the first run, about a minute on 2 cores) is ready before a timed run; the seconds it
+    took. A scenario that fails in that tick is left to its run to report."""
+    t0 = time.perf_counter()
+    try:
+        make_simulation(scenario.model_copy(update={"duration": scenario.control_period})).run()
+    except Exception:  # noqa: BLE001 - the run itself reports what is wrong
+        pass
+    return time.perf_counter() - t0
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, driver: Driver = "callback",
-                 progress: Callable[[float], None] | None = None) -> RunOutput:
+                 progress: Callable[[float], None] | None = None,
+                 before_run: Callable[[], None] | None = None) -> RunOutput:
     """Simulate ``scenario``; write the outputs when ``out_dir`` is given (the folder is
-    checked first and replaced whole at the end, see the module docstring)."""
+    checked first and replaced whole at the end, see the module docstring). ``before_run`` is
+    called after the folder check, right before the simulation (the CLI loads the tick there)."""
     if out_dir is None:
+        if before_run:
+            before_run()
         result = make_simulation(scenario).run(driver=driver, progress=progress)
         _name_interrupt(result)
         return RunOutput(result, metrics_of(result), None)
     with staged_folder(out_dir, needed_bytes=log_bytes(scenario)) as stage:  # checked before the run
+        if before_run:
+            before_run()
         result = make_simulation(scenario).run(driver=driver, progress=progress)
         _name_interrupt(result)
         with interrupts.held(redeliver=False):  # a signal now: outputs completed, "interrupted"
