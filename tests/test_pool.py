@@ -44,6 +44,28 @@ def test_once_ray_is_loaded_the_workers_start_from_a_fork_server(monkeypatch):
     _check_pool("forkserver")
 
 
+class _TwoArgError(Exception):
+    def __init__(self, a, b):  # pickles, but does not unpickle (its args are one string)
+        super().__init__(f"{a} {b}")
+
+
+def _awkward(x):
+    if x == "unreadable":
+        raise _TwoArgError(1, 2)
+    return x
+
+
+def test_an_item_that_cannot_be_sent_or_an_answer_that_cannot_be_read_fails_alone():
+    import threading
+
+    results, crashed = [], []
+    pool.run_pool(_awkward, ["a", threading.Lock(), "unreadable", "b"], 1, on_result=results.append,
+                  on_crash=lambda item, err: crashed.append(type(err).__name__ + ": " + str(err)))
+    assert results == ["a", "b"]
+    assert crashed[0].startswith("TypeError") and "pickle" in crashed[0]
+    assert crashed[1].startswith("RuntimeError: the answer could not be read")
+
+
 def test_the_workers_are_gone_when_the_pool_returns():
     import multiprocessing
 
