@@ -160,11 +160,11 @@ def staged_folder(out: str | Path, *, flag: str = "--out", needed_bytes: int = 0
 
 def _swap_in(stage: Path, out: Path) -> None:
     """Put ``stage`` in the place of ``out``: two renames on one file system, then the old
-    folder is removed, with SIGINT/SIGTERM blocked meanwhile (delivered right after)."""
+    folder is removed, with SIGINT/SIGTERM blocked meanwhile (delivered right after, unless
+    the caller had them blocked)."""
     old = out.parent / f".{out.name}.old-{os.getpid()}"
     main = threading.current_thread() is threading.main_thread()
-    if main:
-        signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS) if main else None
     try:
         if out.is_dir() and not out.is_symlink() and not any(out.iterdir()):
             for entry in stage.iterdir():  # an empty folder (a mount point, say) is kept and filled
@@ -178,5 +178,5 @@ def _swap_in(stage: Path, out: Path) -> None:
         os.replace(stage, out)
         shutil.rmtree(old, ignore_errors=True)
     finally:
-        if main:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+        if mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # the caller's mask again
