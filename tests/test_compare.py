@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 
 import pytest
 import yaml
+
+from conftest import ctrl_c_with_workers
 
 import twin.config.compare_spec
 from twin.analysis.compare import run_compare
@@ -163,36 +162,15 @@ def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
     assert comp["values"]["rmse_deg.pitch"] == pytest.approx(py["values"]["rmse_deg.pitch"], rel=1e-6)
 
 
-def _group(pid: int) -> list[str]:
-    ps = subprocess.run(["ps", "-ww", "-o", "stat=,args=", "-g", str(pid)], capture_output=True, text=True)
-    return [line.strip() for line in ps.stdout.splitlines() if line.strip() and not line.strip().startswith("Z")]
-
-
 @pytest.mark.parametrize("after_s", [0.3, 5.0])  # workers still importing; workers simulating
 def test_ctrl_c_during_compare_stops_the_workers_with_one_line(tmp_path, after_s):
     base = {**BASE, "duration": 600.0}
     path = _write(tmp_path, {"name": "long", "base": base, "trials": 2, "controllers": CONTROLLERS})
-    proc = subprocess.Popen([sys.executable, "-m", "twin", "compare", str(path), "--out", str(tmp_path / "o"),
-                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    deadline = time.monotonic() + 30
-    while sum(" compare " in line for line in _group(proc.pid)) < 3:  # the command and its 2 forked workers
-        assert time.monotonic() < deadline and proc.poll() is None, "the two workers did not start"
-        time.sleep(0.02)
-    time.sleep(after_s)
-    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
-    try:
-        _, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == 130, err
+    code, err, alive = ctrl_c_with_workers(["compare", str(path), "--out", str(tmp_path / "o"), "--workers", "2"],
+                                           "compare", after_s=after_s, start_timeout=30)
+    assert code == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
     assert err.strip().splitlines()[-1] == "aero2-twin: error: interrupted"
-    for _ in range(20):  # no worker left running in the group (zombies wait to be reaped)
-        if not (alive := _group(proc.pid)):
-            break
-        time.sleep(0.5)
     assert not alive
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import small_scenario
+from conftest import ctrl_c_with_workers, small_scenario
 from twin.analysis import sweep as sw
 from twin.analysis import sweep_executors as ex
 from twin.analysis.sweep_plot import axis_values, plot_rmse_map
@@ -318,40 +318,13 @@ def test_backend_python_runs_the_sweep_on_python_callbacks_with_the_same_table(t
 
 
 def test_ctrl_c_stops_the_batch_shard_workers_with_one_line(tmp_path):
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
     base = small_scenario(duration=300.0, metrics={"settle_window": 0.2})
     base["controller"]["backend"] = "compiled"
     path = tmp_path / "long.yaml"
     path.write_text(yaml.safe_dump({"name": "long", "scenario": base, "trials": 4}, sort_keys=False))
-    proc = subprocess.Popen([sys.executable, "-m", "twin", "sweep", str(path), "--out", str(tmp_path / "o"),
-                             "--workers", "2", "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
-
-    def group() -> list[str]:
-        ps = subprocess.run(["ps", "-ww", "-o", "stat=,args=", "-g", str(proc.pid)], capture_output=True, text=True)
-        return [ln.strip() for ln in ps.stdout.splitlines() if ln.strip() and not ln.strip().startswith("Z")]
-
-    deadline = time.monotonic() + 60
-    while sum(" sweep " in ln for ln in group()) < 3:  # the command and its 2 forked workers
-        assert time.monotonic() < deadline and proc.poll() is None, "the two workers did not start"
-        time.sleep(0.02)
-    time.sleep(1.0)
-    os.killpg(proc.pid, signal.SIGINT)
-    try:
-        _, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == 130, err
+    code, err, alive = ctrl_c_with_workers(["sweep", str(path), "--out", str(tmp_path / "o"), "--workers", "2",
+                                            "--no-progress"], "sweep", after_s=1.0, start_timeout=60)
+    assert code == 130, err
     assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("aero2-twin: error: interrupted")
-    for _ in range(20):
-        if not (alive := group()):
-            break
-        time.sleep(0.5)
     assert not alive
     assert (tmp_path / "o" / "results.csv").exists() and not list((tmp_path / "o").rglob("*.partial"))

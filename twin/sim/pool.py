@@ -195,8 +195,7 @@ class _Workers:
             self.ctx.set_forkserver_preload(["twin.sim.batch", "twin.sim.run", "twin.analysis.sweep_executors"])
         self.idle: list = []  # connections of the workers waiting for a task
         self.busy: dict = {}  # connection -> index of the task its worker runs
-        self.proc_of: dict = {}  # connection -> its worker process
-        self.procs: list = []
+        self.proc_of: dict = {}  # connection -> its live worker process
 
     def start(self) -> None:
         """One more worker, started with SIGINT ignored and SIGTERM held in this process meanwhile:
@@ -217,7 +216,6 @@ class _Workers:
                 signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         theirs.close()
         self.proc_of[ours] = proc
-        self.procs.append(proc)
         self.idle.append(ours)
 
     def give(self, payload: bytes, index: int) -> None:
@@ -274,10 +272,11 @@ class _Workers:
                     conn.send(None)
                 except OSError:
                     pass
-        for proc in self.procs:
+        procs = list(self.proc_of.values())  # the dead ones were joined when they were replaced
+        for proc in procs:
             if force and proc.is_alive():
                 proc.terminate()  # a task already running cannot be cancelled: stop the worker
-        for proc in self.procs:
+        for proc in procs:
             proc.join(timeout=5)
             if proc.is_alive():
                 proc.kill()
