@@ -62,7 +62,7 @@ class FwmavParams:
     Ix: float = 8.0e-4
     Iy: float = 6.0e-4
     Iz: float = 3.0e-4
-    l1: float = 0.05
+    l1: float = 0.03
     r0: float = 0.04
     r_y: float = 0.09
     b_x0: float = 0.24
@@ -73,7 +73,7 @@ class FwmavParams:
     thrust_slope: float = 0.0942
     thrust_zero_hz: float = 6.25
     thrust_deflection: float = 0.06
-    moment_slope: float = 0.005
+    moment_slope: float = 0.008
     moment_knee: float = 0.5
     moment_beyond: float = 0.3
     moment_freq_pos: float = 0.05
