@@ -28,7 +28,7 @@ from twin.config.scenario import validation_error
 from twin.config.strict import StrictModel
 from twin.config.yaml_load import load_yaml
 
-__all__ = ["FwmavScenario", "parse_fwmav_scenario", "load_fwmav_scenario", "is_fwmav"]
+__all__ = ["FwmavScenario", "parse_fwmav_scenario", "load_fwmav_scenario", "is_fwmav", "derive"]
 
 
 class DummyMassOptions(StrictModel):
@@ -50,9 +50,9 @@ class PerturbationOptions(StrictModel):
 
 
 class EstimateOptions(StrictModel):
-    angle_noise_deg: NonNegativeFloat = Field(default=0.2, le=10.0)
-    rate_noise_deg_s: NonNegativeFloat = Field(default=2.0, le=100.0)
-    latency_s: NonNegativeFloat = Field(default=0.004, le=0.2)
+    angle_noise_deg: NonNegativeFloat = Field(default=0.1, le=10.0)
+    rate_noise_deg_s: NonNegativeFloat = Field(default=1.0, le=100.0)
+    latency_s: NonNegativeFloat = Field(default=0.002, le=0.2)
 
 
 class ActuatorOptions(StrictModel):
@@ -61,7 +61,7 @@ class ActuatorOptions(StrictModel):
     motor_tau: PositiveFloat = Field(default=0.02, le=1.0)           # s, estimated
     motor_delay: NonNegativeFloat = Field(default=0.028, le=0.5)     # s, printed
     notch: bool = True
-    notch_q: PositiveFloat = Field(default=1.0, le=50.0)
+    notch_q: PositiveFloat = Field(default=4.0, le=50.0)      # estimated
 
 
 class FwmavPlantOptions(StrictModel):
@@ -132,3 +132,17 @@ def parse_fwmav_scenario(raw: object, source: str = "<scenario>") -> FwmavScenar
 
 def load_fwmav_scenario(path: str | Path) -> FwmavScenario:
     return parse_fwmav_scenario(load_yaml(path), str(path))
+
+
+def derive(sc: FwmavScenario, changes: dict[str, object]) -> FwmavScenario:
+    """A copy of ``sc`` with dotted keys replaced (``{"controller.poles": "very_fast"}``), validated again."""
+    raw = sc.model_dump()
+    for dotted, value in changes.items():
+        node = raw
+        *path, last = dotted.split(".")
+        for key in path:
+            node = node[key]
+        if last not in node:
+            raise ScenarioError("<derive>", dotted, "unknown key")
+        node[last] = value
+    return parse_fwmav_scenario(raw, f"{sc.name} (derived)")

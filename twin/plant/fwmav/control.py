@@ -45,6 +45,8 @@ from twin.plant.fwmav.trim import HoverTrim
 __all__ = ["LAWS", "OBSERVERS", "TABLE_II_EPS_DEG_S", "AxisDesign", "axis_designs", "AttitudeAxis",
            "AttitudeController", "OuterLoopGains", "OuterLoop"]
 
+M_SCALE = 1.0
+"""Mscale of the barrier gain (43), rad/s^2: a boundary-layer slope Mscale / eps of 23 1/s on the proposed pitch band."""
 LAWS = ("pi_observer_smc", "smc_barrier", "adaptive_sta", "pd")
 OBSERVERS = ("none", "p", "pi")
 TABLE_II_EPS_DEG_S: dict[str, dict[str, float]] = {
@@ -80,7 +82,7 @@ def axis_designs(A6: np.ndarray, B6: np.ndarray) -> tuple[AxisDesign, AxisDesign
 def _law(law: str, lam: float, eps_rad_s: float, b: float, nu_max: float):
     authority = abs(b) * nu_max
     if law in ("pi_observer_smc", "smc_barrier"):
-        return BarrierSMCAxis(BarrierGains(lam=lam, eps=eps_rad_s, m_bar=20.0, m0=0.0, m_scale=2.0,
+        return BarrierSMCAxis(BarrierGains(lam=lam, eps=eps_rad_s, m_bar=20.0, m0=0.0, m_scale=M_SCALE,
                                            m_max=authority))
     if law == "adaptive_sta":
         return AdaptiveStaAxis(AdaptiveStaGains(lam=lam, mu=eps_rad_s, alpha0=1.0, alpha_min=0.05,
