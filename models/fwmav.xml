@@ -45,21 +45,21 @@
       <inertial pos="0 0 0" mass="0.12" diaginertia="8e-4 6e-4 3e-4"/>
       <geom name="fuselage" class="visual" type="capsule" fromto="0 0 -0.12 0 0 0.09" size="0.008"/>
       <geom name="nose" class="visual" type="sphere" pos="0.012 0 0" size="0.006" material="front_mark"/>
-      <geom name="spar_left" class="visual" type="capsule" fromto="0 0 0.09 0 0.02 0.09" size="0.002"/>
-      <geom name="spar_right" class="visual" type="capsule" fromto="0 0 0.09 0 -0.02 0.09" size="0.002"/>
-      <!-- wings: span along y from the root (y = +-0.02) to the tip (+-0.22: 45 cm span),
-           chord along z from the leading edge (z = 0.09) down; the wing's centre at the CoP height l1 -->
-      <geom name="wing_front_left" class="wing" pos="0 0.12 0.05" xyaxes="0 1 0 0 0 1"/>
-      <geom name="wing_rear_left" class="wing" pos="0 0.12 0.05" xyaxes="0 1 0 0 0 1"/>
-      <geom name="wing_front_right" class="wing" pos="0 -0.12 0.05" xyaxes="0 1 0 0 0 1"/>
-      <geom name="wing_rear_right" class="wing" pos="0 -0.12 0.05" xyaxes="0 1 0 0 0 1"/>
+      <geom name="spar_left" class="visual" type="capsule" fromto="0 0 0.07 0 0.025 0.07" size="0.002"/>
+      <geom name="spar_right" class="visual" type="capsule" fromto="0 0 0.07 0 -0.025 0.07" size="0.002"/>
+      <!-- wings: span along y from the root (y = +-0.025) to the tip (+-0.225: 45 cm span),
+           chord along z from the leading edge (z = 0.07) down; the wing's centre at the CoP height l1 -->
+      <geom name="wing_front_left" class="wing" pos="0 0.125 0.03" xyaxes="0 1 0 0 0 1"/>
+      <geom name="wing_rear_left" class="wing" pos="0 0.125 0.03" xyaxes="0 1 0 0 0 1"/>
+      <geom name="wing_front_right" class="wing" pos="0 -0.125 0.03" xyaxes="0 1 0 0 0 1"/>
+      <geom name="wing_rear_right" class="wing" pos="0 -0.125 0.03" xyaxes="0 1 0 0 0 1"/>
       <!-- centre of pressure (drag, eqs. 10-13) l1 above the CoM, and the four wing-pair
            thrust points at (+-r0, +-r_y, l1) (eqs. 6, 16) -->
-      <site name="cop" pos="0 0 0.05"/>
-      <site name="thrust_front_left" pos="0.04 0.09 0.05"/>
-      <site name="thrust_rear_left" pos="-0.04 0.09 0.05"/>
-      <site name="thrust_front_right" pos="0.04 -0.09 0.05"/>
-      <site name="thrust_rear_right" pos="-0.04 -0.09 0.05"/>
+      <site name="cop" pos="0 0 0.03"/>
+      <site name="thrust_front_left" pos="0.04 0.09 0.03"/>
+      <site name="thrust_rear_left" pos="-0.04 0.09 0.03"/>
+      <site name="thrust_front_right" pos="0.04 -0.09 0.03"/>
+      <site name="thrust_rear_right" pos="-0.04 -0.09 0.03"/>
       <site name="imu" pos="0 0 0"/>
       <site name="tail" pos="0 0 -0.12"/>
     </body>

@@ -27,7 +27,7 @@ from twin.plant.fwmav.actuators import Motor, Notch, Servo
 from twin.plant.fwmav.control import AttitudeController, OuterLoop, axis_designs
 from twin.plant.fwmav.estimate import OnboardEstimate
 from twin.plant.fwmav.linearize import mjcf_linearization, paper_model
-from twin.plant.fwmav.model import BODY, ROOT_JOINT, DummyMassSpec, build_fwmav_model
+from twin.plant.fwmav.model import ROOT_JOINT, DummyMassSpec, build_fwmav_model
 from twin.plant.fwmav.params import NOMINAL, FwmavParams, perturbed
 from twin.plant.fwmav.physics import AeroForces
 from twin.plant.fwmav.trim import hover_trim, trim_quat
@@ -93,8 +93,9 @@ def _target(sc: FwmavScenario, t: float) -> tuple[list[float], float]:
     return list(wp.position), math.radians(wp.heading_deg)
 
 
-def fly(sc: FwmavScenario, *, trial: int = 0, designs=None) -> FlightResult:
-    """Fly one trial of ``sc`` (module docstring); ``designs`` reuses a design model (nominal parameters)."""
+def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0) -> FlightResult:
+    """Fly one trial of ``sc`` (module docstring); ``designs`` reuses a design model (nominal
+    parameters); the vehicle starts ``pitch_offset_rad`` off its trim pitch."""
     seed = sc.seed + trial
     rng = np.random.default_rng(seed)
     factors = _trial_factors(sc, rng)
@@ -111,7 +112,7 @@ def fly(sc: FwmavScenario, *, trial: int = 0, designs=None) -> FlightResult:
     adr = int(model.joint(ROOT_JOINT).qposadr[0])
     vadr = int(model.joint(ROOT_JOINT).dofadr[0])
     data.qpos[adr:adr + 3] = sc.start
-    data.qpos[adr + 3:adr + 7] = trim_quat(trim.pitch_rad, trim.roll_rad)
+    data.qpos[adr + 3:adr + 7] = trim_quat(trim.pitch_rad + pitch_offset_rad, trim.roll_rad)
     if dm.enabled:
         az = rng.uniform(0.0, 2.0 * math.pi) if sc.plant.perturbation.random else math.radians(dm.azimuth_deg)
         a = math.radians(dm.initial_swing_deg)
@@ -137,13 +138,11 @@ def fly(sc: FwmavScenario, *, trial: int = 0, designs=None) -> FlightResult:
     notch_f = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
     notch_e.reset(trim.delta_e)
     aero = AeroForces(model, plant_params, flapping=sc.plant.flapping)
-    body = model.body(BODY).id
     data.ctrl[:4] = (trim.flap_hz, trim.delta_e, 0.0, 0.0)
     n_steps = int(round(sc.duration / dt))
     n_ticks = (n_steps + ctrl_every - 1) // ctrl_every
     cols = COLUMNS + law.signal_names
     buf = np.full((n_ticks, len(cols)), np.nan)
-    target_f, _ = _target(sc, 0.0)
     target_f = list(sc.start)
     alpha = 1.0 - math.exp(-period * outer_every / sc.target_filter_s)
     theta_d, phi_d, f_cmd, yaw_cmd = trim.pitch_rad, trim.roll_rad, trim.flap_hz, 0.0
@@ -180,7 +179,6 @@ def fly(sc: FwmavScenario, *, trial: int = 0, designs=None) -> FlightResult:
             if not math.isfinite(data.qvel[vadr]):
                 raise FloatingPointError(f"{sc.name}: the state became non-finite at t = {k * dt:.3f} s")
     wall = time.perf_counter() - wall0
-    del body
     return FlightResult(sc, trial, cols, buf[:tick], plant_params, factors, wall)
 
 

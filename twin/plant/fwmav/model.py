@@ -34,8 +34,6 @@ ROOT_JOINT = "root"
 INPUTS = ("flap_frequency", "wing_root_deflection", "differential_frequency", "yaw_command")
 """The actuators, in ctrl order: mean flapping frequency (Hz), delta_e, delta_f, yaw command (normalised)."""
 WINGS = ("wing_front_left", "wing_rear_left", "wing_front_right", "wing_rear_right")
-WING_ROOT_Y = 0.02      # m, the wing roots' distance from the centreline
-WING_HALF_SPAN = 0.10   # m, half the wing's spanwise length: root 0.02 + 2 * 0.10 = 0.22 m half-span
 DUMMY_RADIUS = 0.01     # m, visual and inertia of the dummy mass
 
 
@@ -109,6 +107,8 @@ class WingPose:
         self.model = model
         self.ids = [model.geom(name).id for name in WINGS]
         self.z = [float(model.geom_pos[i][2]) for i in self.ids]
+        self.half = [float(model.geom_size[i][0]) for i in self.ids]          # half the wing's span, m
+        self.root = [abs(float(model.geom_pos[i][1])) - h for i, h in zip(self.ids, self.half)]
         self.rest = [model.geom_quat[i].copy() for i in self.ids]   # the MJCF's xyaxes: span along y, chord along z
         self.mean, self.amplitude = float(mean_rad), float(amplitude_rad)
         self.side = (1.0, 1.0, -1.0, -1.0)       # left wings span +y, right wings -y
@@ -123,8 +123,8 @@ class WingPose:
         for i, gid in enumerate(self.ids):
             yaw = self.yaw_sign[i] * beta       # rotation about body z through the wing root
             c, s = math.cos(yaw), math.sin(yaw)
-            half = self.side[i] * WING_HALF_SPAN
-            self.model.geom_pos[gid] = (-s * half, self.side[i] * WING_ROOT_Y + c * half, self.z[i])
+            half = self.side[i] * self.half[i]
+            self.model.geom_pos[gid] = (-s * half, self.side[i] * self.root[i] + c * half, self.z[i])
             q_yaw = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
             q = np.zeros(4)
             mujoco.mju_mulQuat(q, q_yaw, self.rest[i])
