@@ -168,7 +168,13 @@ def _summary(metrics: dict, out_dir: Path) -> str:
 
 def _cmd_run(args) -> int:
     from twin.sim.run import run_scenario
-    from twin.config.scenario import load_scenario
+    from twin.config.scenario import load_scenario, load_yaml
+    from twin.config.fwmav_scenario import is_fwmav
+
+    if is_fwmav(load_yaml(args.scenario)):  # plant.vehicle: fwmav (twin/apps/cli_fwmav.py)
+        from twin.apps.cli_fwmav import cmd_run_fwmav
+
+        return cmd_run_fwmav(args)
 
     backend = [f"controller.backend={args.backend}"] if args.backend else []
     scenario = load_scenario(args.scenario, sets=[*args.sets, *backend], seed=args.seed)

@@ -54,6 +54,9 @@ def add_analyze_parser(sub) -> None:
     lc.add_argument("--out", default=None, help="output folder (default runs/analyze_limit_cycle)")
     lc.add_argument("--workers", type=int, default=2)
     lc.add_argument("--json", action="store_true")
+    from twin.apps.cli_fwmav import add_analyze_parser
+
+    add_analyze_parser(what)  # analyze fwmav: twin/apps/cli_fwmav.py
 
 
 def _write(out_dir: Path, name: str, report: dict, fig) -> list[str]:
@@ -118,6 +121,11 @@ def _cmd_limit_cycle(args):
 
 def cmd_analyze(args) -> int:
     import sys
+
+    if args.what == "fwmav":
+        from twin.apps.cli_fwmav import cmd_analyze_fwmav
+
+        return cmd_analyze_fwmav(args)
 
     handler = {"stability": _cmd_stability, "poles": _cmd_poles, "limit-cycle": _cmd_limit_cycle}[args.what]
     out_dir = Path(args.out) if args.out else Path("runs") / f"analyze_{args.what.replace('-', '_')}"

@@ -134,15 +134,19 @@ def load_fwmav_scenario(path: str | Path) -> FwmavScenario:
     return parse_fwmav_scenario(load_yaml(path), str(path))
 
 
-def derive(sc: FwmavScenario, changes: dict[str, object]) -> FwmavScenario:
-    """A copy of ``sc`` with dotted keys replaced (``{"controller.poles": "very_fast"}``), validated again."""
+def derive(sc: FwmavScenario, changes: dict[str, object], *, source: str | None = None) -> FwmavScenario:
+    """A copy of ``sc`` with dotted keys replaced (``{"controller.poles": "very_fast"}``), validated
+    again; errors name ``source`` (default: the scenario's name)."""
+    source = source or sc.name
     raw = sc.model_dump()
     for dotted, value in changes.items():
         node = raw
         *path, last = dotted.split(".")
         for key in path:
+            if not isinstance(node, dict) or key not in node:
+                raise ScenarioError(source, dotted, "unknown key")
             node = node[key]
-        if last not in node:
-            raise ScenarioError("<derive>", dotted, "unknown key")
+        if not isinstance(node, dict) or last not in node:
+            raise ScenarioError(source, dotted, "unknown key")
         node[last] = value
-    return parse_fwmav_scenario(raw, f"{sc.name} (derived)")
+    return parse_fwmav_scenario(raw, source)

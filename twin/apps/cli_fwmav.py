@@ -1,0 +1,85 @@
+"""``aero2-twin run`` for a four-wing MAV scenario (``plant.vehicle: fwmav``) and ``analyze fwmav``.
+
+``run`` flies every trial of the scenario and writes, into a staged folder that replaces
+``--out`` whole when complete: ``log.mcap`` (the first trial; ``log_<i>.mcap`` for the
+others), ``metrics.json`` (per trial: RMSE, effort, largest angles, real-time factor) and
+``scenario.yaml``. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
+as JSON (twin/analysis/fwmav_figures.py).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import yaml
+
+from twin.config.fwmav_scenario import FwmavScenario, derive, parse_fwmav_scenario
+from twin.config.errors import ScenarioError
+from twin.config.yaml_load import load_yaml
+from twin.io.files import staged_folder, write_atomic
+from twin.io.fwmav_log import write_fwmav_log
+
+__all__ = ["load_with_sets", "cmd_run_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]
+
+
+def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenario:
+    """The scenario with ``--set KEY.PATH=VALUE`` overrides (values parsed as YAML) and ``--seed``."""
+    sc = parse_fwmav_scenario(load_yaml(path), path)
+    changes: dict[str, object] = {}
+    for item in sets:
+        key, eq, value = item.partition("=")
+        if not eq:
+            raise ScenarioError(path, item, "--set: expected KEY.PATH=VALUE")
+        changes[key] = yaml.safe_load(value)
+    if seed is not None:
+        changes["seed"] = seed
+    return derive(sc, changes, source=path) if changes else sc
+
+
+def cmd_run_fwmav(args) -> int:
+    from twin.sim.fwmav_run import fly_trials
+
+    sc = load_with_sets(args.scenario, args.sets, args.seed)
+    out_dir = Path(args.out) if args.out else Path("runs") / sc.name
+    text = yaml.safe_dump(sc.model_dump(), sort_keys=False)
+    with staged_folder(out_dir) as stage:
+        results = fly_trials(sc)
+        metrics = []
+        for r in results:
+            write_fwmav_log(stage.path / ("log.mcap" if r.trial == 0 else f"log_{r.trial}.mcap"), r.columns, r.data,
+                            scenario_yaml=text)
+            metrics.append({"trial": r.trial, "factors": list(r.factors), **r.metrics(skip_s=2.0)})
+        write_atomic(stage.path / "metrics.json", json.dumps({"trials": metrics}, indent=2))
+        write_atomic(stage.path / "scenario.yaml", text)
+    for m in metrics:
+        print(f"{sc.name} trial {m['trial']}: rmse roll {m['rmse_roll_deg']:.3f} deg, pitch "
+              f"{m['rmse_pitch_deg']:.3f} deg; effort roll {m['effort_roll']:.3f}, pitch {m['effort_pitch']:.3f}; "
+              f"{m['real_time_factor']:.1f}x real time")
+    print(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
+    return 0
+
+
+def add_analyze_parser(sub) -> None:
+    fw = sub.add_parser("fwmav", help="the four-wing MAV's Figs. 5-9 (Park, Kim & Suk 2025) as JSON")
+    fw.add_argument("--figure", choices=("5", "6", "7", "89"), required=True)
+    fw.add_argument("scenario", help="a plant.vehicle: fwmav scenario (scenarios/fwmav_fig*.yaml)")
+
+
+def cmd_analyze_fwmav(args) -> int:
+    from twin.analysis import fwmav_figures as figs
+
+    sc = load_with_sets(args.scenario, [], None)
+    if args.figure == "5":
+        grid = [20.0, 24.0, 26.0, 28.0, 30.0, 32.0, 35.0, 40.0, 50.54]
+        points, crossing = figs.fig5_twin_sweep(sc, grid)
+        out = {"eq39_critical_rad_s": figs.fig5_prediction(), "twin_critical_rad_s": crossing,
+               "twin_points": [p.__dict__ for p in points]}
+    elif args.figure == "6":
+        out = figs.fig6_observers(sc)
+    elif args.figure == "7":
+        out = figs.fig7_poles(sc)
+    else:
+        out = figs.fig89_comparison(sc)
+    print(json.dumps(out, indent=2, default=float))
+    return 0

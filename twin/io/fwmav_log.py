@@ -1,0 +1,66 @@
+"""MCAP logs of a four-wing MAV flight (JSON-schema channels, Foxglove opens them).
+
+======================  =========================================================
+topic                   fields (SI units; angles and rates in the paper's axes)
+======================  =========================================================
+``/fwmav/state``        ``pos_x, pos_y, pos_z`` (m, MuJoCo world, z up), ``vel_*`` (m/s),
+                        ``roll, pitch, yaw`` (rad), ``p, q, r`` (rad/s)
+``/fwmav/estimate``     the onboard estimate ``roll, pitch, p, q``
+``/fwmav/reference``    ``roll, pitch`` asked by the outer loop, ``target_x/y/z`` (m)
+``/fwmav/control``      law output ``nu_e, nu_f``, notch output ``cmd_e, cmd_f``, applied
+                        ``flap_hz, e, f, yaw`` and the flapping ``phase`` (rad)
+``/fwmav/controller``   the law's ``s``, gain ``M`` and ``h`` per axis
+======================  =========================================================
+
+Every message carries ``t`` (s); the scenario is embedded as the metadata record
+``scenario`` and the attachment ``scenario.yaml``. Messages are built in bulk after the
+flight (:func:`twin.io.mcap_bulk.write_mcap`) and the file is written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from twin.io.files import atomic_stream
+from twin.io.log import _json_messages
+from twin.io.mcap_bulk import ChannelMessages, write_mcap
+
+__all__ = ["FWMAV_TOPICS", "write_fwmav_log"]
+
+FWMAV_TOPICS = {"pos": "/fwmav/state", "vel": "/fwmav/state", "att": "/fwmav/state", "rate": "/fwmav/state",
+                "est": "/fwmav/estimate", "ref": "/fwmav/reference", "target": "/fwmav/reference",
+                "nu": "/fwmav/control", "cmd": "/fwmav/control", "act": "/fwmav/control", "flap": "/fwmav/control",
+                "s": "/fwmav/controller", "M": "/fwmav/controller", "h": "/fwmav/controller"}
+"""Column prefix -> topic."""
+_BARE = {"att", "rate", "est", "ref", "flap"}   # field = the column's name after the prefix
+
+
+def _field(column: str) -> str:
+    prefix, _, rest = column.partition(".")
+    return rest if prefix in _BARE else f"{prefix}_{rest}"
+
+
+def write_fwmav_log(path: str | Path, columns: tuple[str, ...], data: np.ndarray, *, scenario_yaml: str,
+                    every: int = 1) -> None:
+    """Write the flight's rows (every ``every``-th) to an MCAP file at ``path`` (module docstring)."""
+    rows = data[::every]
+    t = rows[:, columns.index("t")]
+    log_ns = np.round(t * 1e9).astype(np.int64)
+    topics: dict[str, list[str]] = {}
+    for col in columns[1:]:
+        topics.setdefault(FWMAV_TOPICS[col.partition(".")[0]], []).append(col)
+    channels = []
+    for topic, cols in topics.items():
+        names = [_field(c) for c in cols]
+        props = {"t": {"type": "number"}, **{n: {"type": "number"} for n in names}}
+        schema = json.dumps({"title": topic, "type": "object", "properties": props}).encode()
+        values = rows[:, [columns.index("t")] + [columns.index(c) for c in cols]]
+        channels.append(ChannelMessages(topic=topic, schema_name=topic.strip("/").replace("/", "."),
+                                        schema_encoding="jsonschema", schema=schema, message_encoding="json",
+                                        log_ns=log_ns, data=_json_messages(["t", *names], values)))
+    with atomic_stream(path) as stream:
+        write_mcap(stream, channels, library="aero2-twin", metadata=[("scenario", {"yaml": scenario_yaml})],
+                   attachments=[("scenario.yaml", "application/yaml", scenario_yaml.encode())])
