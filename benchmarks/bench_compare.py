@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 STUDY = ROOT / "scenarios" / "compare_seed001.yaml"
 
 from bare_step import bare_rate  # noqa: E402
-from twin.analysis.compare import trials_of  # noqa: E402
+from twin.pipeline.compare import trials_of  # noqa: E402
 from twin.config.compare_spec import load_compare  # noqa: E402
 
 
@@ -99,7 +99,7 @@ def main() -> None:
         sim_s += rec.get("wall_s") or 0.0
         log_s += rec.get("log_write_s") or 0.0
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import twin.apps.cli, twin.analysis.compare, twin.sim.runtime"],
+    subprocess.run([sys.executable, "-c", "import twin.apps.cli, twin.pipeline.compare, twin.sim.runtime"],
                    cwd=ROOT, check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
     start = time.perf_counter() - t0
     busy = (sim_s + log_s) / args.workers

@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from twin.config.scenario import load_yaml, parse_scenario  # noqa: E402
-from twin.sim.capabilities import COMPILED_LAWS  # noqa: E402
+from twin.config.capabilities import COMPILED_LAWS  # noqa: E402
 from twin.sim.compiled import CompiledSimulation, compile_info  # noqa: E402
 from twin.sim.runtime import Simulation  # noqa: E402
 

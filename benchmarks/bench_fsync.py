@@ -1,4 +1,4 @@
-"""The cost of fsync'ing every output file (twin/io/files.py): time inside ``os.fsync``, in
+"""The cost of fsync'ing every output file (twin/core/files.py): time inside ``os.fsync``, in
 every process, beside the wall time of the same compare and sweeps, in one run.
 
     python benchmarks/bench_fsync.py [--workers 2]
@@ -21,8 +21,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from twin.analysis.compare import run_compare  # noqa: E402
-from twin.analysis.sweep import run_sweep  # noqa: E402
+from twin.pipeline.compare import run_compare  # noqa: E402
+from twin.pipeline.sweep import run_sweep  # noqa: E402
 from twin.config.compare_spec import load_compare  # noqa: E402
 
 COMPARE = ROOT / "scenarios" / "compare_seed001.yaml"

@@ -24,7 +24,7 @@ from mcap.writer import Writer
 
 from twin.config.scenario import load_scenario
 from twin.io.log import OPTIONAL_TOPICS, _schema, topic_columns, write_log
-from twin.sim.run import make_simulation
+from twin.sim.backends import make_simulation
 
 ROOT = Path(__file__).resolve().parent.parent
 

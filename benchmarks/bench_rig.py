@@ -37,7 +37,7 @@ from twin.config.scenario import load_scenario
 from twin.io.measured import read_measurement
 from twin.plant.model import build_model
 from twin.plant.params import get_params
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 TRUE_RIG = ROOT / "tests" / "data" / "true_rig.yaml"

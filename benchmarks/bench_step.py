@@ -19,7 +19,7 @@ from pathlib import Path
 
 import mujoco
 
-from twin.sim.run import write_outputs
+from twin.pipeline.run import write_outputs
 from twin.sim.runtime import Simulation
 from twin.config.scenario import load_scenario
 

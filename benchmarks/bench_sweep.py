@@ -39,10 +39,10 @@ from twin.config.sweep_spec import load_sweep  # noqa: E402
 PHASES = r"""
 import json, sys, time
 t0 = time.perf_counter()
-import twin.apps.cli, twin.analysis.sweep, twin.sim.batch
+import twin.apps.cli, twin.pipeline.sweep, twin.sim.batch
 t1 = time.perf_counter()
 from pathlib import Path
-from twin.analysis.sweep_records import finish
+from twin.pipeline.sweep_records import finish
 from twin.config.sweep_spec import load_sweep
 from twin.sim.batch import run_batch
 from twin.sim.compiled import callback_pointer
@@ -121,7 +121,7 @@ def phases(workers: int, tmp: Path) -> None:
 
 
 def executors(no_ray: bool, tmp: Path, n_runs: int = 16, duration: float = 10.0) -> None:
-    from twin.analysis.sweep import run_sweep
+    from twin.pipeline.sweep import run_sweep
 
     spec = {"name": "bench", "base": str(ROOT / "scenarios" / "sta3_tracking.yaml"),
             "set": {"duration": duration, "controller.backend": "compiled", "metrics.settle_window": 5.0},

@@ -15,7 +15,7 @@ from PIL import Image
 from conftest import small_scenario
 from test_viewer import free_port
 from twin.io.replay import load_replays
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 from twin.config.scenario import parse_scenario
 from twin.apps.viewer import LogViewer
 

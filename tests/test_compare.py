@@ -13,8 +13,8 @@ import yaml
 from conftest import ctrl_c_with_workers
 
 import twin.config.compare_spec
-from twin.analysis.compare import run_compare
-from twin.analysis.compare_trials import METRIC_KEYS, Trial, dominant_frequency, run_trial
+from twin.pipeline.compare import run_compare
+from twin.pipeline.compare_trials import METRIC_KEYS, Trial, dominant_frequency, run_trial
 from twin.apps.cli import main
 from twin.config.compare_spec import load_compare
 
@@ -141,7 +141,7 @@ def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tm
 
 
 def test_compare_runs_each_controller_on_its_backend(tmp_path, monkeypatch):
-    import twin.analysis.compare_trials as ct
+    import twin.pipeline.compare_trials as ct
     from twin.sim.compiled import CompiledSimulation
     from twin.sim.runtime import Simulation
 

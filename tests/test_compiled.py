@@ -18,11 +18,12 @@ import pytest
 
 from conftest import small_scenario
 from twin.sim.batch import run_batch
-from twin.sim.capabilities import COMPILED_LAWS
+from twin.config.capabilities import COMPILED_LAWS
 from twin.sim.compiled import CompiledSimulation, callback_pointer, compile_info
-from twin.sim.mjdata_layout import checked_offsets, field_offsets
-from twin.config.errors import ScenarioError
-from twin.sim.run import make_simulation, run_scenario
+from twin.core.mjdata_layout import checked_offsets, field_offsets
+from twin.core.errors import ScenarioError
+from twin.pipeline.run import run_scenario
+from twin.sim.backends import make_simulation
 from twin.sim.runtime import Simulation
 from twin.config.scenario import parse_scenario
 
@@ -121,7 +122,7 @@ def test_mjdata_offsets_come_from_the_declared_layout_and_match_the_bindings():
 def test_a_declared_offset_that_does_not_match_the_bindings_is_refused(monkeypatch, field):
     import dataclasses
 
-    import twin.sim.mjdata_layout as layout
+    import twin.core.mjdata_layout as layout
 
     wrong = dataclasses.replace(layout.field_offsets(), **{field: getattr(layout.field_offsets(), field) + 8})
     monkeypatch.setattr(layout, "_CHECKED", None)

@@ -18,7 +18,7 @@ from controllers.linear_model import aero2_linear_model
 from controllers.pi_observer import POLE_SETS, AxisObserver, AxisObserverPair, axis_poles
 from controllers.smc_barrier import BarrierGain
 from twin.config.compare_spec import load_compare
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 from twin.config.scenario import parse_scenario
 
 TABLE1 = dict(Jp=0.0232, Jy=0.0238, Dp=0.0020, Dy=0.0019, Ksp=0.0074,

@@ -15,7 +15,7 @@ import pytest
 
 from conftest import SCENARIOS
 from twin.analysis.metrics import reaching_times
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 from twin.config.scenario import load_scenario, parse_scenario
 
 REACH_WITHIN_S = {"sta3_tracking.yaml": 3.0, "sta3_smoothed.yaml": 6.0}

@@ -20,14 +20,14 @@ from dm_env import test_utils
 from gymnasium.utils.env_checker import check_env
 
 import twin.envs
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.scenario import load_scenario
 from twin.envs import Aero2Env, from_identified, from_uncertainty, task_spec
 from twin.envs.evaluate import evaluate, evaluate_policy, policy_controller, summarize, trial_scenarios
 from twin.envs.spec import scenario_spec
 from twin.plant.params import get_params
 from twin.plant.uncertainty import UncertaintyConfig, perturbed_params
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 
 from conftest import SCENARIOS
 
@@ -53,7 +53,7 @@ def test_gymnasium_check_env_passes(env_id):
 
 
 def test_observations_are_clipped_to_the_documented_bounds():
-    from twin.envs.observation import OBSERVATION_BOUNDS, observation
+    from controllers.observation import OBSERVATION_BOUNDS, observation
 
     y, y_prev = np.array([[7.0, -0.1]]), np.array([[0.0, -4.0]])  # 7 rad, and a 390 rad/s difference
     obs = observation(y, y_prev, np.array([[0.1, 0.2, 0.0, 0.0]]), np.array([[0.5, -1.0]]), None, 0.01)[0]
@@ -308,7 +308,7 @@ def test_policy_and_classical_law_get_the_same_metrics_keys(pd_policy):
 
 
 def test_policy_controller_in_a_compare_file(pd_policy, tmp_path):
-    from twin.analysis.compare import run_compare
+    from twin.pipeline.compare import run_compare
     from twin.config.compare_spec import load_compare
 
     path = tmp_path / "cmp.yaml"
@@ -395,7 +395,7 @@ def test_rgb_array_render_shows_the_rig_and_follows_a_new_model():
 
 
 def test_a_policy_file_saved_over_is_loaded_anew_and_few_policies_stay_loaded(tmp_path, monkeypatch):
-    import twin.envs.policy as pol
+    import controllers.policy as pol
 
     loads = []
 

@@ -24,9 +24,9 @@ from hypothesis import strategies as st
 from conftest import small_scenario
 from twin.config.compare_spec import load_compare
 from twin.config.sweep_spec import load_sweep
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.scenario import apply_set, load_scenario, parse_scenario
-from twin.config.yaml_load import parse_yaml_text
+from twin.core.yaml_load import parse_yaml_text
 
 BATCH = 10  # documents per generated example (hypothesis's own cost per example is the larger one here)
 EXAMPLES = {"scenario": 350, "text": 350, "bytes": 50, "set": 150, "sweep": 80, "compare": 80}

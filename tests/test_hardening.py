@@ -105,7 +105,7 @@ def test_numbers_without_physical_sense_are_refused(case, tmp_path, capsys):
 
 
 def test_a_run_larger_than_the_memory_is_refused_before_it_starts(tmp_path, capsys, monkeypatch):
-    from twin.sim import sizing
+    from twin.config import sizing
 
     monkeypatch.setattr(sizing, "available_memory", lambda: 100 * 2**20)  # a 100 MiB machine
     path = tmp_path / "s.yaml"

@@ -16,7 +16,7 @@ from twin.analysis.identify import DEFAULT_FIT, data_warnings, identify
 from twin.config.scenario import load_scenario
 from twin.io.measured import Measurement, read_measurement
 from twin.plant.params import load_params_file, resolve_params
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 TRUE_RIG = ROOT / "tests" / "data" / "true_rig.yaml"

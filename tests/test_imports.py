@@ -1,8 +1,11 @@
-"""The packages have no import cycles (every import, module level or deferred, is an edge)."""
+"""The packages have no import cycles and twin's packages form layers (every import, module level
+or deferred, is an edge)."""
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,9 +64,37 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 def test_the_import_graph_of_twin_and_controllers_has_no_cycle():
     graph = _graph()
-    assert "twin.sim.capabilities" in graph["twin.config.scenario"] and "twin.sim.compiled" in graph
+    assert "twin.config.capabilities" in graph["twin.config.scenario"] and "twin.sim.compiled" in graph
     cycle = _cycle(graph)
     assert cycle is None, " -> ".join(cycle)
+
+
+def _package_graph(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """The graph of twin's subpackages (twin.sim, twin.io, ...) and controllers, from the module graph."""
+    def package(module: str) -> str:
+        parts = module.split(".")
+        return ".".join(parts[:2]) if parts[0] == "twin" else parts[0]
+    packages: dict[str, set[str]] = {}
+    for module, targets in graph.items():
+        edges = packages.setdefault(package(module), set())
+        edges.update(package(t) for t in targets if package(t) != package(module))
+    return packages
+
+
+def test_the_package_graph_of_twin_has_no_cycle():
+    packages = _package_graph(_graph())
+    assert {"twin.core", "twin.config", "twin.plant", "twin.sim", "twin.pipeline"} <= set(packages)
+    cycle = _cycle(packages)
+    assert cycle is None, " -> ".join(cycle)
+
+
+def test_the_import_linter_contracts_of_pyproject_are_kept():
+    """pyproject.toml's [tool.importlinter]: twin's packages form layers, controllers stay pure numpy."""
+    code = ("import sys; from importlinter.cli import lint_imports; "
+            "sys.exit(lint_imports(config_filename='pyproject.toml', no_logo=True, cache_dir=None))")
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    assert "KEPT" in done.stdout and "BROKEN" not in done.stdout
 
 
 def test_controllers_import_no_mujoco_and_no_twin():

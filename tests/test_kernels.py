@@ -18,7 +18,7 @@ import pytest
 
 from conftest import small_scenario
 from twin.config.scenario import parse_scenario
-from twin.sim.callback import control_callback
+from twin.core.callback import control_callback
 from twin.sim.compiled import CompiledSimulation
 from twin.sim.kernels import tick
 from twin.sim.runtime import Simulation, ticks_done

@@ -10,7 +10,7 @@ from mcap.reader import make_reader
 
 from conftest import small_scenario
 from twin.io import log as twin_log
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 from twin.config.scenario import parse_scenario
 
 

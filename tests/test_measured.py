@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import scipy.io
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.io.measured import parse_columns, read_measurement
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
@@ -54,7 +54,7 @@ def test_quarc_to_file_mat_one_matrix_row_zero_time(tmp_path):
 
 def test_twin_mcap_log_reads_volts_encoder_angles_and_rotor_speeds(tmp_path):
     from twin.config.scenario import load_scenario
-    from twin.sim.run import run_scenario
+    from twin.pipeline.run import run_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "rig_pitch_pulse.yaml", sets=["duration=3.0"])
     run_scenario(sc, tmp_path / "run")

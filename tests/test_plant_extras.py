@@ -11,12 +11,12 @@ import pytest
 from twin.io import log as twin_log
 from twin.plant.actuator import ActuatorConfig, ActuatorStage, NotchConfig, SecondOrderConfig
 from twin.plant.dummy_mass import DEFAULT_MASS, QUAT_COLUMNS, DummyMassConfig, dummy_mass_modifier
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.plant.model import build_model
 from twin.plant.params import get_params
 from twin.sim.recording import Recording
 from twin.io.replay import load_replay
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 from twin.sim.runtime import Simulation
 from twin.config.scenario import parse_scenario
 from twin.plant.uncertainty import UncertaintyConfig, draw_factors

@@ -12,7 +12,7 @@ from conftest import small_scenario
 from twin.apps.cli import main
 from twin.apps.render import RenderError, frame_count, select_gl_backend
 from twin.io.replay import load_replay
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 from twin.config.scenario import parse_scenario
 
 

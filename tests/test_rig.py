@@ -187,7 +187,7 @@ def test_rotor_forces_follow_the_integrator_stages():
 
 
 def test_parameter_files_round_trip_and_bad_ones_are_one_line(tmp_path):
-    from twin.config.errors import ScenarioError
+    from twin.core.errors import ScenarioError
     from twin.config.scenario import parse_scenario
     from twin.plant.params import load_params_file, params_to_yaml
 

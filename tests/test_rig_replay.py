@@ -13,12 +13,12 @@ import pytest
 
 from controllers import open_loop as ol
 from twin.analysis.replay_measured import fit_stats, log_every, replay
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.scenario import load_scenario, parse_scenario
 from twin.io.log import read
 from twin.io.measured import read_measurement
 from twin.io.replay import load_replays
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {"PYTHONPATH": str(ROOT), "PATH": "", "MUJOCO_GL": "egl"}

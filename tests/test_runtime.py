@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import small_scenario
-from twin.sim.callback import control_callback
+from twin.core.callback import control_callback
 from twin.sim.runtime import Simulation
 from twin.config.scenario import parse_scenario
 

@@ -133,7 +133,7 @@ def test_run_loads_the_tick_after_the_folder_check_and_before_the_timed_simulati
     """A first run on a machine compiles the tick (about a minute): done before the simulation's
     clock starts and said in one line, never for a folder that is refused."""
     import twin.apps.cli as cli
-    import twin.sim.run as run_mod
+    import twin.sim.backends as run_mod
 
     calls = []
     real = run_mod.load_tick

@@ -87,7 +87,7 @@ def test_control_effort_is_per_motor_on_the_commanded_voltage():
     raw["disturbances"] = [{"type": "sinusoid", "axis": "pitch", "amplitude": 0.0, "offset": 3.0}]
     sim = Simulation(parse_scenario(raw))
     result = sim.run()
-    from twin.sim.run import metrics_of
+    from twin.pipeline.run import metrics_of
 
     m = metrics_of(result)
     rec = result.recording

@@ -1,4 +1,4 @@
-"""Sweeps (twin/analysis/sweep*.py, twin/config/sweep_*.py): run list, executors, results table,
+"""Sweeps (twin/pipeline/sweep*.py, twin/config/sweep_*.py): run list, executors, results table,
 failures, resume, Ctrl-C, --backend."""
 
 from __future__ import annotations
@@ -11,13 +11,13 @@ import pytest
 import yaml
 
 from conftest import ctrl_c_with_workers, small_scenario
-from twin.analysis import sweep as sw
-from twin.analysis import sweep_executors as ex
-from twin.analysis.sweep_plot import axis_values, plot_rmse_map
-from twin.analysis.sweep_table import read_table, write_table
+from twin.pipeline import sweep as sw
+from twin.pipeline import sweep_executors as ex
+from twin.pipeline.sweep_plot import axis_values, plot_rmse_map
+from twin.pipeline.sweep_table import read_table, write_table
 from twin.config.sweep_spec import load_sweep
 from twin.apps.cli import main
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 
 HAS_RAY = importlib.util.find_spec("ray") is not None
 # wall time differs between backends and runs; everything else must be identical

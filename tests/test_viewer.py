@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from conftest import small_scenario
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.io.replay import load_replay, load_replays, resolve_log
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 from twin.config.scenario import parse_scenario
 from twin.apps.viewer import LogViewer
 

@@ -1,1 +1,1 @@
-"""analysis"""
+"""Metrics, stability and observer-pole analyses, limit cycles, identification and plots."""

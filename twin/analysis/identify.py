@@ -58,8 +58,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from twin.config.errors import ScenarioError
-from twin.io.files import write_atomic
+from twin.core.errors import ScenarioError
+from twin.core.files import write_atomic
 from twin.io.measured import Measurement
 from twin.plant import rotor as rotor_physics
 from twin.plant.model import build_model, build_spec

@@ -33,8 +33,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from twin.config.errors import ScenarioError
-from twin.io.files import write_atomic
+from twin.core.errors import ScenarioError
+from twin.core.files import write_atomic
 from twin.io.measured import CHANNELS, Measurement
 from twin.plant.model import build_model
 from twin.plant.params import PARAMETER_SETS, PlantParams, resolve_params

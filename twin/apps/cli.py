@@ -6,7 +6,7 @@ Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``, ``vie
 state became non-finite exits with status 3 after writing what it recorded; SIGINT (Ctrl-C)
 and SIGTERM exit with 130 and 143 after writing what ran (twin/sim/interrupts.py). No
 error prints a traceback (``AERO2_TWIN_TRACEBACK=1`` shows it for an unexpected one).
-Output folders of run, compare and sweep are replaced whole (twin/io/files.py).
+Output folders of run, compare and sweep are replaced whole (twin/core/files.py).
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from pathlib import Path
 
 from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
 from twin.apps import cli_rig
-from twin.config.errors import OutputError, ScenarioError, one_line
-from twin.io.files import staged_folder
+from twin.core.errors import OutputError, ScenarioError, one_line
+from twin.core.files import staged_folder
 from twin.sim import interrupts
 
 __all__ = ["main", "entry", "build_parser"]
@@ -167,7 +167,7 @@ def _summary(metrics: dict, out_dir: Path) -> str:
 
 
 def _cmd_run(args) -> int:
-    from twin.sim.run import run_scenario
+    from twin.pipeline.run import run_scenario
     from twin.config.scenario import load_scenario
 
     backend = [f"controller.backend={args.backend}"] if args.backend else []
@@ -208,11 +208,11 @@ COMPILE_NOTICE_S = 2.0
 
 
 def _load_tick(scenario) -> float:
-    """:func:`twin.sim.run.load_tick` (not for a learned policy: that would call it once more
+    """:func:`twin.pipeline.run.load_tick` (not for a learned policy: that would call it once more
     before its run), with a notice on a terminal once it has taken :data:`COMPILE_NOTICE_S`."""
     import threading
 
-    from twin.sim.run import load_tick
+    from twin.sim.backends import load_tick
 
     if scenario.controller.type == "policy":
         return 0.0
@@ -239,7 +239,7 @@ def _cmd_validate(args) -> int:
         return 0
     if isinstance(raw, dict) and ("base" in raw or "scenario" in raw) and \
             any(k in raw for k in ("grid", "random", "trials")) and not args.sets:
-        from twin.analysis.sweep import default_executor  # a sweep file (aero2-twin sweep)
+        from twin.pipeline.sweep import default_executor  # a sweep file (aero2-twin sweep)
         from twin.config.sweep_spec import load_sweep
 
         spec, runs = load_sweep(args.scenario)
@@ -247,7 +247,7 @@ def _cmd_validate(args) -> int:
         return 0
     scenario = load_scenario(args.scenario, sets=args.sets)
     if scenario.controller.backend == "compiled":
-        from twin.sim.capabilities import check_compilable
+        from twin.config.capabilities import check_compilable
 
         check_compilable(scenario, args.scenario)  # one line: what has no compiled form
     if not args.quiet:
@@ -278,7 +278,7 @@ def _cmd_linearize(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from twin.analysis.compare import run_compare
+    from twin.pipeline.compare import run_compare
     from twin.config.compare_spec import load_compare
 
     spec = load_compare(args.file, trials=args.trials, backend=args.backend)
@@ -336,8 +336,8 @@ def _add_sweep_parser(sub) -> None:
 
 
 def _cmd_sweep(args) -> int:
-    from twin.analysis.sweep import run_sweep
-    from twin.analysis.sweep_plot import plot_rmse_map
+    from twin.pipeline.sweep import run_sweep
+    from twin.pipeline.sweep_plot import plot_rmse_map
     from twin.config.sweep_spec import load_sweep
 
     loaded = load_sweep(args.file, backend=args.backend)

@@ -58,7 +58,7 @@ def add_analyze_parser(sub) -> None:
 
 def _write(out_dir: Path, name: str, report: dict, fig) -> list[str]:
     from twin.analysis.plots import agg_pyplot
-    from twin.io.files import write_atomic
+    from twin.core.files import write_atomic
 
     out_dir.mkdir(parents=True, exist_ok=True)
     write_atomic(out_dir / f"{name}.json", json.dumps(report, indent=1))

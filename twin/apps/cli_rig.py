@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from twin.io.files import staged_folder
+from twin.core.files import staged_folder
 
 __all__ = ["add_parsers", "COMMANDS"]
 
@@ -133,7 +133,7 @@ def _cmd_excite(args) -> int:
     import numpy as np
 
     from twin.config.scenario import load_scenario
-    from twin.io.files import write_atomic
+    from twin.core.files import write_atomic
 
     scenario = load_scenario(args.scenario, sets=args.sets)
     if scenario.controller.type != "open_loop":

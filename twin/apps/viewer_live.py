@@ -25,7 +25,7 @@ import numpy as np
 import viser
 from mjviser import ViserMujocoScene
 
-from twin.config.errors import NonFiniteStateError
+from twin.core.errors import NonFiniteStateError
 from twin.sim.runtime import Simulation
 from twin.config.scenario import Scenario
 from twin.apps.viewer_server import DEFAULT_HOST, ServedPage, serve_until_interrupt

@@ -5,7 +5,7 @@ such as :data:`twin.config.scenario.AngleDeg`); :func:`bounds_rows` reads them b
 the models, so the README cannot drift from the code (a test compares the two).
 Regenerate the README's table with ``python -m twin.config.bounds``.
 Numbers without a declared upper bound are held to ``|x| <= 1e9`` (floats) and
-``|x| <= 2**63 - 1`` (integers) by :class:`twin.config.strict.StrictModel`.
+``|x| <= 2**63 - 1`` (integers) by :class:`twin.core.strict.StrictModel`.
 """
 
 from __future__ import annotations

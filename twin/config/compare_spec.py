@@ -12,7 +12,7 @@ A compare file names a base scenario and the controllers to compare::
       pd: {type: pd, pitch: {kp: 2.25, kd: 3.0}, yaw: {kp: 2.25, kd: 3.0}}
       proposed: {type: pi_observer_smc, poles: fast}
 
-Bad input (file, key path, expectation) raises :class:`~twin.config.errors.ScenarioError`.
+Bad input (file, key path, expectation) raises :class:`~twin.core.errors.ScenarioError`.
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ from typing import Any, Literal
 
 from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_validator
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validation_error
-from twin.config.strict import StrictModel
-from twin.config.yaml_load import load_mapping
+from twin.core.strict import StrictModel
+from twin.core.yaml_load import load_mapping
 
 __all__ = ["SpectrumConfig", "CompareSpec", "load_compare"]
 

@@ -12,7 +12,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
-from twin.config.strict import StrictModel
+from twin.core.strict import StrictModel
 from controllers.base import Controller
 from controllers.linear_model import LinearModel
 from controllers.adaptive_sta import AdaptiveStaAxis, AdaptiveStaGains
@@ -228,7 +228,7 @@ class AdaptiveStaConfig(_AxisLawConfig):
 
 
 class PolicyConfig(ControllerConfigBase):
-    """A learned policy (twin/envs/policy.py): ``policy`` is "module:function" or an SB3 .zip;
+    """A learned policy (controllers/policy.py): ``policy`` is "module:function" or an SB3 .zip;
     ``rate`` must be the rate it was trained at (1 / the environment's control_timestep)."""
 
     type: Literal["policy"]
@@ -240,7 +240,7 @@ class PolicyConfig(ControllerConfigBase):
         default=[-20.0, -21.0, -22.0, -23.0], min_length=4, max_length=4)
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        from twin.envs.policy import PolicyController, checked_policy  # gymnasium and torch only when used
+        from controllers.policy import PolicyController, checked_policy  # gymnasium and torch only when used
 
         policy = checked_policy(self.policy, algorithm=self.algorithm, observer=self.observer)
         return PolicyController(policy, model, period, v_max, observer=self.observer,

@@ -26,7 +26,7 @@ Top-level keys (unknown keys are errors)::
     log: {rate: 100}                         # Hz of the MCAP messages
     metrics: {settle_window: 5.0}            # s excluded from the RMSE after t = 0
 
-Every error is raised as :class:`~twin.config.errors.ScenarioError` with one line:
+Every error is raised as :class:`~twin.core.errors.ScenarioError` with one line:
 ``FILE: key.path: what was expected``.
 """
 
@@ -43,12 +43,12 @@ from pydantic import Field, ValidationError, model_validator
 
 from twin.plant import references as refs
 from twin.config.controller_configs import ControllerConfig, ControllerConfigBase
-from twin.config.strict import StrictModel
+from twin.core.strict import StrictModel
 from twin.plant.actuator import ActuatorConfig
 from twin.plant.disturbances import Sinusoid, StepDisturbance
 from twin.plant.dummy_mass import DummyMassConfig
-from twin.config.errors import KeyedError, ScenarioError
-from twin.config.yaml_load import MAX_DEPTH, load_mapping, load_yaml, parse_yaml_text
+from twin.core.errors import KeyedError, ScenarioError
+from twin.core.yaml_load import MAX_DEPTH, load_mapping, load_yaml, parse_yaml_text
 from twin.plant.params import PARAMETER_SETS, PlantParams, resolve_params
 from twin.plant.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
 from twin.plant.uncertainty import UncertaintyConfig
@@ -278,7 +278,7 @@ class Scenario(StrictModel):
 
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=120)]  # also the default folder name
     description: str = ""
-    duration: Annotated[float, Field(gt=0.0, le=MAX_DURATION_S)]  # s; runs are also sized (twin/sim/sizing.py)
+    duration: Annotated[float, Field(gt=0.0, le=MAX_DURATION_S)]  # s; runs are also sized (twin/config/sizing.py)
     seed: Annotated[int, Field(ge=0)] = 0
     physics: PhysicsConfig = Field(default_factory=PhysicsConfig)
     plant: PlantConfig = Field(default_factory=PlantConfig)
@@ -340,7 +340,7 @@ class Scenario(StrictModel):
         return int(math.floor(self.duration / self.control_period + 1e-9))
 
 
-_KeyedError = KeyedError  # raised inside validators (twin.config.errors)
+_KeyedError = KeyedError  # raised inside validators (twin.core.errors)
 
 
 def _format_loc(loc: tuple, raw: Any) -> str:
@@ -429,7 +429,7 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
     map; the compiled form when asked for) so that bad numbers are a one-line
     ScenarioError at validation, not a failure once the output folder exists."""
     from twin.plant.model import check_params
-    from twin.sim.sizing import check_size
+    from twin.config.sizing import check_size
 
     check_size(scenario, source)  # ticks, steps and memory, before anything is built
     params = scenario.plant.resolved_params()
@@ -441,7 +441,7 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
     if problem is not None:
         raise ScenarioError(source, "controller", f"cannot build the controller: {problem}")
     if getattr(scenario.controller, "backend", "python") == "compiled":
-        from twin.sim.capabilities import check_compilable
+        from twin.config.capabilities import check_compilable
 
         check_compilable(scenario, source)
 

@@ -17,7 +17,7 @@ from typing import Any, Protocol
 import numpy as np
 import yaml
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.scenario import Scenario, apply_set, parse_scenario
 
 __all__ = ["SweepRun", "Distribution", "assign", "expand_runs", "fingerprint"]

@@ -19,7 +19,7 @@ Key paths are those of ``aero2-twin run --set`` (list items by index:
 ``disturbances.0.amplitude``). :func:`load_sweep` validates the file, then expands it into
 its run list (:mod:`twin.config.sweep_runs`), validating every run's scenario: a key path
 the scenario does not know, or a value written in the file (``grid``, ``set``) that it
-refuses, is a one-line :class:`~twin.config.errors.ScenarioError` naming the sweep file and
+refuses, is a one-line :class:`~twin.core.errors.ScenarioError` naming the sweep file and
 the axis before anything runs; a random draw out of range fails only its own run (unless
 every draw does).
 """
@@ -34,11 +34,11 @@ from typing import Annotated, Any, Literal, Union
 import numpy as np
 from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 
-from twin.config.errors import KeyedError, ScenarioError
+from twin.core.errors import KeyedError, ScenarioError
 from twin.config.scenario import load_yaml, validation_error
-from twin.config.strict import StrictModel
+from twin.core.strict import StrictModel
 from twin.config.sweep_runs import SweepRun, assign, expand_runs
-from twin.config.yaml_load import load_mapping
+from twin.core.yaml_load import load_mapping
 
 __all__ = ["SweepSpec", "load_sweep", "ControllerBackend", "MAX_RUNS"]
 

@@ -1,4 +1,4 @@
-"""Learning on the twin: dm_control and Gymnasium environments of the Aero 2 (issue 12).
+"""Learning on the twin: dm_control and Gymnasium environments of the Aero 2 .
 
 * :func:`load` (``track``, ``hold``, ``recover``): a dm_control ``control.Environment`` on
   :class:`Aero2Physics` (:mod:`twin.envs.tasks`);
@@ -10,12 +10,12 @@
 * :func:`evaluate_policy`: any policy through a scenario run, with the twin's metrics
   (:mod:`twin.envs.evaluate`).
 
-The plant interface is documented in :mod:`twin.envs.observation` (the observation) and
+The plant interface is documented in :mod:`controllers.observation` (the observation) and
 :mod:`twin.envs.core` (action, reward, episode).
 """
 
 from twin.envs.core import PlantIO
-from twin.envs.observation import OBSERVATION_NAMES
+from controllers.observation import OBSERVATION_NAMES
 from twin.envs.gym_env import Aero2Env
 from twin.envs.physics import Aero2Physics
 from twin.envs.randomization import ParameterRandomizer, from_identified, from_uncertainty

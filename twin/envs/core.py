@@ -15,7 +15,7 @@ code serves a single MjData (N = 1: the Gymnasium and dm_control environments) a
 writes the bound ``qpos``, ``qvel``, ``ctrl``, ``qfrc_applied`` rows; its owner steps the
 physics. References and disturbances are tabulated once on the tick grid.
 
-Observation: :mod:`twin.envs.observation` (what a policy in a scenario run sees too).
+Observation: :mod:`controllers.observation` (what a policy in a scenario run sees too).
 
 Action: (front, back) motor voltages over v_max, in [-1, 1] (clipped).
 
@@ -36,8 +36,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from twin.config.errors import NonFiniteStateError
-from twin.envs.observation import ESTIMATE_NAMES, OBSERVATION_NAMES, observation, observer_matrices, observer_step
+from twin.core.errors import NonFiniteStateError
+from controllers.observation import ESTIMATE_NAMES, OBSERVATION_NAMES, observation, observer_matrices, observer_step
 from twin.envs.randomization import ParameterRandomizer, from_uncertainty
 from twin.envs.spec import EnvSpec
 from twin.plant.actuator import ActuatorStage

@@ -2,7 +2,7 @@
 
 An evaluation runs the task's scenario through the twin's runtime (twin/sim/runtime.py)
 with the controller section replaced: ``{"type": "policy", "policy": ...}`` for a learned
-policy (:mod:`twin.envs.policy`), the task's classical baseline, or any law. Trial i uses
+policy (:mod:`controllers.policy`), the task's classical baseline, or any law. Trial i uses
 scenario seed ``seed + i`` (noise, dummy mass azimuth, ``plant.uncertainty`` draw) and, for
 tasks with a random initial attitude (``recover``), an attitude drawn from
 ``default_rng([seed, i])`` within the task's ranges; every controller gets the same trials.
@@ -21,7 +21,7 @@ import numpy as np
 
 from twin.config.scenario import Scenario, parse_scenario
 from twin.envs.spec import EnvSpec
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 
 __all__ = ["trial_scenarios", "evaluate", "evaluate_policy", "policy_controller", "summarize"]
 

@@ -1,8 +1,8 @@
 """Gymnasium environment of the Aero 2 twin (``Aero2Track-v0``, ``Aero2Hold-v0``,
 ``Aero2Recover-v0``, ``Aero2Scenario-v0``).
 
-Observation: :mod:`twin.envs.observation` (a float32 Box of 10 values, 14 with
-``observer=True``, bounded by :data:`~twin.envs.observation.OBSERVATION_BOUNDS`); action and
+Observation: :mod:`controllers.observation` (a float32 Box of 10 values, 14 with
+``observer=True``, bounded by :data:`~controllers.observation.OBSERVATION_BOUNDS`); action and
 reward: :mod:`twin.envs.core` (actions in [-1, 1]^2, the motor voltages over 24 V). ``reset(seed=s)`` seeds the episode's Generator
 (``self.np_random``); every random draw of the episode comes from it, in a fixed order
 (plant parameters under randomization, initial attitude, dummy mass azimuth, encoder
@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from twin.envs.core import PlantIO, plant_instance
-from twin.envs.observation import OBSERVATION_BOUNDS
+from controllers.observation import OBSERVATION_BOUNDS
 from twin.envs.spec import EnvSpec, scenario_spec, task_spec
 from twin.config.scenario import Scenario
 

@@ -18,7 +18,7 @@ Two sources, both drawn from the episode's Generator:
   Names are :class:`~twin.plant.params.PlantParams` fields; other keys of an entry (``initial``,
   ``unit``...) are ignored; a name the parameter set lacks, an interval that is not
   ``[lo, hi]`` with ``lo <= hi`` or that leaves the value outside, or a non-finite number is
-  a one-line :class:`~twin.config.errors.ScenarioError`.
+  a one-line :class:`~twin.core.errors.ScenarioError`.
 
 The controller of a scenario keeps the nominal model; the environment's observer too.
 """
@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.scenario import load_yaml
 from twin.plant.params import PlantParams
 from twin.plant.uncertainty import UncertaintyConfig, perturbed_params

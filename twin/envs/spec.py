@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.scenario import Scenario, apply_set, load_scenario, parse_scenario
 from twin.envs.randomization import ParameterRandomizer
 

@@ -6,7 +6,7 @@ through :class:`~twin.envs.core.PlantIO` on an :class:`~twin.envs.physics.Aero2P
 physics step, as dm_control checks; ``legacy_step=False``: plain ``mj_step``, as the
 scenario runs). Observations are an ordered dict: ``angles`` (encoder pitch, yaw, rad),
 ``rates`` (their backward difference, rad/s), ``reference`` (pitch, yaw, rates), ``last_action``
-and, with ``observer=True``, ``estimate`` (Luenberger xhat): :mod:`twin.envs.observation`;
+and, with ``observer=True``, ``estimate`` (Luenberger xhat): :mod:`controllers.observation`;
 see :mod:`twin.envs.core` for the action, the reward and the episode's end (a discount of 1
 at the time limit).
 """

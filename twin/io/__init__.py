@@ -1,1 +1,1 @@
-"""io"""
+"""MCAP logs of runs and measured rig data."""

@@ -40,8 +40,8 @@ import numpy as np
 import orjson
 from mcap.reader import make_reader
 
-from twin.config.errors import ScenarioError
-from twin.io.files import atomic_stream, not_regular
+from twin.core.errors import ScenarioError
+from twin.core.files import atomic_stream, not_regular
 from twin.io.mcap_bulk import ChannelMessages, write_mcap
 from twin.sim.recording import Recording
 

@@ -27,7 +27,7 @@ Formats:
   in rig mode, the rotor speeds.
 
 Every problem (missing column, time that does not increase, NaN, empty, a unit that looks
-wrong) is one :class:`~twin.config.errors.ScenarioError` line naming the file.
+wrong) is one :class:`~twin.core.errors.ScenarioError` line naming the file.
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.config.errors import ScenarioError
-from twin.io.files import not_regular
+from twin.core.errors import ScenarioError
+from twin.core.files import not_regular
 
 __all__ = ["Measurement", "CHANNELS", "read_measurement", "parse_columns"]
 

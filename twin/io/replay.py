@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 
 from twin.plant.dummy_mass import JOINT as DUMMY_JOINT, QUAT_COLUMNS as DUMMY_QUAT
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.io.log import LogData, read
 from twin.plant.naming import JointIndices, joint_indices
 from twin.config.scenario import Scenario, parse_scenario

@@ -1,1 +1,1 @@
-"""plant"""
+"""The Aero 2 plant: MJCF builder, parameters, rotor, actuator, sensor and disturbance physics."""

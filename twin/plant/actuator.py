@@ -33,7 +33,7 @@ import numpy as np
 from pydantic import Field, PositiveFloat
 from scipy.linalg import expm
 
-from twin.config.strict import StrictModel
+from twin.core.strict import StrictModel
 
 __all__ = ["SecondOrderConfig", "NotchConfig", "ActuatorConfig", "ActuatorStage", "actuator_params",
            "actuator_step", "ACT_PAR_SIZE", "ACT_STATE_SIZE"]

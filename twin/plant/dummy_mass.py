@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat
 
-from twin.config.strict import StrictModel
+from twin.core.strict import StrictModel
 from twin.plant.uncertainty import STREAM_DUMMY_MASS, stream
 
 __all__ = ["DummyMassConfig", "dummy_mass_modifier", "DummyMass", "DEFAULT_MASS", "JOINT", "QUAT_COLUMNS",

@@ -54,7 +54,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from twin.sim.callback import control_callback
+from twin.core.callback import control_callback
 from twin.plant import rotor as rotor_physics
 from twin.plant.params import GRAVITY, PlantParams
 

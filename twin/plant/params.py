@@ -189,7 +189,7 @@ def load_params_file(path: str | Path) -> tuple[PlantParams, str]:
     Raises:
         ValueError: one line naming the file and what was expected.
     """
-    from twin.config.yaml_load import load_yaml  # the input loader (size, special files, aliases)
+    from twin.core.yaml_load import load_yaml  # the input loader (size, special files, aliases)
 
     path = Path(path)
     raw = load_yaml(path)  # a ScenarioError (a ValueError), one line

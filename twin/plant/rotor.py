@@ -32,7 +32,7 @@ cannot call a Python act-bias callback: models compile with it set aside). What 
 installs is :func:`compiled_bias`, a numba ``cfunc`` of the same law (GIL-free, 4x faster
 than the Python :func:`aero_bias`, which stays as the reference the tests compare it
 with): it reads ``mjModel.actuator_biasprm`` and ``mjData.qvel`` through their pointers,
-at the offsets of :mod:`twin.sim.mjdata_layout` (no memory scan). It is stateless and
+at the offsets of :mod:`twin.core.mjdata_layout` (no memory scan). It is stateless and
 GIL-free, so several rig models in one process share it safely, and it runs inside
 ``mujoco.batch`` and ``mujoco.rollout`` threads: the compiled backend runs rig mode too
 (the rotor speeds are logged by the kernel, :func:`twin.sim.kernels.tick.begin`).
@@ -87,14 +87,14 @@ def compiled_bias():
     """The numba ``cfunc`` of :func:`aero_bias` (built once per process; its ``.ctypes``
     is what :func:`install` gives MuJoCo). It reads ``mjModel.actuator_biasprm`` and
     ``mjData.qvel`` through their pointers, at the struct offsets of
-    :func:`twin.sim.mjdata_layout.checked_offsets` (declared layout, checked once), with the
-    pointer helpers of :mod:`twin.sim.pointers`."""
+    :func:`twin.core.mjdata_layout.checked_offsets` (declared layout, checked once), with the
+    pointer helpers of :mod:`twin.core.pointers`."""
     global _COMPILED
     if _COMPILED is None:
         from numba import cfunc, njit, types
 
-        from twin.sim.pointers import f64_at, i64_at
-        from twin.sim.mjdata_layout import checked_offsets
+        from twin.core.pointers import f64_at, i64_at
+        from twin.core.mjdata_layout import checked_offsets
 
         off = checked_offsets()
         off_prm, off_qvel = off.model_actuator_biasprm, off.qvel

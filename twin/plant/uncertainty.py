@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 from pydantic import Field, model_validator
 
-from twin.config.strict import StrictModel
+from twin.core.strict import StrictModel
 from twin.plant.params import PlantParams
 
 __all__ = ["UncertaintyConfig", "PERTURBABLE", "draw_factors", "perturb", "perturbed_params", "stream"]

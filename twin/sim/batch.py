@@ -31,10 +31,10 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from twin.sim.callback import control_callback
+from twin.core.callback import control_callback
 from twin.sim.compiled import RunPlan, callback_pointer
-from twin.config.errors import CallbackSequenceError, NonFiniteStateError
-from twin.sim.mj_warnings import WarningCapture, diverged
+from twin.core.errors import CallbackSequenceError, NonFiniteStateError
+from twin.core.mj_warnings import WarningCapture, diverged
 from twin.sim.runtime import RunResult
 from twin.config.scenario import Scenario
 

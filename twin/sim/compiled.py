@@ -3,7 +3,7 @@
 MuJoCo accepts a C function pointer as ``mjcb_control``. :func:`callback_pointer`
 compiles one (``void cb(const mjModel* m, mjData* d)``) that runs, inside the physics
 step, the same tick the Python backend (:mod:`twin.sim.runtime`) runs: every built-in
-law with every plant feature (:mod:`twin.sim.capabilities`). It holds no state of its
+law with every plant feature (:mod:`twin.config.capabilities`). It holds no state of its
 own: what a run remembers or is configured with lives in that run's
 ``mjData.userdata`` (layout: :mod:`twin.sim.kernels.layout`, size set by the model
 builder), so one callback serves any number of simulations, e.g. all the rows of a
@@ -11,7 +11,7 @@ builder), so one callback serves any number of simulations, e.g. all the rows of
 are the Batch's own.
 
 The callback reads ``mjData``'s time and array pointers at the offsets the bindings'
-struct declarations give (:mod:`twin.sim.mjdata_layout`, checked once per process);
+struct declarations give (:mod:`twin.core.mjdata_layout`, checked once per process);
 the host writes the addresses of its own buffers (the run's recording rows, the
 encoder and rate noise) into userdata once per run, and the kernel writes each tick's
 row straight into the :class:`~twin.sim.recording.Recording`. The host steps about
@@ -30,12 +30,12 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
-from twin.config.errors import CallbackSequenceError, NonFiniteStateError, ScenarioError
-from twin.sim.mj_warnings import WarningCapture
+from twin.core.errors import CallbackSequenceError, NonFiniteStateError, ScenarioError
+from twin.core.mj_warnings import WarningCapture
 from twin.config.scenario import Scenario
 from twin.plant.model import SpecModifier
-from twin.sim.callback import control_callback
-from twin.sim.capabilities import COMPILED_LAWS, check_compilable
+from twin.core.callback import control_callback
+from twin.config.capabilities import COMPILED_LAWS, check_compilable
 from twin.sim.instance import PlantInstance
 from twin.sim.kernels import layout as L
 from twin.sim.kernels.pack import LawPack, law_pack, pack_run, write_addresses
@@ -58,7 +58,7 @@ def callback_pointer():
     global _CALLBACK
     if _CALLBACK is None:
         from twin.sim.kernels.jit import c_callback, cache_dir
-        from twin.sim.mjdata_layout import checked_offsets
+        from twin.core.mjdata_layout import checked_offsets
 
         t0 = time.perf_counter()
         off = checked_offsets()

@@ -192,7 +192,7 @@ class _Workers:
     def __init__(self) -> None:
         self.ctx = multiprocessing.get_context(start_method())
         if self.ctx.get_start_method() == "forkserver":  # the server imports these once, its workers inherit them
-            self.ctx.set_forkserver_preload(["twin.sim.batch", "twin.sim.run", "twin.analysis.sweep_executors"])
+            self.ctx.set_forkserver_preload(["twin.sim.batch", "twin.sim.backends"])
         self.idle: list = []  # connections of the workers waiting for a task
         self.busy: dict = {}  # connection -> index of the task its worker runs
         self.proc_of: dict = {}  # connection -> its live worker process
@@ -292,7 +292,7 @@ def warm_up(scenarios: Iterable[Any], *, batch: bool = False) -> None:
     A scenario that fails here is left to its own run to report."""
     import mujoco
 
-    from twin.sim.run import load_tick
+    from twin.sim.backends import load_tick
 
     seen: set[str] = set()
     for sc in scenarios:

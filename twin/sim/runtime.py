@@ -26,7 +26,7 @@ references and disturbances the host replaces (``ref_pitch``, ``ref_yaw``,
 ``disturbances``, set before :meth:`Simulation.reset`: the live viewer's).
 
 If the state or a command becomes non-finite the run stops with
-:class:`~twin.config.errors.NonFiniteStateError`; what was recorded up to then is kept in the
+:class:`~twin.core.errors.NonFiniteStateError`; what was recorded up to then is kept in the
 result (``status = "failed"``), as it is on Ctrl-C (``status = "interrupted"``).
 """
 
@@ -42,13 +42,13 @@ import numpy as np
 
 from controllers import kernels as lk
 from controllers.base import Controller
-from twin.config.errors import CallbackSequenceError, ControllerError, NonFiniteStateError
-from twin.sim.mj_warnings import WarningCapture
+from twin.core.errors import CallbackSequenceError, ControllerError, NonFiniteStateError
+from twin.core.mj_warnings import WarningCapture
 from twin.config.scenario import Scenario
 from twin.plant.model import SpecModifier
 from twin.plant.rotor import rotor_dofs
-from twin.sim.callback import control_callback
-from twin.sim.capabilities import COMPILED_LAWS
+from twin.core.callback import control_callback
+from twin.config.capabilities import COMPILED_LAWS
 from twin.sim.instance import PlantInstance
 from twin.sim.kernels import layout as L
 from twin.sim.kernels.pack import host_law_pack, law_pack, pack_run, write_addresses
@@ -71,7 +71,7 @@ class RunResult:
     controller_signals: tuple[str, ...]
     sliding_names: tuple[str, ...]
     model: mujoco.MjModel = field(repr=False)
-    warnings: str | None = None  # MuJoCo's warnings of the run, one line (twin/sim/mj_warnings.py)
+    warnings: str | None = None  # MuJoCo's warnings of the run, one line (twin/core/mj_warnings.py)
 
 
 def failure_of(ud: np.ndarray) -> Exception | None:

@@ -17,7 +17,7 @@ recompiles them (about a minute on a loaded 2-core machine; loading takes millis
 Entry points (``ud``: the run's userdata; addresses of the arrays in its header):
 
 * ``c_callback(offsets)``: the compiled backend's ``mjcb_control``, reading mjData's
-  arrays at the struct offsets of :mod:`twin.sim.mjdata_layout`;
+  arrays at the struct offsets of :mod:`twin.core.mjdata_layout`;
 * ``control_at(ud, time)``: one ``mjcb_control`` call with the arrays at the addresses
   the host wrote into ``ud`` (the Python backend's callback: one array argument, cheap
   to dispatch);
@@ -40,13 +40,13 @@ from numba.core import types as nbtypes
 from twin.sim.kernels import tick as _tick
 from twin.sim.kernels.layout import (HAS_NOISE, HAS_RATE_NOISE, HEADER_SIZE, MAGIC, MAGIC_VALUE, N_COLUMNS,
                                      N_TICKS, PTR_DATA, PTR_NOISE, PTR_RATE_NOISE, PTR_REC, SIZE, SIZES)
-from twin.sim.pointers import f64_at, i64_at
+from twin.core.pointers import f64_at, i64_at
 
 __all__ = ["jitted", "entries", "c_callback", "cache_dir", "buffers", "KERNEL_MODULES", "source_digest"]
 
 KERNEL_MODULES = ("controllers.kernels", "controllers.open_loop", "twin.plant.references", "twin.plant.disturbances", "twin.plant.sensors",
                   "twin.plant.actuator", "twin.plant.dummy_mass", "twin.sim.kernels.layout",
-                  "twin.sim.kernels.tick", "twin.sim.kernels.jit", "twin.sim.pointers")
+                  "twin.sim.kernels.tick", "twin.sim.kernels.jit", "twin.core.pointers")
 """The modules whose plain functions make the tick (their files make the cache digest)."""
 OPTIONS = dict(error_model="numpy", nogil=True)
 _JITTED: dict = {}

@@ -1,7 +1,7 @@
 """numba pointer helpers: views of memory at an address (one place for every C callback).
 
 Used by the kernel's entry points (:mod:`twin.sim.kernels.jit`), the layout probe
-(:mod:`twin.sim.mjdata_layout`) and the rig's rotor callback (:mod:`twin.plant.rotor`).
+(:mod:`twin.core.mjdata_layout`) and the rig's rotor callback (:mod:`twin.plant.rotor`).
 Imports nothing of the twin's, so any module may use it without an import cycle.
 """
 

@@ -1,7 +1,7 @@
 """Where a sweep's runs execute; every executor gives the same records.
 
 * ``batch``: the compiled callback on ``mujoco.batch`` (:mod:`twin.sim.batch`), the
-  default when :func:`twin.analysis.batchable.batchable`: with N > 1 workers, shards of
+  default when :func:`twin.pipeline.batchable.batchable`: with N > 1 workers, shards of
   runs on N worker processes (:func:`twin.sim.pool.run_batch_shards`: each steps its
   shard with one thread and writes its records, so metrics and files are spread too);
   with one, in this process.
@@ -11,7 +11,7 @@
   starts a local one with N CPUs (shut down when the sweep ends, on errors and Ctrl-C
   too). Optional extra: ``pip install 'aero2-twin[cluster]'``.
 
-Each executor calls ``on_record`` with every run's record (:mod:`twin.analysis.sweep_records`)
+Each executor calls ``on_record`` with every run's record (:mod:`twin.pipeline.sweep_records`)
 as the run ends, in the calling process.
 """
 
@@ -22,9 +22,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Literal
 
-from twin.analysis.batchable import batchable
-from twin.analysis.sweep_records import failed, finish
-from twin.config.errors import ScenarioError
+from twin.pipeline.batchable import batchable
+from twin.pipeline.sweep_records import failed, finish
+from twin.core.errors import ScenarioError
 from twin.config.sweep_runs import SweepRun
 from twin.sim.pool import error_line, run_batch_shards, run_clean, run_pool, warm_up
 
@@ -42,13 +42,13 @@ _MODEL_CACHE: dict = {}
 
 
 def compilable(runs: Sequence[SweepRun]) -> bool:
-    """Whether the valid runs can go to the batch executor (:func:`twin.analysis.batchable.batchable`)."""
+    """Whether the valid runs can go to the batch executor (:func:`twin.pipeline.batchable.batchable`)."""
     return batchable(r.scenario for r in runs if r.scenario is not None)
 
 
 def execute_run(run: SweepRun, out_dir: str | None, logs: bool = False) -> dict:
     """One task of the ``local`` and ``ray`` executors: simulate one run, write its record."""
-    from twin.sim.run import make_simulation
+    from twin.sim.backends import make_simulation
 
     out = Path(out_dir) if out_dir is not None else None
     if run.scenario is None:

@@ -24,7 +24,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
-from twin.config.errors import OutputError
+from twin.core.errors import OutputError
 
 __all__ = ["write_atomic", "atomic_stream", "not_regular", "staged_folder", "Stage", "check_output_folder", "OUTPUT_MARKERS"]
 

@@ -10,9 +10,9 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.sweep_runs import SweepRun, fingerprint
-from twin.io.files import write_atomic
+from twin.core.files import write_atomic
 
 __all__ = ["open_folder", "scan_records"]
 

@@ -11,7 +11,7 @@ number of disturbances.
 
 from __future__ import annotations
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 
 __all__ = ["COMPILED_LAWS", "check_compilable"]
 

@@ -3,7 +3,7 @@
 The Python API behind ``aero2-twin run``.
 
 * **Folders are replaced whole.** The outputs are written into a hidden staging folder
-  beside ``DIR`` which replaces ``DIR`` when they are complete (twin/io/files.py): running
+  beside ``DIR`` which replaces ``DIR`` when they are complete (twin/core/files.py): running
   the same command twice just gives the newer run, never a mix of two runs; a folder that
   holds other files than an earlier output is refused. The folder is checked (writable,
   free space for the expected log) before the simulation starts.
@@ -24,15 +24,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from twin.io.files import staged_folder, write_atomic
+from twin.core.files import staged_folder, write_atomic
 from twin.io.log import write_log
 from twin.analysis.metrics import compute_metrics
 from twin.sim import interrupts
-from twin.sim.runtime import Driver, RunResult, Simulation
-from twin.sim.sizing import log_bytes
+from twin.sim.backends import make_simulation
+from twin.sim.runtime import Driver, RunResult
+from twin.config.sizing import log_bytes
 from twin.config.scenario import Scenario, scenario_to_yaml
 
-__all__ = ["RunOutput", "make_simulation", "load_tick", "run_scenario", "write_outputs", "metrics_of",
+__all__ = ["RunOutput", "run_scenario", "write_outputs", "metrics_of",
            "finite_json"]
 
 
@@ -113,15 +114,6 @@ def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
     return metrics
 
 
-def make_simulation(scenario: Scenario):
-    """The Simulation of ``controller.backend``: Python (twin.sim.runtime) or compiled (twin.sim.compiled)."""
-    if getattr(scenario.controller, "backend", "python") == "compiled":
-        from twin.sim.compiled import CompiledSimulation
-
-        return CompiledSimulation(scenario)
-    return Simulation(scenario)
-
-
 def _name_interrupt(result: RunResult) -> None:
     """The error of an interrupted run names the signal and the simulated time reached."""
     if result.status == "interrupted":
@@ -129,19 +121,6 @@ def _name_interrupt(result: RunResult) -> None:
         name = signal.Signals(signum).name if signum else "SIGINT"
         reached = result.recording.n * result.scenario.control_period
         result.error = f"interrupted by {name} at t = {reached:.3f} s of {result.scenario.duration:g} s"
-
-
-def load_tick(scenario: Scenario) -> float:
-    """Run one control tick of ``scenario`` and throw it away, so that what a first tick compiles
-    or loads (its backend's numba tick: from the disk cache, or compiled for this machine on
-    the first run, about a minute on 2 cores) is ready before a timed run; the seconds it
-    took. A scenario that fails in that tick is left to its run to report."""
-    t0 = time.perf_counter()
-    try:
-        make_simulation(scenario.model_copy(update={"duration": scenario.control_period})).run()
-    except Exception:  # noqa: BLE001 - the run itself reports what is wrong
-        pass
-    return time.perf_counter() - t0
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, driver: Driver = "callback",

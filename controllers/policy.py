@@ -3,7 +3,7 @@
 ``policy`` names what maps an environment observation to an action:
 
 * ``"package.module:function"``: any importable callable ``f(obs) -> action`` (obs: the
-  float32 observation of :mod:`twin.envs.observation`, action: two numbers in [-1, 1]);
+  float32 observation of :mod:`controllers.observation`, action: two numbers in [-1, 1]);
 * ``"path/to/model.zip"``: a saved stable-baselines3 model (``algorithm``: PPO, SAC, TD3,
   A2C or DDPG; the ``rl`` extra), acting deterministically. A relative path is taken
   from the working directory.
@@ -26,7 +26,7 @@ import numpy as np
 
 from controllers.base import Reference
 from controllers.linear_model import LinearModel
-from twin.envs.observation import observation, observer_matrices, observer_step
+from controllers.observation import observation, observer_matrices, observer_step
 
 __all__ = ["PolicyController", "load_policy", "checked_policy", "observation_size", "SB3_ALGORITHMS"]
 

@@ -10,8 +10,8 @@ import json
 from pathlib import Path
 
 from twin.config.sweep_runs import SweepRun
-from twin.io.files import write_atomic
-from twin.sim.run import metrics_of, write_outputs
+from twin.core.files import write_atomic
+from twin.pipeline.run import metrics_of, write_outputs
 
 __all__ = ["record", "finish", "failed"]
 

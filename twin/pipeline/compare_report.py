@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from twin.analysis.compare_trials import METRIC_KEYS
+from twin.pipeline.compare_trials import METRIC_KEYS
 from twin.config.compare_spec import CompareSpec
-from twin.io.files import write_atomic
+from twin.core.files import write_atomic
 
 __all__ = ["summary_of", "write_report"]
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 
 __all__ = ["RunSize", "run_size", "check_size", "available_memory", "log_bytes", "MAX_STEPS", "BYTES_PER_TICK"]
 

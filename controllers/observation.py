@@ -2,7 +2,7 @@
 
 Built from the encoder angles, the references, the previous action and (optionally) the
 Luenberger estimate by :func:`observation`, the one function both the environments
-(:mod:`twin.envs.core`) and :class:`twin.envs.policy.PolicyController` call.
+(:mod:`twin.envs.core`) and :class:`controllers.policy.PolicyController` call.
 
 Entries (float, in this order; :data:`OBSERVATION_NAMES`), each clipped to its bound
 (:data:`OBSERVATION_BOUNDS`; the Box of the Gymnasium spaces):
@@ -29,7 +29,7 @@ Both joints turn freely, so the bounds are a choice, not physics: one turn for t
 and 200 rad/s for the rates, above the terminal rates at full voltage (K v_max / D: 38 rad/s
 pitch, 77 rad/s yaw on the fellag2024 set, about 1.5 x that at +-20 % uncertainty). The
 clip is part of :func:`observation`, which a policy in a scenario run
-(:mod:`twin.envs.policy`) sees too.
+(:mod:`controllers.policy`) sees too.
 """
 
 from __future__ import annotations

@@ -113,7 +113,7 @@ def checked_offsets() -> MjDataOffsets:
     global _CHECKED
     if _CHECKED is not None:
         return _CHECKED
-    from twin.sim.callback import control_callback
+    from twin.core.callback import control_callback
 
     off = field_offsets()
     got: list = []

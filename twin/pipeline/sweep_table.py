@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from twin.io.files import write_atomic
+from twin.core.files import write_atomic
 
 __all__ = ["LEAD_COLUMNS", "TAIL_COLUMNS", "table_rows", "write_table", "read_table", "param_columns"]
 

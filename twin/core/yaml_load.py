@@ -1,6 +1,6 @@
 """Reading YAML input files safely: every hostile file gets one line, within a second.
 
-What :func:`load_yaml` refuses (each a :class:`~twin.config.errors.ScenarioError`
+What :func:`load_yaml` refuses (each a :class:`~twin.core.errors.ScenarioError`
 ``FILE: what was expected``):
 
 * anything but a regular file (a folder, a FIFO, ``/dev/zero``), without opening it;
@@ -27,8 +27,8 @@ from typing import Any
 
 import yaml
 
-from twin.config.errors import ScenarioError
-from twin.io.files import not_regular
+from twin.core.errors import ScenarioError
+from twin.core.files import not_regular
 
 __all__ = ["load_yaml", "load_mapping", "parse_yaml_text", "file_kind", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_NODES"]
 

@@ -14,7 +14,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, model_validator
 
-from twin.config.errors import KeyedError
+from twin.core.errors import KeyedError
 
 __all__ = ["StrictModel", "FLOAT_LIMIT", "INT_LIMIT"]
 

@@ -6,7 +6,7 @@ and are the same for every controller within a trial (common random numbers).
 
 Execution (:func:`run_trials`), on the worker pool of :mod:`twin.sim.pool`:
 
-* every scenario goes to the batch (:func:`twin.analysis.batchable.batchable`): shards
+* every scenario goes to the batch (:func:`twin.pipeline.batchable.batchable`): shards
   of trials on ``mujoco.batch`` in the workers (:func:`twin.sim.pool.run_batch_shards`),
   each worker writing its trials' logs, so stepping and log writing are both spread;
 * otherwise one trial per task, each on its controller's ``backend`` Simulation.
@@ -27,10 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from twin.config.scenario import Scenario
-from twin.io.files import write_atomic
+from twin.core.files import write_atomic
 from twin.plant.dummy_mass import DummyMass
 from twin.plant.uncertainty import draw_factors
-from twin.sim.run import make_simulation, write_outputs  # imported before the workers fork
+from twin.pipeline.run import write_outputs  # imported before the workers fork
+from twin.sim.backends import make_simulation
 from twin.sim.pool import error_line, run_batch_shards, run_pool, warm_up
 
 __all__ = ["Trial", "METRIC_KEYS", "dominant_frequency", "run_trial", "run_trials", "summarise"]

@@ -3,10 +3,10 @@
 The pieces, one job each:
 
 * the file and its run list: :mod:`twin.config.sweep_spec`, :mod:`twin.config.sweep_runs`;
-* where the runs execute (``batch``, ``local``, ``ray``): :mod:`twin.analysis.sweep_executors`;
-* one run's ``runs/<id>/metrics.json``: :mod:`twin.analysis.sweep_records`;
-* the output folder across invocations (``--resume``): :mod:`twin.analysis.sweep_resume`;
-* ``results.csv``: :mod:`twin.analysis.sweep_table`; the ``--plot`` map: :mod:`twin.analysis.sweep_plot`.
+* where the runs execute (``batch``, ``local``, ``ray``): :mod:`twin.pipeline.sweep_executors`;
+* one run's ``runs/<id>/metrics.json``: :mod:`twin.pipeline.sweep_records`;
+* the output folder across invocations (``--resume``): :mod:`twin.pipeline.sweep_resume`;
+* ``results.csv``: :mod:`twin.pipeline.sweep_table`; the ``--plot`` map: :mod:`twin.pipeline.sweep_plot`.
 
 Outputs in DIR: ``runs/<id>/metrics.json`` per run (its parameters, status, error, wall
 time and every metric; with ``logs`` also log.mcap and scenario.yaml), ``results.csv``
@@ -25,10 +25,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from twin.analysis.sweep_executors import EXECUTORS, Executor, compilable, run_on
-from twin.analysis.sweep_resume import open_folder, scan_records
-from twin.analysis.sweep_table import write_table
-from twin.config.errors import ScenarioError
+from twin.pipeline.sweep_executors import EXECUTORS, Executor, compilable, run_on
+from twin.pipeline.sweep_resume import open_folder, scan_records
+from twin.pipeline.sweep_table import write_table
+from twin.core.errors import ScenarioError
 from twin.config.sweep_runs import SweepRun
 from twin.config.sweep_spec import ControllerBackend, SweepSpec, load_sweep
 from twin.sim.pool import default_workers, single_threaded_blas
@@ -100,7 +100,7 @@ class _Progress:
 
 
 def default_executor(runs: Sequence[SweepRun]) -> Executor:
-    """``batch`` when the runs can go there (:mod:`twin.analysis.batchable`), else ``local``."""
+    """``batch`` when the runs can go there (:mod:`twin.pipeline.batchable`), else ``local``."""
     return "batch" if compilable(runs) else "local"
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.scenario import Scenario
 
 __all__ = ["batchable", "asks_for_python"]

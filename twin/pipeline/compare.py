@@ -1,8 +1,8 @@
 """Repeated-trial comparison of control laws (seed 001's study): ``aero2-twin compare FILE``.
 
 The pieces, one job each: the compare file (:mod:`twin.config.compare_spec`), running and
-summarising the trials (:mod:`twin.analysis.compare_trials`), the tables and figures
-(:mod:`twin.analysis.compare_report`).
+summarising the trials (:mod:`twin.pipeline.compare_trials`), the tables and figures
+(:mod:`twin.pipeline.compare_report`).
 
 Outputs in DIR (each written atomically):
 
@@ -10,7 +10,7 @@ Outputs in DIR (each written atomically):
   that raised: metrics.json with its status and error only);
 * ``comparison.json`` (also ``executor``: ``batch`` when every controller compiled, else
   ``pool``), ``comparison.csv``, ``boxplots.png``, ``errors.png``
-  (:mod:`twin.analysis.compare_report`): statistics over the trials that finished of
+  (:mod:`twin.pipeline.compare_report`): statistics over the trials that finished of
   ``rmse_deg.{pitch,yaw}``, ``control_effort.{front,back}``, ``control_effort_pooled``,
   ``max_abs_voltage.{front,back}``,
   ``saturation_fraction.{front,back}``, ``chattering.{front,back}`` and
@@ -26,9 +26,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from twin.analysis.compare_report import summary_of, write_report
-from twin.analysis.batchable import batchable
-from twin.analysis.compare_trials import Trial, run_trials
+from twin.pipeline.compare_report import summary_of, write_report
+from twin.pipeline.batchable import batchable
+from twin.pipeline.compare_trials import Trial, run_trials
 from twin.config.compare_spec import CompareSpec
 from twin.sim.pool import default_workers
 
@@ -45,7 +45,7 @@ def trials_of(spec: CompareSpec, out: Path) -> list[Trial]:
 def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None = None,
                 progress: Callable[[dict], None] | None = None) -> dict:
     """Run every controller's trials in worker processes and write the outputs (module
-    docstring); on mujoco.batch when :func:`~twin.analysis.batchable.batchable`. Returns comparison.json's content."""
+    docstring); on mujoco.batch when :func:`~twin.pipeline.batchable.batchable`. Returns comparison.json's content."""
     out = Path(out_dir)
     trials = trials_of(spec, out)
     for trial in trials:

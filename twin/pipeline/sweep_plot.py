@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.analysis.sweep_table import param_columns, read_table
+from twin.pipeline.sweep_table import param_columns, read_table
 
 __all__ = ["axis_values", "plot_rmse_map"]
 
