@@ -36,14 +36,14 @@ __all__ = ["AdaptiveStaGains", "AdaptiveStaAxis"]
 class AdaptiveStaGains:
     """One axis (units with s in rad/s: alpha rad^(1/2)/s^(3/2), beta rad/s^3)."""
 
-    lam: float
-    mu: float
-    alpha0: float
-    alpha_min: float = 0.01
-    alpha_max: float = 5.0
-    omega1: float = 1.0
+    lam: float = 1.5
+    mu: float = 0.2
+    alpha0: float = 0.3
+    alpha_min: float = 0.3
+    alpha_max: float = 2.0
+    omega1: float = 0.5
     gamma1: float = 2.0
-    eps_b: float = 0.5
+    eps_b: float = 0.05
     lambda_b: float = 0.01
     eta: float = 0.1
 

@@ -41,6 +41,7 @@ the config defaults: classical 0.1 rad/s, adaptive STA band mu 0.2, proposed 0.0
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from controllers import kernels
 from controllers.base import KernelBlock, check_gains, state_slot
@@ -65,13 +66,13 @@ class BarrierGains:
         m_max: cap on M, rad/s^2.
     """
 
-    lam: float
-    eps: float
+    lam: float = 1.5
+    eps: float = 0.1
     m_bar: float = 1.0
     m0: float = 0.0
     m_scale: float = 1.0
-    m_max: float = 1.0
-    adapt: str = "s"
+    m_max: float = 0.5
+    adapt: Literal["s", "s_rate"] = "s"
 
     def __post_init__(self) -> None:
         check_gains(self, positive=("lam", "eps", "m_scale", "m_max"), nonnegative=("m_bar", "m0"))

@@ -28,9 +28,9 @@ __all__ = ["StaGains", "StaAxis"]
 class StaGains:
     """lam (1/s), k1 (rad^(1/2)/s^(3/2)), k2 (rad/s^3) of one axis."""
 
-    lam: float
-    k1: float
-    k2: float
+    lam: float = 1.5
+    k1: float = 0.3
+    k2: float = 0.05
 
     def __post_init__(self) -> None:
         check_gains(self, positive=("lam", "k1", "k2"))

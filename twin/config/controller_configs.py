@@ -12,7 +12,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
-from twin.core.strict import StrictModel
+from twin.core.strict import StrictModel, from_mapping
 from controllers.base import Controller
 from controllers.linear_model import LinearModel
 from controllers.adaptive_sta import AdaptiveStaAxis, AdaptiveStaGains
@@ -25,9 +25,16 @@ from controllers.sta import StaAxis, StaGains
 from controllers.sta3 import PAPER_GAINS, Sta3Controller, Sta3Gains
 from controllers import open_loop as ol
 
-__all__ = ["StrictModel", "ControllerConfigBase", "Sta3Config", "ControllerConfig", "Sta3GainsConfig",
+__all__ = ["StrictModel", "ControllerConfigBase", "Sta3Config", "ControllerConfig",
            "PDConfig", "SmcBarrierConfig", "StaConfig", "AdaptiveStaConfig", "PiObserverSmcConfig",
            "OpenLoopConfig", "OPEN_LOOP_LIMIT_V", "PolicyConfig"]
+
+Sta3GainsField = from_mapping(Sta3Gains)
+PDGainsField = from_mapping(PDGains)
+BarrierGainsField = from_mapping(BarrierGains)
+StaGainsField = from_mapping(StaGains)
+AdaptiveStaGainsField = from_mapping(AdaptiveStaGains)
+"""Each law's gains are its controllers/ dataclass, validated from the file's mapping (one default, one check)."""
 
 
 class ControllerConfigBase(StrictModel):
@@ -48,32 +55,18 @@ class ControllerConfigBase(StrictModel):
     voltage_map: Literal["full", "decoupled"] = "full"
 
 
-class Sta3GainsConfig(StrictModel):
-    k1: PositiveFloat
-    k2: PositiveFloat
-    k3: PositiveFloat
-
-    def gains(self) -> Sta3Gains:
-        return Sta3Gains(self.k1, self.k2, self.k3)
-
-
-def _paper(axis: str) -> Sta3GainsConfig:
-    g = PAPER_GAINS[axis]
-    return Sta3GainsConfig(k1=g.k1, k2=g.k2, k3=g.k3)
-
-
 class Sta3Config(ControllerConfigBase):
     """Luenberger observer + 3-STA (Fellag & Belhocine 2024); defaults are Table 2."""
 
     type: Literal["sta3"]
-    pitch: Sta3GainsConfig = Field(default_factory=lambda: _paper("pitch"))
-    yaw: Sta3GainsConfig = Field(default_factory=lambda: _paper("yaw"))
+    pitch: Sta3GainsField = PAPER_GAINS["pitch"]
+    yaw: Sta3GainsField = PAPER_GAINS["yaw"]
     observer_poles: list[Annotated[float, Field(lt=0)]] = Field(
         default=[-20.0, -21.0, -22.0, -23.0], min_length=4, max_length=4)
     initial_estimate: list[float] = Field(default=[0.0, 0.0, 0.0, 0.0], min_length=4, max_length=4)
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        return Sta3Controller(model, pitch=self.pitch.gains(), yaw=self.yaw.gains(),
+        return Sta3Controller(model, pitch=self.pitch, yaw=self.yaw,
                               observer_poles=self.observer_poles, period=period, v_max=v_max,
                               x0=self.initial_estimate, voltage_map=self.voltage_map)
 
@@ -114,47 +107,27 @@ class _AxisLawConfig(ControllerConfigBase):
                                  x0=self.initial_estimate, voltage_map=self.voltage_map)
 
 
-class PDGainsConfig(StrictModel):
-    kp: NonNegativeFloat
-    kd: NonNegativeFloat
-
-
 class PDConfig(_AxisLawConfig):
     """PD baseline of seed 001 (controllers/pd.py)."""
 
     type: Literal["pd"]
-    pitch: PDGainsConfig = Field(default_factory=lambda: PDGainsConfig(kp=2.25, kd=3.0))
-    yaw: PDGainsConfig = Field(default_factory=lambda: PDGainsConfig(kp=2.25, kd=3.0))
+    pitch: PDGainsField = PDGains(kp=2.25, kd=3.0)
+    yaw: PDGainsField = PDGains(kp=2.25, kd=3.0)
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        laws = [PDAxis(PDGains(g.kp, g.kd)) for g in (self.pitch, self.yaw)]
+        laws = [PDAxis(g) for g in (self.pitch, self.yaw)]
         return self._frame(model, laws, period, v_max)
-
-
-class BarrierGainsConfig(StrictModel):
-    """eqs. (42)-(43) of seed 001, one axis (see controllers/smc_barrier.py)."""
-
-    lam: PositiveFloat = 1.5
-    eps: PositiveFloat = 0.1
-    m_bar: NonNegativeFloat = 1.0
-    m0: NonNegativeFloat = 0.0
-    m_scale: PositiveFloat = 1.0
-    m_max: PositiveFloat = 0.5
-    adapt: Literal["s", "s_rate"] = "s"   # reaching law Ma' = m_bar |s| (Obeid et al.) or |s'| (seed 001 as printed)
-
-    def gains(self) -> BarrierGains:
-        return BarrierGains(self.lam, self.eps, self.m_bar, self.m0, self.m_scale, self.m_max, self.adapt)
 
 
 class SmcBarrierConfig(_AxisLawConfig):
     """Classical SMC with the barrier-function gain (seed 001's baseline, eqs. 42-43 without h)."""
 
     type: Literal["smc_barrier"]
-    pitch: BarrierGainsConfig = Field(default_factory=BarrierGainsConfig)
-    yaw: BarrierGainsConfig = Field(default_factory=BarrierGainsConfig)
+    pitch: BarrierGainsField = BarrierGains()
+    yaw: BarrierGainsField = BarrierGains()
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        laws = [BarrierSMCAxis(g.gains()) for g in (self.pitch, self.yaw)]
+        laws = [BarrierSMCAxis(g) for g in (self.pitch, self.yaw)]
         return self._frame(model, laws, period, v_max)
 
 
@@ -164,66 +137,36 @@ class PiObserverSmcConfig(_AxisLawConfig):
     type: Literal["pi_observer_smc"]
     observer: Literal["none", "p", "pi"] = "pi"
     h_feedback: bool = True
-    pitch: BarrierGainsConfig = Field(default_factory=lambda: BarrierGainsConfig(eps=0.05))
-    yaw: BarrierGainsConfig = Field(default_factory=lambda: BarrierGainsConfig(eps=0.05))
+    pitch: BarrierGainsField = BarrierGains(eps=0.05)
+    yaw: BarrierGainsField = BarrierGains(eps=0.05)
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        return pi_observer_smc(model, pitch=self.pitch.gains(), yaw=self.yaw.gains(), poles=self.poles,
+        return pi_observer_smc(model, pitch=self.pitch, yaw=self.yaw, poles=self.poles,
                                observer=self.observer, h_feedback=self.h_feedback, period=period,
                                v_max=v_max, x0=self.initial_estimate, voltage_map=self.voltage_map)
-
-
-class StaGainsConfig(StrictModel):
-    lam: PositiveFloat = 1.5
-    k1: PositiveFloat = 0.3
-    k2: PositiveFloat = 0.05
 
 
 class StaConfig(_AxisLawConfig):
     """Second-order super-twisting (controllers/sta.py)."""
 
     type: Literal["sta"]
-    pitch: StaGainsConfig = Field(default_factory=StaGainsConfig)
-    yaw: StaGainsConfig = Field(default_factory=StaGainsConfig)
+    pitch: StaGainsField = StaGains()
+    yaw: StaGainsField = StaGains()
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        laws = [StaAxis(StaGains(g.lam, g.k1, g.k2)) for g in (self.pitch, self.yaw)]
+        laws = [StaAxis(g) for g in (self.pitch, self.yaw)]
         return self._frame(model, laws, period, v_max)
-
-
-class AdaptiveStaGainsConfig(StrictModel):
-    """Shtessel, Taleb & Plestan (2012), one axis (controllers/adaptive_sta.py)."""
-
-    lam: PositiveFloat = 1.5
-    mu: PositiveFloat = 0.2
-    alpha0: PositiveFloat = 0.3
-    alpha_min: PositiveFloat = 0.3
-    alpha_max: PositiveFloat = 2.0
-    omega1: PositiveFloat = 0.5
-    gamma1: PositiveFloat = 2.0
-    eps_b: PositiveFloat = 0.05
-    lambda_b: NonNegativeFloat = 0.01
-    eta: PositiveFloat = 0.1
-
-    @model_validator(mode="after")
-    def _check(self):
-        self.gains()
-        return self
-
-    def gains(self) -> AdaptiveStaGains:
-        return AdaptiveStaGains(self.lam, self.mu, self.alpha0, self.alpha_min, self.alpha_max, self.omega1,
-                                self.gamma1, self.eps_b, self.lambda_b, self.eta)
 
 
 class AdaptiveStaConfig(_AxisLawConfig):
     """Adaptive-gain super-twisting (Shtessel, Taleb & Plestan 2012; seed 001's third baseline)."""
 
     type: Literal["adaptive_sta"]
-    pitch: AdaptiveStaGainsConfig = Field(default_factory=AdaptiveStaGainsConfig)
-    yaw: AdaptiveStaGainsConfig = Field(default_factory=AdaptiveStaGainsConfig)
+    pitch: AdaptiveStaGainsField = AdaptiveStaGains()
+    yaw: AdaptiveStaGainsField = AdaptiveStaGains()
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        laws = [AdaptiveStaAxis(g.gains()) for g in (self.pitch, self.yaw)]
+        laws = [AdaptiveStaAxis(g) for g in (self.pitch, self.yaw)]
         return self._frame(model, laws, period, v_max)
 
 

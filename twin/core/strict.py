@@ -10,13 +10,16 @@ reaches a run.
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
+import math
+import typing
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, model_validator
 
 from twin.core.errors import KeyedError
 
-__all__ = ["StrictModel", "FLOAT_LIMIT", "INT_LIMIT"]
+__all__ = ["StrictModel", "FLOAT_LIMIT", "INT_LIMIT", "from_mapping"]
 
 FLOAT_LIMIT = 1e9
 """Largest magnitude of a float without its own bound (no quantity of the twin comes near)."""
@@ -57,3 +60,52 @@ class StrictModel(BaseModel):
             if found is not None:
                 raise KeyedError(*found)
         return self
+
+
+def _field_value(name: str, hint: Any, value: Any) -> Any:
+    """``value`` of the dataclass field ``name`` as its type ``hint`` wants it (float, int,
+    Literal, str), or :class:`KeyedError` naming the key and what was expected."""
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise KeyedError(name, f"Input should be a valid number, got {value!r}")
+        if not math.isfinite(value) or abs(value) > FLOAT_LIMIT:
+            raise KeyedError(name, f"expected a finite number between -{FLOAT_LIMIT:g} and {FLOAT_LIMIT:g}, got {value!r}")
+        return float(value)
+    if typing.get_origin(hint) is Literal:
+        if value not in typing.get_args(hint) or isinstance(value, bool):
+            raise KeyedError(name, f"expected one of {typing.get_args(hint)}, got {value!r}")
+        return value
+    if isinstance(hint, type) and not isinstance(value, hint):
+        raise KeyedError(name, f"expected a {hint.__name__}, got {value!r}")
+    return value
+
+
+def from_mapping(cls: type) -> Any:
+    """The pydantic field type of the frozen dataclass ``cls`` (a law's gains): a mapping of
+    its fields, checked as a :class:`StrictModel` checks its own (unknown keys, wrong types,
+    non-finite or huge numbers are errors), then built by ``cls(**mapping)`` so that the
+    dataclass's own defaults and ``__post_init__`` checks are the only ones. An instance of
+    ``cls`` passes as it is."""
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+
+    def build(value: Any) -> Any:
+        if isinstance(value, cls):
+            return value
+        if not isinstance(value, dict):
+            raise KeyedError("", f"expected a mapping of {', '.join(names)}, got {value!r}")
+        values = {}
+        for key, item in value.items():
+            if key not in names:
+                raise KeyedError(str(key), "unknown key")
+            values[key] = _field_value(key, hints[key], item)
+        try:
+            return cls(**values)
+        except TypeError:  # a field without a default is missing
+            missing = next(n for n in names if n not in values)
+            raise KeyedError(missing, "required key is missing") from None
+        except ValueError as err:  # __post_init__: "name: what was expected"
+            key, _, message = str(err).partition(": ")
+            raise (KeyedError(key, message) if key in names else KeyedError("", str(err))) from None
+
+    return Annotated[cls, BeforeValidator(build)]
