@@ -275,12 +275,12 @@ def test_an_error_never_runs_into_a_progress_line(capsys):
     assert err.endswith("60.0 s\naero2-twin: error: something\n")
 
 
-def test_the_readme_lists_the_bounds_the_models_declare():
+def test_the_scenario_page_lists_the_bounds_the_models_declare():
     from twin.config.bounds import README_END, README_START, bounds_table
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    listed = readme.split(README_START)[1].split(README_END)[0].strip()
-    assert listed == bounds_table(), "regenerate the README's table: python -m twin.config.bounds"
+    page = (Path(__file__).resolve().parent.parent / "docs" / "scenario-format.md").read_text()
+    listed = page.split(README_START)[1].split(README_END)[0].strip()
+    assert listed == bounds_table(), "regenerate docs/scenario-format.md's table: python -m twin.config.bounds"
     assert "| `plant.initial.pitch_deg` | >= -180 | <= 180 |" in listed
 
 
