@@ -1,12 +1,12 @@
-# Seed 001's controller study (Park, Kim & Suk) on the Aero 2 twin: the four laws of its
+# Park, Kim & Suk's controller study on the Aero 2 twin: the four laws of its
 # Section V (PD, classical SMC with barrier gain, adaptive super-twisting, the proposed
-# PI observer + barrier SMC) plus second-order super-twisting and the 3-STA of seed 000,
-# under a freely swinging dummy mass (seed 001's 10 g on 120 g scaled to 1.07 kg) and
+# PI observer + barrier SMC) plus second-order super-twisting and the 3-STA of Fellag & Belhocine,
+# under a freely swinging dummy mass (the paper's 10 g on 120 g scaled to 1.07 kg) and
 # +-20 % parameter error, 8 trials each (aero2-twin compare scenarios/compare_seed001.yaml).
-# Sliding regions keep seed 001 Table II's ratio classical : super-twisting : proposed =
+# Sliding regions keep the paper's Table II ratio classical : super-twisting : proposed =
 # 2 : 4 : 1 on the Aero 2's scale (rad/s of s = e' + 1.5 e): 0.1, 0.2, 0.05.
 name: compare_seed001
-description: seed 001's four laws + STA + 3-STA, dummy mass, +-20 % model error, 8 trials
+description: Park, Kim & Suk's four laws + STA + 3-STA, dummy mass, +-20 % model error, 8 trials
 trials: 8
 spectrum: {min_hz: 1.0, max_hz: 50.0}   # above the manoeuvres (full-rate error, 1 kHz)
 base:
@@ -58,7 +58,7 @@ controllers:
   proposed:
     type: pi_observer_smc
     observer: pi
-    poles: fast          # seed 001's flight set (-1, -15, -16, -16) -> per axis (-1, -15, -16)
+    poles: fast          # the paper's flight set (-1, -15, -16, -16) -> per axis (-1, -15, -16)
     h_feedback: true
     pitch: {lam: 1.5, eps: 0.05, m_bar: 1.0, m0: 0.0, m_scale: 1.0, m_max: 0.5}
     yaw: {lam: 1.5, eps: 0.05, m_bar: 1.0, m0: 0.0, m_scale: 1.0, m_max: 0.5}

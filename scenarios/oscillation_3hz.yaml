@@ -1,13 +1,13 @@
-# Where the Aero 2 twin shows seed 001's 3-4 Hz self-excitation (issue 10, README "Seed
-# 001's 3-4 Hz oscillation"): classical SMC fed with the measured rates (no noise) behind
-# a motor 3x faster than the Aero 2's (tau_m 0.05 s instead of 0.155 s) and seed 001's
+# Where the Aero 2 twin shows Park, Kim & Suk's 3-4 Hz self-excitation (docs/park-kim-suk-study.md,
+# "The 3-4 Hz oscillation on the Aero 2"): classical SMC fed with the measured rates (no noise) behind
+# a motor 3x faster than the Aero 2's (tau_m 0.05 s instead of 0.155 s) and Park, Kim & Suk's
 # 0.028 s motor delay. With a narrow band (eps 0.001 rad/s, a relay in practice) the
-# command swings from maximum to maximum at ~3.5 Hz, as seed 001 reports; the angle moves
+# command swings from maximum to maximum at ~3.5 Hz, as Park, Kim & Suk report; the angle moves
 # by only ~0.05 deg, under one encoder count, because 24 V give the Aero 2 0.55 rad/s^2.
 # The study's band (eps 0.1) and the STA do not oscillate visibly.
 # aero2-twin compare scenarios/oscillation_3hz.yaml
 name: oscillation_3hz
-description: classical SMC / STA behind a 0.05 s motor and a 0.028 s delay (seed 001's 3-4 Hz oscillation)
+description: classical SMC / STA behind a 0.05 s motor and a 0.028 s delay (Park, Kim & Suk's 3-4 Hz oscillation)
 trials: 1
 spectrum: {min_hz: 0.5, max_hz: 50.0}
 base:

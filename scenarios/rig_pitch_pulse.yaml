@@ -1,4 +1,4 @@
-# Experiment 1 of "Calibrate the twin to your rig" (README): a front-motor pulse.
+# Experiment 1 of docs/calibration.md (calibrate the twin to your rig): a front-motor pulse.
 # Open loop, the rig physics of twin/plant/rotor.py; 500 Hz like the real Aero's logs,
 # 2048-count encoders of the Aero (1st generation) whose public data motivated the rig set.
 # `aero2-twin excite` writes the voltages as CSV to play on the rig.

@@ -1,4 +1,4 @@
-# Experiment 3 of "Calibrate the twin to your rig" (README): the two-motor step test of
+# Experiment 3 of docs/calibration.md (calibrate the twin to your rig): the two-motor step test of
 # the public Aero data (10 V front from 5 to 15 s, 10 V back from 15 to 25 s, 35 s).
 name: rig_two_step
 description: "10 V front 5-15 s, 10 V back 15-25 s; both axes, both couplings"

@@ -1,4 +1,4 @@
-# Experiment 2 of "Calibrate the twin to your rig" (README): a back-motor pulse.
+# Experiment 2 of docs/calibration.md (calibrate the twin to your rig): a back-motor pulse.
 name: rig_yaw_pulse
 description: "back motor 10 V from 2 s to 8 s, then free decay (yaw mostly; pitch through the drag torque)"
 duration: 20.0
