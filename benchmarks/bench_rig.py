@@ -13,7 +13,7 @@ noise; the measurement keeps the encoder angles only. Printed:
   (Table-1 model) for scale;
 * identification: the default fit (twin/analysis/identify.py) on the pitch pulse and yaw
   pulse, then on all three, wall time beside the goal of 120 s, and the RMS of the
-  held-out two-step replay (the README's "Calibrate the twin to your rig" figures).
+  held-out two-step replay (the figures of docs/calibration.md and docs/performance.md).
   Set ``OMP_NUM_THREADS``/``taskset`` as you like; the fit uses 2 rollout threads.
 """
 

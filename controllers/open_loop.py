@@ -1,8 +1,8 @@
 """Open-loop voltage programs: steps, pulses, chirps, PRBS, multisines, recorded samples.
 
 A program is a sum of items per motor; :class:`OpenLoopController` plays one program per
-motor and ignores the measurements (the experiments of "Calibrate the twin to your rig"
-in the README, run on the twin or exported with ``aero2-twin excite`` to play on the rig).
+motor and ignores the measurements (the experiments of docs/calibration.md, run on the
+twin or exported with ``aero2-twin excite`` to play on the rig).
 Every item is a pure function of time t (s) returning volts:
 
 ==============  ==================================================================

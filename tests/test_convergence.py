@@ -83,6 +83,6 @@ def test_the_observer_error_converges_from_a_wrong_initial_estimate_on_the_twin(
 
 
 def test_the_paper_gains_saturate_the_table1_plant(scenarios_dir):
-    """Table 2's gains ask far more than +-24 V of the Table 1 plant (reported in the README)."""
+    """Table 2's gains ask far more than +-24 V of the Table 1 plant (reported in docs/robustness-and-signals.md)."""
     out = run_scenario(load_scenario(scenarios_dir / "fellag2024_paper.yaml", sets=["duration=10"]))
     assert out.metrics["saturation_fraction"]["front"] > 0.5

@@ -276,10 +276,10 @@ def test_an_error_never_runs_into_a_progress_line(capsys):
 
 
 def test_the_scenario_page_lists_the_bounds_the_models_declare():
-    from twin.config.bounds import README_END, README_START, bounds_table
+    from twin.config.bounds import TABLE_END, TABLE_START, bounds_table
 
     page = (Path(__file__).resolve().parent.parent / "docs" / "scenario-format.md").read_text()
-    listed = page.split(README_START)[1].split(README_END)[0].strip()
+    listed = page.split(TABLE_START)[1].split(TABLE_END)[0].strip()
     assert listed == bounds_table(), "regenerate docs/scenario-format.md's table: python -m twin.config.bounds"
     assert "| `plant.initial.pitch_deg` | >= -180 | <= 180 |" in listed
 

@@ -4,7 +4,7 @@ The law and plant come from one controller of a compare file (default: the PI-ob
 SMC of scenarios/self_excitation.yaml, which puts seed 001's servo, delay and notch in
 front of the Aero 2's motor lag, trial 0); only the observer poles change: seed 001's
 nominal (-1, -9, -10), fast (-1, -15, -16) and very fast (-1, -21, -22) per axis, and the
-slow set (-1, -4, -5) this project found best (README, scenarios/self_excitation.yaml).
+slow set (-1, -4, -5) this project found best (docs/park-kim-suk-study.md, scenarios/self_excitation.yaml).
 The four runs of ``duration`` s go to one ``mujoco.batch.Batch`` (the compiled tick,
 :func:`twin.sim.batch.run_batch`); the portrait is the true
 tracking error against its rate (deg, deg/s) with the sliding line e' = -lam e.

@@ -1,9 +1,9 @@
-"""The sanity bounds of every number of a scenario, as the README's table lists them.
+"""The sanity bounds of every number of a scenario, as docs/scenario-format.md's table lists them.
 
 Bounds are declared next to each field (``Field(ge=..., le=...)`` or an ``Annotated`` type
 such as :data:`twin.config.scenario.AngleDeg`); :func:`bounds_rows` reads them back from
-the models, so the README cannot drift from the code (a test compares the two).
-Regenerate the README's table with ``python -m twin.config.bounds``.
+the models, so the documentation cannot drift from the code (a test compares the two).
+Regenerate the table with ``python -m twin.config.bounds``.
 Numbers without a declared upper bound are held to ``|x| <= 1e9`` (floats) and
 ``|x| <= 2**63 - 1`` (integers) by :class:`twin.core.strict.StrictModel`.
 """
@@ -19,10 +19,10 @@ import annotated_types as at
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-__all__ = ["bounds_rows", "bounds_table", "README_START", "README_END"]
+__all__ = ["bounds_rows", "bounds_table", "TABLE_START", "TABLE_END"]
 
-README_START = "<!-- bounds table: python -m twin.config.bounds -->"
-README_END = "<!-- end of the bounds table -->"
+TABLE_START = "<!-- bounds table: python -m twin.config.bounds -->"
+TABLE_END = "<!-- end of the bounds table -->"
 
 
 def _limits(metadata) -> tuple[str, str]:
@@ -121,13 +121,13 @@ def _merged(rows: list[tuple[str, str, str]]) -> list[tuple[str, str, str]]:
 
 
 def bounds_table() -> str:
-    """The README's Markdown table of :func:`bounds_rows` for the scenario file."""
+    """The Markdown table of :func:`bounds_rows` for the scenario file (docs/scenario-format.md)."""
     lines = ["| key | lower | upper |", "|---|---|---|"]
     lines += [f"| `{key}` | {lo} | {hi} |" for key, lo, hi in _merged(bounds_rows())]
     return "\n".join(lines)
 
 
 if __name__ == "__main__":  # pragma: no cover
-    print(README_START)
+    print(TABLE_START)
     print(bounds_table())
-    print(README_END)
+    print(TABLE_END)

@@ -57,7 +57,7 @@ __all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario
 
 D2R = math.pi / 180.0
 
-# Physical sanity bounds shared by several fields (the README's scenario reference lists them all).
+# Physical sanity bounds shared by several fields (docs/scenario-format.md lists them all).
 MAX_DURATION_S = 1e6       # s of simulated time (about 11.6 days)
 ANGLE_DEG = 3600.0         # deg: ten turns, for references and the yaw start
 ANGULAR_RATE_DEG_S = 1e5   # deg/s

@@ -1,7 +1,7 @@
 """The pydantic base every configuration model shares (scenario, plant options, controllers).
 
 Every number of every configuration has a sanity bound. A field declares its physical
-bounds next to it (``Field(ge=..., le=...)``, listed in the README's scenario reference by
+bounds next to it (``Field(ge=..., le=...)``, listed in docs/scenario-format.md by
 :mod:`twin.config.bounds`); every number without an upper bound, anywhere in a model
 (lists and mappings included), is held to ``|x| <= FLOAT_LIMIT`` (floats) or
 ``|x| <= INT_LIMIT`` (integers), so that no value beyond any physical sense (1e300)
