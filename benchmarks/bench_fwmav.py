@@ -23,7 +23,7 @@ from twin.plant.fwmav.model import build_fwmav_model
 from twin.plant.fwmav.params import NOMINAL
 from twin.plant.fwmav.physics import AeroForces
 from twin.plant.fwmav.trim import hover_trim, trim_quat
-from twin.sim.callback import control_callback
+from twin.core.callback import control_callback
 from twin.sim.fwmav_run import design_model, fly
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -12,7 +12,7 @@ from controllers.pd import PDAxis
 from controllers.pi_observer_mimo import MimoObserver, set_poles
 from controllers.smc_barrier import BarrierSMCAxis
 from twin.analysis.fwmav_figures import fig5_prediction, oscillation
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.fwmav_scenario import derive, load_fwmav_scenario, parse_fwmav_scenario
 from twin.plant.fwmav.actuators import Motor, Notch, Servo
 from twin.plant.fwmav.control import AttitudeController

@@ -14,7 +14,7 @@ from twin.plant.fwmav.model import FWMAV_SCENE_XML, FWMAV_XML, WINGS, DummyMassS
 from twin.plant.fwmav.params import GRAVITY, NOMINAL, PROVENANCE, FwmavParams, perturbed
 from twin.plant.fwmav.physics import AeroForces
 from twin.plant.fwmav.trim import euler_from_xmat, hover_trim, trim_quat
-from twin.sim.callback import control_callback
+from twin.core.callback import control_callback
 
 
 def _step(model: mujoco.MjModel, data: mujoco.MjData, seconds: float, ctrl=None, rng=None) -> None:

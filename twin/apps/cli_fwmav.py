@@ -15,9 +15,9 @@ from pathlib import Path
 import yaml
 
 from twin.config.fwmav_scenario import FwmavScenario, derive, parse_fwmav_scenario
-from twin.config.errors import ScenarioError
-from twin.config.yaml_load import load_yaml
-from twin.io.files import staged_folder, write_atomic
+from twin.core.errors import ScenarioError
+from twin.core.yaml_load import load_yaml
+from twin.core.files import staged_folder, write_atomic
 from twin.io.fwmav_log import write_fwmav_log
 
 __all__ = ["load_with_sets", "cmd_run_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]

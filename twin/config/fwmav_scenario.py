@@ -23,10 +23,10 @@ from typing import Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat, ValidationError, model_validator
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.config.scenario import validation_error
-from twin.config.strict import StrictModel
-from twin.config.yaml_load import load_yaml
+from twin.core.strict import StrictModel
+from twin.core.yaml_load import load_yaml
 
 __all__ = ["FwmavScenario", "parse_fwmav_scenario", "load_fwmav_scenario", "is_fwmav", "derive"]
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.io.files import atomic_stream
+from twin.core.files import atomic_stream
 from twin.io.log import _json_messages
 from twin.io.mcap_bulk import ChannelMessages, write_mcap
 

@@ -31,7 +31,7 @@ from twin.plant.fwmav.model import ROOT_JOINT, DummyMassSpec, build_fwmav_model
 from twin.plant.fwmav.params import NOMINAL, FwmavParams, perturbed
 from twin.plant.fwmav.physics import AeroForces
 from twin.plant.fwmav.trim import hover_trim, trim_quat
-from twin.sim.callback import control_callback
+from twin.core.callback import control_callback
 
 __all__ = ["COLUMNS", "FlightResult", "fly", "fly_trials", "design_model"]
 

@@ -33,7 +33,7 @@ from twin.plant.fwmav.model import ROOT_JOINT, build_fwmav_model
 from twin.plant.fwmav.params import GRAVITY, FwmavParams
 from twin.plant.fwmav.physics import AeroForces
 from twin.plant.fwmav.trim import HoverTrim, hover_trim, trim_quat
-from twin.sim.callback import control_callback
+from twin.core.callback import control_callback
 
 __all__ = ["Linearization", "mjcf_linearization", "hand_linearization", "paper_model", "PAPER_STATE",
            "PAPER_INPUT"]

@@ -11,7 +11,7 @@ ones body-frame). MuJoCo calls it in every ``mj_forward`` after the velocity sta
 ``mujoco.mjd_transitionFD`` linearises it with the rigid body, against the state and the
 inputs alike (a passive callback would miss the inputs: the derivative of a control
 perturbation skips the velocity stage). Install it with
-:func:`twin.sim.callback.control_callback`, which restores the previous callback after.
+:func:`twin.core.callback.control_callback`, which restores the previous callback after.
 """
 
 from __future__ import annotations
