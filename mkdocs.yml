@@ -37,6 +37,7 @@ nav:
       - Scenario format: scenario-format.md
       - Robustness and signals: robustness-and-signals.md
       - The Park, Kim & Suk study: park-kim-suk-study.md
+      - The four-wing MAV: fwmav.md
       - Environments: environments.md
       - Calibration: calibration.md
   - Reference:

@@ -174,3 +174,19 @@ def test_the_perturbation_scales_drag_cop_and_control_moment():
         (1.2 * NOMINAL.b_x0, 0.8 * NOMINAL.l1, 1.2 * NOMINAL.moment_slope, 1.2 * NOMINAL.r_y))
     with pytest.raises(ValueError, match="drag_x"):
         perturbed(NOMINAL, drag_x=-1.0)
+
+
+def test_the_renderer_shows_the_wings_flapping():
+    model = build_fwmav_model()
+    data = mujoco.MjData(model)
+    data.qpos[:7] = (0, 0, 1, 1, 0, 0, 0)
+    wings = WingPose(model)
+    frames = []
+    with mujoco.Renderer(model, 120, 160) as renderer:
+        for phase in (0.0, math.pi):
+            wings.set(phase)
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera="side")
+            frames.append(renderer.render().astype(int))
+    changed = np.mean(np.any(frames[0] != frames[1], axis=2))
+    assert changed > 0.002          # the wings moved on screen, the body did not
