@@ -126,7 +126,7 @@ def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: fl
     designs = designs or design_model(NOMINAL)
     law = AttitudeController(designs, cfg.law, observer=cfg.observer, poles=cfg.poles, lam=tuple(cfg.lam),
                              eps_deg_s=tuple(cfg.eps_deg_s) if cfg.eps_deg_s else None, period=period)
-    outer = OuterLoop(NOMINAL, trim)
+    outer = OuterLoop(NOMINAL, trim, period=period * outer_every)
     est_cfg = sc.plant.estimate
     estimate = OnboardEstimate(model, rng, angle_noise_rad=math.radians(est_cfg.angle_noise_deg),
                                rate_noise_rad_s=math.radians(est_cfg.rate_noise_deg_s),

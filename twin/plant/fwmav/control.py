@@ -23,8 +23,9 @@ manifold mixes deg and deg/s; the paper calls it dimensionless).
 
 :class:`OuterLoop` holds a position, an altitude and a heading: a PD on the horizontal
 position asks for an acceleration, i.e. an attitude (``theta_d = theta0 - a_fwd / g``,
-``phi_d = a_right / g``, limited to ``tilt_max_rad``), a PD on the altitude sets the mean
-flapping frequency about its trim and a PD on the heading the yaw command.
+``phi_d = a_right / g``, limited to ``tilt_max_rad``), a PID on the altitude sets the mean
+flapping frequency about its trim (the integral carries an unknown weight: the dummy mass)
+and a PD on the heading the yaw command.
 """
 
 from __future__ import annotations
@@ -197,8 +198,9 @@ class OuterLoopGains:
 
     position_omega: float = 1.2
     position_zeta: float = 0.9
-    altitude_omega: float = 2.0
-    altitude_zeta: float = 0.9
+    altitude_omega: float = 3.0
+    altitude_zeta: float = 1.0
+    altitude_ki: float = 4.0          # 1/s^3: closed-loop poles -4, -1, -1
     heading_omega: float = 3.0
     heading_zeta: float = 0.9
     tilt_max_rad: float = math.radians(15.0)
@@ -208,8 +210,10 @@ class OuterLoopGains:
 class OuterLoop:
     """Position, altitude and heading hold (module docstring), MuJoCo's world frame (x, y, z up)."""
 
-    def __init__(self, params: FwmavParams, trim: HoverTrim, gains: OuterLoopGains = OuterLoopGains()) -> None:
-        self.p, self.trim, self.g = params, trim, gains
+    def __init__(self, params: FwmavParams, trim: HoverTrim, gains: OuterLoopGains = OuterLoopGains(), *,
+                 period: float) -> None:
+        self.p, self.trim, self.g, self.period = params, trim, gains, float(period)
+        self.z_integral = 0.0          # m s
 
     def update(self, pos: Sequence[float], vel: Sequence[float], target: Sequence[float], psi: float,
                r: float, psi_d: float = 0.0) -> tuple[float, float, float, float]:
@@ -225,9 +229,12 @@ class OuterLoop:
         theta_d = self.trim.pitch_rad + max(-tilt, min(tilt, -a_fwd / GRAVITY))
         phi_d = self.trim.roll_rad + max(-tilt, min(tilt, -a_left / GRAVITY))
         kz, dz = g.altitude_omega ** 2, 2.0 * g.altitude_zeta * g.altitude_omega
-        az = kz * (target[2] - pos[2]) - dz * vel[2]
+        az = kz * (target[2] - pos[2]) - dz * vel[2] + g.altitude_ki * self.z_integral
         f = self.trim.flap_hz + self.p.mass * az / (2.0 * self.p.thrust_slope)
-        f = max(self.trim.flap_hz - g.frequency_span_hz, min(self.trim.flap_hz + g.frequency_span_hz, f))
+        lo, hi = self.trim.flap_hz - g.frequency_span_hz, self.trim.flap_hz + g.frequency_span_hz
+        if lo < f < hi:                # conditional integration (anti-windup)
+            self.z_integral += (target[2] - pos[2]) * self.period
+        f = max(lo, min(hi, f))
         kh, dh = g.heading_omega ** 2, 2.0 * g.heading_zeta * g.heading_omega
         yaw_accel = -kh * math.remainder(psi - psi_d, 2.0 * math.pi) - dh * r
         yaw_cmd = (yaw_accel + self.p.yaw_damping / self.p.Iz * r) * self.p.Iz / self.p.yaw_moment
