@@ -33,7 +33,7 @@ from twin.plant.fwmav.physics import AeroForces
 from twin.plant.fwmav.trim import hover_trim, trim_quat
 from twin.core.callback import control_callback
 
-__all__ = ["COLUMNS", "FlightResult", "fly", "fly_trials", "design_model"]
+__all__ = ["COLUMNS", "FlightResult", "Flight", "fly", "fly_trials", "design_model"]
 
 COLUMNS = ("t", "pos.x", "pos.y", "pos.z", "vel.x", "vel.y", "vel.z", "att.roll", "att.pitch", "att.yaw",
            "rate.p", "rate.q", "rate.r", "est.roll", "est.pitch", "est.p", "est.q", "ref.roll", "ref.pitch",
@@ -93,93 +93,127 @@ def _target(sc: FwmavScenario, t: float) -> tuple[list[float], float]:
     return list(wp.position), math.radians(wp.heading_deg)
 
 
-def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0) -> FlightResult:
-    """Fly one trial of ``sc`` (module docstring); ``designs`` reuses a design model (nominal
-    parameters); the vehicle starts ``pitch_offset_rad`` off its trim pitch."""
-    seed = sc.seed + trial
-    rng = np.random.default_rng(seed)
-    factors = _trial_factors(sc, rng)
-    plant_params = perturbed(NOMINAL, drag_x=factors[0], cop=factors[1], moment=factors[2])
-    act = sc.plant.actuators
-    plant_params = FwmavParams(**{**plant_params.__dict__, "servo_omega": act.servo_omega,
-                                  "servo_zeta": act.servo_zeta, "motor_tau": act.motor_tau,
-                                  "motor_delay": act.motor_delay})
-    dm = sc.plant.dummy_mass
-    model = build_fwmav_model(plant_params, timestep=sc.timestep,
-                              dummy_mass=DummyMassSpec(mass=dm.mass, length=dm.length) if dm.enabled else None)
-    data = mujoco.MjData(model)
-    trim = hover_trim(NOMINAL)                       # the controller knows the nominal vehicle only
-    adr = int(model.joint(ROOT_JOINT).qposadr[0])
-    vadr = int(model.joint(ROOT_JOINT).dofadr[0])
-    data.qpos[adr:adr + 3] = sc.start
-    data.qpos[adr + 3:adr + 7] = trim_quat(trim.pitch_rad + pitch_offset_rad, trim.roll_rad)
-    if dm.enabled:
-        az = rng.uniform(0.0, 2.0 * math.pi) if sc.plant.perturbation.random else math.radians(dm.azimuth_deg)
-        a = math.radians(dm.initial_swing_deg)
-        j = int(model.joint("dummy_mass_swing").qposadr[0])
-        data.qpos[j:j + 4] = (math.cos(a / 2), math.sin(a / 2) * math.sin(az), -math.sin(a / 2) * math.cos(az), 0.0)
-    dt = sc.timestep
-    cfg = sc.controller
-    period = 1.0 / cfg.rate_hz
-    ctrl_every = int(round(period / dt))
-    outer_every = max(1, int(round(1.0 / (cfg.outer_rate_hz * period))))
-    designs = designs or design_model(NOMINAL)
-    law = AttitudeController(designs, cfg.law, observer=cfg.observer, poles=cfg.poles, lam=tuple(cfg.lam),
-                             eps_deg_s=tuple(cfg.eps_deg_s) if cfg.eps_deg_s else None, period=period)
-    outer = OuterLoop(NOMINAL, trim, period=period * outer_every)
-    est_cfg = sc.plant.estimate
-    estimate = OnboardEstimate(model, rng, angle_noise_rad=math.radians(est_cfg.angle_noise_deg),
-                               rate_noise_rad_s=math.radians(est_cfg.rate_noise_deg_s),
-                               latency_ticks=int(round(est_cfg.latency_s / period)))
-    servo = Servo(act.servo_omega, act.servo_zeta, dt, y0=trim.delta_e)
-    motor_f = Motor(act.motor_tau, act.motor_delay, dt, y0=trim.flap_hz)
-    motor_df = Motor(act.motor_tau, act.motor_delay, dt)
-    notch_e = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
-    notch_f = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
-    notch_e.reset(trim.delta_e)
-    aero = AeroForces(model, plant_params, flapping=sc.plant.flapping)
-    data.ctrl[:4] = (trim.flap_hz, trim.delta_e, 0.0, 0.0)
-    n_steps = int(round(sc.duration / dt))
-    n_ticks = (n_steps + ctrl_every - 1) // ctrl_every
-    cols = COLUMNS + law.signal_names
-    buf = np.full((n_ticks, len(cols)), np.nan)
-    target_f = list(sc.start)
-    alpha = 1.0 - math.exp(-period * outer_every / sc.target_filter_s)
-    theta_d, phi_d, f_cmd, yaw_cmd = trim.pitch_rad, trim.roll_rad, trim.flap_hz, 0.0
-    cmd_e, cmd_f = trim.delta_e, 0.0
-    ctrl = data.ctrl
-    tick = 0
-    wall0 = time.perf_counter()
-    with control_callback(aero):
-        mujoco.mj_forward(model, data)
-        for k in range(n_steps):
-            if k % ctrl_every == 0:
-                t = k * dt
-                phi, theta, psi, p, q, r = estimate.sample(data)
-                pos = data.qpos[adr:adr + 3].tolist()
-                vel = data.qvel[vadr:vadr + 3].tolist()
-                if tick % outer_every == 0:
-                    goal, psi_d = _target(sc, t)
-                    target_f = [a + alpha * (g - a) for a, g in zip(target_f, goal)]
-                    theta_d, phi_d, f_cmd, yaw_cmd = outer.update(pos, vel, target_f, psi, r, psi_d)
-                nu_e, nu_f = law.update(q, theta, p, phi, theta_d, phi_d)
-                cmd_e = notch_e.step(max(-1.0, min(1.0, trim.delta_e + nu_e)))
-                cmd_f = notch_f.step(max(-1.0, min(1.0, nu_f)))
-                true = estimate.truth(data)
-                buf[tick, :len(COLUMNS)] = (t, *pos, *vel, *true, phi, theta, p, q, phi_d, theta_d, *target_f,
-                                            nu_e, nu_f, cmd_e, cmd_f, *ctrl[:4].tolist(), aero.phase)
-                buf[tick, len(COLUMNS):] = law.signals()
-                tick += 1
-            ctrl[0] = motor_f.step(f_cmd)
-            ctrl[1] = max(-1.0, min(1.0, servo.step(cmd_e)))
-            ctrl[2] = max(-1.0, min(1.0, motor_df.step(cmd_f)))
+class Flight:
+    """One trial of ``sc`` built and ready to fly (module docstring).
+
+    ``designs`` reuses a design model (nominal parameters); the vehicle starts
+    ``pitch_offset_rad`` off its trim pitch. :meth:`run` flies the whole scenario;
+    :meth:`tick` advances one controller period, the outer loop's commands optionally given
+    by the caller (a Gymnasium agent) instead of the waypoints.
+    """
+
+    def __init__(self, sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0) -> None:
+        self.sc, self.trial = sc, trial
+        rng = np.random.default_rng(sc.seed + trial)
+        self.factors = _trial_factors(sc, rng)
+        act = sc.plant.actuators
+        params = perturbed(NOMINAL, drag_x=self.factors[0], cop=self.factors[1], moment=self.factors[2])
+        self.params = FwmavParams(**{**params.__dict__, "servo_omega": act.servo_omega, "servo_zeta": act.servo_zeta,
+                                     "motor_tau": act.motor_tau, "motor_delay": act.motor_delay})
+        dm = sc.plant.dummy_mass
+        self.model = model = build_fwmav_model(
+            self.params, timestep=sc.timestep, dummy_mass=DummyMassSpec(mass=dm.mass, length=dm.length)
+            if dm.enabled else None)
+        self.data = data = mujoco.MjData(model)
+        self.trim = trim = hover_trim(NOMINAL)           # the controller knows the nominal vehicle only
+        self.adr = adr = int(model.joint(ROOT_JOINT).qposadr[0])
+        self.vadr = int(model.joint(ROOT_JOINT).dofadr[0])
+        data.qpos[adr:adr + 3] = sc.start
+        data.qpos[adr + 3:adr + 7] = trim_quat(trim.pitch_rad + pitch_offset_rad, trim.roll_rad)
+        if dm.enabled:
+            az = rng.uniform(0.0, 2.0 * math.pi) if sc.plant.perturbation.random else math.radians(dm.azimuth_deg)
+            a = math.radians(dm.initial_swing_deg)
+            j = int(model.joint("dummy_mass_swing").qposadr[0])
+            data.qpos[j:j + 4] = (math.cos(a / 2), math.sin(a / 2) * math.sin(az), -math.sin(a / 2) * math.cos(az),
+                                  0.0)
+        cfg = sc.controller
+        self.dt = dt = sc.timestep
+        self.period = period = 1.0 / cfg.rate_hz
+        self.ctrl_every = int(round(period / dt))
+        self.outer_every = max(1, int(round(1.0 / (cfg.outer_rate_hz * period))))
+        self.law = AttitudeController(designs or design_model(NOMINAL), cfg.law, observer=cfg.observer,
+                                      poles=cfg.poles, lam=tuple(cfg.lam),
+                                      eps_deg_s=tuple(cfg.eps_deg_s) if cfg.eps_deg_s else None, period=period)
+        self.outer = OuterLoop(NOMINAL, trim, period=period * self.outer_every)
+        est = sc.plant.estimate
+        self.estimate = OnboardEstimate(model, rng, angle_noise_rad=math.radians(est.angle_noise_deg),
+                                        rate_noise_rad_s=math.radians(est.rate_noise_deg_s),
+                                        latency_ticks=int(round(est.latency_s / period)))
+        self.servo = Servo(act.servo_omega, act.servo_zeta, dt, y0=trim.delta_e)
+        self.motor_f = Motor(act.motor_tau, act.motor_delay, dt, y0=trim.flap_hz)
+        self.motor_df = Motor(act.motor_tau, act.motor_delay, dt)
+        self.notch_e = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
+        self.notch_f = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
+        self.notch_e.reset(trim.delta_e)
+        self.aero = AeroForces(model, self.params, flapping=sc.plant.flapping)
+        data.ctrl[:4] = (trim.flap_hz, trim.delta_e, 0.0, 0.0)
+        self.columns = COLUMNS + self.law.signal_names
+        n_ticks = -(-int(round(sc.duration / dt)) // self.ctrl_every)
+        self.buf = np.full((n_ticks, len(self.columns)), np.nan)
+        self.target = list(sc.start)
+        self.alpha = 1.0 - math.exp(-period * self.outer_every / sc.target_filter_s)
+        self.commands = (trim.pitch_rad, trim.roll_rad, trim.flap_hz, 0.0)
+        self.cmd = (trim.delta_e, 0.0)
+        self.n_ticks = 0
+        with control_callback(self.aero):
+            mujoco.mj_forward(model, data)
+
+    @property
+    def t(self) -> float:
+        return self.n_ticks * self.period
+
+    def tick(self, commands: tuple[float, float, float, float] | None = None) -> None:
+        """One controller period (the physics steps in it included); ``commands`` = (theta_d,
+        phi_d rad, mean flapping frequency Hz, yaw command) replace the outer loop's."""
+        with control_callback(self.aero):
+            self._tick(commands)
+
+    def _tick(self, commands) -> None:
+        data, trim, ctrl = self.data, self.trim, self.data.ctrl
+        t = self.t
+        phi, theta, psi, p, q, r = self.estimate.sample(data)
+        pos = data.qpos[self.adr:self.adr + 3].tolist()
+        vel = data.qvel[self.vadr:self.vadr + 3].tolist()
+        if commands is not None:
+            self.commands = commands
+        elif self.n_ticks % self.outer_every == 0:
+            goal, psi_d = _target(self.sc, t)
+            self.target = [a + self.alpha * (g - a) for a, g in zip(self.target, goal)]
+            self.commands = self.outer.update(pos, vel, self.target, psi, r, psi_d)
+        theta_d, phi_d, f_cmd, yaw_cmd = self.commands
+        nu_e, nu_f = self.law.update(q, theta, p, phi, theta_d, phi_d)
+        cmd_e = self.notch_e.step(max(-1.0, min(1.0, trim.delta_e + nu_e)))
+        cmd_f = self.notch_f.step(max(-1.0, min(1.0, nu_f)))
+        if self.n_ticks < len(self.buf):
+            row = self.buf[self.n_ticks]
+            row[:len(COLUMNS)] = (t, *pos, *vel, *self.estimate.truth(data), phi, theta, p, q, phi_d, theta_d,
+                                  *self.target, nu_e, nu_f, cmd_e, cmd_f, *ctrl[:4].tolist(), self.aero.phase)
+            row[len(COLUMNS):] = self.law.signals()
+        for _ in range(self.ctrl_every):
+            ctrl[0] = self.motor_f.step(f_cmd)
+            ctrl[1] = max(-1.0, min(1.0, self.servo.step(cmd_e)))
+            ctrl[2] = max(-1.0, min(1.0, self.motor_df.step(cmd_f)))
             ctrl[3] = yaw_cmd
-            mujoco.mj_step(model, data)
-            aero.advance(data, dt)
-            if not math.isfinite(data.qvel[vadr]):
-                raise FloatingPointError(f"{sc.name}: the state became non-finite at t = {k * dt:.3f} s")
-    wall = time.perf_counter() - wall0
-    return FlightResult(sc, trial, cols, buf[:tick], plant_params, factors, wall)
+            mujoco.mj_step(self.model, data)
+            self.aero.advance(data, self.dt)
+        self.n_ticks += 1
+        if not math.isfinite(data.qvel[self.vadr]):
+            raise FloatingPointError(f"{self.sc.name}: the state became non-finite at t = {self.t:.3f} s")
+
+    def run(self) -> FlightResult:
+        """Fly the scenario's whole duration."""
+        wall0 = time.perf_counter()
+        with control_callback(self.aero):
+            for _ in range(len(self.buf) - self.n_ticks):
+                self._tick(None)
+        wall = time.perf_counter() - wall0
+        return FlightResult(self.sc, self.trial, self.columns, self.buf[:self.n_ticks], self.params, self.factors,
+                            wall)
+
+
+def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0) -> FlightResult:
+    """Fly one trial of ``sc`` (:class:`Flight`)."""
+    return Flight(sc, trial=trial, designs=designs, pitch_offset_rad=pitch_offset_rad).run()
 
 
 def fly_trials(sc: FwmavScenario) -> list[FlightResult]:
