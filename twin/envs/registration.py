@@ -7,6 +7,7 @@ Aero2Track-v0       ``track`` (``reference="square"``; ``"smoothed"`` by kwarg)
 Aero2Hold-v0        ``hold``
 Aero2Recover-v0     ``recover``
 Aero2Scenario-v0    any scenario file: ``gym.make("Aero2Scenario-v0", scenario=path)``
+FwmavHover-v0       the four-wing MAV's hover (:mod:`twin.envs.fwmav_hover`)
 ==================  ==========================================================
 
 Every id has the single environment :class:`twin.envs.gym_env.Aero2Env` as its entry
@@ -35,3 +36,5 @@ def register_envs() -> None:
             continue
         gym.register(id=env_id, entry_point="twin.envs.gym_env:Aero2Env", kwargs=dict(defaults),
                      vector_entry_point="twin.envs.vector:Aero2VectorEnv")
+    if "FwmavHover-v0" not in gym.registry:
+        gym.register(id="FwmavHover-v0", entry_point="twin.envs.fwmav_hover:FwmavHoverEnv")
