@@ -237,6 +237,12 @@ def _cmd_validate(args) -> int:
     from twin.config.scenario import load_scenario, load_yaml, scenario_to_yaml
 
     raw = load_yaml(args.scenario)
+    from twin.config.fwmav_scenario import is_fwmav
+
+    if is_fwmav(raw):  # plant.vehicle: fwmav (twin/apps/cli_fwmav.py)
+        from twin.apps.cli_fwmav import cmd_validate_fwmav
+
+        return cmd_validate_fwmav(args)
     if isinstance(raw, dict) and "controllers" in raw and "base" in raw and not args.sets:
         from twin.config.compare_spec import load_compare  # a compare file (aero2-twin compare)
 

@@ -3,7 +3,7 @@
 ``run`` flies every trial of the scenario and writes, into a staged folder that replaces
 ``--out`` whole when complete: ``log.mcap`` (the first trial; ``log_<i>.mcap`` for the
 others), ``metrics.json`` (per trial: RMSE, effort, largest angles, real-time factor) and
-``scenario.yaml``. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
+``scenario.yaml``. ``validate`` prints the resolved scenario. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
 as JSON (twin/analysis/fwmav_figures.py).
 """
 
@@ -20,7 +20,7 @@ from twin.core.yaml_load import load_yaml
 from twin.core.files import staged_folder, write_atomic
 from twin.io.fwmav_log import write_fwmav_log
 
-__all__ = ["load_with_sets", "cmd_run_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]
+__all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]
 
 
 def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenario:
@@ -57,6 +57,13 @@ def cmd_run_fwmav(args) -> int:
               f"{m['rmse_pitch_deg']:.3f} deg; effort roll {m['effort_roll']:.3f}, pitch {m['effort_pitch']:.3f}; "
               f"{m['real_time_factor']:.1f}x real time")
     print(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
+    return 0
+
+
+def cmd_validate_fwmav(args) -> int:
+    """``validate``: the resolved scenario as YAML (every default filled in)."""
+    sc = load_with_sets(args.scenario, args.sets, None)
+    print(yaml.safe_dump(sc.model_dump(), sort_keys=False), end="")
     return 0
 
 
