@@ -61,9 +61,12 @@ def cmd_run_fwmav(args) -> int:
 
 
 def cmd_validate_fwmav(args) -> int:
-    """``validate``: the resolved scenario as YAML (every default filled in)."""
+    """``validate``: the resolved scenario as YAML (every default filled in), one line with ``--quiet``."""
     sc = load_with_sets(args.scenario, args.sets, None)
-    print(yaml.safe_dump(sc.model_dump(), sort_keys=False), end="")
+    if getattr(args, "quiet", False):
+        print(f"{args.scenario}: valid fwmav scenario")
+    else:
+        print(yaml.safe_dump(sc.model_dump(), sort_keys=False), end="")
     return 0
 
 
