@@ -52,7 +52,7 @@ class PerturbationOptions(StrictModel):
 class EstimateOptions(StrictModel):
     angle_noise_deg: NonNegativeFloat = Field(default=0.1, le=10.0)
     rate_noise_deg_s: NonNegativeFloat = Field(default=1.0, le=100.0)
-    latency_s: NonNegativeFloat = Field(default=0.002, le=0.2)
+    latency_s: NonNegativeFloat = Field(default=0.0, le=0.2)          # s; 2 ms makes the fast set self-excite (docs)
 
 
 class ActuatorOptions(StrictModel):
