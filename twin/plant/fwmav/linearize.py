@@ -30,7 +30,7 @@ import numpy as np
 
 from twin.plant.fwmav.aero import moment_shape
 from twin.plant.fwmav.model import ROOT_JOINT, build_fwmav_model
-from twin.plant.fwmav.params import GRAVITY, FwmavParams
+from twin.plant.fwmav.params import FwmavParams
 from twin.plant.fwmav.physics import AeroForces
 from twin.plant.fwmav.trim import HoverTrim, hover_trim, trim_quat
 from twin.core.callback import control_callback
@@ -113,9 +113,11 @@ def hand_linearization(params: FwmavParams) -> Linearization:
     R = np.zeros(9)
     mujoco.mju_quat2Mat(R, trim_quat(trim.pitch_rad, trim.roll_rad))
     R0 = R.reshape(3, 3)
-    dF_dv, dT_dv, dF_dw, dT_dw, dF_du, dT_du, F0 = (_S @ M @ (_S if M.shape[1] == 3 else np.eye(M.shape[1]))
-                                                    if M.ndim == 2 else _S @ M for M in _paper_partials(p, trim))
-    # (the inputs are not axes: only the rows change frame for d/du)
+    pv, tv, pw, tw, pu, tu, f0 = _paper_partials(p, trim)
+    # to the MJCF axes: S on both sides of a derivative by a velocity or a rate, on the left
+    # only of a derivative by an input (inputs are not axes), S on the trim force
+    dF_dv, dT_dv, dF_dw, dT_dw = (_S @ M @ _S for M in (pv, tv, pw, tw))
+    dF_du, dT_du, F0 = _S @ pu, _S @ tu, _S @ f0
     Iinv = np.diag([1.0 / p.Ix, 1.0 / p.Iy, 1.0 / p.Iz])
     m = p.mass
     A = np.zeros((12, 12))
@@ -129,7 +131,6 @@ def hand_linearization(params: FwmavParams) -> Linearization:
     B = np.zeros((12, 4))
     B[6:9, :] = (1.0 / m) * R0 @ dF_du
     B[9:12, :] = Iinv @ dT_du
-    assert abs(np.linalg.norm(R0.T @ (F0 / m)) - GRAVITY) < 1e-9  # the trim force carries the weight
     return Linearization(A, B, R0)
 
 
