@@ -3,7 +3,7 @@
 ``run`` flies every trial of the scenario and writes, into a staged folder that replaces
 ``--out`` whole when complete: ``log.mcap`` (the first trial; ``log_<i>.mcap`` for the
 others), ``metrics.json`` (per trial: RMSE, effort, largest angles, real-time factor) and
-``scenario.yaml``. ``validate`` prints the resolved scenario. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
+``scenario.yaml`` (the metrics from t = 2 s, after the take-off). ``validate`` prints the resolved scenario. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
 as JSON (twin/analysis/fwmav_figures.py).
 """
 
@@ -21,6 +21,10 @@ from twin.core.files import staged_folder, write_atomic
 from twin.io.fwmav_log import write_fwmav_log
 
 __all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]
+
+
+METRICS_SKIP_S = 2.0
+"""The metrics leave out the first seconds of a flight (the take-off), at most half of it."""
 
 
 def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenario:
@@ -49,7 +53,8 @@ def cmd_run_fwmav(args) -> int:
         for r in results:
             write_fwmav_log(stage.path / ("log.mcap" if r.trial == 0 else f"log_{r.trial}.mcap"), r.columns, r.data,
                             scenario_yaml=text)
-            metrics.append({"trial": r.trial, "factors": list(r.factors), **r.metrics(skip_s=2.0)})
+            metrics.append({"trial": r.trial, "factors": list(r.factors),
+                            **r.metrics(skip_s=min(METRICS_SKIP_S, sc.duration / 2))})
         write_atomic(stage.path / "metrics.json", json.dumps({"trials": metrics}, indent=2))
         write_atomic(stage.path / "scenario.yaml", text)
     for m in metrics:

@@ -62,6 +62,8 @@ class FlightResult:
         sum of the squared inputs nu times the tick, i.e. its L2 norm, normalised units s^0.5),
         and the largest |angle| (deg), over ``t >= skip_s``."""
         keep = self["t"] >= skip_s
+        if not keep.any():
+            raise ValueError(f"metrics: no tick at t >= {skip_s} s in a {self.scenario.duration} s flight")
         dt = 1.0 / self.scenario.controller.rate_hz
         out = {}
         for axis, nu in (("roll", "nu.f"), ("pitch", "nu.e")):
