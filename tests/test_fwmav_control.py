@@ -113,3 +113,13 @@ def test_a_bad_fwmav_scenario_is_one_line_naming_file_and_key():
     with pytest.raises(ScenarioError, match="controller.rate_hz"):
         parse_fwmav_scenario({"duration": 5, "plant": {"vehicle": "fwmav"},
                               "controller": {"law": "pd", "rate_hz": 300}}, "s.yaml")
+
+
+def test_fig5_the_twin_oscillates_below_the_critical_bandwidth_and_settles_above_it():
+    from twin.analysis.fwmav_figures import fig5_twin_sweep
+
+    points, crossing = fig5_twin_sweep(load_fwmav_scenario(SCEN.format("fig5_bandwidth")), [24.0, 35.0])
+    low, high = points
+    assert low.final_amplitude_rad > 0.02            # a sustained oscillation of the sliding motion
+    assert high.growth_rate_1_s is not None and high.growth_rate_1_s < 0 and high.final_amplitude_rad < 1e-3
+    assert crossing is not None and 24.0 < crossing < 35.0

@@ -94,7 +94,7 @@ def fig5_twin_sweep(sc: FwmavScenario, bandwidths: Sequence[float], *, offset_de
             r = fly(run, designs=designs, pitch_offset_rad=math.radians(offset_deg))
             e = r["att.pitch"] - r["ref.pitch"]
             last = r["t"] >= r["t"][-1] - 1.0
-            points.append(TwinPoint(float(w), growth_rate(r["t"], e, window=1.0, linear_max_rad=0.2),
+            points.append(TwinPoint(float(w), growth_rate(r["t"], e, window=1.0),
                                     float(np.max(np.abs(e[last]))), "ok"))
         except FloatingPointError:
             points.append(TwinPoint(float(w), None, math.inf, "diverged"))
