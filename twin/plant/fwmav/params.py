@@ -141,7 +141,7 @@ PROVENANCE: tuple[tuple[str, str, str, str], ...] = (
     ("yaw_moment, yaw_damping", "0.003 N m, 1e-3 N m s", "estimated", "the paper's yaw loop is not modelled; a light damped axis"),
     ("hover_hz", "12.5 Hz", "printed (regime)", "the middle of the printed 12-13 Hz; the trim solves the exact value"),
     ("flap_force / flap_moment", "0.3 N / 3e-3 N m", "estimated",
-     "the four-wing layout cancels much of the vibration: ~25 % of the weight and ~0.2 deg of pitch wobble"),
+     "the four-wing layout cancels much of the vibration: ~25 % of the weight; 0.05 deg and 3.7 deg/s of pitch wobble"),
     ("servo_omega, servo_zeta", "50.54 rad/s, 0.5", "printed", "Section III.D (second order on delta_e)"),
     ("motor_delay", "0.028 s", "printed", "Section III.D (first order plus delay on delta_f)"),
     ("motor_tau", "0.02 s", "estimated", "not printed; 1/50 s, the servo's bandwidth"),
