@@ -17,7 +17,7 @@ from twin.plant.fwmav.trim import euler_from_xmat, hover_trim, trim_quat
 from twin.core.callback import control_callback
 
 
-def _step(model: mujoco.MjModel, data: mujoco.MjData, seconds: float, ctrl=None, rng=None) -> None:
+def _step(model: mujoco.MjModel, data: mujoco.MjData, seconds: float, rng=None) -> None:
     aero = AeroForces(model, NOMINAL)
     lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
     with control_callback(aero):

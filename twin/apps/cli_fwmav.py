@@ -3,7 +3,8 @@
 ``run`` flies every trial of the scenario and writes, into a staged folder that replaces
 ``--out`` whole when complete: ``log.mcap`` (the first trial; ``log_<i>.mcap`` for the
 others), ``metrics.json`` (per trial: RMSE, effort, largest angles, real-time factor) and
-``scenario.yaml`` (the metrics from t = 2 s, after the take-off). ``validate`` prints the resolved scenario. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
+``scenario.yaml`` (the metrics from t = 2 s, after the take-off). ``validate`` prints the
+resolved scenario. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
 as JSON (twin/analysis/fwmav_figures.py).
 """
 

@@ -4,8 +4,8 @@ Each attitude axis is the paper's per-axis regular-form model (eqs. 17-19) taken
 MJCF linearisation (:func:`twin.plant.fwmav.linearize.paper_model`): pitch
 ``x = [u, q, theta]`` with the input delta_e, roll ``x = [p, phi]`` with delta_f (the
 lateral velocity v of eqs. 14-15 reaches neither p nor phi: it is left out, the axis is
-then observable from its outputs), the outputs ``y = [rate, angle]`` (the onboard estimate). :class:`AttitudeAxis` runs, per
-controller period:
+then observable from its outputs), the outputs ``y = [rate, angle]`` (the onboard estimate).
+:class:`AttitudeAxis` runs, per controller period:
 
 1. the state source (``observer``): ``none`` (the estimate itself, as the paper's
    baselines), ``p`` or ``pi`` (:class:`controllers.pi_observer_mimo.MimoObserver`, eqs.
@@ -47,7 +47,8 @@ __all__ = ["LAWS", "OBSERVERS", "TABLE_II_EPS_DEG_S", "AxisDesign", "axis_design
            "AttitudeController", "OuterLoopGains", "OuterLoop"]
 
 M_SCALE = 1.0
-"""Mscale of the barrier gain (43), rad/s^2: a boundary-layer slope Mscale / eps of 23 1/s on the proposed pitch band."""
+"""Mscale of the barrier gain (43), rad/s^2: a boundary-layer slope Mscale / eps of 23 1/s on the
+proposed pitch band."""
 LAWS = ("pi_observer_smc", "smc_barrier", "adaptive_sta", "pd")
 OBSERVERS = ("none", "p", "pi")
 TABLE_II_EPS_DEG_S: dict[str, dict[str, float]] = {
