@@ -190,3 +190,11 @@ def test_the_renderer_shows_the_wings_flapping():
             frames.append(renderer.render().astype(int))
     changed = np.mean(np.any(frames[0] != frames[1], axis=2))
     assert changed > 0.002          # the wings moved on screen, the body did not
+
+
+def test_the_docs_provenance_table_is_the_parameter_modules():
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parent.parent / "docs" / "fwmav.md").read_text()
+    for name, value, status, reasoning in PROVENANCE:
+        assert f"| {name} | {value} | {status} | {reasoning} |" in page, name
