@@ -92,6 +92,7 @@ class InitialConfig(StrictModel):
 
 
 class PlantConfig(StrictModel):
+    vehicle: Literal["aero2"] = "aero2"  # plant.vehicle: fwmav is the four-wing MAV (twin/config/fwmav_scenario.py)
     params: str = "fellag2024"
     rotor: Literal["table1", "rig"] | None = None  # None: the set's (twin/plant/params.py SET_ROTOR)
     overrides: dict[str, float] = Field(default_factory=dict)
