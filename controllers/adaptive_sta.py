@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from controllers import kernels
 from controllers.base import KernelBlock, check_gains, state_slot
@@ -47,9 +48,12 @@ class AdaptiveStaGains:
     lambda_b: float = 0.01
     eta: float = 0.1
 
+    POSITIVE: ClassVar[tuple[str, ...]] = ("lam", "mu", "alpha0", "alpha_min", "alpha_max", "omega1", "gamma1",
+                                          "eps_b", "eta")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("lambda_b",)
+
     def __post_init__(self) -> None:
-        check_gains(self, positive=("lam", "mu", "alpha0", "alpha_min", "alpha_max", "omega1", "gamma1",
-                                    "eps_b", "eta"), nonnegative=("lambda_b",))
+        check_gains(self)
         if not self.alpha_min <= self.alpha0 <= self.alpha_max:
             raise ValueError("alpha0: expected alpha_min <= alpha0 <= alpha_max")
 

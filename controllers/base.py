@@ -80,11 +80,12 @@ class KernelBlock:
         return tuple(self.a[self.state_at:self.state_at + self.n_state].tolist())
 
 
-def check_gains(obj: object, *, positive: tuple[str, ...] = (), nonnegative: tuple[str, ...] = ()) -> None:
+def check_gains(obj: object) -> None:
     """Raise ``ValueError`` naming the first attribute of ``obj`` that is not a finite number
-    > 0 (``positive``) or >= 0 (``nonnegative``): the check every gain dataclass runs."""
-    for names, ok, what in ((positive, lambda v: v > 0, "a positive finite number"),
-                            (nonnegative, lambda v: v >= 0, "a finite number >= 0")):
+    > 0 (listed in its class's ``POSITIVE``) or >= 0 (``NONNEGATIVE``): the check every gain
+    dataclass runs, and the bounds the scenario reference lists (twin.config.bounds)."""
+    for names, ok, what in ((getattr(obj, "POSITIVE", ()), lambda v: v > 0, "a positive finite number"),
+                            (getattr(obj, "NONNEGATIVE", ()), lambda v: v >= 0, "a finite number >= 0")):
         for name in names:
             value = getattr(obj, name)
             if not (math.isfinite(value) and ok(value)):

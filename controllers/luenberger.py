@@ -16,11 +16,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.signal import place_poles
 
 from controllers import kernels
 from controllers.base import KernelBlock
+from controllers.discretize import zoh
 from controllers.linear_model import LinearModel
 
 __all__ = ["LuenbergerObserver", "observer_gain", "discretize_observer"]
@@ -41,14 +41,9 @@ def observer_gain(model: LinearModel, poles: Sequence[float]) -> np.ndarray:
 
 def discretize_observer(model: LinearModel, L: np.ndarray, period: float):
     """Exact ZOH discretisation of the observer (see module docstring): (Ad, Bd, Ld)."""
-    n, m = model.B.shape
-    p = model.C.shape[0]
-    M = np.zeros((n + m + p, n + m + p))
-    M[:n, :n] = model.A - L @ model.C
-    M[:n, n:n + m] = model.B
-    M[:n, n + m:] = L
-    E = expm(M * period)
-    return E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
+    m = model.B.shape[1]
+    Ad, BL = zoh(model.A - L @ model.C, np.hstack([model.B, L]), period)
+    return Ad, BL[:, :m], BL[:, m:]
 
 
 class LuenbergerObserver(KernelBlock):

@@ -13,6 +13,7 @@ well inside the 0.155 s motor lag (see the scenarios).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from controllers import kernels
 from controllers.base import KernelBlock, check_gains, state_slot
@@ -27,8 +28,10 @@ class PDGains:
     kp: float
     kd: float
 
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("kp", "kd")
+
     def __post_init__(self) -> None:
-        check_gains(self, nonnegative=("kp", "kd"))
+        check_gains(self)
 
 
 class PDAxis(KernelBlock):

@@ -37,10 +37,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.signal import place_poles
 
 from controllers import kernels
+from controllers.discretize import zoh
 from controllers.base import KernelBlock
 from controllers.linear_model import LinearModel
 
@@ -52,6 +52,21 @@ POLE_SETS: dict[str, tuple[float, float, float]] = {
     "very_fast": (-1.0, -21.0, -22.0),
 }
 """Seed 001's three sets, adapted to the per-axis order 3 of the Aero 2 (see module docstring)."""
+
+
+def observer_design(a0: float, a1: float, poles: Sequence[float], *, integral: bool
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A (n x n), C (1 x n), L (n x 1)) of one axis's P (n = 2) or PI (n = 3) observer, eqs. (20)-(21):
+    the axis angle'' = a0 angle + a1 angle' + w (+ the integral state's disturbance for PI), its
+    angle measured, and L placing eig(A - L C) (eqs. 40-41) at ``poles`` (1/s)."""
+    n = 3 if integral else 2
+    if len(poles) != n:
+        raise ValueError(f"expected {n} poles, got {len(poles)}")
+    A = np.array([[0.0, 1.0, 0.0], [a0, a1, 1.0], [0.0, 0.0, 0.0]])[:n, :n]
+    C = np.zeros((1, n))
+    C[0, 0] = 1.0
+    L = place_poles(A.T, C.T, np.asarray(poles, dtype=float)).gain_matrix.T  # (n, 1)
+    return A, C, L
 
 
 def axis_poles(poles: str | Sequence[float], *, integral: bool) -> tuple[float, ...]:
@@ -89,22 +104,13 @@ class AxisObserver(KernelBlock):
 
     def __init__(self, a0: float, a1: float, poles: Sequence[float], *, integral: bool, period: float) -> None:
         n = 3 if integral else 2
-        A = np.array([[0.0, 1.0, 0.0], [a0, a1, 1.0], [0.0, 0.0, 0.0]])[:n, :n]
-        C = np.zeros((1, n))
-        C[0, 0] = 1.0
-        if len(poles) != n:
-            raise ValueError(f"expected {n} poles, got {len(poles)}")
-        L = place_poles(A.T, C.T, np.asarray(poles, dtype=float)).gain_matrix.T  # (n, 1)
+        A, C, L = observer_design(a0, a1, poles, integral=integral)
         self.L = L[:, 0]
         Bw = np.zeros((n, 1))
         Bw[1, 0] = 1.0
-        M = np.zeros((n + 2, n + 2))
-        M[:n, :n] = A - L @ C
-        M[:n, n:n + 1] = Bw
-        M[:n, n + 1:] = L
-        E = expm(M * period)
+        Ad, BL = zoh(A - L @ C, np.hstack([Bw, L]), period)
         ad, bw, ly = np.zeros((3, 3)), np.zeros(3), np.zeros(3)
-        ad[:n, :n], bw[:n], ly[:n] = E[:n, :n], E[:n, n], E[:n, n + 1]
+        ad[:n, :n], bw[:n], ly[:n] = Ad, BL[:, 0], BL[:, 1]
         self.n = n
         self.integral = integral
         self._own(np.concatenate([ad.ravel(), bw, ly]), (0.0, 0.0, 0.0))

@@ -41,7 +41,7 @@ the config defaults: classical 0.1 rad/s, adaptive STA band mu 0.2, proposed 0.0
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 from controllers import kernels
 from controllers.base import KernelBlock, check_gains, state_slot
@@ -74,8 +74,11 @@ class BarrierGains:
     m_max: float = 0.5
     adapt: Literal["s", "s_rate"] = "s"
 
+    POSITIVE: ClassVar[tuple[str, ...]] = ("lam", "eps", "m_scale", "m_max")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("m_bar", "m0")
+
     def __post_init__(self) -> None:
-        check_gains(self, positive=("lam", "eps", "m_scale", "m_max"), nonnegative=("m_bar", "m0"))
+        check_gains(self)
         if self.adapt not in ADAPT_ON:
             raise ValueError(f"adapt: expected one of {ADAPT_ON}, got {self.adapt!r}")
 

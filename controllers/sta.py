@@ -17,6 +17,7 @@ saturate (anti-windup, as sta3). Sliding region for the metrics: seed 001 Table 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from controllers import kernels
 from controllers.base import KernelBlock, check_gains, state_slot
@@ -32,8 +33,10 @@ class StaGains:
     k1: float = 0.3
     k2: float = 0.05
 
+    POSITIVE: ClassVar[tuple[str, ...]] = ("lam", "k1", "k2")
+
     def __post_init__(self) -> None:
-        check_gains(self, positive=("lam", "k1", "k2"))
+        check_gains(self)
 
 
 class StaAxis(KernelBlock):

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -46,8 +47,10 @@ class Sta3Gains:
     k2: float
     k3: float
 
+    POSITIVE: ClassVar[tuple[str, ...]] = ("k1", "k2", "k3")
+
     def __post_init__(self) -> None:
-        check_gains(self, positive=("k1", "k2", "k3"))
+        check_gains(self)
 
 
 PAPER_GAINS = {"pitch": Sta3Gains(2.0, 12.0, 1.0), "yaw": Sta3Gains(2.0, 10.0, 1.0)}

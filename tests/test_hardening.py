@@ -208,7 +208,7 @@ def test_a_folder_that_is_no_output_is_refused_and_left_alone(tmp_path, capsys):
 
 
 def test_a_full_disk_is_refused_before_the_simulation(tmp_path, capsys, monkeypatch):
-    from twin.io import files
+    from twin.core import files
 
     monkeypatch.setattr(files.shutil, "disk_usage", lambda _p: shutil._ntuple_diskusage(10**9, 10**9, 1000))
     sc = tmp_path / "s.yaml"

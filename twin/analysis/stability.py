@@ -48,7 +48,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eigvals
 from scipy.optimize import brentq
-from scipy.signal import place_poles, ss2tf
+from scipy.signal import ss2tf
+
+from controllers.pi_observer import observer_design
 
 __all__ = ["AxisModel", "axis_models", "actuator_ss", "ACTUATORS", "observer_gains", "SlidingAnalysis",
            "analyze", "critical_bandwidth", "zero_dynamics", "boundary_layer_poles"]
@@ -123,14 +125,7 @@ def actuator_ss(kind: str, bandwidth_rad_s: float, zeta: float = 0.5) -> tuple[n
 def observer_gains(axis: AxisModel, poles: Sequence[float], *, integral: bool) -> tuple[np.ndarray, np.ndarray]:
     """(Lp (2x1), Li (1x1)) placing eig(A' - L'C') (eqs. 40-41) at ``poles`` (3 for PI, 2 for P;
     Li = 0 for P); the gains of controllers/pi_observer.py (there ``dhat = -h``, ``l3 = Li``)."""
-    n = 3 if integral else 2
-    Ap = np.zeros((n, n))
-    Ap[:2, :2] = axis.A
-    if integral:
-        Ap[1, 2] = 1.0
-    Cp = np.zeros((1, n))
-    Cp[0, 0] = 1.0
-    L = place_poles(Ap.T, Cp.T, np.asarray(poles, dtype=float)).gain_matrix.T
+    L = observer_design(axis.a0, axis.a1, poles, integral=integral)[2]
     return L[:2, :], (L[2:, :] if integral else np.zeros((1, 1)))
 
 

@@ -10,6 +10,7 @@ Numbers without a declared upper bound are held to ``|x| <= 1e9`` (floats) and
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import types
 import typing
@@ -75,6 +76,13 @@ def _walk(annotation: Any, metadata: list, path: str, rows: list, seen: set) -> 
         seen.add((prefix, annotation))
         for name, field in annotation.model_fields.items():
             _walk(field.annotation, list(field.metadata), f"{prefix}.{name}" if prefix else name, rows, seen)
+        return
+    if dataclasses.is_dataclass(annotation):  # a law's gains (twin.core.strict.from_mapping)
+        hints = typing.get_type_hints(annotation)
+        for f in dataclasses.fields(annotation):
+            declared = [at.Gt(0)] if f.name in getattr(annotation, "POSITIVE", ()) else \
+                [at.Ge(0)] if f.name in getattr(annotation, "NONNEGATIVE", ()) else []
+            _walk(hints[f.name], declared, f"{path}.{f.name}", rows, seen)
         return
     if annotation in (int, float):
         lo, hi = _limits(metadata)

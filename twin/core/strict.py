@@ -68,8 +68,10 @@ def _field_value(name: str, hint: Any, value: Any) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise KeyedError(name, f"Input should be a valid number, got {value!r}")
-        if not math.isfinite(value) or abs(value) > FLOAT_LIMIT:
-            raise KeyedError(name, f"expected a finite number between -{FLOAT_LIMIT:g} and {FLOAT_LIMIT:g}, got {value!r}")
+        if not math.isfinite(value):
+            raise KeyedError(name, f"Input should be a finite number, got {value!r}")
+        if abs(value) > FLOAT_LIMIT:
+            raise KeyedError(name, f"expected a number between -{FLOAT_LIMIT:g} and {FLOAT_LIMIT:g}, got {value:g}")
         return float(value)
     if typing.get_origin(hint) is Literal:
         if value not in typing.get_args(hint) or isinstance(value, bool):

@@ -31,7 +31,8 @@ from typing import Annotated
 
 import numpy as np
 from pydantic import Field, PositiveFloat
-from scipy.linalg import expm
+
+from controllers.discretize import zoh
 
 from twin.core.strict import StrictModel
 
@@ -84,12 +85,9 @@ def actuator_params(cfg: ActuatorConfig, period: float) -> list[float]:
         out[1:7] = [1.0, b0 / a0, b1 / a0, b2 / a0, a1 / a0, a2 / a0]
     if cfg.second_order is not None:  # exact zero-order hold
         wn, z = cfg.second_order.omega_n, cfg.second_order.zeta
-        M = np.zeros((3, 3))
-        M[:2, :2] = [[0.0, 1.0], [-wn * wn, -2 * z * wn]]
-        M[1, 2] = wn * wn
-        E = expm(M * period)
-        out[7:14] = [1.0, float(E[0, 0]), float(E[0, 1]), float(E[1, 0]), float(E[1, 1]), float(E[0, 2]),
-                     float(E[1, 2])]
+        Ad, Bd = zoh([[0.0, 1.0], [-wn * wn, -2 * z * wn]], [0.0, wn * wn], period)
+        out[7:14] = [1.0, float(Ad[0, 0]), float(Ad[0, 1]), float(Ad[1, 0]), float(Ad[1, 1]), float(Bd[0, 0]),
+                     float(Bd[1, 0])]
     return out
 
 
