@@ -4,6 +4,7 @@ every shipped law stabilising the nominal twin and tracking a step on both axes 
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -127,12 +128,15 @@ def _shipped_controllers():
 SHIPPED = _shipped_controllers()
 
 
-def test_this_file_collects_from_any_working_directory(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
-                          "--rootdir", str(ROOT), str(Path(__file__).resolve())],
-                         cwd=tmp_path, capture_output=True, text=True)
-    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    assert "test_each_shipped_law_stabilises" in res.stdout
+def test_the_shipped_study_files_validate_from_any_working_directory(tmp_path):
+    """The compare files name their scenarios' parts by paths of their own (nothing relative to
+    the caller's folder): `validate` from an unrelated folder accepts them."""
+    for name in ("compare_seed001.yaml", "self_excitation.yaml"):
+        res = subprocess.run([sys.executable, "-m", "twin", "validate", str(SCENARIOS / name), "--quiet"],
+                             cwd=tmp_path, capture_output=True, text=True,
+                             env={**os.environ, "PYTHONPATH": str(ROOT)})
+        assert res.returncode == 0, res.stderr[-2000:]
+        assert "valid compare file" in res.stdout + res.stderr
 
 
 @pytest.mark.parametrize("label", sorted(SHIPPED))
@@ -149,5 +153,6 @@ def test_each_shipped_law_stabilises_the_nominal_twin_and_tracks_a_step_on_both_
         err = np.abs(rec[f"state.{axis}"] - rec[f"ref.{axis}"])[last] * R2D
         assert err.max() < 0.5, f"{label}: {axis} error {err.max():.3f} deg in the last 3 s"
     for motor in ("front", "back"):
-        assert np.abs(rec[f"u_applied.{motor}"]).max() <= 24.0
+        saturated = np.mean(np.abs(rec[f"u_applied.{motor}"]) >= 24.0 - 1e-9)
+        assert saturated < 0.05, f"{label}: {motor} saturated {100 * saturated:.1f} % of the run"
         assert np.abs(rec[f"u_cmd.{motor}"][last]).max() < 24.0, f"{label}: {motor} still saturated"
