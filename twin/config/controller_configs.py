@@ -7,7 +7,7 @@ its name to :data:`ControllerConfig`.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, ClassVar, Literal, Union
 
 import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
@@ -101,9 +101,13 @@ class _AxisLawConfig(ControllerConfigBase):
                 raise ValueError(f"poles: {err}") from None
         return self
 
-    def _frame(self, model: LinearModel, laws, period: float, v_max: float, h_feedback: bool = False):
+    axis_law: ClassVar[type]
+    """The per-axis law (controllers/*.py) built from each axis's gains, one per axis."""
+
+    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
+        laws = [self.axis_law(g) for g in (self.pitch, self.yaw)]
         return AxisLawController(model, laws, observer=self.observer, poles=self.poles,
-                                 h_feedback=h_feedback, period=period, v_max=v_max,
+                                 h_feedback=False, period=period, v_max=v_max,
                                  x0=self.initial_estimate, voltage_map=self.voltage_map)
 
 
@@ -113,10 +117,7 @@ class PDConfig(_AxisLawConfig):
     type: Literal["pd"]
     pitch: PDGainsField = PDGains(kp=2.25, kd=3.0)
     yaw: PDGainsField = PDGains(kp=2.25, kd=3.0)
-
-    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        laws = [PDAxis(g) for g in (self.pitch, self.yaw)]
-        return self._frame(model, laws, period, v_max)
+    axis_law: ClassVar[type] = PDAxis
 
 
 class SmcBarrierConfig(_AxisLawConfig):
@@ -125,10 +126,7 @@ class SmcBarrierConfig(_AxisLawConfig):
     type: Literal["smc_barrier"]
     pitch: BarrierGainsField = BarrierGains()
     yaw: BarrierGainsField = BarrierGains()
-
-    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        laws = [BarrierSMCAxis(g) for g in (self.pitch, self.yaw)]
-        return self._frame(model, laws, period, v_max)
+    axis_law: ClassVar[type] = BarrierSMCAxis
 
 
 class PiObserverSmcConfig(_AxisLawConfig):
@@ -152,10 +150,7 @@ class StaConfig(_AxisLawConfig):
     type: Literal["sta"]
     pitch: StaGainsField = StaGains()
     yaw: StaGainsField = StaGains()
-
-    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        laws = [StaAxis(g) for g in (self.pitch, self.yaw)]
-        return self._frame(model, laws, period, v_max)
+    axis_law: ClassVar[type] = StaAxis
 
 
 class AdaptiveStaConfig(_AxisLawConfig):
@@ -164,10 +159,7 @@ class AdaptiveStaConfig(_AxisLawConfig):
     type: Literal["adaptive_sta"]
     pitch: AdaptiveStaGainsField = AdaptiveStaGains()
     yaw: AdaptiveStaGainsField = AdaptiveStaGains()
-
-    def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
-        laws = [AdaptiveStaAxis(g) for g in (self.pitch, self.yaw)]
-        return self._frame(model, laws, period, v_max)
+    axis_law: ClassVar[type] = AdaptiveStaAxis
 
 
 class PolicyConfig(ControllerConfigBase):
