@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import math
 
+from controllers.layout import Layout
+
 __all__ = [
     "IO_Y", "IO_R", "IO_U", "IO_SIG", "IO_SIZE", "MAX_SIGNALS", "VMAP_INV", "VMAP_AL", "VMAP_SIZE",
     "S3_K", "S3_AD", "S3_BD", "S3_LD", "S3_PAR_SIZE", "S3_X", "S3_P", "S3_PHI", "S3_V", "S3_STATE_SIZE",
@@ -46,25 +48,34 @@ __all__ = [
 ]
 
 # ---- IO block -------------------------------------------------------------------------
-IO_Y, IO_R, IO_U, IO_SIG = 0, 4, 10, 12
 MAX_SIGNALS = 32
-IO_SIZE = IO_SIG + MAX_SIGNALS
+_IO = Layout()
+IO_Y, IO_R, IO_U, IO_SIG = _IO.add("y", 4), _IO.add("r", 6), _IO.add("u", 2), _IO.add("signals", MAX_SIGNALS)
+IO_SIZE = _IO.size
 
 # ---- voltage map ----------------------------------------------------------------------
-VMAP_INV, VMAP_AL, VMAP_SIZE = 0, 4, 12
+_VMAP = Layout()
+VMAP_INV, VMAP_AL = _VMAP.add("inverse", 4), _VMAP.add("a_lower", 8)
+VMAP_SIZE = _VMAP.size
 
 # ---- sta3 -----------------------------------------------------------------------------
-S3_K, S3_AD, S3_BD, S3_LD, S3_PAR_SIZE = 0, 6, 22, 30, 38
-S3_X, S3_P, S3_PHI, S3_V, S3_STATE_SIZE = 0, 4, 6, 8, 10
+_S3_PAR, _S3_STATE = Layout(), Layout()
+S3_K, S3_AD, S3_BD, S3_LD = _S3_PAR.add("k", 6), _S3_PAR.add("Ad", 16), _S3_PAR.add("Bd", 8), _S3_PAR.add("Ld", 8)
+S3_PAR_SIZE = _S3_PAR.size
+S3_X, S3_P, S3_PHI, S3_V = _S3_STATE.add("xhat", 4), _S3_STATE.add("P", 2), _S3_STATE.add("phi", 2), _S3_STATE.add("v", 2)
+S3_STATE_SIZE = _S3_STATE.size
 
 # ---- axis frame -----------------------------------------------------------------------
-AX_OBS, AX_OBS_STRIDE = 0, 15          # per axis: Ad 3x3 (row-major), bw 3, ly 3
-AX_B, AX_BINV = 30, 34                 # B_lower, B_lower^-1 (row-major)
-AX_LAW, AX_LAW_STRIDE = 38, 10         # per-axis law parameters
-AX_FLAGS = 58                          # observer kind, law kind pitch, law kind yaw, h feedback
-AX_PAR_SIZE = 62
-AX_Z, AX_V, AX_H, AX_LS, AX_LS_STRIDE = 0, 6, 8, 10, 6   # z: 3 per axis; law state per axis
-AX_STATE_SIZE = AX_LS + 2 * AX_LS_STRIDE
+AX_OBS_STRIDE, AX_LAW_STRIDE, AX_LS_STRIDE = 15, 10, 6   # per axis: observer (Ad 3x3, bw 3, ly 3), law, law state
+_AX_PAR, _AX_STATE = Layout(), Layout()
+AX_OBS = _AX_PAR.add("observers", 2 * AX_OBS_STRIDE)
+AX_B, AX_BINV = _AX_PAR.add("b_lower", 4), _AX_PAR.add("b_lower_inverse", 4)   # row-major
+AX_LAW = _AX_PAR.add("laws", 2 * AX_LAW_STRIDE)
+AX_FLAGS = _AX_PAR.add("flags", 4)      # observer kind, law kind pitch, law kind yaw, h feedback
+AX_PAR_SIZE = _AX_PAR.size
+AX_Z, AX_V, AX_H = _AX_STATE.add("z", 6), _AX_STATE.add("v", 2), _AX_STATE.add("h", 2)   # z: 3 per axis
+AX_LS = _AX_STATE.add("law_states", 2 * AX_LS_STRIDE)
+AX_STATE_SIZE = _AX_STATE.size
 
 OBS_NONE, OBS_P, OBS_PI = 0.0, 1.0, 2.0
 LAW_PD, LAW_STA, LAW_ADAPTIVE_STA, LAW_BARRIER = 1.0, 2.0, 3.0, 4.0

@@ -23,34 +23,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from controllers import kernels as laws
+from controllers.layout import Layout
 from twin.plant.actuator import ACT_PAR_SIZE, ACT_STATE_SIZE
 from twin.plant.dummy_mass import QUAT_COLUMNS
 from twin.plant.references import REF_SIZE
 from twin.plant.rotor import SPEED_COLUMNS
 from twin.plant.sensors import RATE_DIFF_SIZE
 
-__all__ = ["Layout", "UD", "ROW", "PLANT_COLUMNS", "MAGIC_VALUE", "row_columns",
+__all__ = ["UD", "ROW", "PLANT_COLUMNS", "MAGIC_VALUE", "row_columns",
            "STATUS_OK", "STATUS_NONFINITE_STATE", "STATUS_NONFINITE_OUTPUT", "STATUS_SEQUENCE",
            "LAW_HOST", "LAW_STA3", "LAW_AXIS_FRAME", "LAW_OPEN_LOOP", "DUMMY_COLUMNS"]
-
-
-class Layout:
-    """Named slices of a flat float64 array, declared in order: ``add(name, n)`` returns the start."""
-
-    def __init__(self) -> None:
-        self.slices: dict[str, slice] = {}
-        self.size = 0
-
-    def add(self, name: str, n: int = 1) -> int:
-        if name in self.slices:
-            raise ValueError(f"slot {name!r} declared twice")
-        start = self.size
-        self.slices[name] = slice(start, start + n)
-        self.size += n
-        return start
-
-    def __getitem__(self, name: str) -> slice:
-        return self.slices[name]
 
 
 MAGIC_VALUE = 20261214.0
