@@ -31,7 +31,7 @@ BAD = {
     "wrong type": (small_scenario(duration="long"), "duration: Input should be a valid number"),
     "missing key": ({k: v for k, v in small_scenario().items() if k != "controller"}, "controller: required key is missing"),
     "out of range": (small_scenario(controller={"type": "sta3", "pitch": {"k1": -2, "k2": 1, "k3": 1}}),
-                     "controller.pitch.k1: Input should be greater than 0"),
+                     "controller.pitch.k1: expected a positive finite number, got -2.0"),
     "non-finite": (small_scenario(duration=float("inf")), "duration: Input should be a finite number"),
     "control period": (small_scenario(controller={"type": "sta3", "rate": 300.0}),
                        "controller.rate: expected a control period"),
