@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from twin.plant.fwmav.aero import wrench
+from twin.plant.fwmav.aero import coefficients, wrench
 from twin.plant.fwmav.linearize import hand_linearization, mjcf_linearization, paper_model
 from twin.plant.fwmav.model import FWMAV_SCENE_XML, FWMAV_XML, WINGS, DummyMassSpec, WingPose, build_fwmav_model
 from twin.plant.fwmav.params import GRAVITY, NOMINAL, PROVENANCE, FwmavParams, perturbed
@@ -83,7 +83,7 @@ def test_every_parameter_has_a_provenance_row_marked_printed_or_estimated():
 def test_hover_trim_carries_the_weight_inside_the_12_13_hz_regime():
     trim = hover_trim(NOMINAL)
     assert 12.0 <= trim.flap_hz <= 13.0
-    fx, _, fz, mx, my, _ = wrench(NOMINAL, 0, 0, 0, 0, 0, trim.flap_hz, trim.delta_e, 0.0, 0.0)
+    fx, _, fz, mx, my, _ = wrench(coefficients(NOMINAL), 0, 0, 0, 0, 0, trim.flap_hz, trim.delta_e, 0.0, 0.0)
     assert math.hypot(fx, fz) == pytest.approx(NOMINAL.mass * GRAVITY, rel=1e-12)   # T^2 + D_x^2 = (m g)^2
     assert -fz == pytest.approx(NOMINAL.mass * GRAVITY * math.cos(trim.pitch_rad), rel=1e-12)
     assert my == pytest.approx(0.0, abs=1e-15) and mx == 0.0

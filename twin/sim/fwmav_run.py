@@ -9,6 +9,10 @@ and the flapping wobble as forces); the flapping phase advances. One controller 
 a yaw command, the attitude law gives (delta_e, delta_f) about the trim, and the notch
 filters at the flapping frequency filter that command on its way to the actuators.
 
+``backend="compiled"`` runs the physics step (actuators, aerodynamics, flapping phase) in
+the C callback of :mod:`twin.sim.fwmav_compiled` and the controller tick in Python, with
+one ``mj_step(nstep)`` per tick; its flights equal the Python path's bit for bit.
+
 The recorded columns (one row per controller tick, SI units, the paper's axes for
 angles and rates) are listed in :data:`COLUMNS` and the attitude law's signals after them.
 """
@@ -32,13 +36,16 @@ from twin.plant.fwmav.params import NOMINAL, FwmavParams, perturbed
 from twin.plant.fwmav.physics import AeroForces
 from twin.plant.fwmav.trim import hover_trim, trim_quat
 from twin.core.callback import control_callback
+from twin.sim import fwmav_compiled
 
-__all__ = ["COLUMNS", "FlightResult", "Flight", "fly", "fly_trials", "design_model"]
+__all__ = ["BACKENDS", "COLUMNS", "FlightResult", "Flight", "fly", "fly_trials", "design_model"]
 
 COLUMNS = ("t", "pos.x", "pos.y", "pos.z", "vel.x", "vel.y", "vel.z", "att.roll", "att.pitch", "att.yaw",
            "rate.p", "rate.q", "rate.r", "est.roll", "est.pitch", "est.p", "est.q", "ref.roll", "ref.pitch",
            "target.x", "target.y", "target.z", "nu.e", "nu.f", "cmd.e", "cmd.f", "act.flap_hz", "act.e", "act.f",
            "act.yaw", "flap.phase")
+
+BACKENDS = ("python", "compiled")
 
 
 @dataclass
@@ -101,11 +108,15 @@ class Flight:
     ``designs`` reuses a design model (nominal parameters); the vehicle starts
     ``pitch_offset_rad`` off its trim pitch. :meth:`run` flies the whole scenario;
     :meth:`tick` advances one controller period, the outer loop's commands optionally given
-    by the caller (a Gymnasium agent) instead of the waypoints.
+    by the caller (a Gymnasium agent) instead of the waypoints. ``backend`` is a name of
+    :data:`BACKENDS` (module docstring).
     """
 
-    def __init__(self, sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0) -> None:
-        self.sc, self.trial = sc, trial
+    def __init__(self, sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0,
+                 backend: str = "python") -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"backend: expected one of {BACKENDS}, got {backend!r}")
+        self.sc, self.trial, self.compiled = sc, trial, backend == "compiled"
         rng = np.random.default_rng(sc.seed + trial)
         self.factors = _trial_factors(sc, rng)
         act = sc.plant.actuators
@@ -113,11 +124,16 @@ class Flight:
         self.params = FwmavParams(**{**params.__dict__, "servo_omega": act.servo_omega, "servo_zeta": act.servo_zeta,
                                      "motor_tau": act.motor_tau, "motor_delay": act.motor_delay})
         dm = sc.plant.dummy_mass
+        self.trim = trim = hover_trim(NOMINAL)           # the controller knows the nominal vehicle only
+        self.dt = dt = sc.timestep
+        self.servo = Servo(act.servo_omega, act.servo_zeta, dt, y0=trim.delta_e)
+        self.motor_f = Motor(act.motor_tau, act.motor_delay, dt, y0=trim.flap_hz)
+        self.motor_df = Motor(act.motor_tau, act.motor_delay, dt)
         self.model = model = build_fwmav_model(
             self.params, timestep=sc.timestep, dummy_mass=DummyMassSpec(mass=dm.mass, length=dm.length)
-            if dm.enabled else None)
+            if dm.enabled else None,
+            nuserdata=fwmav_compiled.userdata_size(self.motor_f.n_delay) if self.compiled else 0)
         self.data = data = mujoco.MjData(model)
-        self.trim = trim = hover_trim(NOMINAL)           # the controller knows the nominal vehicle only
         self.adr = adr = int(model.joint(ROOT_JOINT).qposadr[0])
         self.vadr = int(model.joint(ROOT_JOINT).dofadr[0])
         data.qpos[adr:adr + 3] = sc.start
@@ -129,7 +145,6 @@ class Flight:
             data.qpos[j:j + 4] = (math.cos(a / 2), math.sin(a / 2) * math.sin(az), -math.sin(a / 2) * math.cos(az),
                                   0.0)
         cfg = sc.controller
-        self.dt = dt = sc.timestep
         self.period = period = 1.0 / cfg.rate_hz
         self.ctrl_every = int(round(period / dt))
         self.outer_every = max(1, int(round(1.0 / (cfg.outer_rate_hz * period))))
@@ -141,14 +156,15 @@ class Flight:
         self.estimate = OnboardEstimate(model, rng, angle_noise_rad=math.radians(est.angle_noise_deg),
                                         rate_noise_rad_s=math.radians(est.rate_noise_deg_s),
                                         latency_ticks=int(round(est.latency_s / period)))
-        self.servo = Servo(act.servo_omega, act.servo_zeta, dt, y0=trim.delta_e)
-        self.motor_f = Motor(act.motor_tau, act.motor_delay, dt, y0=trim.flap_hz)
-        self.motor_df = Motor(act.motor_tau, act.motor_delay, dt)
         self.notch_e = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
         self.notch_f = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
         self.notch_e.reset(trim.delta_e)
         self.aero = AeroForces(model, self.params, flapping=sc.plant.flapping)
         data.ctrl[:4] = (trim.flap_hz, trim.delta_e, 0.0, 0.0)
+        if self.compiled:
+            fwmav_compiled.pack(model, data, self.aero.coefficients, flapping=sc.plant.flapping, servo=self.servo,
+                                motor_f=self.motor_f, motor_df=self.motor_df)
+        self.callback = fwmav_compiled.callback_pointer() if self.compiled else self.aero
         self.columns = COLUMNS + self.law.signal_names
         n_ticks = -(-int(round(sc.duration / dt)) // self.ctrl_every)
         self.buf = np.full((n_ticks, len(self.columns)), np.nan)
@@ -157,17 +173,24 @@ class Flight:
         self.commands = (trim.pitch_rad, trim.roll_rad, trim.flap_hz, 0.0)
         self.cmd = (trim.delta_e, 0.0)
         self.n_ticks = 0
-        with control_callback(self.aero):
+        with control_callback(self.callback):
             mujoco.mj_forward(model, data)
+        if self.compiled:
+            fwmav_compiled.arm(data)
 
     @property
     def t(self) -> float:
         return self.n_ticks * self.period
 
+    @property
+    def phase(self) -> float:
+        """The flapping phase after the last physics step, rad."""
+        return fwmav_compiled.phase(self.data) if self.compiled else self.aero.phase
+
     def tick(self, commands: tuple[float, float, float, float] | None = None) -> None:
         """One controller period (the physics steps in it included); ``commands`` = (theta_d,
         phi_d rad, mean flapping frequency Hz, yaw command) replace the outer loop's."""
-        with control_callback(self.aero):
+        with control_callback(self.callback):
             self._tick(commands)
 
     def _tick(self, commands) -> None:
@@ -189,9 +212,12 @@ class Flight:
         if self.n_ticks < len(self.buf):
             row = self.buf[self.n_ticks]
             row[:len(COLUMNS)] = (t, *pos, *vel, *self.estimate.truth(data), phi, theta, p, q, phi_d, theta_d,
-                                  *self.target, nu_e, nu_f, cmd_e, cmd_f, *ctrl[:4].tolist(), self.aero.phase)
+                                  *self.target, nu_e, nu_f, cmd_e, cmd_f, *ctrl[:4].tolist(), self.phase)
             row[len(COLUMNS):] = self.law.signals()
-        for _ in range(self.ctrl_every):
+        if self.compiled:
+            fwmav_compiled.set_commands(data, f_cmd, cmd_e, cmd_f, yaw_cmd)
+            mujoco.mj_step(self.model, data, self.ctrl_every)
+        for _ in range(0 if self.compiled else self.ctrl_every):
             ctrl[0] = self.motor_f.step(f_cmd)
             ctrl[1] = max(-1.0, min(1.0, self.servo.step(cmd_e)))
             ctrl[2] = max(-1.0, min(1.0, self.motor_df.step(cmd_f)))
@@ -205,7 +231,7 @@ class Flight:
     def run(self) -> FlightResult:
         """Fly the scenario's whole duration."""
         wall0 = time.perf_counter()
-        with control_callback(self.aero):
+        with control_callback(self.callback):
             for _ in range(len(self.buf) - self.n_ticks):
                 self._tick(None)
         wall = time.perf_counter() - wall0
@@ -213,9 +239,10 @@ class Flight:
                             wall)
 
 
-def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0) -> FlightResult:
+def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0,
+        backend: str = "python") -> FlightResult:
     """Fly one trial of ``sc`` (:class:`Flight`)."""
-    return Flight(sc, trial=trial, designs=designs, pitch_offset_rad=pitch_offset_rad).run()
+    return Flight(sc, trial=trial, designs=designs, pitch_offset_rad=pitch_offset_rad, backend=backend).run()
 
 
 def fly_trials(sc: FwmavScenario) -> list[FlightResult]:

@@ -10,18 +10,37 @@
   the controller period.
 
 Each ``step(x)`` takes the input of one period and returns the output after it. Units are
-those of the signal (the normalised delta_e, delta_f; Hz for the mean frequency).
+those of the signal (the normalised delta_e, delta_f; Hz for the mean frequency). The
+arithmetic of one servo and one motor step is in the plain functions :func:`servo_step`,
+:func:`lag_step` and :func:`delay_step` (floats and a float array), which the compiled
+flight (:mod:`twin.sim.fwmav_compiled`) runs too.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
-
 import numpy as np
 from scipy.linalg import expm
 
-__all__ = ["Servo", "Motor", "Notch"]
+__all__ = ["servo_step", "lag_step", "delay_step", "Servo", "Motor", "Notch"]
+
+
+def servo_step(a: float, b: float, c: float, d: float, b0: float, b1: float, x0: float, x1: float,
+               u: float) -> tuple[float, float]:
+    """The servo state (position, rate) after one step: ``x <- [[a, b], [c, d]] x + [b0, b1] u``."""
+    return a * x0 + b * x1 + b0 * u, c * x0 + d * x1 + b1 * u
+
+
+def lag_step(alpha: float, y: float, u: float) -> float:
+    """The first-order lag after one step: ``y <- y + alpha (u - y)``, ``alpha = 1 - exp(-dt / tau)``."""
+    return y + alpha * (u - y)
+
+
+def delay_step(ring, head: int, u: float) -> tuple[float, int]:
+    """(the input of ``len(ring)`` steps ago, the next head): ``u`` is stored at ``ring[head]``."""
+    out = ring[head]
+    ring[head] = u
+    return out, (head + 1) % len(ring)
 
 
 class Servo:
@@ -47,8 +66,7 @@ class Servo:
 
     def step(self, u: float) -> float:
         (a, b), (c, d) = self.ad
-        x0, x1 = self.x
-        self.x = [a * x0 + b * x1 + self.bd[0] * u, c * x0 + d * x1 + self.bd[1] * u]
+        self.x = list(servo_step(a, b, c, d, self.bd[0], self.bd[1], self.x[0], self.x[1], u))
         return self.x[0]
 
 
@@ -62,13 +80,13 @@ class Motor:
 
     def reset(self, y0: float = 0.0) -> None:
         self.y = float(y0)
-        self.buffer = deque([float(y0)] * self.n_delay)
+        self.ring = [float(y0)] * self.n_delay
+        self.head = 0
 
     def step(self, u: float) -> float:
         if self.n_delay:
-            self.buffer.append(float(u))
-            u = self.buffer.popleft()
-        self.y += self.alpha * (u - self.y)
+            u, self.head = delay_step(self.ring, self.head, float(u))
+        self.y = lag_step(self.alpha, self.y, u)
         return self.y
 
 

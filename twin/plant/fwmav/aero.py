@@ -20,6 +20,11 @@ with the fitted maps of Fig. 4 in the forms the paper describes::
     M_single(f, de) = k_M g(de) (1 + c(de) (f - f_hover))           (linear within +-knee, then slope ratio rho)
     g(de) = de for |de| <= knee,  sign(de) (knee + rho (|de| - knee)) beyond
 
+Every function takes the coefficient vector ``c`` of :func:`coefficients` (a tuple on the
+Python path, a float64 array in the compiled callback of :mod:`twin.sim.fwmav_compiled`),
+indexed by the constants named after the :class:`~twin.plant.fwmav.params.FwmavParams`
+fields, so one source serves both (numba compiles these functions as they are).
+
 The flapping itself adds a periodic force along body z and a pitch moment at the flapping
 phase (:func:`flap_wrench`); the cycle average of both is zero.
 
@@ -31,53 +36,80 @@ velocities and rates alike.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from twin.plant.fwmav.params import FwmavParams
 
-__all__ = ["thrust_single", "moment_shape", "moment_single", "wrench", "flap_wrench", "paper_to_mj",
+__all__ = ["COEFFICIENTS", "N_COEFFICIENTS", "coefficients", "thrust_single", "moment_shape", "moment_single", "wrench", "flap_wrench", "advance_phase", "paper_to_mj",
            "mj_to_paper"]
 
 Wrench = tuple[float, float, float, float, float, float]
+Coefficients = Sequence[float]
+
+COEFFICIENTS = ("thrust_slope", "thrust_zero_hz", "thrust_deflection", "moment_slope", "moment_knee", "moment_beyond",
+                "moment_freq_pos", "moment_freq_neg", "hover_hz", "l1", "b_x0", "b_x1", "b_y0", "b_y1", "b_z0",
+                "r_y", "diff_freq_max_hz", "yaw_moment", "yaw_damping", "flap_force", "flap_moment")
+"""The :class:`~twin.plant.fwmav.params.FwmavParams` fields the aerodynamics read, in vector order."""
+N_COEFFICIENTS = len(COEFFICIENTS)
+(THRUST_SLOPE, THRUST_ZERO_HZ, THRUST_DEFLECTION, MOMENT_SLOPE, MOMENT_KNEE, MOMENT_BEYOND, MOMENT_FREQ_POS,
+ MOMENT_FREQ_NEG, HOVER_HZ, L1, B_X0, B_X1, B_Y0, B_Y1, B_Z0, R_Y, DIFF_FREQ_MAX_HZ, YAW_MOMENT, YAW_DAMPING,
+ FLAP_FORCE, FLAP_MOMENT) = range(N_COEFFICIENTS)
 
 
-def thrust_single(p: FwmavParams, f_hz: float, delta_e: float) -> float:
+def coefficients(p: FwmavParams) -> tuple[float, ...]:
+    """The coefficient vector of ``p`` (:data:`COEFFICIENTS` order)."""
+    return tuple(float(getattr(p, name)) for name in COEFFICIENTS)
+
+
+def thrust_single(c: Coefficients, f_hz: float, delta_e: float) -> float:
     """Thrust of one wing pair, N (Fig. 4a-b)."""
-    return p.thrust_slope * (f_hz - p.thrust_zero_hz) + p.thrust_deflection * delta_e * delta_e
+    return c[THRUST_SLOPE] * (f_hz - c[THRUST_ZERO_HZ]) + c[THRUST_DEFLECTION] * delta_e * delta_e
 
 
-def moment_shape(p: FwmavParams, delta_e: float) -> float:
+def moment_shape(c: Coefficients, delta_e: float) -> float:
     """g(delta_e): linear within +-knee, slope ``moment_beyond`` beyond (Fig. 4c)."""
     a = abs(delta_e)
-    if a <= p.moment_knee:
+    if a <= c[MOMENT_KNEE]:
         return delta_e
-    return math.copysign(p.moment_knee + p.moment_beyond * (a - p.moment_knee), delta_e)
+    return math.copysign(c[MOMENT_KNEE] + c[MOMENT_BEYOND] * (a - c[MOMENT_KNEE]), delta_e)
 
 
-def moment_single(p: FwmavParams, f_hz: float, delta_e: float) -> float:
+def moment_single(c: Coefficients, f_hz: float, delta_e: float) -> float:
     """Pitching moment of one wing pair, N m (Fig. 4c-d), positive nose up."""
-    c = p.moment_freq_pos if delta_e >= 0.0 else p.moment_freq_neg
-    return p.moment_slope * moment_shape(p, delta_e) * (1.0 + c * (f_hz - p.hover_hz))
+    rel = c[MOMENT_FREQ_POS] if delta_e >= 0.0 else c[MOMENT_FREQ_NEG]
+    return c[MOMENT_SLOPE] * moment_shape(c, delta_e) * (1.0 + rel * (f_hz - c[HOVER_HZ]))
 
 
-def wrench(p: FwmavParams, u: float, v: float, w: float, q: float, r: float,
+def wrench(c: Coefficients, u: float, v: float, w: float, q: float, r: float,
            f_hz: float, delta_e: float, delta_f: float, delta_r: float) -> Wrench:
     """(F_x, F_y, F_z, L, M, N) at the CoM in the paper's body axes (N, N m): eqs. (4)-(16)."""
-    u_c = u - p.l1 * q
-    d_x = -p.b_x0 * u_c - p.b_x1
-    d_z = -p.b_z0 * w
-    f_l = f_hz + p.diff_freq_max_hz * delta_f
-    f_r = f_hz - p.diff_freq_max_hz * delta_f
-    t_l = thrust_single(p, f_l, delta_e)
-    t_r = thrust_single(p, f_r, delta_e)
-    moment = -p.l1 * d_x + moment_single(p, f_l, delta_e) + moment_single(p, f_r, delta_e)
-    return (d_x, -p.b_y0 * v - p.b_y1, d_z - (t_l + t_r), p.r_y * (t_l - t_r), moment,
-            p.yaw_moment * delta_r - p.yaw_damping * r)
+    u_c = u - c[L1] * q
+    d_x = -c[B_X0] * u_c - c[B_X1]
+    d_z = -c[B_Z0] * w
+    f_l = f_hz + c[DIFF_FREQ_MAX_HZ] * delta_f
+    f_r = f_hz - c[DIFF_FREQ_MAX_HZ] * delta_f
+    t_l = thrust_single(c, f_l, delta_e)
+    t_r = thrust_single(c, f_r, delta_e)
+    moment = -c[L1] * d_x + moment_single(c, f_l, delta_e) + moment_single(c, f_r, delta_e)
+    return (d_x, -c[B_Y0] * v - c[B_Y1], d_z - (t_l + t_r), c[R_Y] * (t_l - t_r), moment,
+            c[YAW_MOMENT] * delta_r - c[YAW_DAMPING] * r)
 
 
-def flap_wrench(p: FwmavParams, phase: float) -> tuple[float, float]:
+def flap_wrench(c: Coefficients, phase: float) -> tuple[float, float]:
     """(F_z, M) of the flapping at ``phase`` (rad), paper axes: ``flap_force sin(phase)`` and
     ``flap_moment cos(phase)`` (N, N m); zero on the cycle average."""
-    return p.flap_force * math.sin(phase), p.flap_moment * math.cos(phase)
+    return c[FLAP_FORCE] * math.sin(phase), c[FLAP_MOMENT] * math.cos(phase)
+
+
+def advance_phase(phase: float, f_hz: float, dt: float) -> float:
+    """The flapping phase (rad, in [0, 2 pi)) after ``dt`` s at ``f_hz``; the wrap is exact (it equals
+    ``fmod`` for an advance of less than one cycle, which a physics step always is)."""
+    x = phase + 2.0 * math.pi * f_hz * dt
+    if x >= 2.0 * math.pi:
+        return x - 2.0 * math.pi
+    if x < 0.0:
+        return x + 2.0 * math.pi
+    return x
 
 
 def paper_to_mj(x: float, y: float, z: float) -> tuple[float, float, float]:

@@ -28,7 +28,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from twin.plant.fwmav.aero import moment_shape
+from twin.plant.fwmav.aero import coefficients, moment_shape
 from twin.plant.fwmav.model import ROOT_JOINT, build_fwmav_model
 from twin.plant.fwmav.params import FwmavParams
 from twin.plant.fwmav.physics import AeroForces
@@ -85,7 +85,7 @@ def mjcf_linearization(params: FwmavParams, *, eps: float = 1e-6, timestep: floa
 def _paper_partials(p: FwmavParams, trim: HoverTrim) -> tuple[np.ndarray, ...]:
     """Partials of (F, tau) in the paper's axes at the trim: d/d(u v w), d/d(p q r), d/d(f de df dr), and F0."""
     c = p.moment_freq_pos if trim.delta_e >= 0 else p.moment_freq_neg
-    g = moment_shape(p, trim.delta_e)
+    g = moment_shape(coefficients(p), trim.delta_e)
     slope = 1.0 if abs(trim.delta_e) <= p.moment_knee else p.moment_beyond
     kT, dfm = p.thrust_slope, p.diff_freq_max_hz
     dF_dv = np.diag([-p.b_x0, -p.b_y0, -p.b_z0])

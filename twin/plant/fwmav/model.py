@@ -57,8 +57,9 @@ def _sites(p: FwmavParams) -> dict[str, tuple[float, float, float]]:
 
 
 def build_fwmav_model(params: FwmavParams = NOMINAL, *, scene: bool = True, dummy_mass: DummyMassSpec | None = None,
-                      timestep: float | None = None, xml: Path | None = None) -> mujoco.MjModel:
-    """Compile the vehicle (in its scene) with ``params`` written in (module docstring)."""
+                      timestep: float | None = None, xml: Path | None = None, nuserdata: int = 0) -> mujoco.MjModel:
+    """Compile the vehicle (in its scene) with ``params`` written in (module docstring); ``nuserdata``
+    reserves mjData.userdata (the compiled callback's state, :mod:`twin.sim.fwmav_compiled`)."""
     spec = mujoco.MjSpec.from_file(str(xml or (FWMAV_SCENE_XML if scene else FWMAV_XML)))
     body = spec.body(BODY)
     body.mass = params.mass
@@ -71,6 +72,8 @@ def build_fwmav_model(params: FwmavParams = NOMINAL, *, scene: bool = True, dumm
         spec.option.timestep = timestep
     if dummy_mass is not None:
         _add_dummy_mass(body, dummy_mass)
+    if nuserdata:
+        spec.nuserdata = int(nuserdata)
     return spec.compile()
 
 

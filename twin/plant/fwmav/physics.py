@@ -16,11 +16,9 @@ perturbation skips the velocity stage). Install it with
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 
-from twin.plant.fwmav.aero import flap_wrench, wrench
+from twin.plant.fwmav.aero import advance_phase, coefficients, flap_wrench, wrench
 from twin.plant.fwmav.model import BODY, ROOT_JOINT
 from twin.plant.fwmav.params import FwmavParams
 
@@ -38,13 +36,14 @@ class AeroForces:
 
     def __init__(self, model: mujoco.MjModel, params: FwmavParams, *, flapping: bool = True) -> None:
         self.params = params
+        self.coefficients = coefficients(params)
         self.flapping = flapping
         self.phase = 0.0
         self.body = model.body(BODY).id
         self.dof = int(model.joint(ROOT_JOINT).dofadr[0])
 
     def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        p = self.params
+        c = self.coefficients
         a = self.dof
         R = data.xmat[self.body].tolist()           # body -> world, row-major
         vx, vy, vz, wx, wy, wz = data.qvel[a:a + 6].tolist()
@@ -52,9 +51,9 @@ class AeroForces:
         by = R[1] * vx + R[4] * vy + R[7] * vz
         bz = R[2] * vx + R[5] * vy + R[8] * vz
         f_hz, de, df, dr = data.ctrl[0:4].tolist()
-        fx, fy, fz, mx, my, mz = wrench(p, bx, -by, -bz, -wy, -wz, f_hz, de, df, dr)
+        fx, fy, fz, mx, my, mz = wrench(c, bx, -by, -bz, -wy, -wz, f_hz, de, df, dr)
         if self.flapping:
-            ff, mf = flap_wrench(p, self.phase)
+            ff, mf = flap_wrench(c, self.phase)
             fz += ff
             my += mf
         fy, fz, my, mz = -fy, -fz, -my, -mz         # paper axes -> MJCF body axes
@@ -63,5 +62,5 @@ class AeroForces:
 
     def advance(self, data: mujoco.MjData, dt: float) -> None:
         """Integrate the flapping phase over one physics step of ``dt`` s at ``ctrl``'s frequency."""
-        self.phase = math.fmod(self.phase + 2.0 * math.pi * float(data.ctrl[0]) * dt, 2.0 * math.pi)
+        self.phase = advance_phase(self.phase, float(data.ctrl[0]), dt)
 

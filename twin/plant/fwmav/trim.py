@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from twin.plant.fwmav.aero import moment_shape, moment_single, thrust_single
+from twin.plant.fwmav.aero import coefficients, moment_shape, moment_single, thrust_single
 from twin.plant.fwmav.params import GRAVITY, FwmavParams
 
 __all__ = ["HoverTrim", "hover_trim", "trim_quat", "euler_from_xmat"]
@@ -49,13 +49,14 @@ def hover_trim(p: FwmavParams, *, iterations: int = 100) -> HoverTrim:
     thrust = w * math.cos(theta)
     f, de = p.hover_hz, 0.0
     m_target = -p.l1 * p.b_x1 / 2.0          # M_single that cancels -l1 D_x(0)
+    c = coefficients(p)
     for _ in range(iterations):
-        scale = moment_single(p, f, 1.0 if m_target >= 0 else -1.0) / moment_shape(p, 1.0 if m_target >= 0 else -1.0)
+        scale = moment_single(c, f, 1.0 if m_target >= 0 else -1.0) / moment_shape(c, 1.0 if m_target >= 0 else -1.0)
         de = m_target / scale
         if abs(de) > p.moment_knee:
             raise ValueError(f"hover trim needs |delta_e| = {abs(de):.3f} beyond the linear range {p.moment_knee}")
         f = p.thrust_zero_hz + (thrust / 2.0 - p.thrust_deflection * de * de) / p.thrust_slope
-    residual = (2.0 * thrust_single(p, f, de) - thrust, -p.l1 * (-p.b_x1) + 2.0 * moment_single(p, f, de))
+    residual = (2.0 * thrust_single(c, f, de) - thrust, -p.l1 * (-p.b_x1) + 2.0 * moment_single(c, f, de))
     if max(abs(residual[0]), abs(residual[1])) > 1e-12:
         raise ValueError(f"hover trim did not converge (residual {residual})")
     return HoverTrim(f, de, theta, phi, thrust)
