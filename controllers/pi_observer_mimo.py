@@ -16,7 +16,8 @@ fewer states than a set's poles (the roll axis ``[p, phi]``: the lateral velocit
 reach the measured outputs, eqs. 14-16) drops the repeated pole (:func:`set_poles`).
 
 Discretisation: exact zero-order hold of the observer's own linear system (inputs
-``nu_cmd`` and ``y``) at the controller period.
+``nu_cmd`` and ``y``) at the controller period. One step is the plain function
+:func:`observer_step` over a flat array (numba-compatible; the compiled MAV flight runs it).
 
 The Aero 2's per-axis observers (:mod:`controllers.pi_observer`) measure the angle only;
 this one is the paper's own structure.
@@ -30,7 +31,7 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.signal import place_poles
 
-__all__ = ["PAPER_POLE_SETS", "set_poles", "observer_gains", "MimoObserver"]
+__all__ = ["PAPER_POLE_SETS", "set_poles", "observer_gains", "observer_step", "MimoObserver"]
 
 PAPER_POLE_SETS: dict[str, tuple[float, float, float, float]] = {
     "nominal": (-1.0, -9.0, -10.0, -10.0),
@@ -72,6 +73,19 @@ def observer_gains(A: np.ndarray, B: np.ndarray, C: np.ndarray, poles: Sequence[
     return place_poles(A.T, C.T, p).gain_matrix.T, np.zeros((1, l))
 
 
+def observer_step(a, fd: int, gd: int, z: int, k: int, nu_cmd: float, y0: float, y1: float) -> None:
+    """``z <- Fd z + Gd [nu_cmd, y0, y1]`` in place on ``a``: ``Fd`` (k x k) at ``a[fd:]`` and
+    ``Gd`` (k x 3) at ``a[gd:]`` row-major, the state (k values) at ``a[z:]`` and k scratch values after it."""
+    for i in range(k):
+        acc = 0.0
+        for j in range(k):
+            acc += a[fd + i * k + j] * a[z + j]
+        g = gd + 3 * i
+        a[z + k + i] = acc + (a[g] * nu_cmd + a[g + 1] * y0 + a[g + 2] * y1)
+    for i in range(k):
+        a[z + i] = a[z + k + i]
+
+
 class MimoObserver:
     """Eqs. (20)-(21) (module docstring) at the period ``period`` s.
 
@@ -101,9 +115,19 @@ class MimoObserver:
         G[n:, 1:] = -self.Li
         M = np.zeros((k + 1 + l, k + 1 + l))
         M[:k, :k], M[:k, k:] = F, G
+        if l != 2:
+            raise ValueError(f"the observer takes two outputs (rate, angle), got {l}")
         E = expm(M * period)
         self.Fd, self.Gd = E[:k, :k], E[:k, k:]
-        self.z = np.zeros(k)
+        self.k = k
+        self.packed = np.concatenate([self.Fd.ravel(), self.Gd.ravel()])
+        """Fd then Gd, row-major: the parameters of :func:`observer_step`."""
+        self.a = np.concatenate([self.packed, np.zeros(2 * k)])
+
+    @property
+    def z(self) -> np.ndarray:
+        """The observer state [xhat, h] (a view)."""
+        return self.a[self.packed.size:self.packed.size + self.k]
 
     def reset(self, xhat: Sequence[float] | None = None) -> None:
         self.z[:] = 0.0
@@ -120,5 +144,6 @@ class MimoObserver:
         return float(self.z[self.n])
 
     def step(self, nu_cmd: float, y: Sequence[float]) -> None:
-        """Advance one period with the command ``nu_cmd`` and the outputs ``y``."""
-        self.z = self.Fd @ self.z + self.Gd @ np.concatenate(([nu_cmd], y))
+        """Advance one period with the command ``nu_cmd`` and the outputs ``y`` (rate, angle)."""
+        k = self.k
+        observer_step(self.a, 0, k * k, self.packed.size, k, float(nu_cmd), float(y[0]), float(y[1]))

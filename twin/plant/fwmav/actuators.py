@@ -12,7 +12,7 @@
 Each ``step(x)`` takes the input of one period and returns the output after it. Units are
 those of the signal (the normalised delta_e, delta_f; Hz for the mean frequency). The
 arithmetic of one servo and one motor step is in the plain functions :func:`servo_step`,
-:func:`lag_step` and :func:`delay_step` (floats and a float array), which the compiled
+:func:`lag_step`, :func:`delay_step` and :func:`notch_step` (floats and float arrays), which the compiled
 flight (:mod:`twin.sim.fwmav_compiled`) runs too.
 """
 
@@ -22,7 +22,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-__all__ = ["servo_step", "lag_step", "delay_step", "Servo", "Motor", "Notch"]
+__all__ = ["servo_step", "lag_step", "notch_step", "delay_step", "Servo", "Motor", "Notch"]
 
 
 def servo_step(a: float, b: float, c: float, d: float, b0: float, b1: float, x0: float, x1: float,
@@ -34,6 +34,13 @@ def servo_step(a: float, b: float, c: float, d: float, b0: float, b1: float, x0:
 def lag_step(alpha: float, y: float, u: float) -> float:
     """The first-order lag after one step: ``y <- y + alpha (u - y)``, ``alpha = 1 - exp(-dt / tau)``."""
     return y + alpha * (u - y)
+
+
+def notch_step(a, f: int, s: int, x: float) -> float:
+    """One notch step on ``a``: coefficients (b0, b1, b2, a1, a2) at ``a[f:]``, state (x1, x2, y1, y2) at ``a[s:]``."""
+    y = a[f] * x + a[f + 1] * a[s] + a[f + 2] * a[s + 1] - a[f + 3] * a[s + 2] - a[f + 4] * a[s + 3]
+    a[s + 1], a[s], a[s + 3], a[s + 2] = a[s], x, a[s + 2], y
+    return y
 
 
 def delay_step(ring, head: int, u: float) -> tuple[float, int]:
@@ -103,16 +110,14 @@ class Notch:
         self.b = ((k * k + w0 * w0) / a0, 2.0 * (w0 * w0 - k * k) / a0, (k * k + w0 * w0) / a0)
         self.a = (2.0 * (w0 * w0 - k * k) / a0, (k * k - k * w0 / q + w0 * w0) / a0)
         self.enabled = enabled
+        self.packed = [*self.b, *self.a, 0.0, 0.0, 0.0, 0.0]
+        """(b0, b1, b2, a1, a2, x1, x2, y1, y2): :func:`notch_step`'s block."""
         self.reset()
 
     def reset(self, x0: float = 0.0) -> None:
-        self.x1 = self.x2 = self.y1 = self.y2 = float(x0)
+        self.packed[5:9] = [float(x0)] * 4
 
     def step(self, x: float) -> float:
         if not self.enabled:
             return x
-        b0, b1, b2 = self.b
-        a1, a2 = self.a
-        y = b0 * x + b1 * self.x1 + b2 * self.x2 - a1 * self.y1 - a2 * self.y2
-        self.x2, self.x1, self.y2, self.y1 = self.x1, x, self.y1, y
-        return y
+        return notch_step(self.packed, 0, 5, x)

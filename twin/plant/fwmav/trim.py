@@ -27,7 +27,7 @@ import numpy as np
 from twin.plant.fwmav.aero import coefficients, moment_shape, moment_single, thrust_single
 from twin.plant.fwmav.params import GRAVITY, FwmavParams
 
-__all__ = ["HoverTrim", "hover_trim", "trim_quat", "euler_from_xmat"]
+__all__ = ["HoverTrim", "hover_trim", "trim_quat", "euler_from_xmat", "euler_angles"]
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,11 @@ def euler_from_xmat(R: list[float] | np.ndarray) -> tuple[float, float, float]:
     """(roll phi, pitch theta, yaw psi) in rad, paper axes, from the MJCF body's row-major
     rotation matrix ``R_mj`` (9 values): ``R_paper = S R_mj S``."""
     r = R.tolist() if isinstance(R, np.ndarray) else R
+    return euler_angles(r[0], r[3], r[6], r[7], r[8])
+
+
+def euler_angles(m00: float, m10: float, m20: float, m21: float, m22: float) -> tuple[float, float, float]:
+    """:func:`euler_from_xmat` from the entries of ``R_mj`` it needs (row, column)."""
     # S R S flips the signs of the entries (0,1), (0,2), (1,0), (2,0)
-    r20, r21, r22, r10, r00 = -r[6], r[7], r[8], -r[3], r[0]
+    r20, r21, r22, r10, r00 = -m20, m21, m22, -m10, m00
     return math.atan2(r21, r22), math.asin(max(-1.0, min(1.0, -r20))), math.atan2(r10, r00)
