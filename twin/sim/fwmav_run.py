@@ -9,9 +9,10 @@ and the flapping wobble as forces); the flapping phase advances. One controller 
 a yaw command, the attitude law gives (delta_e, delta_f) about the trim, and the notch
 filters at the flapping frequency filter that command on its way to the actuators.
 
-``backend="compiled"`` runs the physics step (actuators, aerodynamics, flapping phase) in
-the C callback of :mod:`twin.sim.fwmav_compiled` and the controller tick in Python, with
-one ``mj_step(nstep)`` per tick; its flights equal the Python path's bit for bit.
+``backend="compiled"`` runs all of it, the physics step and the controller tick, in the C
+callback of :mod:`twin.sim.fwmav_compiled` (one ``mj_step(nstep)`` per second of flight);
+its flights equal the Python path's bit for bit. A compiled flight runs whole
+(:meth:`Flight.run`), not tick by tick.
 
 The recorded columns (one row per controller tick, SI units, the paper's axes for
 angles and rates) are listed in :data:`COLUMNS` and the attitude law's signals after them.
@@ -126,13 +127,17 @@ class Flight:
         dm = sc.plant.dummy_mass
         self.trim = trim = hover_trim(NOMINAL)           # the controller knows the nominal vehicle only
         self.dt = dt = sc.timestep
+        cfg, est = sc.controller, sc.plant.estimate
+        self.period = period = 1.0 / cfg.rate_hz
+        latency = int(round(est.latency_s / period))
         self.servo = Servo(act.servo_omega, act.servo_zeta, dt, y0=trim.delta_e)
         self.motor_f = Motor(act.motor_tau, act.motor_delay, dt, y0=trim.flap_hz)
         self.motor_df = Motor(act.motor_tau, act.motor_delay, dt)
         self.model = model = build_fwmav_model(
             self.params, timestep=sc.timestep, dummy_mass=DummyMassSpec(mass=dm.mass, length=dm.length)
             if dm.enabled else None,
-            nuserdata=fwmav_compiled.userdata_size(self.motor_f.n_delay) if self.compiled else 0)
+            nuserdata=fwmav_compiled.userdata_size(self.motor_f.n_delay, latency, len(sc.waypoints))
+            if self.compiled else 0)
         self.data = data = mujoco.MjData(model)
         self.adr = adr = int(model.joint(ROOT_JOINT).qposadr[0])
         self.vadr = int(model.joint(ROOT_JOINT).dofadr[0])
@@ -144,35 +149,29 @@ class Flight:
             j = int(model.joint("dummy_mass_swing").qposadr[0])
             data.qpos[j:j + 4] = (math.cos(a / 2), math.sin(a / 2) * math.sin(az), -math.sin(a / 2) * math.cos(az),
                                   0.0)
-        cfg = sc.controller
-        self.period = period = 1.0 / cfg.rate_hz
         self.ctrl_every = int(round(period / dt))
         self.outer_every = max(1, int(round(1.0 / (cfg.outer_rate_hz * period))))
         self.law = AttitudeController(designs or design_model(NOMINAL), cfg.law, observer=cfg.observer,
                                       poles=cfg.poles, lam=tuple(cfg.lam),
                                       eps_deg_s=tuple(cfg.eps_deg_s) if cfg.eps_deg_s else None, period=period)
         self.outer = OuterLoop(NOMINAL, trim, period=period * self.outer_every)
-        est = sc.plant.estimate
         self.estimate = OnboardEstimate(model, rng, angle_noise_rad=math.radians(est.angle_noise_deg),
-                                        rate_noise_rad_s=math.radians(est.rate_noise_deg_s),
-                                        latency_ticks=int(round(est.latency_s / period)))
+                                        rate_noise_rad_s=math.radians(est.rate_noise_deg_s), latency_ticks=latency)
         self.notch_e = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
         self.notch_f = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
         self.notch_e.reset(trim.delta_e)
         self.aero = AeroForces(model, self.params, flapping=sc.plant.flapping)
         data.ctrl[:4] = (trim.flap_hz, trim.delta_e, 0.0, 0.0)
-        if self.compiled:
-            fwmav_compiled.pack(model, data, self.aero.coefficients, flapping=sc.plant.flapping, servo=self.servo,
-                                motor_f=self.motor_f, motor_df=self.motor_df)
-        self.callback = fwmav_compiled.callback_pointer() if self.compiled else self.aero
         self.columns = COLUMNS + self.law.signal_names
         n_ticks = -(-int(round(sc.duration / dt)) // self.ctrl_every)
         self.buf = np.full((n_ticks, len(self.columns)), np.nan)
         self.target = list(sc.start)
         self.alpha = 1.0 - math.exp(-period * self.outer_every / sc.target_filter_s)
         self.commands = (trim.pitch_rad, trim.roll_rad, trim.flap_hz, 0.0)
-        self.cmd = (trim.delta_e, 0.0)
         self.n_ticks = 0
+        if self.compiled:
+            self._pack()
+        self.callback = fwmav_compiled.callback_pointer() if self.compiled else self.aero
         with control_callback(self.callback):
             mujoco.mj_forward(model, data)
         if self.compiled:
@@ -182,14 +181,26 @@ class Flight:
     def t(self) -> float:
         return self.n_ticks * self.period
 
-    @property
-    def phase(self) -> float:
-        """The flapping phase after the last physics step, rad."""
-        return fwmav_compiled.phase(self.data) if self.compiled else self.aero.phase
+    def _pack(self) -> None:
+        """Hand the run to the compiled callback (its userdata); the noise of every tick is drawn now."""
+        est = self.estimate
+        noisy = bool(est.angle_noise or est.rate_noise)
+        self.noise = est.rng.standard_normal((len(self.buf), 6)) if noisy else None
+        waypoints = np.array([(w.t, *w.position, math.radians(w.heading_deg)) for w in self.sc.waypoints])
+        tick = fwmav_compiled.TickSetup(
+            law=self.law.a, outer=self.outer.o, notch_e=self.notch_e.packed, notch_f=self.notch_f.packed,
+            notch_on=self.notch_e.enabled, trim_delta_e=self.trim.delta_e, ctrl_every=self.ctrl_every,
+            outer_every=self.outer_every, period=self.period, waypoints=waypoints, start=self.target,
+            target_alpha=self.alpha, noise=self.noise, noise_sigma=(est.angle_noise,) * 3 + (est.rate_noise,) * 3,
+            latency=est.latency, rec=self.buf)
+        fwmav_compiled.pack(self.model, self.data, self.aero.coefficients, flapping=self.sc.plant.flapping,
+                            servo=self.servo, motor_f=self.motor_f, motor_df=self.motor_df, tick=tick)
 
     def tick(self, commands: tuple[float, float, float, float] | None = None) -> None:
         """One controller period (the physics steps in it included); ``commands`` = (theta_d,
-        phi_d rad, mean flapping frequency Hz, yaw command) replace the outer loop's."""
+        phi_d rad, mean flapping frequency Hz, yaw command) replace the outer loop's (Python backend)."""
+        if self.compiled:
+            raise ValueError("tick: a compiled flight runs whole (Flight.run)")
         with control_callback(self.callback):
             self._tick(commands)
 
@@ -212,12 +223,9 @@ class Flight:
         if self.n_ticks < len(self.buf):
             row = self.buf[self.n_ticks]
             row[:len(COLUMNS)] = (t, *pos, *vel, *self.estimate.truth(data), phi, theta, p, q, phi_d, theta_d,
-                                  *self.target, nu_e, nu_f, cmd_e, cmd_f, *ctrl[:4].tolist(), self.phase)
+                                  *self.target, nu_e, nu_f, cmd_e, cmd_f, *ctrl[:4].tolist(), self.aero.phase)
             row[len(COLUMNS):] = self.law.signals()
-        if self.compiled:
-            fwmav_compiled.set_commands(data, f_cmd, cmd_e, cmd_f, yaw_cmd)
-            mujoco.mj_step(self.model, data, self.ctrl_every)
-        for _ in range(0 if self.compiled else self.ctrl_every):
+        for _ in range(self.ctrl_every):
             ctrl[0] = self.motor_f.step(f_cmd)
             ctrl[1] = max(-1.0, min(1.0, self.servo.step(cmd_e)))
             ctrl[2] = max(-1.0, min(1.0, self.motor_df.step(cmd_f)))
@@ -232,11 +240,28 @@ class Flight:
         """Fly the scenario's whole duration."""
         wall0 = time.perf_counter()
         with control_callback(self.callback):
-            for _ in range(len(self.buf) - self.n_ticks):
-                self._tick(None)
+            if self.compiled:
+                self._run_compiled()
+            else:
+                for _ in range(len(self.buf) - self.n_ticks):
+                    self._tick(None)
         wall = time.perf_counter() - wall0
         return FlightResult(self.sc, self.trial, self.columns, self.buf[:self.n_ticks], self.params, self.factors,
                             wall)
+
+
+    def _run_compiled(self) -> None:
+        """The remaining ticks in ``mj_step(nstep)`` chunks of about a second, checked after each."""
+        chunk = max(self.ctrl_every, int(round(1.0 / self.dt)) // self.ctrl_every * self.ctrl_every)
+        left = (len(self.buf) - self.n_ticks) * self.ctrl_every
+        while left > 0:
+            n = min(chunk, left)
+            mujoco.mj_step(self.model, self.data, n)
+            left -= n
+            ok = fwmav_compiled.intact(self.data) and math.isfinite(self.data.qvel[self.vadr])
+            self.n_ticks = fwmav_compiled.ticks_done(self.data) if ok else self.n_ticks + n // self.ctrl_every
+            if not ok:
+                raise FloatingPointError(f"{self.sc.name}: the state became non-finite before t = {self.t:.3f} s")
 
 
 def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0,
