@@ -39,7 +39,7 @@ def designs():
 def test_the_compiled_flight_equals_the_python_flight_bit_for_bit(designs, case):
     sc = derive(load_fwmav_scenario(HOVER), {"duration": 1.5, **CASES[case]})
     py = fly(sc, designs=designs)
-    cc = fly(sc, designs=designs, backend="compiled")
+    cc = fly(derive(sc, {"controller.backend": "compiled"}), designs=designs)
     assert py.columns == cc.columns and py.data.shape == cc.data.shape == (750, len(py.columns))
     assert not np.isnan(cc.data).any()                       # every row was written by the callback
     assert np.ptp(cc["pos.z"]) > 0.05 and np.ptp(cc["nu.e"]) > 0.0   # it flew and the law acted

@@ -81,6 +81,7 @@ class AttitudeLawOptions(StrictModel):
     eps_deg_s: list[PositiveFloat] | None = Field(default=None, min_length=2, max_length=2)  # (pitch, roll)
     rate_hz: PositiveFloat = Field(default=500.0, le=10000.0)
     outer_rate_hz: PositiveFloat = Field(default=50.0, le=10000.0)
+    backend: Literal["python", "compiled"] = "python"     # compiled: the whole flight in one C callback
 
 
 class Waypoint(StrictModel):

@@ -9,7 +9,7 @@ and the flapping wobble as forces); the flapping phase advances. One controller 
 a yaw command, the attitude law gives (delta_e, delta_f) about the trim, and the notch
 filters at the flapping frequency filter that command on its way to the actuators.
 
-``backend="compiled"`` runs all of it, the physics step and the controller tick, in the C
+``controller.backend: compiled`` (or ``backend="compiled"``) runs all of it, the physics step and the controller tick, in the C
 callback of :mod:`twin.sim.fwmav_compiled` (one ``mj_step(nstep)`` per second of flight);
 its flights equal the Python path's bit for bit. A compiled flight runs whole
 (:meth:`Flight.run`), not tick by tick.
@@ -110,11 +110,12 @@ class Flight:
     ``pitch_offset_rad`` off its trim pitch. :meth:`run` flies the whole scenario;
     :meth:`tick` advances one controller period, the outer loop's commands optionally given
     by the caller (a Gymnasium agent) instead of the waypoints. ``backend`` is a name of
-    :data:`BACKENDS` (module docstring).
+    :data:`BACKENDS` (module docstring; default: the scenario's ``controller.backend``).
     """
 
     def __init__(self, sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0,
-                 backend: str = "python") -> None:
+                 backend: str | None = None) -> None:
+        backend = backend or sc.controller.backend
         if backend not in BACKENDS:
             raise ValueError(f"backend: expected one of {BACKENDS}, got {backend!r}")
         self.sc, self.trial, self.compiled = sc, trial, backend == "compiled"
@@ -265,7 +266,7 @@ class Flight:
 
 
 def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0,
-        backend: str = "python") -> FlightResult:
+        backend: str | None = None) -> FlightResult:
     """Fly one trial of ``sc`` (:class:`Flight`)."""
     return Flight(sc, trial=trial, designs=designs, pitch_offset_rad=pitch_offset_rad, backend=backend).run()
 
