@@ -10,8 +10,11 @@ Data flow per control tick (period T = steps_per_tick x timestep), written once 
 The run's state and settings live in ``mjData.userdata`` (packed by
 :mod:`twin.sim.kernels.pack`); the host writes the addresses of mjData's arrays and of
 its recording and noise buffers there once per run, so each callback call is one call
-of the jit-compiled entry point with that one array. Two drivers give the same
-trajectory to the last bit:
+of the jit-compiled entry point with that one array. While numba's disk cache holds no
+compiled tick (a first run on a machine), the same tick runs as plain Python
+(:mod:`twin.sim.kernels.plain`, the same recording to the last bit) and the cache is
+built in the background (:mod:`twin.sim.kernels.select`): no run waits for a compile.
+Two drivers give the same trajectory to the last bit:
 
 * ``callback`` (default): the tick runs inside ``mjcb_control``. MuJoCo calls the
   callback once per ``mj_step`` (4 times under RK4, at the stage times); the kernel
@@ -119,7 +122,7 @@ class Simulation:
 
     def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
                  controller: Controller | None = None) -> None:
-        from twin.sim.kernels.jit import entries
+        from twin.sim.kernels.select import compiled_entries
 
         self.scenario = scenario
         self.instance = PlantInstance.from_scenario(scenario, modifiers=modifiers)
@@ -146,7 +149,9 @@ class Simulation:
                                    actuator=scenario.plant.actuator.active, dummy=self.dummy_mass is not None,
                                    rotor=bool(rotor_dofs(self.model)))
         self.recording = Recording.from_arrays(columns, np.full((self.n_ticks, len(columns)), np.nan))
-        self._entries = entries()
+        self._compiled = compiled_entries()
+        self.tick_backend = "compiled" if self._compiled is not None else "plain"  # the same results either way
+        self._entries: dict = {}
         self.reset()
 
     def reset(self) -> None:
@@ -162,6 +167,12 @@ class Simulation:
         d.userdata[:] = packed.userdata
         write_addresses(d.userdata, recording=self.recording.buffer, noise=inst.encoder_noise,
                         rate_noise=inst.rate_noise, data=d)
+        if self._compiled is not None:
+            self._entries = self._compiled
+        else:
+            from twin.sim.kernels.plain import plain_entries
+
+            self._entries = plain_entries(d.userdata, d, self.recording.buffer, inst.encoder_noise, inst.rate_noise)
         self.recording.buffer[0, L.R_T] = np.nan  # see ticks_done
         if self.host_controller is not None:
             self.host_controller.reset()

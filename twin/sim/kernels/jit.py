@@ -2,17 +2,18 @@
 
 :func:`jitted` compiles a plain function of the kernel sources (and, recursively, the
 plain functions of those sources it calls) without changing the source modules, which
-stay importable and runnable without numba. Every such function is inlined into its
-caller (numba's ``inline="always"``), so an entry point compiles to one function with no
-calls between the pieces: the tick runs inside ``mj_step`` between the physics, with
-cold caches and branch predictors, where each call and each array handed over (its
-reference count) costs: inlining, with the C callback calling the tick itself, took the
-compiled sta3 tick from about 0.43 to 0.24-0.27 us per step over a bare ``mj_step``
-(best of interleaved rounds, CPU time; ``benchmarks/bench_compiled.py``). The entry points (:func:`entries`) and
-the C callback (:func:`c_callback`) are cached on disk (numba's ``cache=True``, in
-``__pycache__``): they are closures over a digest of every kernel source file, and
+stay importable and runnable without numba (:mod:`twin.sim.kernels.plain` runs them as
+they are). Each piece compiles once, into a function of its own that its callers link
+(LLVM inlines the small ones at link time), not into a copy inside every caller:
+numba's ``inline="always"`` makes the entry points single functions but compiles the
+tick once per caller, which took a cold start to 1.4 GB and about two minutes on 2
+cores; compiled once per piece the build stays under 0.6 GB (``benchmarks/bench_first_run.py``,
+``docs/performance.md``). The entry points (:func:`entries`) and the C callback
+(:func:`c_callback`) are cached on disk (numba's ``cache=True``, in ``__pycache__`` or
+``NUMBA_CACHE_DIR``): they are closures over a digest of every kernel source file, and
 numba keys its cache by a function's bytecode and closure, so editing any piece
-recompiles them (about a minute on a loaded 2-core machine; loading takes milliseconds).
+recompiles them; :func:`cached_entries` loads them from that cache without ever compiling
+(:mod:`twin.sim.kernels.build` fills it, in a background process of its own).
 
 Entry points (``ud``: the run's userdata; addresses of the arrays in its header):
 
@@ -42,7 +43,8 @@ from twin.sim.kernels.layout import (HAS_NOISE, HAS_RATE_NOISE, HEADER_SIZE, MAG
                                      N_TICKS, PTR_DATA, PTR_NOISE, PTR_RATE_NOISE, PTR_REC, SIZE, SIZES)
 from twin.sim.pointers import f64_at, i64_at
 
-__all__ = ["jitted", "entries", "c_callback", "cache_dir", "buffers", "KERNEL_MODULES", "source_digest"]
+__all__ = ["jitted", "entries", "cached_entries", "ENTRY_SIGNATURES", "c_callback", "cache_dir", "buffers",
+           "KERNEL_MODULES", "source_digest"]
 
 KERNEL_MODULES = ("controllers.kernels", "controllers.open_loop", "twin.plant.references", "twin.plant.disturbances", "twin.plant.sensors",
                   "twin.plant.actuator", "twin.plant.dummy_mass", "twin.sim.kernels.layout",
@@ -53,7 +55,7 @@ _JITTED: dict = {}
 
 
 def jitted(fn: types.FunctionType):
-    """A numba dispatcher (inlined into its callers) of the plain function ``fn``; the plain kernel
+    """A numba dispatcher (linked by its callers) of the plain function ``fn``; the plain kernel
     functions it calls are compiled the same way (a copy of its globals points them to their dispatchers)."""
     if fn in _JITTED:
         return _JITTED[fn]
@@ -64,7 +66,7 @@ def jitted(fn: types.FunctionType):
             glob[name] = jitted(obj)
     clone = types.FunctionType(fn.__code__, glob, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__qualname__, clone.__module__ = fn.__qualname__, fn.__module__
-    _JITTED[fn] = out = njit(inline="always", **OPTIONS)(clone)
+    _JITTED[fn] = out = njit(**OPTIONS)(clone)
     return out
 
 
@@ -108,9 +110,7 @@ tick, due, begin, law, end = (jitted(f) for f in (_tick.tick, _tick.due, _tick.b
 
 @njit(**OPTIONS)
 def tick_views(ud):
-    """One whole tick on the arrays at the addresses in ``ud``: the body ``control_at`` and ``tick_at``
-    share (compiled once for both, not inlined into each: a cold start compiles the tick
-    once less, about 45 s of CPU; one call per tick from a Python-dispatched entry costs nothing measurable)."""
+    """One whole tick on the arrays at the addresses in ``ud``: the body ``control_at`` and ``tick_at`` share."""
     qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
     rec, noise, rate_noise = buffers(ud)
     return tick(ud, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)
@@ -190,10 +190,35 @@ def c_callback(offsets: tuple[int, ...]):
 
 _ENTRIES: dict | None = None
 
+_UD = nbtypes.float64[::1]
+ENTRY_SIGNATURES = {"control_at": (_UD, nbtypes.float64), "tick_at": (_UD,), "due_at": (_UD, nbtypes.float64),
+                    "begin_at": (_UD,), "law_at": (_UD,), "end_at": (_UD,)}
+"""The argument types each entry point is called with (``ud`` a C-contiguous float64 array, ``time`` a float)."""
+
 
 def entries() -> dict:
     """The compiled entry points (module docstring), built once per process (from the disk cache)."""
     global _ENTRIES
     if _ENTRIES is None:
         _ENTRIES = {name: njit(cache=True, **OPTIONS)(fn) for name, fn in _make_entries(source_digest()).items()}
+    return _ENTRIES
+
+
+def cached_entries() -> dict | None:
+    """The entry points of :func:`entries` with every signature of :data:`ENTRY_SIGNATURES` loaded from the
+    disk cache, or None if any is not there (then nothing is compiled: the caller runs the plain tick)."""
+    found = {}
+    for name, disp in entries().items():
+        sig = ENTRY_SIGNATURES[name]
+        if sig in disp.overloads:
+            continue
+        cres = disp._cache.load_overload(sig, disp.targetctx)  # numba's own cache look-up, without compiling
+        if cres is None:
+            return None
+        found[name] = cres
+    for name, cres in found.items():  # what Dispatcher.compile does on a cache hit
+        disp = _ENTRIES[name]
+        disp._cache_hits[ENTRY_SIGNATURES[name]] += 1
+        disp.targetctx.insert_user_function(cres.entry_point, cres.fndesc, [cres.library])
+        disp.add_overload(cres)
     return _ENTRIES

@@ -1,0 +1,90 @@
+"""The tick's entry points as plain Python: the same source as the compiled ones, run without numba.
+
+:func:`plain_entries` gives the entry points of :func:`twin.sim.kernels.jit.entries`
+(``control_at``, ``tick_at``, ``due_at``, ``begin_at``, ``law_at``, ``end_at``, same
+arguments) for one run's arrays, calling the functions of :mod:`twin.sim.kernels.tick`
+as they are. They read and write the arrays through ``memoryview`` (indexing one gives a
+Python float, several times cheaper than a numpy scalar), so every value is the same
+IEEE double the compiled tick computes: both give the same recording to the last bit
+(tests/test_kernels.py). The Python backend runs this tick while numba's disk cache
+holds no compiled one (:mod:`twin.sim.kernels.select`): about 15-25 us per tick instead
+of a compile of about 20 s of CPU.
+
+One difference: where the compiled tick divides by zero or overflows it gets an inf or
+a NaN (numba's numpy error model) that the tick then reports as a non-finite command;
+plain Python raises there, and the tick reports the same failure at that tick
+(:data:`~twin.sim.kernels.layout.STATUS_NONFINITE_OUTPUT`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from controllers.kernels import IO_U
+from twin.sim.kernels import tick as _tick
+from twin.sim.kernels.layout import FAIL_T, IO, STATUS, STATUS_NONFINITE_OUTPUT, TICK_IO
+
+__all__ = ["plain_entries"]
+
+_ARITHMETIC_ERRORS = (ZeroDivisionError, OverflowError, ValueError)
+
+
+def _view(a: np.ndarray | None) -> memoryview:
+    """A flat float64 memoryview of ``a`` (its own memory: ``a`` must be C-contiguous); empty for None."""
+    if a is None:
+        return memoryview(np.zeros(0))
+    flat = a.reshape(-1)
+    if not (flat.flags.c_contiguous and flat.dtype == np.float64) or not np.shares_memory(flat, a):
+        raise ValueError("kernel buffers must be C-contiguous float64 arrays")
+    return memoryview(flat)
+
+
+def plain_entries(ud: np.ndarray, data, recording: np.ndarray, noise: np.ndarray | None,
+                  rate_noise: np.ndarray | None) -> dict[str, Callable]:
+    """The entry points over the run's userdata ``ud``, the MjData ``data`` (qpos, qvel, act, ctrl,
+    qfrc_applied, xpos, site_xpos), its recording rows and noise samples.
+
+    The ``ud`` argument each entry takes (as the compiled ones do) is ignored: they work on
+    the memory of the arrays given here, which must stay the same for the run.
+    """
+    u = _view(ud)
+    qpos, qvel, act, ctrl = _view(data.qpos), _view(data.qvel), _view(data.act), _view(data.ctrl)
+    qfrc, xpos, sxpos = _view(data.qfrc_applied), _view(data.xpos), _view(data.site_xpos)
+    rec, noi, rnoi = _view(recording), _view(noise), _view(rate_noise)
+
+    def failed() -> int:
+        u[STATUS] = STATUS_NONFINITE_OUTPUT
+        u[FAIL_T] = u[TICK_IO]
+        return STATUS_NONFINITE_OUTPUT
+
+    def control_at(_ud, time):
+        try:
+            return _tick.control(u, time, qpos, qvel, act, ctrl, qfrc, xpos, sxpos, rec, noi, rnoi)
+        except _ARITHMETIC_ERRORS:
+            return failed()
+
+    def tick_at(_ud):
+        try:
+            return _tick.tick(u, qpos, qvel, act, ctrl, qfrc, xpos, sxpos, rec, noi, rnoi)
+        except _ARITHMETIC_ERRORS:
+            return failed()
+
+    def due_at(_ud, time):
+        return _tick.due(u, time)
+
+    def begin_at(_ud):
+        return _tick.begin(u, qpos, qvel, noi, rnoi)
+
+    def law_at(_ud):
+        try:
+            _tick.law(u)
+        except _ARITHMETIC_ERRORS:
+            u[IO + IO_U] = float("nan")  # end() reports it as a non-finite command
+
+    def end_at(_ud):
+        return _tick.end(u, qpos, act, ctrl, qfrc, xpos, sxpos, rec)
+
+    return {"control_at": control_at, "tick_at": tick_at, "due_at": due_at,
+            "begin_at": begin_at, "law_at": law_at, "end_at": end_at}
