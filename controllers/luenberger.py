@@ -16,8 +16,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import expm
-from scipy.signal import place_poles
 
 from controllers import kernels
 from controllers.base import KernelBlock
@@ -36,6 +34,8 @@ def observer_gain(model: LinearModel, poles: Sequence[float]) -> np.ndarray:
         raise ValueError(f"expected {model.A.shape[0]} observer poles, got {poles.shape[0]}")
     if np.any(poles >= 0):
         raise ValueError("observer poles must be negative (stable)")
+    from scipy.signal import place_poles  # here: scipy.signal takes a second to import, only pole placement needs it
+
     return place_poles(model.A.T, model.C.T, poles).gain_matrix.T
 
 
@@ -47,6 +47,8 @@ def discretize_observer(model: LinearModel, L: np.ndarray, period: float):
     M[:n, :n] = model.A - L @ model.C
     M[:n, n:n + m] = model.B
     M[:n, n + m:] = L
+    from scipy.linalg import expm
+
     E = expm(M * period)
     return E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
 

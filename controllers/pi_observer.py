@@ -37,8 +37,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import expm
-from scipy.signal import place_poles
 
 from controllers import kernels
 from controllers.base import KernelBlock
@@ -94,6 +92,9 @@ class AxisObserver(KernelBlock):
         C[0, 0] = 1.0
         if len(poles) != n:
             raise ValueError(f"expected {n} poles, got {len(poles)}")
+        from scipy.linalg import expm
+        from scipy.signal import place_poles  # here: only pole placement needs scipy.signal (slow to import)
+
         L = place_poles(A.T, C.T, np.asarray(poles, dtype=float)).gain_matrix.T  # (n, 1)
         self.L = L[:, 0]
         Bw = np.zeros((n, 1))

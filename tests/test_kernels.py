@@ -231,3 +231,24 @@ def test_the_rig_parameters_are_perturbed_and_the_table1_draw_is_unchanged():
     assert params.Jr == nominal.Jr * factors["Jr"]
     # a name's factor does not depend on the other names asked for (one draw per position)
     assert draw_factors(UncertaintyConfig(percent=10.0, parameters=["Dp"]), 4)["Dp"] == factors["Dp"]
+
+
+# ---- the plain Python tick (a first run, before numba's cache holds the compiled one) ----------
+
+@pytest.mark.parametrize("law", ["sta3", "adaptive_sta", "pi_observer_smc"])
+def test_the_plain_tick_gives_the_compiled_ticks_recording_on_every_driver(law, monkeypatch):
+    sc = _scenario(LAWS[law], "python", plant=FEATURES,
+                   reference={"pitch": WAYPOINTS, "yaw": dict(WAYPOINTS, interpolation="pchip")})
+    monkeypatch.setenv("AERO2_TWIN_TICK", "compiled")
+    compiled = Simulation(sc)
+    monkeypatch.setenv("AERO2_TWIN_TICK", "plain")
+    plain = Simulation(sc)
+    assert (compiled.tick_backend, plain.tick_backend) == ("compiled", "plain")
+    want = compiled.run().recording.data.copy()
+    assert compiled.run(driver="loop").recording.data.tolist() == want.tolist()
+    for driver in ("callback", "loop"):
+        assert np.array_equal(plain.run(driver=driver).recording.data, want), driver
+    host = Simulation(sc, controller=plain.controller)  # the host's law between the plain begin and end
+    assert host.tick_backend == "plain"
+    assert np.array_equal(host.run().recording.data, want)
+

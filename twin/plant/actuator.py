@@ -31,7 +31,6 @@ from typing import Annotated
 
 import numpy as np
 from pydantic import Field, PositiveFloat
-from scipy.linalg import expm
 
 from twin.config.strict import StrictModel
 
@@ -87,6 +86,8 @@ def actuator_params(cfg: ActuatorConfig, period: float) -> list[float]:
         M = np.zeros((3, 3))
         M[:2, :2] = [[0.0, 1.0], [-wn * wn, -2 * z * wn]]
         M[1, 2] = wn * wn
+        from scipy.linalg import expm  # here: a scenario without an actuator stage needs no scipy
+
         E = expm(M * period)
         out[7:14] = [1.0, float(E[0, 0]), float(E[0, 1]), float(E[1, 0]), float(E[1, 1]), float(E[0, 2]),
                      float(E[1, 2])]

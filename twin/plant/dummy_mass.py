@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat
 
@@ -57,6 +56,8 @@ def dummy_mass_modifier(cfg: DummyMassConfig):
     """An MjSpec modifier (for ``build_spec(modifiers=...)``) that hangs the mass from the arm."""
 
     def modify(spec: mujoco.MjSpec) -> None:
+        import mujoco  # here: checking a scenario needs no MuJoCo
+
         arm = spec.body("arm")
         body = arm.add_body(name="dummy_mass", pos=list(cfg.attach))
         body.mass = cfg.mass

@@ -38,6 +38,7 @@ from twin.sim.callback import control_callback
 from twin.sim.capabilities import COMPILED_LAWS, check_compilable
 from twin.sim.instance import PlantInstance
 from twin.sim.kernels import layout as L
+from twin.sim.kernels.pointer import callback_pointer, compile_info
 from twin.sim.kernels.pack import LawPack, law_pack, pack_run, write_addresses
 from twin.sim.recording import Recording
 from twin.sim.runtime import RunResult, check_warnings, failure_of, ticks_done
@@ -48,36 +49,6 @@ __all__ = ["COMPILED_LAWS", "CHUNK_S", "CompiledSimulation", "RunPlan", "callbac
 CHUNK_S = 0.5
 """Simulated seconds per host round trip (whole ticks): how often the host checks the
 status, reports progress, and (in a Batch) steps the simulations together."""
-
-_CALLBACK = None
-_COMPILE_INFO: dict = {}
-
-
-def callback_pointer():
-    """The C callback (a ctypes function pointer for ``mujoco.set_mjcb_control``), built once per process."""
-    global _CALLBACK
-    if _CALLBACK is None:
-        from twin.sim.kernels.jit import c_callback, cache_dir
-        from twin.sim.mjdata_layout import checked_offsets
-
-        t0 = time.perf_counter()
-        off = checked_offsets()
-        t1 = time.perf_counter()
-        mjcb_control = c_callback((off.time, off.qpos, off.qvel, off.act, off.ctrl, off.qfrc_applied, off.xpos,
-                                   off.site_xpos, off.userdata, off.model_nuserdata))
-        t2 = time.perf_counter()
-        _COMPILE_INFO.update(check_s=t1 - t0, kernel_s=t2 - t1, kernel_from_cache=bool(mjcb_control.cache_hits),
-                             total_s=t2 - t0, cache_dir=cache_dir())
-        _CALLBACK = mjcb_control
-    return _CALLBACK.ctypes
-
-
-def compile_info() -> dict:
-    """How long the C callback (the whole tick) took to compile or to load from the on-disk cache
-    (``kernel_s``, ``kernel_from_cache``, ``cache_dir``), and the mjData layout check (``check_s``)."""
-    callback_pointer()
-    return dict(_COMPILE_INFO)
-
 
 class RunPlan:
     """One run prepared for the C callback: plant, initial userdata, recording.

@@ -218,9 +218,17 @@ class Simulation:
         if e["end_at"](ud):
             self._raise_failure()
 
-    def _callback(self) -> Callable[[mujoco.MjModel, mujoco.MjData], None]:
-        """The mjcb_control function of this run (one jitted call per callback call)."""
+    def _callback(self):
+        """The mjcb_control of this run: with the compiled tick and nothing of the host's in it, the compiled
+        backend's C callback (loaded from numba's disk cache; no Python call per step); else a Python
+        function, one call of the tick's entry point per callback call."""
         ud = self.data.userdata
+        if not self._host and self._compiled is not None:
+            from twin.sim.kernels.pointer import callback_pointer
+
+            pointer = callback_pointer(cached_only=True)
+            if pointer is not None:
+                return pointer
         if not self._host:
             control = self._entries["control_at"]
 
@@ -269,6 +277,8 @@ class Simulation:
                         done += n
                         rec.n = ticks_done(ud, rec)
                         check_warnings(d)
+                        if (failure := failure_of(ud)) is not None:  # flagged by the C callback
+                            raise failure
                         if rec.n != min(self.n_ticks, -(-done // spt)):
                             raise CallbackSequenceError(
                                 f"{rec.n} control ticks after {done} steps, expected "

@@ -6,6 +6,11 @@
   :mod:`~twin.plant.actuator`, :mod:`~twin.plant.dummy_mass`) and the laws
   (:mod:`controllers.kernels`), all plain Python over float64 arrays;
 * :mod:`twin.sim.kernels.jit`: their numba compilation and the entry points;
+* :mod:`twin.sim.kernels.plain`: the same entry points run as plain Python (no compile);
+* :mod:`twin.sim.kernels.select`: which of the two the Python backend runs (the compiled one
+  when numba's disk cache holds it; else the plain one while
+  :mod:`twin.sim.kernels.build` compiles the cache in the background);
+* :mod:`twin.sim.kernels.pointer`: the compiled tick as MuJoCo's C callback;
 * :mod:`twin.sim.kernels.pack`: the host side (initial userdata, addresses).
 
 Adding a plant feature (a rotor state, a sensor) once for both backends: write its

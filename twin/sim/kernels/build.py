@@ -59,7 +59,7 @@ def build(*, callback: bool = True) -> dict[str, float]:
         disp.compile(jit.ENTRY_SIGNATURES[name])
         took[name] = time.perf_counter() - t0
     if callback:
-        from twin.sim.compiled import callback_pointer, compile_info
+        from twin.sim.kernels.pointer import callback_pointer, compile_info
 
         callback_pointer()
         took["c_callback"] = compile_info()["kernel_s"]

@@ -34,7 +34,7 @@ import sys
 import types
 from pathlib import Path
 
-from numba import cfunc, njit
+from numba import njit
 from numba.core import config as numba_config
 from numba.core import types as nbtypes
 
@@ -181,11 +181,23 @@ def _make_c_callback(digest: str, offsets: tuple[int, ...]):
     return mjcb_control
 
 
-def c_callback(offsets: tuple[int, ...]):
-    """The compiled backend's C callback (a numba ``cfunc``, cached on disk like the entry points)
-    for the mjData byte offsets ``offsets`` (see :func:`_make_c_callback`)."""
-    return cfunc(nbtypes.void(nbtypes.intp, nbtypes.intp), cache=True, **OPTIONS)(
-        _make_c_callback(source_digest(), tuple(int(o) for o in offsets)))
+def c_callback(offsets: tuple[int, ...], *, cached_only: bool = False):
+    """The compiled backend's C callback (a numba ``CFunc``, cached on disk like the entry points)
+    for the mjData byte offsets ``offsets`` (see :func:`_make_c_callback`); with ``cached_only``,
+    None unless it loads from the disk cache (nothing is compiled)."""
+    from numba.core.ccallback import CFunc
+
+    fn = CFunc(_make_c_callback(source_digest(), tuple(int(o) for o in offsets)), (_C_ARGS, nbtypes.void),
+               locals={}, options=dict(OPTIONS))
+    fn.enable_caching()
+    if cached_only and fn._cache.load_overload(fn._sig, fn._targetdescr.target_context) is None:
+        return None
+    fn.compile()  # from the disk cache when it is there (what numba's cfunc(cache=True) does)
+    return fn
+
+
+_C_ARGS = (nbtypes.intp, nbtypes.intp)
+"""``(const mjModel* m, mjData* d)`` as integers."""
 
 
 _ENTRIES: dict | None = None

@@ -10,10 +10,9 @@ IEEE double the compiled tick computes: both give the same recording to the last
 holds no compiled one (:mod:`twin.sim.kernels.select`): about 15-25 us per tick instead
 of a compile of about 20 s of CPU.
 
-One difference: where the compiled tick divides by zero or overflows it gets an inf or
-a NaN (numba's numpy error model) that the tick then reports as a non-finite command;
-plain Python raises there, and the tick reports the same failure at that tick
-(:data:`~twin.sim.kernels.layout.STATUS_NONFINITE_OUTPUT`).
+One difference: a division by zero gives an inf or a NaN in the compiled tick (numba's
+numpy error model) and raises ``ZeroDivisionError`` in plain Python; the tick guards its
+divisions, so neither happens in a run of a valid scenario.
 """
 
 from __future__ import annotations
@@ -22,13 +21,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers.kernels import IO_U
 from twin.sim.kernels import tick as _tick
-from twin.sim.kernels.layout import FAIL_T, IO, STATUS, STATUS_NONFINITE_OUTPUT, TICK_IO
 
 __all__ = ["plain_entries"]
-
-_ARITHMETIC_ERRORS = (ZeroDivisionError, OverflowError, ValueError)
 
 
 def _view(a: np.ndarray | None) -> memoryview:
@@ -54,22 +49,11 @@ def plain_entries(ud: np.ndarray, data, recording: np.ndarray, noise: np.ndarray
     qfrc, xpos, sxpos = _view(data.qfrc_applied), _view(data.xpos), _view(data.site_xpos)
     rec, noi, rnoi = _view(recording), _view(noise), _view(rate_noise)
 
-    def failed() -> int:
-        u[STATUS] = STATUS_NONFINITE_OUTPUT
-        u[FAIL_T] = u[TICK_IO]
-        return STATUS_NONFINITE_OUTPUT
-
     def control_at(_ud, time):
-        try:
-            return _tick.control(u, time, qpos, qvel, act, ctrl, qfrc, xpos, sxpos, rec, noi, rnoi)
-        except _ARITHMETIC_ERRORS:
-            return failed()
+        return _tick.control(u, time, qpos, qvel, act, ctrl, qfrc, xpos, sxpos, rec, noi, rnoi)
 
     def tick_at(_ud):
-        try:
-            return _tick.tick(u, qpos, qvel, act, ctrl, qfrc, xpos, sxpos, rec, noi, rnoi)
-        except _ARITHMETIC_ERRORS:
-            return failed()
+        return _tick.tick(u, qpos, qvel, act, ctrl, qfrc, xpos, sxpos, rec, noi, rnoi)
 
     def due_at(_ud, time):
         return _tick.due(u, time)
@@ -78,10 +62,7 @@ def plain_entries(ud: np.ndarray, data, recording: np.ndarray, noise: np.ndarray
         return _tick.begin(u, qpos, qvel, noi, rnoi)
 
     def law_at(_ud):
-        try:
-            _tick.law(u)
-        except _ARITHMETIC_ERRORS:
-            u[IO + IO_U] = float("nan")  # end() reports it as a non-finite command
+        _tick.law(u)
 
     def end_at(_ud):
         return _tick.end(u, qpos, act, ctrl, qfrc, xpos, sxpos, rec)
