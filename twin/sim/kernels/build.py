@@ -32,20 +32,22 @@ NICENESS = 10
 """How much the background build lowers its priority (the user's runs go first)."""
 
 
-def _key() -> str:
+def _key(numba_cache_dir: str | None) -> str:
     """One name per kernel install and cache folder (the lock and the log are named after it)."""
-    where = f"{Path(__file__).resolve().parent}|{os.environ.get('NUMBA_CACHE_DIR', '')}"
+    cache = os.environ.get("NUMBA_CACHE_DIR", "") if numba_cache_dir is None else numba_cache_dir
+    where = f"{Path(__file__).resolve().parent}|{cache}"
     return hashlib.sha256(where.encode()).hexdigest()[:16]
 
 
-def lock_path() -> Path:
-    """The lock file a running build holds (``flock``; released when the build ends, however it ends)."""
-    return Path(tempfile.gettempdir()) / f"aero2-twin-build-{_key()}.lock"
+def lock_path(numba_cache_dir: str | None = None) -> Path:
+    """The lock file a running build holds (``flock``; released when the build ends, however it ends),
+    for the cache of ``numba_cache_dir`` (default: ``$NUMBA_CACHE_DIR``; empty: numba's own choice)."""
+    return Path(tempfile.gettempdir()) / f"aero2-twin-build-{_key(numba_cache_dir)}.lock"
 
 
-def log_path() -> Path:
-    """Where a background build writes what it did (the seconds of each part, or its error)."""
-    return Path(tempfile.gettempdir()) / f"aero2-twin-build-{_key()}.log"
+def log_path(numba_cache_dir: str | None = None) -> Path:
+    """Where a background build writes what it did (seconds, CPU and peak memory, or its error)."""
+    return Path(tempfile.gettempdir()) / f"aero2-twin-build-{_key(numba_cache_dir)}.log"
 
 
 def build(*, callback: bool = True) -> dict[str, float]:
@@ -82,6 +84,7 @@ def start_background_build() -> bool:
 
 def _build_holding_lock(log) -> int:
     import fcntl
+    import resource
 
     with open(lock_path(), "a") as lock:
         try:
@@ -96,7 +99,9 @@ def _build_holding_lock(log) -> int:
             print(f"build failed: {type(err).__name__}: {err}", file=log, flush=True)
             return 1
         parts = ", ".join(f"{k} {v:.1f} s" for k, v in took.items())
-        print(f"built in {time.perf_counter() - t0:.1f} s: {parts}", file=log, flush=True)
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        print(f"built in {time.perf_counter() - t0:.1f} s wall, {usage.ru_utime + usage.ru_stime:.1f} s CPU, "
+              f"peak RSS {usage.ru_maxrss / 1024:.0f} MB: {parts}", file=log, flush=True)
         return 0
 
 
