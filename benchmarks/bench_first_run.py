@@ -25,7 +25,18 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from twin.sim.kernels.build import lock_path, log_path
+
 ROOT = Path(__file__).resolve().parent.parent
+MODEL = """
+import sys
+import mujoco
+from twin.config.scenario import load_scenario
+from twin.sim.instance import PlantInstance
+sc = load_scenario(sys.argv[1])
+mujoco.mj_saveModel(PlantInstance.from_scenario(sc).model, sys.argv[2], None)
+print(sc.n_ticks * sc.steps_per_tick, sc.duration)
+"""
 BARE = """
 import sys, mujoco
 m = mujoco.MjModel.from_binary_path(sys.argv[1])
@@ -63,8 +74,6 @@ def best(figures: list[Figure]) -> Figure:
 
 def wait_for_build(cache: str, timeout_s: float = 900.0) -> str:
     """Wait until the background build of ``cache`` has released its lock; its log's last line."""
-    from twin.sim.kernels.build import lock_path, log_path
-
     deadline = time.monotonic() + timeout_s
     time.sleep(1.0)  # the build takes its lock within a second of the run's start
     while time.monotonic() < deadline:
@@ -85,18 +94,14 @@ def main() -> None:
     ap.add_argument("--skip-compile-here", action="store_true", help="skip the in-process compile figure")
     args = ap.parse_args()
 
-    import mujoco
-
-    from twin.config.scenario import load_scenario
-    from twin.sim.instance import PlantInstance
-
-    sc = load_scenario(args.scenario)
-    steps = sc.n_ticks * sc.steps_per_tick
+    # this process stays small (no numpy, no MuJoCo): a child's peak RSS counts its parent's size at the fork
     tmp = Path(tempfile.mkdtemp(prefix="bench_first_run_"))
     mjb = tmp / "model.mjb"
-    mujoco.mj_saveModel(PlantInstance.from_scenario(sc).model, str(mjb), None)
     base_env = {k: v for k, v in os.environ.items() if k not in ("AERO2_TWIN_TICK", "AERO2_TWIN_BUILD")}
     base_env["PYTHONPATH"] = os.pathsep.join([str(ROOT), base_env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    made = subprocess.run([sys.executable, "-c", MODEL, args.scenario, str(mjb)], capture_output=True, text=True,
+                          env={**base_env, "AERO2_TWIN_BUILD": "off"}, cwd=ROOT, check=True)
+    steps, duration = int(made.stdout.split()[0]), float(made.stdout.split()[1])
     cli = [sys.executable, "-m", "twin"]
     commands = {"run": [*cli, "run", args.scenario, "--out", str(tmp / "out")],
                 "validate": [*cli, "validate", "--quiet", args.scenario],
@@ -116,7 +121,7 @@ def main() -> None:
         here = {**base_env, "NUMBA_CACHE_DIR": str(tmp / "cache_here"), "AERO2_TWIN_TICK": "compiled"}
         rows.append(("run", "empty, compiled in-process", measure(commands["run"], here)))
 
-    print(f"{Path(args.scenario).name}: {sc.duration:g} s simulated ({steps} steps); "
+    print(f"{Path(args.scenario).name}: {duration:g} s simulated ({steps} steps); "
           f"warm rows best of {args.repeats}; {os.cpu_count()} CPUs")
     print(f"  bare process (python, import mujoco, {steps} x mj_step): {bare.wall_s:.2f} s wall, "
           f"{bare.peak_rss_mb:.0f} MB peak RSS")
