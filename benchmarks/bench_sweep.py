@@ -1,8 +1,9 @@
 """Sweep throughput against bare ``mj_step`` on the same cores, measured side by side in one run.
 
-    python benchmarks/bench_sweep.py [--repeats 3] [--workers 2] [--executors] [--no-ray]
+    python benchmarks/bench_sweep.py [--repeats 3] [--workers 2] [--trials 1 10] [--executors] [--no-ray]
 
-1. The shipped 64-run sweep (scenarios/sweep_sta3_robustness.yaml, 1920 simulated s), the
+1. The shipped 64-run sweep (scenarios/sweep_sta3_robustness.yaml, 1920 simulated s; with
+   ``--trials 1 10`` also the same grid with ``trials: 10``, 640 runs), the
    whole command timed (``python -m twin sweep ... --workers N``: interpreter start,
    imports, run list, numba cache load, model builds, stepping, metrics, metrics.json and
    results.csv), beside the bare ``mj_step`` throughput of the same 64 models on N threads
@@ -72,11 +73,22 @@ def _children_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def command(workers: int, tmp: Path, tag: str) -> tuple[float, float]:
+def with_trials(trials: int, tmp: Path) -> Path:
+    """The shipped sweep with ``trials`` trials per grid point (its base named by absolute path)."""
+    if trials == 1:
+        return SWEEP
+    spec = yaml.safe_load(SWEEP.read_text())
+    spec.update(base=str(SWEEP.parent / spec["base"]), trials=trials, name=f"{spec['name']}_x{trials}")
+    path = tmp / f"sweep_x{trials}.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def command(sweep: Path, workers: int, tmp: Path, tag: str) -> tuple[float, float]:
     """(wall s, CPU s) of the whole sweep command."""
     out = tmp / f"cmd_{tag}"
     c0, t0 = _children_cpu(), time.perf_counter()
-    subprocess.run([sys.executable, "-m", "twin", "sweep", str(SWEEP), "--out", str(out), "--workers", str(workers),
+    subprocess.run([sys.executable, "-m", "twin", "sweep", str(sweep), "--out", str(out), "--workers", str(workers),
                     "--no-progress"], check=True, cwd=ROOT, capture_output=True, env=_env())
     return time.perf_counter() - t0, _children_cpu() - c0
 
@@ -85,8 +97,8 @@ def _env() -> dict:
     return {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
-def shipped(repeats: int, workers: int, tmp: Path) -> None:
-    runs = load_sweep(SWEEP)[1]
+def shipped(sweep: Path, repeats: int, workers: int, tmp: Path) -> None:
+    runs = load_sweep(sweep)[1]
     scenarios = [r.scenario for r in runs]
     simulated = sum(sc.duration for sc in scenarios)
     bare, bare_cpu, cmd, cmd_cpu = [], [], [], []
@@ -95,11 +107,11 @@ def shipped(repeats: int, workers: int, tmp: Path) -> None:
         c0 = time.process_time()
         bare_rate(scenarios, 1)  # the CPU seconds of the bare work (one thread: no pool spin)
         bare_cpu.append(time.process_time() - c0)
-        wall, cpu = command(workers, tmp, str(i))
+        wall, cpu = command(sweep, workers, tmp, f"{sweep.stem}_{i}")
         cmd.append(simulated / wall)
         cmd_cpu.append(cpu)
     b, c, bc, cc = max(bare), max(cmd), min(bare_cpu), min(cmd_cpu)
-    print(f"\n1. {SWEEP.name}: {len(runs)} runs, {simulated:.0f} simulated s, {workers} cores, best of {repeats} "
+    print(f"\n1. {sweep.name}: {len(runs)} runs, {simulated:.0f} simulated s, {workers} cores, best of {repeats} "
           f"(load average {os.getloadavg()[0]:.1f})")
     print(f"{'':<40}{'sim s / wall s':>16}{'wall s':>9}{'vs bare':>9}{'CPU s':>8}{'CPU vs bare':>13}")
     print(f"{'bare mj_step, same models':<40}{b:>16.0f}{simulated / b:>9.2f}{1.0:>9.2f}{bc:>8.2f}{1.0:>13.2f}")
@@ -159,11 +171,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--trials", type=int, nargs="+", default=[1], help="trials per grid point (1: the shipped sweep)")
     ap.add_argument("--executors", action="store_true", help="also the executor table (section 3)")
     ap.add_argument("--no-ray", action="store_true")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
-    shipped(args.repeats, args.workers, tmp)
+    for trials in args.trials:
+        shipped(with_trials(trials, tmp), args.repeats, args.workers, tmp)
     phases(args.workers, tmp)
     if args.executors:
         executors(args.no_ray, tmp)
