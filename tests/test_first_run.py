@@ -115,7 +115,7 @@ def test_the_background_build_can_be_switched_off(monkeypatch):
 
 
 def test_an_unknown_tick_mode_is_one_line(monkeypatch):
-    from twin.config.errors import ScenarioError
+    from twin.core.errors import ScenarioError
     from twin.sim.kernels.select import tick_mode
 
     monkeypatch.setenv("AERO2_TWIN_TICK", "fast")

@@ -1,7 +1,7 @@
 """The compiled tick as MuJoCo's ``mjcb_control``: one C function pointer per process.
 
 :func:`callback_pointer` builds the C callback of :func:`twin.sim.kernels.jit.c_callback`
-for this MuJoCo build's mjData layout (:mod:`twin.sim.mjdata_layout`, checked once per
+for this MuJoCo build's mjData layout (:mod:`twin.core.mjdata_layout`, checked once per
 process): from numba's disk cache, or compiled there and then. The compiled backend
 (:mod:`twin.sim.compiled`, :mod:`twin.sim.batch`) installs it; so does the Python backend
 (:mod:`twin.sim.runtime`) for a run with nothing of the host's in the tick, when the
@@ -24,7 +24,7 @@ def callback_pointer(*, cached_only: bool = False):
     global _CALLBACK
     if _CALLBACK is None:
         from twin.sim.kernels.jit import c_callback, cache_dir
-        from twin.sim.mjdata_layout import checked_offsets
+        from twin.core.mjdata_layout import checked_offsets
 
         t0 = time.perf_counter()
         off = checked_offsets()

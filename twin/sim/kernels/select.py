@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 from typing import Literal
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 
 __all__ = ["TICK_ENV", "TickMode", "tick_mode", "compiled_entries"]
 
