@@ -3,14 +3,16 @@
 For each built-in law (the scenario's plant, references and disturbances with that
 law's default settings; sta3 with the scenario's own gains), in one process: bare
 ``mj_step`` of the same model (no callback), the compiled C callback
-(``controller.backend: compiled``) and the Python backend (the same jitted tick called
-from a Python callback). ``--repeat`` rounds, the three measured one after the other in
+(``controller.backend: compiled``), the Python backend (the same compiled tick: its C
+callback from numba's disk cache, as the Python backend installs it when nothing of the
+host's is in the tick) and the plain Python tick (``AERO2_TWIN_TICK=plain``: what a first
+run on a machine runs while the cache is built). ``--repeat`` rounds, the four measured one after the other in
 each round (the order rotating from round to round), so that the bare step is measured
 beside each law under the same load; a run is timed whole (``Simulation.run``, its reset
 included). Reported: the best of the rounds, in CPU time of the thread (what the run
 costs; a shared, loaded machine mostly adds time the thread waits for a core) and in
-wall time, as ratios to bare MuJoCo, with the goals (compiled <= 1.15x, Python 3-STA
-<= 3x). Also prints how long the C callback took to compile or to load from its disk cache.
+wall time, as ratios to bare MuJoCo, with the goals (compiled <= 1.15x, Python backend
+<= 1.2x). Also prints how long the C callback took to compile or to load from its disk cache.
 
     python benchmarks/bench_compiled.py [--scenario scenarios/sta3_tracking.yaml] [--duration 3] [--repeat 30]
 """
@@ -18,6 +20,7 @@ wall time, as ratios to bare MuJoCo, with the goals (compiled <= 1.15x, Python 3
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -32,7 +35,7 @@ from twin.config.capabilities import COMPILED_LAWS  # noqa: E402
 from twin.sim.compiled import CompiledSimulation, compile_info  # noqa: E402
 from twin.sim.runtime import Simulation  # noqa: E402
 
-KINDS = ("bare", "compiled", "python")
+KINDS = ("bare", "compiled", "python", "plain")
 
 
 def scenario_for(raw: dict, law: str, backend: str, duration: float):
@@ -47,6 +50,11 @@ def measure(law: str, raw: dict, duration: float, repeat: int) -> tuple[int, dic
     """Best (cpu, wall) seconds of each kind over ``repeat`` interleaved rounds; and the steps per run."""
     cc = CompiledSimulation(scenario_for(raw, law, "compiled", duration))
     py = Simulation(scenario_for(raw, law, "python", duration))
+    os.environ["AERO2_TWIN_TICK"] = "plain"
+    try:
+        plain = Simulation(py.scenario)
+    finally:
+        os.environ.pop("AERO2_TWIN_TICK")
     sc = cc.scenario
     steps = sc.n_ticks * sc.steps_per_tick
     m, d = cc.model, mujoco.MjData(cc.model)  # the same model, no callback
@@ -61,12 +69,12 @@ def measure(law: str, raw: dict, duration: float, repeat: int) -> tuple[int, dic
         if r.status != "ok":
             raise RuntimeError(f"{law}: {r.error}")
 
-    work = {"bare": bare, "compiled": lambda: run(cc), "python": lambda: run(py)}
+    work = {"bare": bare, "compiled": lambda: run(cc), "python": lambda: run(py), "plain": lambda: run(plain)}
     for fn in work.values():  # warm-up: first calls, first touch of the recordings
         fn()
     best = {k: {"cpu": float("inf"), "wall": float("inf")} for k in KINDS}
     for i in range(repeat):
-        for k in KINDS[i % 3:] + KINDS[:i % 3]:
+        for k in KINDS[i % len(KINDS):] + KINDS[:i % len(KINDS)]:
             c, w = time.thread_time(), time.perf_counter()
             work[k]()
             c, w = time.thread_time() - c, time.perf_counter() - w
@@ -97,14 +105,15 @@ def main() -> None:
           f"({sc.physics.integrator}), controller at {sc.controller.rate:g} Hz, best of {args.repeat} "
           "interleaved rounds")
     for clock, title in (("cpu", "CPU time of the thread"), ("wall", "wall time")):
-        print(f"\n{title}:\n{'law':<17}{'bare us/step':>13}{'compiled':>10}{'x bare':>8}{'Python':>9}{'x bare':>8}")
+        print(f"\n{title}:\n{'law':<17}{'bare us/step':>13}{'compiled':>10}{'x bare':>8}{'Python':>9}{'x bare':>8}"
+              f"{'plain':>9}{'x bare':>8}")
         for law, us in rows:
-            b, c, p = us["bare"][clock], us["compiled"][clock], us["python"][clock]
-            print(f"{law:<17}{b:>13.2f}{c:>10.2f}{c / b:>8.2f}{p:>9.2f}{p / b:>8.2f}")
+            b, c, p, q = us["bare"][clock], us["compiled"][clock], us["python"][clock], us["plain"][clock]
+            print(f"{law:<17}{b:>13.2f}{c:>10.2f}{c / b:>8.2f}{p:>9.2f}{p / b:>8.2f}{q:>9.2f}{q / b:>8.2f}")
         worst = max(us["compiled"][clock] / us["bare"][clock] for _, us in rows)
         sta3 = next(us for law, us in rows if law == "sta3")
         print(f"worst compiled law: {worst:.3f}x bare (goal <= 1.15x); "
-              f"Python 3-STA: {sta3['python'][clock] / sta3['bare'][clock]:.2f}x bare (goal <= 3x)")
+              f"Python backend 3-STA: {sta3['python'][clock] / sta3['bare'][clock]:.2f}x bare (goal <= 1.2x)")
 
 
 if __name__ == "__main__":

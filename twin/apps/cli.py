@@ -34,6 +34,8 @@ EXIT_RUN_FAILED = 3
 
 MUJOCO_GL_VALUES = ("", "egl", "osmesa", "glfw", "disable", "disabled", "off", "false", "0")
 """What ``import mujoco`` accepts in ``$MUJOCO_GL``."""
+NO_GL_COMMANDS = ("run", "validate", "linearize", "compare", "sweep")
+"""Commands that render nothing: unless ``$MUJOCO_GL`` says otherwise, MuJoCo starts there without OpenGL."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -520,6 +522,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if gl not in MUJOCO_GL_VALUES:  # else importing mujoco fails
             return _fail(f"MUJOCO_GL={gl}: expected one of {', '.join(v for v in MUJOCO_GL_VALUES if v)} "
                          "(environment variable)")
+        if not gl and args.command in NO_GL_COMMANDS:
+            os.environ["MUJOCO_GL"] = "disable"  # import mujoco loads no OpenGL library (glfw: 0.1-0.4 s)
         return COMMANDS[args.command](args)
     except (ScenarioError, OutputError) as err:
         return _fail(str(err))
