@@ -3,17 +3,20 @@
 :func:`jitted` compiles a plain function of the kernel sources (and, recursively, the
 plain functions of those sources it calls) without changing the source modules, which
 stay importable and runnable without numba (:mod:`twin.sim.kernels.plain` runs them as
-they are). Each piece compiles once, into a function of its own that its callers link
-(LLVM inlines the small ones at link time), not into a copy inside every caller:
-numba's ``inline="always"`` makes the entry points single functions but compiles the
-tick once per caller, which took a cold start to 1.4 GB and about two minutes on 2
-cores; compiled once per piece the build stays under 0.6 GB (``benchmarks/bench_first_run.py``,
-``docs/performance.md``). The entry points (:func:`entries`) and the C callback
-(:func:`c_callback`) are cached on disk (numba's ``cache=True``, in ``__pycache__`` or
-``NUMBA_CACHE_DIR``): they are closures over a digest of every kernel source file, and
-numba keys its cache by a function's bytecode and closure, so editing any piece
-recompiles them; :func:`cached_entries` loads them from that cache without ever compiling
-(:mod:`twin.sim.kernels.build` fills it, in a background process of its own).
+they are). The tick's steps (:mod:`twin.sim.kernels.tick`: ``due``, ``begin``, ``law``,
+``end``, ``tick``) are inlined into each entry point (numba's ``inline="always"``), so an
+entry point hands the arrays over once; every other piece (the laws, the plant
+functions) compiles once into a function of its own that its callers link, and LLVM
+inlines the small ones. Inlining every piece too makes each entry point one function but
+compiles every law once per caller: 1.36 GB and about two minutes of CPU for the C
+callback alone, against 0.3 GB and 24 s; it saves 0.1-0.3 us of the 0.7-1.0 us a tick
+adds to a 4-6 us step of a loaded 2-core machine (``docs/performance.md``). The entry
+points (:func:`entries`) and the C callback (:func:`c_callback`) are cached on disk
+(numba's ``cache=True``, in ``__pycache__`` or ``NUMBA_CACHE_DIR``): they are closures
+over a digest of every kernel source file, and numba keys its cache by a function's
+bytecode and closure, so editing any piece recompiles them; :func:`cached_entries` loads
+them from that cache without ever compiling (:mod:`twin.sim.kernels.build` fills it, in a
+background process of its own).
 
 Entry points (``ud``: the run's userdata; addresses of the arrays in its header):
 
@@ -55,7 +58,8 @@ _JITTED: dict = {}
 
 
 def jitted(fn: types.FunctionType):
-    """A numba dispatcher (linked by its callers) of the plain function ``fn``; the plain kernel
+    """A numba dispatcher of the plain function ``fn`` (inlined into its callers if it is one of the tick's
+    steps, :mod:`twin.sim.kernels.tick`; else linked by them); the plain kernel
     functions it calls are compiled the same way (a copy of its globals points them to their dispatchers)."""
     if fn in _JITTED:
         return _JITTED[fn]
@@ -66,7 +70,7 @@ def jitted(fn: types.FunctionType):
             glob[name] = jitted(obj)
     clone = types.FunctionType(fn.__code__, glob, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__qualname__, clone.__module__ = fn.__qualname__, fn.__module__
-    _JITTED[fn] = out = njit(**OPTIONS)(clone)
+    _JITTED[fn] = out = njit(inline="always" if fn.__module__ == _tick.__name__ else "never", **OPTIONS)(clone)
     return out
 
 
