@@ -19,6 +19,7 @@ import numpy as np
 
 from controllers import kernels
 from controllers.base import KernelBlock
+from controllers.discretize import zoh
 from controllers.linear_model import LinearModel
 
 __all__ = ["LuenbergerObserver", "observer_gain", "discretize_observer"]
@@ -34,23 +35,16 @@ def observer_gain(model: LinearModel, poles: Sequence[float]) -> np.ndarray:
         raise ValueError(f"expected {model.A.shape[0]} observer poles, got {poles.shape[0]}")
     if np.any(poles >= 0):
         raise ValueError("observer poles must be negative (stable)")
-    from scipy.signal import place_poles  # here: scipy.signal takes a second to import, only pole placement needs it
+    from scipy.signal import place_poles  # here: only pole placement needs scipy.signal (a second to import)
 
     return place_poles(model.A.T, model.C.T, poles).gain_matrix.T
 
 
 def discretize_observer(model: LinearModel, L: np.ndarray, period: float):
     """Exact ZOH discretisation of the observer (see module docstring): (Ad, Bd, Ld)."""
-    n, m = model.B.shape
-    p = model.C.shape[0]
-    M = np.zeros((n + m + p, n + m + p))
-    M[:n, :n] = model.A - L @ model.C
-    M[:n, n:n + m] = model.B
-    M[:n, n + m:] = L
-    from scipy.linalg import expm
-
-    E = expm(M * period)
-    return E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
+    m = model.B.shape[1]
+    Ad, BL = zoh(model.A - L @ model.C, np.hstack([model.B, L]), period)
+    return Ad, BL[:, :m], BL[:, m:]
 
 
 class LuenbergerObserver(KernelBlock):
