@@ -12,14 +12,16 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 
-from twin.config.fwmav_scenario import FwmavScenario, derive, parse_fwmav_scenario
 from twin.core.errors import ScenarioError
 from twin.core.yaml_load import load_yaml
 from twin.core.files import staged_folder, write_atomic
-from twin.io.fwmav_log import write_fwmav_log
+
+if TYPE_CHECKING:
+    from twin.config.fwmav_scenario import FwmavScenario
 
 __all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]
 
@@ -30,6 +32,8 @@ METRICS_SKIP_S = 2.0
 
 def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenario:
     """The scenario with ``--set KEY.PATH=VALUE`` overrides (values parsed as YAML) and ``--seed``."""
+    from twin.config.fwmav_scenario import derive, parse_fwmav_scenario  # here: --help builds the parser alone
+
     sc = parse_fwmav_scenario(load_yaml(path), path)
     changes: dict[str, object] = {}
     for item in sets:
@@ -43,6 +47,7 @@ def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenari
 
 
 def cmd_run_fwmav(args) -> int:
+    from twin.io.fwmav_log import write_fwmav_log
     from twin.sim.fwmav_run import fly_trials
 
     sc = load_with_sets(args.scenario, args.sets, args.seed)
