@@ -7,8 +7,8 @@ as they are. They read and write the arrays through ``memoryview`` (indexing one
 Python float, several times cheaper than a numpy scalar), so every value is the same
 IEEE double the compiled tick computes: both give the same recording to the last bit
 (tests/test_kernels.py). The Python backend runs this tick while numba's disk cache
-holds no compiled one (:mod:`twin.sim.kernels.select`): about 15-25 us per tick instead
-of a compile of about 20 s of CPU.
+holds no compiled one (:mod:`twin.sim.kernels.select`): 30-60 us of CPU per tick on a
+loaded 2-core machine, instead of a compile of 25-34 s of CPU.
 
 One difference: a division by zero gives an inf or a NaN in the compiled tick (numba's
 numpy error model) and raises ``ZeroDivisionError`` in plain Python; the tick guards its

@@ -1,11 +1,11 @@
 """Which tick the Python backend runs: the compiled one from numba's disk cache, or the plain Python one.
 
 A first run on a machine finds numba's cache empty; compiling the tick then costs about
-20 s of CPU and 0.4 GB, which a user would wait for before the first line. Instead:
+25-34 s of CPU and 0.3 GB, which a user would wait for before the first line. Instead:
 
 * ``auto`` (the default): the compiled entry points when they load from the disk cache
   (milliseconds); otherwise the plain Python tick (:mod:`twin.sim.kernels.plain`,
-  bit-identical, some 10x slower per tick) while a background process compiles the
+  bit-identical, 7-12x a bare step per tick) while a background process compiles the
   cache for the next run (:mod:`twin.sim.kernels.build`; one at a time per machine,
   nothing to wait for, and ``AERO2_TWIN_BUILD=off`` keeps it from starting);
 * ``plain``: always the plain tick (no numba compile at all);
