@@ -1,5 +1,5 @@
-"""An MCAP writer for messages known in advance: every message record, chunk and message
-index is built with numpy in bulk instead of one Python call per message.
+"""An MCAP writer that takes messages in blocks: every message record, chunk and message
+index of a block is built with numpy in bulk instead of one Python call per message.
 
 The file follows the MCAP specification (https://mcap.dev/spec) as ``mcap.writer.Writer``
 writes it: magic, Header, the Schema and Channel records, Metadata and Attachment
@@ -7,8 +7,12 @@ records, zstd-compressed Chunks each followed by its MessageIndex records, DataE
 the summary (schemas, channels, Statistics, ChunkIndex, AttachmentIndex, MetadataIndex
 and SummaryOffset groups), Footer (with the summary CRC) and the closing magic. The few
 records that are not messages are serialised by the ``mcap`` package's own record
-classes. Messages are ordered by log time (then channel), so each chunk covers a time
-window, as Foxglove streams them.
+classes. Within a block, messages are ordered by log time (then channel), so each chunk
+covers a time window, as Foxglove streams them; blocks are written in time order.
+
+:class:`McapStream` writes the head when it opens and each block's chunks as they come
+(flushed to the operating system at once), so a process killed mid-run leaves a file whose
+complete chunks a reader without the summary can still read (twin/io/log_reader.py).
 """
 
 from __future__ import annotations
@@ -28,9 +32,9 @@ from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkInde
                           Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
 from mcap.writer import MCAP0_MAGIC
 
-__all__ = ["ChannelMessages", "write_mcap"]
+__all__ = ["ChannelSpec", "ChannelMessages", "McapStream", "CHUNK_BYTES"]
 
-CHUNK_BYTES = 1 << 20  # uncompressed records per chunk, as mcap.writer.Writer's default
+CHUNK_BYTES = 1 << 20  # uncompressed records per chunk at most, as mcap.writer.Writer's default
 ZSTD_LEVEL = 1  # zstd's fastest standard level; smaller files than level 3 on these logs
 _HEADER = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
                     ("log_time", "<u8"), ("publish_time", "<u8")])  # a Message record before its data
@@ -38,134 +42,169 @@ _HEADER_BYTES = _HEADER.itemsize  # 31
 
 
 @dataclass(frozen=True)
-class ChannelMessages:
-    """One channel and all its messages: ``log_ns[i]`` (ns) is the log and publish time of
-    ``data[i]``; the sequence number is ``i``."""
+class ChannelSpec:
+    """One channel and its schema (``schema_encoding`` ``jsonschema``, ``message_encoding`` ``json``, ...)."""
 
     topic: str
     schema_name: str
     schema_encoding: str
     schema: bytes
     message_encoding: str
+
+
+@dataclass(frozen=True)
+class ChannelMessages:
+    """A channel's messages of one block: ``log_ns[i]`` (ns) is the log and publish time of
+    ``data[i]``."""
+
     log_ns: np.ndarray
     data: Sequence[bytes]
 
 
-def write_mcap(stream: BinaryIO, channels: Sequence[ChannelMessages], *, library: str,
-               metadata: Sequence[tuple[str, dict[str, str]]] = (),
-               attachments: Sequence[tuple[str, str, bytes]] = (), chunk_bytes: int = CHUNK_BYTES) -> None:
-    """Write a complete MCAP file to ``stream`` (positioned at 0): ``channels`` with their
-    messages, ``metadata`` records (name, key-values) and ``attachments`` (name, media type,
-    data)."""
-    rb = RecordBuilder()
-    pos = 0
+class McapStream:
+    """An MCAP file written block by block to ``stream`` (positioned at 0).
 
-    def flush() -> None:
-        nonlocal pos
-        data = rb.end()
-        stream.write(data)
-        pos += len(data)
+    Opening writes the magic, Header, Schemas, Channels, ``metadata`` records (name,
+    key-values) and ``attachments`` (name, media type, data); :meth:`write_block` appends
+    chunks; :meth:`add_metadata` a metadata record; :meth:`finish` the DataEnd, summary and
+    footer. The sequence number of a message is its index on its channel over the whole file.
+    """
 
-    stream.write(MCAP0_MAGIC)
-    pos = len(MCAP0_MAGIC)
-    Header(profile="", library=library).write(rb)
-    schemas, chans = [], []
-    for i, ch in enumerate(channels, start=1):
-        schemas.append(Schema(id=i, name=ch.schema_name, encoding=ch.schema_encoding, data=ch.schema))
-        chans.append(Channel(id=i, topic=ch.topic, message_encoding=ch.message_encoding, schema_id=i, metadata={}))
-    for record in (*schemas, *chans):
-        record.write(rb)
-    flush()
-    meta_index, att_index = [], []
-    for name, values in metadata:
-        start = pos
-        Metadata(name=name, metadata=values).write(rb)
-        meta_index.append(MetadataIndex(offset=start, length=rb.count, name=name))
-        flush()
-    for name, media_type, data in attachments:
-        start = pos
-        Attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data).write(rb)
-        att_index.append(AttachmentIndex(offset=start, length=rb.count, create_time=0, log_time=0,
-                                         data_size=len(data), name=name, media_type=media_type))
-        flush()
+    def __init__(self, stream: BinaryIO, channels: Sequence[ChannelSpec], *, library: str,
+                 metadata: Sequence[tuple[str, dict[str, str]]] = (),
+                 attachments: Sequence[tuple[str, str, bytes]] = (), chunk_bytes: int = CHUNK_BYTES) -> None:
+        self._stream, self._chunk_bytes = stream, chunk_bytes
+        self._rb = RecordBuilder()
+        self._cctx = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
+        self._schemas = [Schema(id=i, name=c.schema_name, encoding=c.schema_encoding, data=c.schema)
+                         for i, c in enumerate(channels, start=1)]
+        self._channels = [Channel(id=i, topic=c.topic, message_encoding=c.message_encoding, schema_id=i, metadata={})
+                          for i, c in enumerate(channels, start=1)]
+        self._counts = np.zeros(len(channels) + 1, np.int64)
+        self._chunk_index: list[ChunkIndex] = []
+        self._meta_index: list[MetadataIndex] = []
+        self._att_index: list[AttachmentIndex] = []
+        self._t_min: int | None = None
+        self._t_max = 0
+        stream.write(MCAP0_MAGIC)
+        self._pos = len(MCAP0_MAGIC)
+        Header(profile="", library=library).write(self._rb)
+        for record in (*self._schemas, *self._channels):
+            record.write(self._rb)
+        self._flush()
+        for name, values in metadata:
+            self.add_metadata(name, values)
+        for name, media_type, data in attachments:
+            start = self._pos
+            Attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data).write(self._rb)
+            self._att_index.append(AttachmentIndex(offset=start, length=self._rb.count, create_time=0, log_time=0,
+                                                   data_size=len(data), name=name, media_type=media_type))
+            self._flush()
+        stream.flush()
 
-    # every message, ordered by (log time, channel)
-    ids = np.concatenate([np.full(len(ch.data), i, np.uint16) for i, ch in enumerate(channels, start=1)]
-                         or [np.zeros(0, np.uint16)])
-    times = np.concatenate([np.asarray(ch.log_ns, np.int64) for ch in channels] or [np.zeros(0, np.int64)])
-    seqs = np.concatenate([np.arange(len(ch.data), dtype=np.uint32) for ch in channels]
-                          or [np.zeros(0, np.uint32)])
-    data_all = [d for ch in channels for d in ch.data]
-    order = np.lexsort((ids, times))
-    ids, times, seqs = ids[order], times[order], seqs[order]
-    data_all = [data_all[i] for i in order.tolist()]
-    lengths = np.fromiter(map(len, data_all), np.int64, len(data_all))
-    sizes = lengths + _HEADER_BYTES
-    ends = np.cumsum(sizes)
-    chunk_of = (ends - 1) // chunk_bytes if len(ends) else ends
-    bounds = np.flatnonzero(np.diff(chunk_of)) + 1
-    starts_idx = np.concatenate([[0], bounds]).astype(np.int64) if len(ends) else np.zeros(0, np.int64)
-    stops_idx = np.concatenate([bounds, [len(ends)]]).astype(np.int64) if len(ends) else np.zeros(0, np.int64)
-    cctx = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
-    chunk_index = []
-    for a, b in zip(starts_idx.tolist(), stops_idx.tolist()):
-        records, offsets = _message_records(ids[a:b], seqs[a:b], times[a:b], data_all[a:b], lengths[a:b])
-        compressed = cctx.compress(records)
-        chunk = Chunk(compression="zstd", data=compressed, message_start_time=int(times[a]),
-                      message_end_time=int(times[b - 1]), uncompressed_crc=zlib.crc32(records),
+    def _flush(self) -> None:
+        data = self._rb.end()
+        self._stream.write(data)
+        self._pos += len(data)
+
+    def add_metadata(self, name: str, values: dict[str, str]) -> None:
+        """Append a Metadata record (indexed in the summary)."""
+        start = self._pos
+        Metadata(name=name, metadata=values).write(self._rb)
+        self._meta_index.append(MetadataIndex(offset=start, length=self._rb.count, name=name))
+        self._flush()
+
+    def write_block(self, messages: Sequence[ChannelMessages]) -> None:
+        """Append ``messages[c]`` (channel ``c``, in the order the channels were given) as one
+        or more chunks ordered by (log time, channel), and flush them to the operating system."""
+        ids = np.concatenate([np.full(len(m.data), i, np.uint16) for i, m in enumerate(messages, start=1)]
+                             or [np.zeros(0, np.uint16)])
+        if not len(ids):
+            return
+        times = np.concatenate([np.asarray(m.log_ns, np.int64) for m in messages])
+        seqs = np.concatenate([np.arange(len(m.data), dtype=np.int64) + self._counts[i]
+                               for i, m in enumerate(messages, start=1)]).astype(np.uint32)
+        for i, m in enumerate(messages, start=1):
+            self._counts[i] += len(m.data)
+        data_all = [d for m in messages for d in m.data]
+        order = np.lexsort((ids, times))
+        ids, times, seqs = ids[order], times[order], seqs[order]
+        data_all = [data_all[i] for i in order.tolist()]
+        lengths = np.fromiter(map(len, data_all), np.int64, len(data_all))
+        ends = np.cumsum(lengths + _HEADER_BYTES)
+        chunk_of = (ends - 1) // self._chunk_bytes
+        bounds = np.flatnonzero(np.diff(chunk_of)) + 1
+        starts = np.concatenate([[0], bounds]).astype(np.int64)
+        stops = np.concatenate([bounds, [len(ends)]]).astype(np.int64)
+        for a, b in zip(starts.tolist(), stops.tolist()):
+            self._write_chunk(ids[a:b], seqs[a:b], times[a:b], data_all[a:b], lengths[a:b])
+        self._t_min = int(times[0]) if self._t_min is None else min(self._t_min, int(times[0]))
+        self._t_max = max(self._t_max, int(times[-1]))
+        self._stream.flush()
+
+    def _write_chunk(self, ids: np.ndarray, seqs: np.ndarray, times: np.ndarray, data: list[bytes],
+                     lengths: np.ndarray) -> None:
+        records, offsets = _message_records(ids, seqs, times, data, lengths)
+        compressed = self._cctx.compress(records)
+        chunk = Chunk(compression="zstd", data=compressed, message_start_time=int(times[0]),
+                      message_end_time=int(times[-1]), uncompressed_crc=zlib.crc32(records),
                       uncompressed_size=len(records))
-        chunk_start = pos
-        chunk.write(rb)
-        chunk_length = rb.count
-        flush()
-        index_start = pos
+        chunk_start = self._pos
+        chunk.write(self._rb)
+        chunk_length = self._rb.count
+        self._flush()
+        index_start = self._pos
         index_offsets = {}
-        for cid in np.unique(ids[a:b]).tolist():
-            sel = ids[a:b] == cid
+        for cid in np.unique(ids).tolist():
+            sel = ids == cid
             pairs = np.empty((int(sel.sum()), 2), "<u8")
-            pairs[:, 0] = times[a:b][sel]
+            pairs[:, 0] = times[sel]
             pairs[:, 1] = offsets[sel]
             body = pairs.tobytes()
-            index_offsets[cid] = pos
+            index_offsets[cid] = self._pos
             record = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)) + body
-            stream.write(record)
-            pos += len(record)
-        chunk_index.append(ChunkIndex(
+            self._stream.write(record)
+            self._pos += len(record)
+        self._chunk_index.append(ChunkIndex(
             message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
             chunk_start_offset=chunk_start, chunk_length=chunk_length, message_index_offsets=index_offsets,
-            message_index_length=pos - index_start, compression="zstd", compressed_size=len(compressed),
+            message_index_length=self._pos - index_start, compression="zstd", compressed_size=len(compressed),
             uncompressed_size=len(records)))
 
-    DataEnd(data_section_crc=0).write(rb)
-    flush()
-    counts = {i: len(ch.data) for i, ch in enumerate(channels, start=1)}
-    stats = Statistics(message_count=int(len(times)), schema_count=len(schemas), channel_count=len(chans),
-                       attachment_count=len(att_index), metadata_count=len(meta_index),
-                       chunk_count=len(chunk_index),
-                       message_start_time=int(times.min()) if len(times) else 0,
-                       message_end_time=int(times.max()) if len(times) else 0,
-                       channel_message_counts=counts)
-    summary_start = pos
-    sb = RecordBuilder()
-    groups = []
-    for opcode, records in ((Opcode.SCHEMA, schemas), (Opcode.CHANNEL, chans), (Opcode.STATISTICS, [stats]),
-                            (Opcode.CHUNK_INDEX, chunk_index), (Opcode.ATTACHMENT_INDEX, att_index),
-                            (Opcode.METADATA_INDEX, meta_index)):
-        start = sb.count
-        for record in records:
-            record.write(sb)
-        groups.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
-                                    group_length=sb.count - start))
-    summary_offset_start = summary_start + sb.count
-    for group in groups:
-        group.write(sb)
-    summary = sb.end()
-    crc = zlib.crc32(summary)
-    crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start), crc)
-    stream.write(summary)
-    Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc).write(rb)
-    stream.write(rb.end())
-    stream.write(MCAP0_MAGIC)
+    def finish(self) -> None:
+        """Write DataEnd, the summary, the Footer (with the summary CRC) and the closing magic."""
+        rb, stream = self._rb, self._stream
+        DataEnd(data_section_crc=0).write(rb)
+        self._flush()
+        counts = {i: int(self._counts[i]) for i in range(1, len(self._counts))}
+        stats = Statistics(message_count=int(self._counts.sum()), schema_count=len(self._schemas),
+                           channel_count=len(self._channels), attachment_count=len(self._att_index),
+                           metadata_count=len(self._meta_index), chunk_count=len(self._chunk_index),
+                           message_start_time=self._t_min or 0, message_end_time=self._t_max,
+                           channel_message_counts=counts)
+        summary_start = self._pos
+        sb = RecordBuilder()
+        groups = []
+        for opcode, records in ((Opcode.SCHEMA, self._schemas), (Opcode.CHANNEL, self._channels),
+                                (Opcode.STATISTICS, [stats]), (Opcode.CHUNK_INDEX, self._chunk_index),
+                                (Opcode.ATTACHMENT_INDEX, self._att_index),
+                                (Opcode.METADATA_INDEX, self._meta_index)):
+            start = sb.count
+            for record in records:
+                record.write(sb)
+            groups.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
+                                        group_length=sb.count - start))
+        summary_offset_start = summary_start + sb.count
+        for group in groups:
+            group.write(sb)
+        summary = sb.end()
+        crc = zlib.crc32(summary)
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start), crc)
+        stream.write(summary)
+        Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc).write(rb)
+        stream.write(rb.end())
+        stream.write(MCAP0_MAGIC)
+        stream.flush()
 
 
 def _message_records(ids: np.ndarray, seqs: np.ndarray, times: np.ndarray, data: list[bytes],

@@ -1,0 +1,141 @@
+"""Write a run's log as it runs: blocks of recorded ticks become MCAP chunks at once.
+
+:class:`LogWriter` takes consecutive control-tick rows (the recording's columns), keeps every
+``every``-th tick (the log rate) and appends, per block:
+
+* the signal topics of :mod:`twin.io.log_schema` (JSON, units in the schema);
+* ``/aero2/tf`` (``foxglove.FrameTransforms``): the moving bodies' frames at every logged
+  tick, and every frame at the first tick of each logged second (a late viewer, or one that
+  seeks, finds the fixed frames within a second);
+* ``/aero2/scene`` (``foxglove.SceneUpdate``): the rig's geoms (:mod:`twin.io.foxglove_scene`),
+  at the first tick of each logged second.
+
+The Foxglove messages are JSON with the JSON schemas of :mod:`twin.io.foxglove_schemas`, so
+they are built in bulk like the signals (about 1 us per message, benchmarks/bench_log.py)
+instead of through the SDK's per-message calls. Each block is also handed to the ``sinks``
+(``sink(topic, log_ns, messages)``: the live WebSocket server, twin/apps/live_stream.py).
+
+The resolved scenario (metadata ``scenario`` and attachment ``scenario.yaml``) and the column
+map (metadata ``aero2.columns``) are written when the writer opens; the run's status
+(metadata ``aero2.run``) and the summary when it finishes. A file whose writer never finished
+(the process was killed) is read up to its last complete chunk (twin/io/log_reader.py).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from typing import BinaryIO
+
+import mujoco
+import numpy as np
+
+from twin.io.foxglove_scene import FrameTree, number_column, json_rows, scene_update_json
+from twin.io.foxglove_schemas import json_schema
+from twin.io.log_schema import OPTIONAL_TOPICS, schema_name, signal_schema, topic_columns
+from twin.io.mcap_bulk import ChannelMessages, ChannelSpec, McapStream
+
+__all__ = ["LogWriter", "Sink", "TF_TOPIC", "SCENE_TOPIC", "LIBRARY", "channel_specs"]
+
+TF_TOPIC = "/aero2/tf"
+SCENE_TOPIC = "/aero2/scene"
+LIBRARY = "aero2-twin"
+Sink = Callable[[str, np.ndarray, Sequence[bytes]], None]
+"""Receives each block of a topic: (topic, log times in ns, JSON messages)."""
+
+
+def _mapping(columns: Sequence[str]) -> dict[str, dict[str, str]]:
+    return {topic: fields for topic, fields in topic_columns(tuple(columns)).items()
+            if fields or topic not in OPTIONAL_TOPICS}
+
+
+def channel_specs(columns: Sequence[str], *, scene: bool) -> list[ChannelSpec]:
+    """The channels of a log of a recording with ``columns``: the signal topics, then (with a
+    model, ``scene``) the transforms and the scene."""
+    specs = [ChannelSpec(topic, schema_name(topic), "jsonschema", signal_schema(topic, fields), "json")
+             for topic, fields in _mapping(columns).items()]
+    if scene:
+        specs += [ChannelSpec(TF_TOPIC, "foxglove.FrameTransforms", "jsonschema",
+                              json_schema("foxglove.FrameTransforms"), "json"),
+                  ChannelSpec(SCENE_TOPIC, "foxglove.SceneUpdate", "jsonschema",
+                              json_schema("foxglove.SceneUpdate"), "json")]
+    return specs
+
+
+class LogWriter:
+    """The log of one run, written to ``stream`` block by block (see the module docstring).
+
+    Args:
+        stream: a binary file positioned at 0.
+        columns: the recording's column names.
+        every: log every ``every``-th control tick (``Scenario.ticks_per_log``).
+        period: the control period, s (integrates the recorded rotor speeds).
+        scenario_yaml: the resolved scenario, embedded.
+        model: the run's MjModel: with it the log carries ``/aero2/tf`` and ``/aero2/scene``.
+        log_rate_hz: the log rate (the fixed frames and the scene are repeated once per
+            ``round(log_rate_hz)`` logged ticks).
+        sinks: also receive every block (the live stream).
+    """
+
+    def __init__(self, stream: BinaryIO, columns: Sequence[str], *, every: int, period: float,
+                 scenario_yaml: str, model: mujoco.MjModel | None = None, log_rate_hz: float = 100.0,
+                 sinks: Sequence[Sink] = ()) -> None:
+        self.columns = tuple(columns)
+        self.every, self.period = int(every), float(period)
+        self._mapping = _mapping(self.columns)
+        self._index = {c: i for i, c in enumerate(self.columns)}
+        self._t = self._index["t"]
+        self._templates = [(topic, ("{" + ",".join(f'"{n}":%s' for n in ["t", *fields]) + "}").encode(),
+                            [self._t] + [self._index[c] for c in fields.values()])
+                           for topic, fields in self._mapping.items()]
+        self._tree = FrameTree(model, self.columns) if model is not None else None
+        self._scene = scene_update_json(model) if model is not None else b""
+        self._repeat = max(1, int(round(log_rate_hz)))
+        self._sinks = tuple(sinks)
+        self.ticks = 0      # rows received
+        self.logged = 0     # rows logged
+        self.specs = channel_specs(self.columns, scene=model is not None)
+        self._mcap = McapStream(
+            stream, self.specs, library=LIBRARY,
+            metadata=[("scenario", {"yaml": scenario_yaml}), ("aero2.columns", {"json": json.dumps(self._mapping)})],
+            attachments=[("scenario.yaml", "application/yaml", scenario_yaml.encode())])
+
+    def write(self, rows: np.ndarray) -> None:
+        """Append the next consecutive tick rows (n, len(columns)) to the log."""
+        rows = np.asarray(rows, dtype=np.float64)
+        n = len(rows)
+        first = (-self.ticks) % self.every
+        qpos_all = self._tree.qpos(rows, self.period) if self._tree is not None and n else None
+        picked = np.arange(first, n, self.every)
+        self.ticks += n
+        if not len(picked):
+            return
+        kept = rows[picked]
+        log_ns = np.round(kept[:, self._t] * 1e9).astype(np.int64)
+        blocks = []
+        for topic, template, cols in self._templates:
+            blocks.append((topic, log_ns, json_rows(template, [number_column(kept[:, c]) for c in cols])))
+        if self._tree is not None:
+            blocks += self._foxglove(kept, qpos_all[picked], log_ns)
+        self.logged += len(picked)
+        self._mcap.write_block([ChannelMessages(ns, msgs) for _topic, ns, msgs in blocks])
+        for sink in self._sinks:
+            for topic, ns, msgs in blocks:
+                sink(topic, ns, msgs)
+
+    def _foxglove(self, kept: np.ndarray, qpos: np.ndarray, log_ns: np.ndarray) -> list:
+        """The ``/aero2/tf`` and ``/aero2/scene`` messages of the logged rows ``kept``."""
+        tree = self._tree
+        index = self.logged + np.arange(len(kept))
+        full = np.flatnonzero(index % self._repeat == 0)
+        tf = tree.transforms_json(tree.moving, kept, qpos, log_ns)
+        if len(full):
+            every_frame = tree.transforms_json(tree.moving + tree.fixed, kept[full], qpos[full], log_ns[full])
+            for i, msg in zip(full.tolist(), every_frame):
+                tf[i] = msg
+        return [(TF_TOPIC, log_ns, tf), (SCENE_TOPIC, log_ns[full], [self._scene] * len(full))]
+
+    def finish(self, status: str = "ok", error: str | None = None) -> None:
+        """Write the run's status and the summary; the file is then complete."""
+        self._mcap.add_metadata("aero2.run", {"status": status, "error": error or ""})
+        self._mcap.finish()
