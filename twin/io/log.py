@@ -25,7 +25,10 @@ from twin.io.log_schema import OPTIONAL_TOPICS, TOPICS, topic_columns
 from twin.io.log_stream import LogWriter
 from twin.sim.recording import Recording
 
-__all__ = ["TOPICS", "OPTIONAL_TOPICS", "write_log", "read", "LogData", "topic_columns"]
+__all__ = ["TOPICS", "OPTIONAL_TOPICS", "write_log", "read", "LogData", "topic_columns", "BLOCK_LOGGED_TICKS"]
+
+BLOCK_LOGGED_TICKS = 1000
+"""Logged ticks per block when a whole recording is written (10 s at the default 100 Hz)."""
 
 
 def write_log(path: str | Path, recording: Recording, *, every: int, scenario_yaml: str,
@@ -34,10 +37,13 @@ def write_log(path: str | Path, recording: Recording, *, every: int, scenario_ya
     """Write ``recording`` (every ``every``-th tick) to an MCAP file, atomically.
 
     The file is written beside ``path`` (fsync) and renamed over it when complete, so a
-    reader never sees a half-written log. With ``model`` (the run's MjModel, control
+    reader never sees a half-written log. The recording is encoded in blocks of
+    :data:`BLOCK_LOGGED_TICKS` logged ticks (the batch backends' runs). With ``model`` (the run's MjModel, control
     ``period`` s) the log carries the rig's frames and scene."""
     with atomic_stream(path) as stream:
         writer = LogWriter(stream, recording.columns, every=every, period=period, scenario_yaml=scenario_yaml,
                            model=model, log_rate_hz=log_rate_hz)
-        writer.write(recording.data)
+        block = BLOCK_LOGGED_TICKS * every
+        for start in range(0, recording.n, block):  # bounded encoding memory, as a run streams it
+            writer.write(recording.data[start:start + block])
         writer.finish(status, error)

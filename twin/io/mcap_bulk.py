@@ -171,9 +171,13 @@ class McapStream:
             message_index_length=self._pos - index_start, compression="zstd", compressed_size=len(compressed),
             uncompressed_size=len(records)))
 
-    def finish(self) -> None:
-        """Write DataEnd, the summary, the Footer (with the summary CRC) and the closing magic."""
+    def finish(self, metadata: Sequence[tuple[str, dict[str, str]]] = ()) -> None:
+        """Write the last ``metadata`` records, DataEnd, the summary, the Footer (with the
+        summary CRC) and the closing magic (see :meth:`reopen`)."""
         rb, stream = self._rb, self._stream
+        self._finished_at = (self._pos, len(self._meta_index))
+        for name, values in metadata:
+            self.add_metadata(name, values)
         DataEnd(data_section_crc=0).write(rb)
         self._flush()
         counts = {i: int(self._counts[i]) for i in range(1, len(self._counts))}
@@ -205,6 +209,15 @@ class McapStream:
         stream.write(rb.end())
         stream.write(MCAP0_MAGIC)
         stream.flush()
+
+    def reopen(self) -> None:
+        """Undo :meth:`finish` (the stream must be seekable): cut the file back to where it
+        was before, so that it can be finished again with other last metadata."""
+        pos, n_meta = self._finished_at
+        self._stream.seek(pos)
+        self._stream.truncate()
+        self._pos = pos
+        del self._meta_index[n_meta:]
 
 
 def _message_records(ids: np.ndarray, seqs: np.ndarray, times: np.ndarray, data: list[bytes],

@@ -7,7 +7,11 @@ The Python API behind ``aero2-twin run``.
   the same command twice just gives the newer run, never a mix of two runs; a folder that
   holds other files than an earlier output is refused. The folder is checked (writable,
   free space for the expected log) before the simulation starts.
-* **Every file is written atomically** (temporary name, fsync, rename).
+* **Every file is written atomically** (temporary name, fsync, rename), except the log of
+  :func:`run_scenario`, which is **written as the run goes** into the staging folder (each
+  simulated second as it is done, twin/io/log_stream.py) and fsynced at the end: a run killed
+  outright (SIGKILL, power loss) leaves ``.DIR.partial-PID/log.mcap``, which
+  :func:`twin.io.log.read` opens up to its last complete second (status ``incomplete``).
 * **Signals keep what ran.** A run interrupted by SIGINT or SIGTERM (see
   twin/sim/interrupts.py) or that failed (non-finite state) still writes what it
   recorded, with its status (``interrupted`` / ``failed``). A signal arriving while the
@@ -18,14 +22,16 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from twin.io.files import staged_folder, write_atomic
 from twin.io.log import write_log
+from twin.io.log_stream import LogFeed, LogWriter, Sink
 from twin.analysis.metrics import compute_metrics
 from twin.sim import interrupts
 from twin.sim.runtime import Driver, RunResult, Simulation
@@ -78,7 +84,8 @@ def metrics_of(result: RunResult, log_write_s: float | None = None) -> dict:
 
 
 def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
-    """Write log.mcap, scenario.yaml and metrics.json of ``result`` into ``out_dir``.
+    """Write log.mcap, scenario.yaml and metrics.json of a finished ``result`` into ``out_dir``
+    (the batch backends' runs: the log is encoded from the recording in blocks).
 
     SIGINT/SIGTERM are held meanwhile: one arriving marks the run ``interrupted`` (the log
     is then written again with that status) and is raised again once the files are
@@ -86,6 +93,20 @@ def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sc = result.scenario
+
+    def log(text: str) -> None:
+        write_log(out / "log.mcap", result.recording, every=sc.ticks_per_log, scenario_yaml=text,
+                  status=result.status, error=result.error, model=result.model, period=sc.control_period,
+                  log_rate_hz=sc.log.rate)
+
+    return _write_outputs(result, out, log, log)
+
+
+def _write_outputs(result: RunResult, out: Path, finish_log: Callable[[str], None],
+                   refinish_log: Callable[[str], None], log_s: float = 0.0) -> dict:
+    """scenario.yaml, the end of the log (``finish_log(scenario_yaml)``) and metrics.json, with
+    SIGINT/SIGTERM held: a signal marks the run ``interrupted``, the log's status is then
+    written again (``refinish_log``), and the signal is raised again afterwards."""
     with interrupts.held() as hold:
 
         def signalled() -> bool:
@@ -97,17 +118,14 @@ def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
                             "(the simulation had finished)")
             return True
 
-        text = scenario_to_yaml(sc)
+        text = scenario_to_yaml(result.scenario)
         write_atomic(out / "scenario.yaml", text)
-        every = sc.ticks_per_log
         t0 = time.perf_counter()
         signalled()
-        write_log(out / "log.mcap", result.recording, every=every, scenario_yaml=text,
-                  status=result.status, error=result.error)
-        log_s = time.perf_counter() - t0
+        finish_log(text)
+        log_s += time.perf_counter() - t0
         if signalled():  # during the log write: written again with the status
-            write_log(out / "log.mcap", result.recording, every=every, scenario_yaml=text,
-                      status=result.status, error=result.error)
+            refinish_log(text)
         metrics = metrics_of(result, log_s)
         write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False))
     return metrics
@@ -146,10 +164,13 @@ def load_tick(scenario: Scenario) -> float:
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, driver: Driver = "callback",
                  progress: Callable[[float], None] | None = None,
-                 before_run: Callable[[], None] | None = None) -> RunOutput:
+                 before_run: Callable[[], None] | None = None, sinks: Sequence[Sink] = ()) -> RunOutput:
     """Simulate ``scenario``; write the outputs when ``out_dir`` is given (the folder is
     checked first and replaced whole at the end, see the module docstring). ``before_run`` is
-    called after the folder check, right before the simulation (the CLI loads the tick there)."""
+    called after the folder check, right before the simulation (the CLI loads the tick there).
+    The log is written as the run goes, each simulated second as it is done (and handed to
+    ``sinks``, the live stream): a run killed outright leaves it in the staging folder
+    (``.DIR.partial-PID/log.mcap``), readable up to its last second."""
     if out_dir is None:
         if before_run:
             before_run()
@@ -159,9 +180,18 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, drive
     with staged_folder(out_dir, needed_bytes=log_bytes(scenario)) as stage:  # checked before the run
         if before_run:
             before_run()
-        result = make_simulation(scenario).run(driver=driver, progress=progress)
-        _name_interrupt(result)
-        with interrupts.held(redeliver=False):  # a signal now: outputs completed, "interrupted"
-            metrics = write_outputs(result, stage.path)
+        sim = make_simulation(scenario)
+        with open(stage.path / "log.mcap", "wb") as stream:  # written as the run goes
+            writer = LogWriter(stream, sim.recording.columns, every=scenario.ticks_per_log,
+                               period=scenario.control_period, scenario_yaml=scenario_to_yaml(scenario),
+                               model=sim.model, log_rate_hz=scenario.log.rate, sinks=sinks)
+            feed = LogFeed(sim, writer)
+            result = sim.run(driver=driver, progress=feed.progress(progress))
+            feed.flush()
+            _name_interrupt(result)
+            with interrupts.held(redeliver=False):  # a signal now: outputs completed, "interrupted"
+                metrics = _write_outputs(result, stage.path, lambda _text: writer.finish(result.status, result.error),
+                                         lambda _text: writer.refinish(result.status, result.error), feed.seconds)
+                os.fsync(stream.fileno())
             stage.commit()
     return RunOutput(result, metrics, Path(out_dir))
