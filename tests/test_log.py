@@ -26,17 +26,24 @@ def test_mcap_round_trip_returns_the_recorded_arrays_at_the_log_rate(tmp_path):
     assert data.status == "ok"
 
 
-def test_the_log_has_json_schema_channels_ns_times_and_the_embedded_scenario(tmp_path):
+def test_the_log_has_json_schema_channels_ns_times_units_and_the_embedded_scenario(tmp_path):
     run_scenario(parse_scenario(small_scenario()), tmp_path)
     with open(tmp_path / "log.mcap", "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
         topics = {c.topic: c for c in summary.channels.values()}
-        assert set(topics) == set(twin_log.TOPICS)
+        assert set(topics) == set(twin_log.TOPICS) | {"/aero2/tf", "/aero2/scene"}
         for ch in topics.values():
             schema = summary.schemas[ch.schema_id]
             assert schema.encoding == "jsonschema" and ch.message_encoding == "json"
             assert json.loads(schema.data)["type"] == "object"
+        assert summary.schemas[topics["/aero2/tf"].schema_id].name == "foxglove.FrameTransforms"
+        assert summary.schemas[topics["/aero2/scene"].schema_id].name == "foxglove.SceneUpdate"
+        state = json.loads(summary.schemas[topics["/aero2/state"].schema_id].data)["properties"]
+        assert state["pitch"]["description"] == "state.pitch [rad]"
+        assert state["yaw_rate"]["description"] == "state.yaw_rate [rad/s]"
+        control = json.loads(summary.schemas[topics["/aero2/control"].schema_id].data)["properties"]
+        assert control["u_applied_front"]["description"] == "u_applied.front [V]"
         first = {}
         for _s, ch, msg in reader.iter_messages():
             first.setdefault(ch.topic, (msg.log_time, json.loads(msg.data)))

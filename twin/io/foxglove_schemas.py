@@ -23,10 +23,12 @@ import json
 from functools import cache
 from pathlib import Path
 
-__all__ = ["SCHEMA_NAMES", "SCHEMA_FILE", "json_schema", "schemas_from_sdk", "protobuf_class"]
+__all__ = ["SCHEMA_NAMES", "SCHEMA_FILE", "LAYOUT_FILE", "json_schema", "schemas_from_sdk", "protobuf_class"]
 
 SCHEMA_NAMES = ("foxglove.FrameTransforms", "foxglove.SceneUpdate")
 SCHEMA_FILE = Path(__file__).with_name("foxglove_schemas.json")
+LAYOUT_FILE = Path(__file__).with_name("foxglove_layout.json")
+"""The shipped Foxglove layout: a 3D panel of the rig and the plots of Fellag & Belhocine's Figs. 4-8."""
 
 _TIME = {"type": "object", "title": "time", "properties": {
     "sec": {"type": "integer", "minimum": 0},
