@@ -239,8 +239,7 @@ def test_a_failed_write_leaves_the_old_run_and_no_partial_files(tmp_path, capsys
     def broken(*_a, **_k):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(mcap_bulk, "write_mcap", broken)
-    monkeypatch.setattr("twin.io.log.write_mcap", broken)
+    monkeypatch.setattr(mcap_bulk.McapStream, "write_block", broken)
     sc = tmp_path / "s.yaml"
     code = main(["run", str(sc), "--out", str(out)])
     line = _one_error_line(capsys.readouterr().err)
