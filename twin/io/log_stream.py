@@ -1,7 +1,7 @@
 """Write a run's log as it runs: blocks of recorded ticks become MCAP chunks at once.
 
-:class:`LogWriter` takes consecutive control-tick rows (the recording's columns), keeps every
-``every``-th tick (the log rate) and appends, per block:
+:class:`LogEncoder` takes consecutive control-tick rows (the recording's columns), keeps every
+``every``-th tick (the log rate) and makes, per block; :class:`LogWriter` appends them to the file:
 
 * the signal topics of :mod:`twin.io.log_schema` (JSON, units in the schema);
 * ``/aero2/tf`` (``foxglove.FrameTransforms``): the moving bodies' frames at every logged
@@ -36,7 +36,7 @@ from twin.io.foxglove_schemas import json_schema
 from twin.io.log_schema import OPTIONAL_TOPICS, schema_name, signal_schema, topic_columns
 from twin.io.mcap_bulk import ChannelMessages, ChannelSpec, McapStream
 
-__all__ = ["LogWriter", "LogFeed", "Sink", "TF_TOPIC", "SCENE_TOPIC", "LIBRARY", "channel_specs"]
+__all__ = ["LogEncoder", "LogWriter", "LogFeed", "Sink", "TF_TOPIC", "SCENE_TOPIC", "LIBRARY", "channel_specs"]
 
 TF_TOPIC = "/aero2/tf"
 SCENE_TOPIC = "/aero2/scene"
@@ -63,46 +63,42 @@ def channel_specs(columns: Sequence[str], *, scene: bool) -> list[ChannelSpec]:
     return specs
 
 
-class LogWriter:
-    """The log of one run, written to ``stream`` block by block (see the module docstring).
+class LogEncoder:
+    """The messages of consecutive control-tick rows, per topic (see the module docstring).
 
     Args:
-        stream: a binary file positioned at 0.
         columns: the recording's column names.
         every: log every ``every``-th control tick (``Scenario.ticks_per_log``).
         period: the control period, s (integrates the recorded rotor speeds).
-        scenario_yaml: the resolved scenario, embedded.
-        model: the run's MjModel: with it the log carries ``/aero2/tf`` and ``/aero2/scene``.
+        model: the run's MjModel: with it the messages include ``/aero2/tf`` and ``/aero2/scene``.
         log_rate_hz: the log rate (the fixed frames and the scene are repeated once per
             ``round(log_rate_hz)`` logged ticks).
-        sinks: also receive every block (the live stream).
     """
 
-    def __init__(self, stream: BinaryIO, columns: Sequence[str], *, every: int, period: float,
-                 scenario_yaml: str, model: mujoco.MjModel | None = None, log_rate_hz: float = 100.0,
-                 sinks: Sequence[Sink] = ()) -> None:
+    def __init__(self, columns: Sequence[str], *, every: int, period: float,
+                 model: mujoco.MjModel | None = None, log_rate_hz: float = 100.0) -> None:
         self.columns = tuple(columns)
         self.every, self.period = int(every), float(period)
-        self._mapping = _mapping(self.columns)
-        self._index = {c: i for i, c in enumerate(self.columns)}
-        self._t = self._index["t"]
+        self.mapping = _mapping(self.columns)
+        index = {c: i for i, c in enumerate(self.columns)}
+        self._t = index["t"]
         self._templates = [(topic, ("{" + ",".join(f'"{n}":%s' for n in ["t", *fields]) + "}").encode(),
-                            [self._t] + [self._index[c] for c in fields.values()])
-                           for topic, fields in self._mapping.items()]
-        self._tree = FrameTree(model, self.columns) if model is not None else None
+                            [self._t] + [index[c] for c in fields.values()])
+                           for topic, fields in self.mapping.items()]
+        self._model = model
         self._scene = scene_update_json(model) if model is not None else b""
         self._repeat = max(1, int(round(log_rate_hz)))
-        self._sinks = tuple(sinks)
+        self.specs = channel_specs(self.columns, scene=model is not None)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start again at tick 0 (a new run on the same columns)."""
+        self._tree = FrameTree(self._model, self.columns) if self._model is not None else None
         self.ticks = 0      # rows received
         self.logged = 0     # rows logged
-        self.specs = channel_specs(self.columns, scene=model is not None)
-        self._mcap = McapStream(
-            stream, self.specs, library=LIBRARY,
-            metadata=[("scenario", {"yaml": scenario_yaml}), ("aero2.columns", {"json": json.dumps(self._mapping)})],
-            attachments=[("scenario.yaml", "application/yaml", scenario_yaml.encode())])
 
-    def write(self, rows: np.ndarray) -> None:
-        """Append the next consecutive tick rows (n, len(columns)) to the log."""
+    def encode(self, rows: np.ndarray) -> list[tuple[str, np.ndarray, list[bytes]]]:
+        """(topic, log times in ns, JSON messages) of the next consecutive tick rows (n, len(columns))."""
         rows = np.asarray(rows, dtype=np.float64)
         n = len(rows)
         first = (-self.ticks) % self.every
@@ -110,19 +106,15 @@ class LogWriter:
         picked = np.arange(first, n, self.every)
         self.ticks += n
         if not len(picked):
-            return
+            return []
         kept = rows[picked]
         log_ns = np.round(kept[:, self._t] * 1e9).astype(np.int64)
-        blocks = []
-        for topic, template, cols in self._templates:
-            blocks.append((topic, log_ns, json_rows(template, [number_column(kept[:, c]) for c in cols])))
+        blocks = [(topic, log_ns, json_rows(template, [number_column(kept[:, c]) for c in cols]))
+                  for topic, template, cols in self._templates]
         if self._tree is not None:
             blocks += self._foxglove(kept, qpos_all[picked], log_ns)
         self.logged += len(picked)
-        self._mcap.write_block([ChannelMessages(ns, msgs) for _topic, ns, msgs in blocks])
-        for sink in self._sinks:
-            for topic, ns, msgs in blocks:
-                sink(topic, ns, msgs)
+        return blocks
 
     def _foxglove(self, kept: np.ndarray, qpos: np.ndarray, log_ns: np.ndarray) -> list:
         """The ``/aero2/tf`` and ``/aero2/scene`` messages of the logged rows ``kept``."""
@@ -135,6 +127,38 @@ class LogWriter:
             for i, msg in zip(full.tolist(), every_frame):
                 tf[i] = msg
         return [(TF_TOPIC, log_ns, tf), (SCENE_TOPIC, log_ns[full], [self._scene] * len(full))]
+
+
+class LogWriter:
+    """The log of one run, written to ``stream`` block by block (see the module docstring).
+
+    Args:
+        stream: a binary file positioned at 0.
+        columns, every, period, model, log_rate_hz: as :class:`LogEncoder`.
+        scenario_yaml: the resolved scenario, embedded.
+        sinks: also receive every block (the live stream).
+    """
+
+    def __init__(self, stream: BinaryIO, columns: Sequence[str], *, every: int, period: float,
+                 scenario_yaml: str, model: mujoco.MjModel | None = None, log_rate_hz: float = 100.0,
+                 sinks: Sequence[Sink] = ()) -> None:
+        self.encoder = LogEncoder(columns, every=every, period=period, model=model, log_rate_hz=log_rate_hz)
+        self._sinks = tuple(sinks)
+        self._mcap = McapStream(
+            stream, self.encoder.specs, library=LIBRARY,
+            metadata=[("scenario", {"yaml": scenario_yaml}),
+                      ("aero2.columns", {"json": json.dumps(self.encoder.mapping)})],
+            attachments=[("scenario.yaml", "application/yaml", scenario_yaml.encode())])
+
+    def write(self, rows: np.ndarray) -> None:
+        """Append the next consecutive tick rows (n, len(columns)) to the log."""
+        blocks = self.encoder.encode(rows)
+        if not blocks:
+            return
+        self._mcap.write_block([ChannelMessages(ns, msgs) for _topic, ns, msgs in blocks])
+        for sink in self._sinks:
+            for topic, ns, msgs in blocks:
+                sink(topic, ns, msgs)
 
     def finish(self, status: str = "ok", error: str | None = None) -> None:
         """Write the run's status and the summary; the file is then complete."""

@@ -1,0 +1,82 @@
+"""The live stream: foxglove-sdk's WebSocket server advertises the log's channels with the
+log's schemas and sends the log's messages to a subscribed client (a real WebSocket client
+speaking Foxglove's protocol); a non-loopback host gets a warning."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import struct
+
+import numpy as np
+import websockets
+
+from twin.apps.live_stream import LiveStream, is_loopback
+from twin.io.log_stream import SCENE_TOPIC, TF_TOPIC, LogEncoder
+from twin.plant.model import build_model
+from twin.plant.params import PARAMETER_SETS
+from twin.sim.recording import Recording
+
+SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+
+
+def _rows(n: int) -> Recording:
+    rec = Recording(n, ["phi.pitch", "phi.yaw"])
+    rec.buffer[:] = np.random.default_rng(1).standard_normal(rec.buffer.shape)
+    rec.buffer[:, 0] = np.arange(n) * 0.001
+    rec.n = n
+    return rec
+
+
+async def _client(url: str, live: LiveStream, blocks) -> tuple[dict, dict[str, bytes]]:
+    async with websockets.connect(url, subprotocols=SUBPROTOCOLS) as ws:
+        channels = {}
+        while len(channels) < len(blocks_topics(blocks)):
+            msg = json.loads(await ws.recv())
+            if msg.get("op") == "advertise":
+                channels.update({c["topic"]: c for c in msg["channels"]})
+        subs = [{"id": i, "channelId": channels[t]["id"]} for i, t in enumerate(sorted(channels))]
+        await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+        await asyncio.sleep(0.3)
+        for topic, ns, msgs in blocks:
+            live.sink(topic, ns, msgs)
+        by_sub = {s["id"]: t for s, t in zip(subs, sorted(channels))}
+        first: dict[str, bytes] = {}
+        while len(first) < len(channels):
+            frame = await asyncio.wait_for(ws.recv(), 10)
+            if isinstance(frame, bytes) and frame[0] == 1:  # message data: op, subscription, log time, payload
+                sub, _t = struct.unpack_from("<IQ", frame, 1)
+                first.setdefault(by_sub[sub], frame[13:])
+        return channels, first
+
+
+def blocks_topics(blocks) -> set[str]:
+    return {topic for topic, _ns, _m in blocks}
+
+
+def test_the_live_server_advertises_the_log_s_channels_and_sends_its_messages():
+    model = build_model(PARAMETER_SETS["fellag2024"])
+    rec = _rows(200)
+    enc = LogEncoder(rec.columns, every=10, period=0.001, model=model)
+    blocks = enc.encode(rec.data)
+    live = LiveStream(enc.specs, port=0, speed=0)
+    try:
+        channels, first = asyncio.run(_client(live.url, live, blocks))
+    finally:
+        live.close()
+    assert set(channels) == blocks_topics(blocks) and {TF_TOPIC, SCENE_TOPIC} <= set(channels)
+    specs = {s.topic: s for s in enc.specs}
+    for topic, ch in channels.items():
+        assert ch["schemaName"] == specs[topic].schema_name and ch["encoding"] == "json"
+        assert json.loads(ch["schema"]) == json.loads(specs[topic].schema)
+    sent = {topic: msgs[0] for topic, _ns, msgs in blocks}
+    assert first == sent
+
+
+def test_only_loopback_hosts_are_quiet():
+    assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
+    assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.4")
+    lines: list[str] = []
+    live = LiveStream([], host="0.0.0.0", port=0, speed=0, warn=lines.append)
+    live.close()
+    assert len(lines) == 1 and "reachable from the network" in lines[0]
