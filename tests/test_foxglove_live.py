@@ -80,3 +80,40 @@ def test_only_loopback_hosts_are_quiet():
     live = LiveStream([], host="0.0.0.0", port=0, speed=0, warn=lines.append)
     live.close()
     assert len(lines) == 1 and "reachable from the network" in lines[0]
+
+
+def test_a_run_hands_its_sinks_exactly_the_messages_of_its_log(tmp_path):
+    from mcap.reader import make_reader
+
+    from conftest import small_scenario
+    from twin.config.scenario import parse_scenario
+    from twin.sim.run import run_scenario
+
+    got: list[tuple[str, int, bytes]] = []
+    advertised = []
+
+    def open_sinks(specs):
+        advertised.extend(s.topic for s in specs)
+        return [lambda topic, ns, msgs: got.extend(zip([topic] * len(msgs), ns.tolist(), msgs))]
+
+    run_scenario(parse_scenario(small_scenario(duration=2.0)), tmp_path, open_sinks=open_sinks)
+    with open(tmp_path / "log.mcap", "rb") as f:
+        reader = make_reader(f)
+        logged = [(c.topic, m.log_time, m.data) for _s, c, m in reader.iter_messages()]
+        topics = {c.topic for c in reader.get_summary().channels.values()}
+    assert sorted(got) == sorted(logged) and set(advertised) == topics
+
+
+def test_run_live_serves_on_loopback_and_says_where(tmp_path, capsys):
+    from conftest import small_scenario
+    from twin.apps.cli import main
+
+    import yaml
+
+    sc = tmp_path / "s.yaml"
+    sc.write_text(yaml.safe_dump(small_scenario(duration=1.0)))
+    code = main(["run", str(sc), "--out", str(tmp_path / "out"), "--live", "--live-port", "0", "--live-speed", "0"])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    line = [x for x in out.out.splitlines() if x.startswith("live: ")]
+    assert len(line) == 1 and "ws://127.0.0.1:" in line[0] and "warning" not in out.err

@@ -53,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--driver", choices=("callback", "loop"), default="callback",
                      help="controller in mjcb_control (default) or an explicit loop")
     run.add_argument("--plot", action="store_true", help="also write seed 000's Figs. 4-8 to OUT/plots/")
+    _add_live_flags(run)
     _add_backend_flag(run)
 
     val = sub.add_parser("validate", help="check a scenario file and print its resolved form")
@@ -178,9 +179,15 @@ def _cmd_run(args) -> int:
     out_dir = Path(args.out) if args.out else Path("runs") / scenario.name
     show, close = _progress_printer(scenario.duration)
     loaded: list[float] = []
-    output = run_scenario(scenario, out_dir, driver=args.driver, progress=show,  # checks out_dir first
-                          before_run=lambda: loaded.append(_load_tick(scenario)))
-    close()
+    live = _LiveOption(args) if args.live else None
+    try:
+        output = run_scenario(scenario, out_dir, driver=args.driver, progress=show,  # checks out_dir first
+                              before_run=lambda: loaded.append(_load_tick(scenario)),
+                              open_sinks=live.open if live else None)
+    finally:
+        close()
+        if live:
+            live.close()
     print(f"{scenario.name}: {output.result.status}")
     if loaded and loaded[0] > COMPILE_NOTICE_S:
         print(f"first run on this machine: the control tick was compiled in {loaded[0]:.0f} s before the "
@@ -201,6 +208,26 @@ def _cmd_run(args) -> int:
     if getattr(args, "plot", False):
         return _plot_run(out_dir, out_dir / "plots", "png")
     return 0
+
+
+class _LiveOption:
+    """``run --live``: a Foxglove WebSocket stream of the log's channels (twin/apps/live_stream.py)."""
+
+    def __init__(self, args) -> None:
+        self.host, self.port, self.speed = args.live_host, args.live_port, args.live_speed
+        self.stream = None
+
+    def open(self, specs):
+        from twin.apps.live_stream import LiveStream
+
+        self.stream = LiveStream(specs, host=self.host, port=self.port, speed=self.speed)
+        print(f"live: Foxglove WebSocket on {self.stream.url} (Open connection in Foxglove; layout "
+              f"twin/io/foxglove_layout.json)", flush=True)
+        return [self.stream.sink]
+
+    def close(self) -> None:
+        if self.stream is not None:
+            self.stream.close()
 
 
 COMPILE_NOTICE_S = 2.0
@@ -412,6 +439,16 @@ def _check_ray_address(address: str) -> None:
         raise ScenarioError("--address", "", f"{address} does not answer as a Ray cluster ({why})")
 
 
+def _add_live_flags(parser) -> None:
+    """``--live`` and its options: the log's channels streamed to Foxglove (twin/apps/live_stream.py)."""
+    parser.add_argument("--live", action="store_true",
+                        help="also stream the log's channels to Foxglove over a WebSocket while running")
+    parser.add_argument("--live-host", default="127.0.0.1", help="interface of the stream (default: loopback only)")
+    parser.add_argument("--live-port", type=int, default=8765, help="TCP port of the stream (default 8765)")
+    parser.add_argument("--live-speed", type=float, default=1.0,
+                        help="simulated seconds per wall second of the stream (default 1: real time; 0: unpaced)")
+
+
 def _add_sink_parsers(sub) -> None:
     view = sub.add_parser("view", help="web viewer of logs (viser): 3D pose, timeline, plots; --live runs a scenario")
     view.add_argument("paths", nargs="+", metavar="LOG_OR_RUN_DIR",
@@ -421,6 +458,8 @@ def _add_sink_parsers(sub) -> None:
                       help="with --live: override a scenario key; repeatable")
     view.add_argument("--host", default="127.0.0.1", help="interface to bind (default: loopback only)")
     view.add_argument("--port", type=int, default=8080, help="TCP port (default 8080; the next free one if taken)")
+    view.add_argument("--foxglove-port", type=int, default=None,
+                      help="with --live: also stream the run's channels to Foxglove on this port (on --host)")
 
     ren = sub.add_parser("render", help="MP4 video of a logged run (off-screen MuJoCo, EGL or OSMesa)")
     ren.add_argument("path", metavar="LOG_OR_RUN_DIR")
@@ -450,7 +489,7 @@ def _cmd_view(args) -> int:
 
         if len(args.paths) != 1:
             return _fail("view --live: expected one scenario YAML file")
-        serve_live(args.paths[0], sets=args.sets, host=args.host, port=args.port)
+        serve_live(args.paths[0], sets=args.sets, host=args.host, port=args.port, foxglove_port=args.foxglove_port)
         return 0
     from twin.apps.viewer import serve_logs
 

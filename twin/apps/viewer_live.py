@@ -96,8 +96,9 @@ class LiveViewer(ServedPage):
     """
 
     def __init__(self, scenario: Scenario, *, host: str = DEFAULT_HOST, port: int = 8080,
-                 start: bool = True) -> None:
+                 start: bool = True, foxglove_port: int | None = None) -> None:
         self.sim = Simulation(scenario)
+        self.foxglove = _FoxgloveFeed(self.sim, host, foxglove_port) if foxglove_port is not None else None
         self.scenario = scenario
         ini = scenario.plant.initial
         self.ref_pitch = LiveReference(ini.pitch_deg * D2R)
@@ -124,7 +125,15 @@ class LiveViewer(ServedPage):
         except BaseException:  # not served if not built: free the port (Ctrl-C included)
             self._stop.set()
             self.server.stop()
+            if self.foxglove is not None:
+                self.foxglove.close()
             raise
+
+    def close(self) -> None:
+        """Stop the page (and the Foxglove stream)."""
+        super().close()
+        if self.foxglove is not None:
+            self.foxglove.close()
 
     @property
     def t(self) -> float:
@@ -167,6 +176,8 @@ class LiveViewer(ServedPage):
             self.ref_pitch.reset(ini.pitch_deg * D2R)
             self.ref_yaw.reset(ini.yaw_deg * D2R)
             self.sim.reset()  # rebuilds the tick over the live reference and disturbance
+            if self.foxglove is not None:
+                self.foxglove.reset()
             self.message = ""
             self.set_paused(False)
             self.refresh()
@@ -180,6 +191,8 @@ class LiveViewer(ServedPage):
             except NonFiniteStateError as err:
                 self.message = f"run failed: {err}; press reset"
                 self.set_paused(True)
+            if self.foxglove is not None:
+                self.foxglove.send()
             if sim.recording.n >= sim.n_ticks and not self.paused:
                 self.message = f"end of the scenario ({self.scenario.duration:g} s); press reset"
                 self.set_paused(True)
@@ -213,10 +226,42 @@ class LiveViewer(ServedPage):
                 self.refresh()
 
 
+class _FoxgloveFeed:
+    """The live run's new ticks, streamed to Foxglove as the log's channels (twin/apps/live_stream.py)."""
+
+    def __init__(self, sim: Simulation, host: str, port: int) -> None:
+        from twin.apps.live_stream import LiveStream
+        from twin.io.log_stream import LogEncoder
+
+        sc = sim.scenario
+        self.sim = sim
+        self.encoder = LogEncoder(sim.recording.columns, every=sc.ticks_per_log, period=sc.control_period,
+                                  model=sim.model, log_rate_hz=sc.log.rate)
+        self.stream = LiveStream(self.encoder.specs, host=host, port=port, speed=0)  # the viewer keeps real time
+        self.sent = 0
+
+    def send(self) -> None:
+        rec = self.sim.recording
+        for topic, ns, msgs in self.encoder.encode(rec.buffer[self.sent:rec.n]):
+            self.stream.sink(topic, ns, msgs)
+        self.sent = rec.n
+
+    def reset(self) -> None:
+        self.encoder.reset()
+        self.sent = 0
+
+    def close(self) -> None:
+        self.stream.close()
+
+
 def serve_live(scenario_path: str | Path, *, sets: list[str] = (), host: str = DEFAULT_HOST, port: int = 8080,
-               echo: Callable[[str], None] = print) -> None:
-    """Serve the live page of the scenario file until Ctrl-C."""
+               echo: Callable[[str], None] = print, foxglove_port: int | None = None) -> None:
+    """Serve the live page of the scenario file until Ctrl-C (and, with ``foxglove_port``, stream the
+    run's channels to Foxglove on ``host:foxglove_port``)."""
     from twin.config.scenario import load_scenario
 
     scenario = load_scenario(scenario_path, sets=list(sets))
-    serve_until_interrupt(LiveViewer(scenario, host=host, port=port), f"aero2-twin view --live: {scenario.name}", echo)
+    viewer = LiveViewer(scenario, host=host, port=port, foxglove_port=foxglove_port)
+    if viewer.foxglove is not None:
+        echo(f"aero2-twin view --live: Foxglove WebSocket on {viewer.foxglove.stream.url}")
+    serve_until_interrupt(viewer, f"aero2-twin view --live: {scenario.name}", echo)

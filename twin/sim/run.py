@@ -31,7 +31,8 @@ from pathlib import Path
 
 from twin.io.files import staged_folder, write_atomic
 from twin.io.log import write_log
-from twin.io.log_stream import LogFeed, LogWriter, Sink
+from twin.io.log_stream import LogFeed, LogWriter, Sink, channel_specs
+from twin.io.mcap_bulk import ChannelSpec
 from twin.analysis.metrics import compute_metrics
 from twin.sim import interrupts
 from twin.sim.runtime import Driver, RunResult, Simulation
@@ -164,12 +165,13 @@ def load_tick(scenario: Scenario) -> float:
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, driver: Driver = "callback",
                  progress: Callable[[float], None] | None = None,
-                 before_run: Callable[[], None] | None = None, sinks: Sequence[Sink] = ()) -> RunOutput:
+                 before_run: Callable[[], None] | None = None,
+                 open_sinks: Callable[[Sequence[ChannelSpec]], Sequence[Sink]] | None = None) -> RunOutput:
     """Simulate ``scenario``; write the outputs when ``out_dir`` is given (the folder is
     checked first and replaced whole at the end, see the module docstring). ``before_run`` is
     called after the folder check, right before the simulation (the CLI loads the tick there).
     The log is written as the run goes, each simulated second as it is done (and handed to
-    ``sinks``, the live stream): a run killed outright leaves it in the staging folder
+    the sinks that ``open_sinks(channel specs)`` returns: the live stream): a run killed outright leaves it in the staging folder
     (``.DIR.partial-PID/log.mcap``), readable up to its last second."""
     if out_dir is None:
         if before_run:
@@ -181,6 +183,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, drive
         if before_run:
             before_run()
         sim = make_simulation(scenario)
+        sinks = open_sinks(channel_specs(sim.recording.columns, scene=True)) if open_sinks else ()
         with open(stage.path / "log.mcap", "wb") as stream:  # written as the run goes
             writer = LogWriter(stream, sim.recording.columns, every=scenario.ticks_per_log,
                                period=scenario.control_period, scenario_yaml=scenario_to_yaml(scenario),
