@@ -26,6 +26,7 @@ import orjson
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
+from mcap.writer import MCAP0_MAGIC
 
 from twin.config.errors import ScenarioError
 from twin.io.files import not_regular
@@ -86,12 +87,13 @@ def read(path: str | Path) -> LogData:
         raise ScenarioError(str(path), "", "file not found") from None
     if kind is not None:
         raise ScenarioError(str(path), "", f"expected an MCAP log file, found {kind}")
-    try:
-        meta, per_topic = _records(path)
-    except McapError as err:  # not MCAP at all (bad magic)
-        raise ScenarioError(str(path), "", f"expected an MCAP log file ({err})") from None
+    with open(path, "rb") as stream:
+        if stream.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
+            raise ScenarioError(str(path), "", "expected an aero2-twin MCAP log (the file does not start as MCAP)")
+    meta, per_topic = _records(path)
     if "aero2.columns" not in meta or "scenario" not in meta:
-        raise ScenarioError(str(path), "", "no aero2.columns / scenario metadata: not a log written by aero2-twin")
+        raise ScenarioError(str(path), "", "expected an aero2-twin MCAP log (no aero2.columns and scenario "
+                            "metadata: written by another program)")
     mapping: dict[str, dict[str, str]] = json.loads(meta["aero2.columns"]["json"])
     decoded = {topic: orjson.loads(b"[" + b",".join(per_topic.get(topic, [])) + b"]") for topic in mapping}
     with_messages = [msgs for msgs in decoded.values() if msgs]
