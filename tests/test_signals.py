@@ -1,8 +1,9 @@
 """SIGINT and SIGTERM at several moments of ``aero2-twin run`` keep what ran (issue 11).
 
 Each test starts the real command in a subprocess, waits for a moment it can see from
-outside (the staging folder appears before the simulation starts; its scenario.yaml is
-written right before the log), sends the signal, and checks: exit status 128 + signal
+outside (the staging folder appears before the simulation starts), sends the signal (or,
+for the short moment the outputs are completed after the simulation, sends it from inside
+that moment in the test's own process), and checks: exit status 128 + signal
 (130 / 143), one error line and no traceback, and either complete outputs with status
 ``interrupted`` (a readable log of what ran, metrics.json) or, before the simulation,
 nothing written at all and the previous run's folder untouched.
@@ -103,18 +104,30 @@ def test_a_signal_during_the_simulation_keeps_a_readable_log_of_what_ran(tmp_pat
 
 
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
-def test_a_signal_during_the_log_write_completes_the_log_with_status_interrupted(tmp_path, signum):
+def test_a_signal_while_the_outputs_are_written_completes_them_with_status_interrupted(tmp_path, monkeypatch,
+                                                                                        signum):
+    # the log is written as the run goes, so the moment after the simulation is a few
+    # milliseconds: the signal is sent from inside it, while the log's end is written
+    import twin.sim.run as run_mod
+    from twin.config.scenario import parse_scenario
+    from twin.io.log_stream import LogWriter
+
+    original, sent = LogWriter.finish, []
+
+    def signalling_finish(self, *args, **kwargs):
+        if not sent:
+            sent.append(os.kill(os.getpid(), signum))
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(LogWriter, "finish", signalling_finish)
     out = tmp_path / "out"
-    proc = _start(tmp_path, out, duration=30.0, log={"rate": 1000.0})  # 210,000 messages: a long write
-    _wait_for(lambda: any((s / "scenario.yaml").exists() for s in _staging(out)), proc,
-              "scenario.yaml in the staging folder")
-    proc.send_signal(signum)  # the log is being written now
-    err = _finish(proc, signum)
-    assert f"{signum.name} while the outputs were written" in err
+    output = run_mod.run_scenario(parse_scenario(small_scenario(duration=3.0)), out)
+    assert output.result.status == "interrupted"
+    assert f"{signum.name} while the outputs were written" in output.result.error
     log = read(out / "log.mcap")
     metrics = json.loads((out / "metrics.json").read_text())
-    assert log.status == metrics["status"] == "interrupted"
-    assert log.recording.n == 30_000  # every tick: the simulation had finished
+    assert log.status == metrics["status"] == "interrupted"  # the log's end written again
+    assert log.recording.n == 300  # every logged tick: the simulation had finished
     assert not _staging(out) and not list(out.glob("*.partial"))
 
 
