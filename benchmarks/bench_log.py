@@ -1,13 +1,20 @@
-"""MCAP log write per message: the per-message writer this project had (one
-``mcap.writer.Writer.add_message`` call and one Python-formatted JSON string per message)
-against twin.io.log.write_log (orjson column formatting + bulk records,
-twin/io/mcap_bulk.py), side by side in one run; prints the ratio, no verdict.
+"""The log's cost, measured side by side in one process; prints figures and ratios, no verdict.
 
     python benchmarks/bench_log.py [--repeats 5] [--scenario scenarios/sta3_tracking.yaml]
 
-Both write the same recording (the scenario's run) to a real file; each figure is the
-best of ``--repeats`` interleaved rounds (the machine is shared). The two files are read
-back with the mcap reader and must hold the same messages (checked before timing).
+1. **A logged run against the same run without a log**: ``run_scenario(sc, DIR)`` (log
+   written as the run goes, metrics, scenario.yaml, folder swap) against ``run_scenario(sc)``
+   (the simulation and its metrics only), best of ``--repeats`` interleaved rounds.
+2. **Writers, per message**, on the same recording (the scenario's run) and the same JSON
+   messages (signals, ``foxglove.FrameTransforms``, ``foxglove.SceneUpdate``):
+   * the project's bulk writer (twin/io/log_stream.py: numpy records, one chunk per block);
+   * ``mcap.writer.Writer.add_message``, one call per message;
+   * foxglove-sdk: ``foxglove.open_mcap`` with one ``Channel.log`` call per message (the SDK
+     writes the MCAP in its Rust core);
+   * foxglove-sdk typed: ``foxglove.messages.FrameTransforms`` objects built and logged per
+     tick (the SDK's protobuf path), for the transforms only.
+   The files are read back with the mcap reader and must hold the same messages (checked
+   before timing).
 """
 
 from __future__ import annotations
@@ -23,51 +30,92 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from twin.config.scenario import load_scenario
-from twin.io.log import OPTIONAL_TOPICS, _schema, topic_columns, write_log
-from twin.sim.run import make_simulation
+from twin.io.log_stream import TF_TOPIC, LogEncoder, LogWriter
+from twin.sim.run import make_simulation, run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def write_log_per_message(path: Path, recording, *, every: int, scenario_yaml: str) -> None:
-    """The writer as it was before the bulk writer (reference for the ratio)."""
-    mapping = {topic: fields for topic, fields in topic_columns(recording.columns).items()
-               if fields or topic not in OPTIONAL_TOPICS}
-    rows = recording.data[::every]
-    t = rows[:, recording.columns.index("t")]
-    log_ns = np.round(t * 1e9).astype(np.int64).tolist()
+def encoded(rec, sc, model) -> tuple[LogEncoder, list]:
+    enc = LogEncoder(rec.columns, every=sc.ticks_per_log, period=sc.control_period, model=model,
+                     log_rate_hz=sc.log.rate)
+    return enc, enc.encode(rec.data)
 
-    def num(v: float) -> str:
-        return repr(v) if v == v and v not in (float("inf"), float("-inf")) else "null"
 
-    with open(path, "wb") as stream:
-        writer = Writer(stream)
-        writer.start(profile="", library="aero2-twin")
-        writer.add_metadata("scenario", {"yaml": scenario_yaml})
-        writer.add_metadata("aero2.columns", {"json": json.dumps(mapping)})
-        writer.add_metadata("aero2.run", {"status": "ok", "error": ""})
-        writer.add_attachment(create_time=0, log_time=0, name="scenario.yaml",
-                              media_type="application/yaml", data=scenario_yaml.encode())
-        t_list = t.tolist()
-        for topic, fields in mapping.items():
-            names = list(fields)
-            schema_id = writer.register_schema(name=topic.strip("/").replace("/", "."),
-                                               encoding="jsonschema", data=_schema(topic, names))
-            channel_id = writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
-            cols = [recording.columns.index(fields[n]) for n in names]
-            values = rows[:, cols].tolist()
-            keys = ['"t":'] + [f'"{n}":' for n in names]
-            for seq, (ns, tt, vals) in enumerate(zip(log_ns, t_list, values)):
-                body = ",".join(k + num(v) for k, v in zip(keys, (tt, *vals)))
-                writer.add_message(channel_id=channel_id, log_time=ns, publish_time=ns,
-                                   sequence=seq, data=("{" + body + "}").encode())
+def write_bulk(path: Path, rec, sc, model) -> None:
+    with open(path, "wb") as f:
+        w = LogWriter(f, rec.columns, every=sc.ticks_per_log, period=sc.control_period, scenario_yaml="name: b\n",
+                      model=model, log_rate_hz=sc.log.rate)
+        block = 100 * sc.ticks_per_log  # one simulated second per block, as a run streams it
+        for a in range(0, rec.n, block):
+            w.write(rec.data[a:a + block])
+        w.finish()
+
+
+def write_mcap_per_message(path: Path, specs, blocks) -> None:
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="", library="bench")
+        ids = {}
+        for s in specs:
+            schema = writer.register_schema(name=s.schema_name, encoding=s.schema_encoding, data=s.schema)
+            ids[s.topic] = writer.register_channel(topic=s.topic, message_encoding=s.message_encoding, schema_id=schema)
+        for topic, ns, msgs in blocks:
+            cid = ids[topic]
+            for seq, (t, m) in enumerate(zip(ns.tolist(), msgs)):
+                writer.add_message(channel_id=cid, log_time=t, publish_time=t, sequence=seq, data=m)
         writer.finish()
 
 
-def messages(path: Path) -> list[tuple[str, int, dict]]:
+def write_sdk_per_message(path: Path, specs, blocks) -> None:
+    import foxglove
+
+    ctx = foxglove.Context()
+    with foxglove.open_mcap(path, allow_overwrite=True, context=ctx):
+        channels = {s.topic: foxglove.Channel(s.topic, schema=foxglove.Schema(name=s.schema_name,
+                                                                               encoding=s.schema_encoding,
+                                                                               data=s.schema),
+                                              message_encoding="json", context=ctx) for s in specs}
+        for topic, ns, msgs in blocks:
+            log = channels[topic].log
+            for t, m in zip(ns.tolist(), msgs):
+                log(m, log_time=t)
+
+
+def write_sdk_typed_transforms(path: Path, blocks) -> int:
+    """The transforms through the SDK's typed messages (protobuf); returns the message count."""
+    import foxglove
+    from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3
+
+    ctx = foxglove.Context()
+    parsed = [(t, json.loads(m)) for topic, ns, msgs in blocks if topic == TF_TOPIC for t, m in zip(ns.tolist(), msgs)]
+    t0 = time.perf_counter()
+    with foxglove.open_mcap(path, allow_overwrite=True, context=ctx):
+        from foxglove.channels import FrameTransformsChannel
+
+        channel = FrameTransformsChannel("/tf", context=ctx)
+        for t, msg in parsed:
+            channel.log(FrameTransforms(transforms=[FrameTransform(
+                timestamp=Timestamp(sec=x["timestamp"]["sec"], nsec=x["timestamp"]["nsec"]),
+                parent_frame_id=x["parent_frame_id"], child_frame_id=x["child_frame_id"],
+                translation=Vector3(**x["translation"]), rotation=Quaternion(**x["rotation"]))
+                for x in msg["transforms"]]), log_time=t)
+    return len(parsed), time.perf_counter() - t0
+
+
+def messages(path: Path) -> list[tuple[str, int, bytes]]:
     with open(path, "rb") as f:
-        out = [(c.topic, m.log_time, json.loads(m.data)) for _s, c, m in make_reader(f).iter_messages()]
-    return sorted(out, key=lambda x: (x[0], x[1]))
+        return sorted((c.topic, m.log_time, m.data) for _s, c, m in make_reader(f).iter_messages())
+
+
+def best_of(repeats: int, fns: dict) -> dict:
+    best = {name: float("inf") for name in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best
 
 
 def main() -> None:
@@ -76,28 +124,44 @@ def main() -> None:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "sta3_tracking.yaml"))
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
-    rec = make_simulation(sc).run().recording
-    every, text = sc.ticks_per_log, "name: bench\n"
+    sim = make_simulation(sc)
+    rec, model = sim.run().recording, sim.model
     with tempfile.TemporaryDirectory() as tmp:
-        old, new = Path(tmp) / "old.mcap", Path(tmp) / "new.mcap"
-        write_log_per_message(old, rec, every=every, scenario_yaml=text)
-        write_log(new, rec, every=every, scenario_yaml=text)
-        ref, got = messages(old), messages(new)
-        assert ref == got, "the two writers disagree"
-        n = len(ref)
-        best = {"per-message (before)": float("inf"), "bulk (twin.io.log)": float("inf")}
-        for _ in range(args.repeats):
-            t0 = time.perf_counter()
-            write_log_per_message(old, rec, every=every, scenario_yaml=text)
-            best["per-message (before)"] = min(best["per-message (before)"], time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            write_log(new, rec, every=every, scenario_yaml=text)
-            best["bulk (twin.io.log)"] = min(best["bulk (twin.io.log)"], time.perf_counter() - t0)
-        print(f"{Path(args.scenario).name}: {rec.n} ticks, {n} messages (same messages in both files), "
-              f"sizes {old.stat().st_size / 1e6:.2f} / {new.stat().st_size / 1e6:.2f} MB")
-    for name, s in best.items():
-        print(f"  {name:<22} {s:.4f} s  {s / n * 1e6:6.2f} us/message")
-    print(f"  ratio per message: {best['per-message (before)'] / best['bulk (twin.io.log)']:.1f}x faster")
+        tmp = Path(tmp)
+        runs = best_of(args.repeats, {"without a log": lambda: run_scenario(sc),
+                                      "logged": lambda: run_scenario(sc, tmp / "run")})
+        print(f"{Path(args.scenario).name}: {sc.duration:g} s simulated, {rec.n} ticks, log at {sc.log.rate:g} Hz")
+        for name, s in runs.items():
+            print(f"  run {name:<14} {s:.3f} s")
+        print(f"  logged / without: {runs['logged'] / runs['without a log']:.2f}x")
+
+        enc, blocks = encoded(rec, sc, model)
+        n = sum(len(m) for _t, _ns, m in blocks)
+        paths = {k: tmp / f"{k}.mcap" for k in ("bulk", "mcap", "sdk")}
+        write_bulk(paths["bulk"], rec, sc, model)
+        write_mcap_per_message(paths["mcap"], enc.specs, blocks)
+        write_sdk_per_message(paths["sdk"], enc.specs, blocks)
+        ref = messages(paths["bulk"])
+        assert messages(paths["mcap"]) == ref and messages(paths["sdk"]) == ref, "the writers disagree"
+        def encode_only() -> None:
+            e = LogEncoder(rec.columns, every=sc.ticks_per_log, period=sc.control_period, model=model,
+                           log_rate_hz=sc.log.rate)
+            block = 100 * sc.ticks_per_log
+            for a in range(0, rec.n, block):
+                e.encode(rec.data[a:a + block])
+
+        writers = best_of(args.repeats, {
+            "JSON encoding only": encode_only,
+            "bulk (twin)": lambda: write_bulk(paths["bulk"], rec, sc, model),
+            "mcap add_message": lambda: write_mcap_per_message(paths["mcap"], enc.specs, blocks),
+            "foxglove-sdk log": lambda: write_sdk_per_message(paths["sdk"], enc.specs, blocks)})
+        print(f"  writers, {n} messages (same messages in every file; the bulk writer's time includes the "
+              f"JSON encoding, the per-message writers' times do not):")
+        for name, s in writers.items():
+            print(f"    {name:<18} {s:.4f} s  {s / n * 1e6:6.2f} us/message  "
+                  f"{s / writers['bulk (twin)']:.1f}x the bulk writer")
+        n_tf, s_tf = write_sdk_typed_transforms(tmp / "typed.mcap", blocks)
+        print(f"    foxglove-sdk typed FrameTransforms: {s_tf / n_tf * 1e6:.2f} us/message ({n_tf} messages)")
 
 
 if __name__ == "__main__":

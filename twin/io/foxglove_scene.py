@@ -36,7 +36,7 @@ from twin.plant.dummy_mass import QUAT_COLUMNS
 from twin.plant.rotor import SPEED_COLUMNS, SPIN_JOINTS
 
 __all__ = ["FRAME_WORLD", "FrameTree", "JointSource", "joint_sources", "scene_update_json", "json_rows",
-           "number_column"]
+           "number_column", "number_columns"]
 
 FRAME_WORLD = "world"
 _DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], dtype=np.float32)
@@ -69,18 +69,27 @@ def _name(model: mujoco.MjModel, body: int) -> str:
 
 
 def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products of quaternions (..., 4) w x y z."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    """Hamilton products of quaternions (n, 4) w x y z (either may be one row)."""
+    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
 def _qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Vectors v (..., 3) rotated by unit quaternions q (..., 4)."""
+    """Vectors v (n, 3) rotated by unit quaternions q (n, 4) (either may be one row)."""
     w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
+
+
+_TRANSFORM = ('{"timestamp":{"sec":%s,"nsec":%s},"parent_frame_id":PARENT,"child_frame_id":CHILD,'
+              '"translation":{"x":%s,"y":%s,"z":%s},"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}')
 
 
 class FrameTree:
@@ -119,43 +128,54 @@ class FrameTree:
         """Translation (n, 3) and rotation (n, 4, w x y z) of ``body`` in its parent's frame."""
         m = self.model
         n = len(qpos)
-        pos = np.tile(m.body_pos[body], (n, 1))
-        quat = np.tile(m.body_quat[body], (n, 1))
+        pos, quat = m.body_pos[body][None, :], m.body_quat[body][None, :]
         for j in range(int(m.body_jntadr[body]), int(m.body_jntadr[body] + m.body_jntnum[body])):
-            adr, kind = int(m.jnt_qposadr[j]), int(m.jnt_type[j])
-            anchor = _qrot(quat, np.tile(m.jnt_pos[j], (n, 1))) + pos
+            adr, kind, jpos = int(m.jnt_qposadr[j]), int(m.jnt_type[j]), m.jnt_pos[j][None, :]
+            anchor = _qrot(quat, jpos) + pos
             if kind == mujoco.mjtJoint.mjJNT_HINGE:
                 half = 0.5 * (qpos[:, adr] - m.qpos0[adr])
                 rot = np.column_stack([np.cos(half), np.sin(half)[:, None] * m.jnt_axis[j]])
             elif kind == mujoco.mjtJoint.mjJNT_BALL:
                 rot = qpos[:, adr:adr + 4] / np.linalg.norm(qpos[:, adr:adr + 4], axis=1, keepdims=True)
             elif kind == mujoco.mjtJoint.mjJNT_SLIDE:
-                pos = pos + _qrot(quat, np.tile(m.jnt_axis[j], (n, 1))) * (qpos[:, adr:adr + 1] - m.qpos0[adr])
+                pos = pos + _qrot(quat, m.jnt_axis[j][None, :]) * (qpos[:, adr:adr + 1] - m.qpos0[adr])
                 continue
             else:  # a free joint: its qpos is the pose in the world (parent) frame
-                pos, quat = qpos[:, adr:adr + 3].copy(), qpos[:, adr + 3:adr + 7].copy()
+                pos, quat = qpos[:, adr:adr + 3], qpos[:, adr + 3:adr + 7]
                 continue
             quat = _qmul(quat, rot)
-            pos = anchor - _qrot(quat, np.tile(m.jnt_pos[j], (n, 1)))
-        return pos, quat
+            pos = anchor - _qrot(quat, jpos)
+        return np.broadcast_to(pos, (n, 3)), np.broadcast_to(quat, (n, 4))
 
-    def transforms_json(self, bodies: Sequence[int], rows: np.ndarray, qpos: np.ndarray,
-                        log_ns: np.ndarray) -> list[bytes]:
-        """One ``foxglove.FrameTransforms`` JSON message per row: the transforms of ``bodies``
-        at ``log_ns`` (ns)."""
-        if not bodies or not len(rows):
-            return [b'{"transforms":[]}'] * len(rows)
+    def _template(self, bodies: Sequence[int]) -> bytes:
+        return ",".join(_TRANSFORM.replace("PARENT", _js(self.parents[b])).replace("CHILD", _js(self.names[b]))
+                        for b in bodies).encode()
+
+    def transforms_json(self, qpos: np.ndarray, log_ns: np.ndarray, full: np.ndarray) -> list[bytes]:
+        """One ``foxglove.FrameTransforms`` JSON message per row of ``qpos``, at ``log_ns`` (ns):
+        the moving bodies' transforms, and at the rows ``full`` (indices) every body's."""
+        n = len(qpos)
+        if not n:
+            return []
         sec, nsec = _time_columns(log_ns)
-        parts, cols = [], []
-        for b in bodies:
-            parts.append(('{"timestamp":{"sec":%s,"nsec":%s},"parent_frame_id":' + _js(self.parents[b]) +
-                          ',"child_frame_id":' + _js(self.names[b]) +
-                          ',"translation":{"x":%s,"y":%s,"z":%s},"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}'))
+        cols = []
+        for b in self.moving:
             pos, quat = self.local(b, qpos)
             cols += [sec, nsec, *(number_column(pos[:, i]) for i in range(3)),
                      *(number_column(quat[:, i]) for i in (1, 2, 3, 0))]
-        template = ('{"transforms":[' + ",".join(parts) + "]}").encode()
-        return json_rows(template, cols)
+        moving = json_rows(self._template(self.moving), cols) if self.moving else [b""] * n
+        out = [b'{"transforms":[' + frag + b"]}" for frag in moving]
+        if self.fixed and len(full):
+            pose = [self.local(b, qpos[:1]) for b in self.fixed]
+            values = [v for p, q in pose for v in (*p[0], q[0, 1], q[0, 2], q[0, 3], q[0, 0])]
+            numbers = number_column(np.array(values))
+            fixed = self._template(self.fixed)
+            sep = b"," if self.moving else b""
+            for i in full.tolist():
+                stamps = [sec[i], nsec[i]]
+                args = tuple(v for k in range(len(self.fixed)) for v in (*stamps, *numbers[7 * k:7 * k + 7]))
+                out[i] = b'{"transforms":[' + moving[i] + sep + fixed % args + b"]}"
+        return out
 
 
 def _js(text: str) -> str:
@@ -166,6 +186,14 @@ def number_column(values: np.ndarray) -> list[bytes]:
     """JSON numbers of a float column (shortest round trip; non-finite -> null)."""
     return orjson.dumps(np.ascontiguousarray(values, dtype=np.float64),
                         option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+
+
+def number_columns(values: np.ndarray) -> list[list[bytes]]:
+    """:func:`number_column` of every column of ``values`` (n, k), in one orjson call."""
+    if not values.shape[0]:
+        return [[] for _ in range(values.shape[1])]
+    text = orjson.dumps(np.ascontiguousarray(values.T, dtype=np.float64), option=orjson.OPT_SERIALIZE_NUMPY)
+    return [col.split(b",") for col in text[2:-2].split(b"],[")]
 
 
 def _time_columns(log_ns: np.ndarray) -> tuple[list[bytes], list[bytes]]:

@@ -31,7 +31,7 @@ from typing import BinaryIO
 import mujoco
 import numpy as np
 
-from twin.io.foxglove_scene import FrameTree, number_column, json_rows, scene_update_json
+from twin.io.foxglove_scene import FrameTree, json_rows, number_columns, scene_update_json
 from twin.io.foxglove_schemas import json_schema
 from twin.io.log_schema import OPTIONAL_TOPICS, schema_name, signal_schema, topic_columns
 from twin.io.mcap_bulk import ChannelMessages, ChannelSpec, McapStream
@@ -109,23 +109,17 @@ class LogEncoder:
             return []
         kept = rows[picked]
         log_ns = np.round(kept[:, self._t] * 1e9).astype(np.int64)
-        blocks = [(topic, log_ns, json_rows(template, [number_column(kept[:, c]) for c in cols]))
+        blocks = [(topic, log_ns, json_rows(template, number_columns(kept[:, cols])))
                   for topic, template, cols in self._templates]
         if self._tree is not None:
-            blocks += self._foxglove(kept, qpos_all[picked], log_ns)
+            blocks += self._foxglove(qpos_all[picked], log_ns)
         self.logged += len(picked)
         return blocks
 
-    def _foxglove(self, kept: np.ndarray, qpos: np.ndarray, log_ns: np.ndarray) -> list:
-        """The ``/aero2/tf`` and ``/aero2/scene`` messages of the logged rows ``kept``."""
-        tree = self._tree
-        index = self.logged + np.arange(len(kept))
-        full = np.flatnonzero(index % self._repeat == 0)
-        tf = tree.transforms_json(tree.moving, kept, qpos, log_ns)
-        if len(full):
-            every_frame = tree.transforms_json(tree.moving + tree.fixed, kept[full], qpos[full], log_ns[full])
-            for i, msg in zip(full.tolist(), every_frame):
-                tf[i] = msg
+    def _foxglove(self, qpos: np.ndarray, log_ns: np.ndarray) -> list:
+        """The ``/aero2/tf`` and ``/aero2/scene`` messages of the logged rows (their ``qpos``)."""
+        full = np.flatnonzero((self.logged + np.arange(len(qpos))) % self._repeat == 0)
+        tf = self._tree.transforms_json(qpos, log_ns, full)
         return [(TF_TOPIC, log_ns, tf), (SCENE_TOPIC, log_ns[full], [self._scene] * len(full))]
 
 

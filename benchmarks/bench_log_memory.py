@@ -1,0 +1,62 @@
+"""Peak memory of a logged run against its simulated length: each run in a fresh process
+(``aero2-twin run``'s Python API, log written as the run goes), peak RSS from
+``getrusage``; beside it the peak RSS of a process that only imports the twin and builds
+the same simulation (what does not grow with the run). Prints figures, no verdict.
+
+    python benchmarks/bench_log_memory.py [--durations 60 600 3600] [--scenario scenarios/sta3_tracking.yaml]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+CHILD = """
+import json, resource, sys, time
+from twin.config.scenario import load_scenario
+from twin.sim.run import make_simulation, run_scenario
+sc = load_scenario(sys.argv[1], sets=[f"duration={sys.argv[2]}"])
+out = sys.argv[3]
+t0 = time.perf_counter()
+if out == "-":
+    make_simulation(sc.model_copy(update={"duration": sc.control_period}))
+    ticks = 0
+else:
+    ticks = run_scenario(sc, out).result.recording.n
+print(json.dumps({"wall_s": time.perf_counter() - t0, "ticks": ticks,
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def measure(scenario: str, duration: float, out: str) -> dict:
+    proc = subprocess.run([sys.executable, "-c", CHILD, scenario, str(duration), out], capture_output=True, text=True,
+                          cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    if proc.returncode:
+        raise SystemExit(proc.stderr.strip().splitlines()[-1])
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--durations", type=float, nargs="+", default=[60.0, 600.0, 3600.0])
+    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "sta3_tracking.yaml"))
+    args = ap.parse_args()
+    base = measure(args.scenario, 10.0, "-")
+    print(f"{Path(args.scenario).name}: a process that builds the simulation only: {base['peak_rss_mb']:.0f} MB peak RSS")
+    print(f"  {'simulated':>10}  {'ticks':>9}  {'peak RSS':>9}  {'above that':>10}  {'wall':>7}  log size")
+    for duration in args.durations:
+        with tempfile.TemporaryDirectory() as tmp:
+            r = measure(args.scenario, duration, str(Path(tmp) / "out"))
+            size = (Path(tmp) / "out" / "log.mcap").stat().st_size / 1e6
+        print(f"  {duration:>8.0f} s  {r['ticks']:>9}  {r['peak_rss_mb']:>6.0f} MB  {r['peak_rss_mb'] - base['peak_rss_mb']:>7.0f} MB"
+              f"  {r['wall_s']:>5.1f} s  {size:.1f} MB")
+
+
+if __name__ == "__main__":
+    main()
