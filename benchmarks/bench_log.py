@@ -31,7 +31,8 @@ from mcap.writer import Writer
 
 from twin.config.scenario import load_scenario
 from twin.io.log_stream import TF_TOPIC, LogEncoder, LogWriter
-from twin.sim.run import make_simulation, run_scenario
+from twin.pipeline.run import run_scenario
+from twin.sim.backends import make_simulation
 
 ROOT = Path(__file__).resolve().parent.parent
 

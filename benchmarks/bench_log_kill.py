@@ -36,7 +36,7 @@ SCENARIO = ROOT / "scenarios" / "sta3_tracking.yaml"
 CHILD = """
 import sys, time
 from twin.config.scenario import load_scenario
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 sc = load_scenario(sys.argv[1], sets=[f"duration={sys.argv[2]}"])
 n = sc.n_ticks
 print("start", time.monotonic(), flush=True)

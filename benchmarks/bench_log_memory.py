@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 CHILD = """
 import json, resource, sys, time
 from twin.config.scenario import load_scenario
-from twin.sim.run import make_simulation, run_scenario
+from twin.pipeline.run import run_scenario
+from twin.sim.backends import make_simulation
 sc = load_scenario(sys.argv[1], sets=[f"duration={sys.argv[2]}"])
 out = sys.argv[3]
 t0 = time.perf_counter()

@@ -23,7 +23,7 @@ from twin.io.foxglove_schemas import SCHEMA_FILE, protobuf_class, schemas_from_s
 from twin.io.log import read
 from twin.io.log_stream import SCENE_TOPIC, TF_TOPIC
 from twin.sim.instance import PlantInstance
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 LAYOUT = ROOT / "twin" / "io" / "foxglove_layout.json"

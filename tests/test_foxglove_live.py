@@ -87,7 +87,7 @@ def test_a_run_hands_its_sinks_exactly_the_messages_of_its_log(tmp_path):
 
     from conftest import small_scenario
     from twin.config.scenario import parse_scenario
-    from twin.sim.run import run_scenario
+    from twin.pipeline.run import run_scenario
 
     got: list[tuple[str, int, bytes]] = []
     advertised = []

@@ -88,7 +88,7 @@ def test_a_run_killed_by_sigkill_leaves_a_log_with_every_second_it_had_logged(tm
         sys.path.insert(0, {str(ROOT / "tests")!r})
         from conftest import small_scenario
         from twin.config.scenario import parse_scenario
-        from twin.sim.run import run_scenario
+        from twin.pipeline.run import run_scenario
 
         def progress(fraction):  # called after each simulated second is logged
             print(round(fraction * 600_000), flush=True)

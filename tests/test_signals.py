@@ -108,7 +108,7 @@ def test_a_signal_while_the_outputs_are_written_completes_them_with_status_inter
                                                                                         signum):
     # the log is written as the run goes, so the moment after the simulation is a few
     # milliseconds: the signal is sent from inside it, while the log's end is written
-    import twin.sim.run as run_mod
+    import twin.pipeline.run as run_mod
     from twin.config.scenario import parse_scenario
     from twin.io.log_stream import LogWriter
 

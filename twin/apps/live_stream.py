@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.io.mcap_bulk import ChannelSpec
 
 __all__ = ["LiveStream", "DEFAULT_HOST", "DEFAULT_PORT", "is_loopback"]

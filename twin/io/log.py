@@ -19,7 +19,7 @@ from pathlib import Path
 
 import mujoco
 
-from twin.io.files import atomic_stream
+from twin.core.files import atomic_stream
 from twin.io.log_reader import LogData, read
 from twin.io.log_schema import OPTIONAL_TOPICS, TOPICS, topic_columns
 from twin.io.log_stream import LogWriter

@@ -10,7 +10,7 @@ What changed between log versions, and what the reader does about it:
 
 * logs of before ``/aero2/tf`` and ``/aero2/scene`` (signal topics only): read the same;
 * a file without the ``aero2.columns`` metadata is no log of the twin: one-line
-  :class:`~twin.config.errors.ScenarioError` naming the file and the missing record.
+  :class:`~twin.core.errors.ScenarioError` naming the file and the missing record.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC
 
-from twin.config.errors import ScenarioError
-from twin.io.files import not_regular
+from twin.core.errors import ScenarioError
+from twin.core.files import not_regular
 from twin.sim.recording import Recording
 
 __all__ = ["LogData", "read", "INCOMPLETE"]
