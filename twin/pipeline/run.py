@@ -150,8 +150,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, drive
     checked first and replaced whole at the end, see the module docstring). ``before_run`` is
     called after the folder check, right before the simulation (the CLI loads the tick there).
     The log is written as the run goes, each simulated second as it is done (and handed to
-    the sinks that ``open_sinks(channel specs)`` returns: the live stream): a run killed outright leaves it in the staging folder
-    (``.DIR.partial-PID/log.mcap``), readable up to its last second."""
+    the sinks that ``open_sinks(channel specs)`` returns: the live stream): a run killed
+    outright leaves it in the staging folder (``.DIR.partial-PID/log.mcap``), readable up to
+    its last second."""
     if out_dir is None:
         if before_run:
             before_run()
