@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import socket
 import struct
 
 import numpy as np
@@ -117,3 +118,23 @@ def test_run_live_serves_on_loopback_and_says_where(tmp_path, capsys):
     assert code == 0, out.err
     line = [x for x in out.out.splitlines() if x.startswith("live: ")]
     assert len(line) == 1 and "ws://127.0.0.1:" in line[0] and "warning" not in out.err
+
+
+def test_the_live_viewer_streams_its_new_ticks_and_starts_again_on_reset():
+    from conftest import small_scenario
+    from twin.apps.viewer_live import LiveViewer
+    from twin.config.scenario import parse_scenario
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with LiveViewer(parse_scenario(small_scenario(duration=3.0)), port=port, start=False,
+                    foxglove_port=0) as live:
+        sent: list[tuple[str, int]] = []
+        live.foxglove.stream.sink = lambda topic, ns, msgs: sent.extend((topic, t) for t in ns.tolist())
+        live.advance(0.5)
+        state = [t for topic, t in sent if topic == "/aero2/state"]
+        assert state == [k * 10_000_000 for k in range(50)]  # 100 Hz, each tick once
+        live.reset()
+        sent.clear()
+        live.advance(0.1)
+        assert [t for topic, t in sent if topic == "/aero2/state"][0] == 0
