@@ -73,7 +73,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
-    every = load_scenario(SCENARIO, sets=[f"duration={args.duration}"]).ticks_per_log
+    sc = load_scenario(SCENARIO, sets=[f"duration={args.duration}"])
+    every, n_ticks = sc.ticks_per_log, sc.n_ticks
     with tempfile.TemporaryDirectory() as tmp:
         proc, lines, started = start(args.duration, Path(tmp) / "full")
         proc.wait()
@@ -104,8 +105,11 @@ def main() -> None:
                     simulated = min(simulated, after[0][1])
             else:
                 simulated = lines[0][1] if lines else 0  # killed within the first second
+            simulated = min(simulated, n_ticks)
             staging = list(Path(tmp).glob(f".{out.name}.partial-*"))
-            logged = read(staging[0] / "log.mcap").recording.n * every if staging else 0
+            # killed after the simulation: the staging folder may have become the output folder
+            log_path = staging[0] / "log.mcap" if staging else out / "log.mcap"
+            logged = read(log_path).recording.n * every if log_path.exists() else 0
             ratio = logged / simulated if simulated else float("nan")
             ratios.append(ratio)
             print(f"  trial {trial}: killed {at:5.1f} s after the first second, ~{simulated:9.0f} ticks simulated, "
