@@ -14,7 +14,7 @@ topic                   fields (SI units; angles and rates in the paper's axes)
 
 Every message carries ``t`` (s); the scenario is embedded as the metadata record
 ``scenario`` and the attachment ``scenario.yaml``. Messages are built in bulk after the
-flight (:func:`twin.io.mcap_bulk.write_mcap`) and the file is written atomically.
+flight (:class:`twin.io.mcap_bulk.McapStream`, one block) and the file is written atomically.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from twin.core.files import atomic_stream
-from twin.io.log import _json_messages
-from twin.io.mcap_bulk import ChannelMessages, write_mcap
+from twin.io.foxglove_scene import json_rows, number_columns
+from twin.io.mcap_bulk import ChannelMessages, ChannelSpec, McapStream
 
 __all__ = ["FWMAV_TOPICS", "write_fwmav_log"]
 
@@ -52,15 +52,17 @@ def write_fwmav_log(path: str | Path, columns: tuple[str, ...], data: np.ndarray
     topics: dict[str, list[str]] = {}
     for col in columns[1:]:
         topics.setdefault(FWMAV_TOPICS[col.partition(".")[0]], []).append(col)
-    channels = []
+    specs, messages = [], []
     for topic, cols in topics.items():
         names = [_field(c) for c in cols]
         props = {"t": {"type": "number"}, **{n: {"type": "number"} for n in names}}
         schema = json.dumps({"title": topic, "type": "object", "properties": props}).encode()
         values = rows[:, [columns.index("t")] + [columns.index(c) for c in cols]]
-        channels.append(ChannelMessages(topic=topic, schema_name=topic.strip("/").replace("/", "."),
-                                        schema_encoding="jsonschema", schema=schema, message_encoding="json",
-                                        log_ns=log_ns, data=_json_messages(["t", *names], values)))
+        template = ("{" + ",".join(f'"{n}":%s' for n in ["t", *names]) + "}").encode()
+        specs.append(ChannelSpec(topic, topic.strip("/").replace("/", "."), "jsonschema", schema, "json"))
+        messages.append(ChannelMessages(log_ns, json_rows(template, number_columns(values))))
     with atomic_stream(path) as stream:
-        write_mcap(stream, channels, library="aero2-twin", metadata=[("scenario", {"yaml": scenario_yaml})],
-                   attachments=[("scenario.yaml", "application/yaml", scenario_yaml.encode())])
+        mcap = McapStream(stream, specs, library="aero2-twin", metadata=[("scenario", {"yaml": scenario_yaml})],
+                          attachments=[("scenario.yaml", "application/yaml", scenario_yaml.encode())])
+        mcap.write_block(messages)
+        mcap.finish()
