@@ -6,7 +6,8 @@ dummy mass for instance, is drawn with them), and the pose at any time is interp
 linearly between the logged ticks: the pitch and yaw angles and, when the log has them
 (``dummy.qw .. dummy.qz``), the dummy mass's ball-joint quaternion (normalised linear
 interpolation; a log written before those columns leaves the joint where ``mjData`` has it,
-at rest for a fresh one). Sinks never step the physics: they only set
+at rest for a fresh one), and the propellers turning with the rotor speeds
+(:class:`twin.plant.propellers.PropellerMotion`). Sinks never step the physics: they only set
 ``qpos`` and call ``mj_kinematics`` and ``mj_camlight`` on their own ``mjData``.
 """
 
@@ -24,6 +25,7 @@ from twin.plant.dummy_mass import JOINT as DUMMY_JOINT, QUAT_COLUMNS as DUMMY_QU
 from twin.config.errors import ScenarioError
 from twin.io.log import LogData, read
 from twin.plant.naming import JointIndices, joint_indices
+from twin.plant.propellers import PropellerMotion
 from twin.config.scenario import Scenario, parse_scenario
 
 __all__ = ["Replay", "resolve_log", "load_replay", "load_replays", "measured_ghost"]
@@ -67,6 +69,7 @@ class Replay:
     sliding_names: tuple[str, ...] = ()
     idx: JointIndices = field(init=False, repr=False)
     _ball: tuple[int, np.ndarray] | None = field(init=False, repr=False, default=None)
+    _propellers: PropellerMotion | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         self.idx = joint_indices(self.model)
@@ -74,6 +77,7 @@ class Replay:
         if DUMMY_JOINT in names and all(c in self.log.recording for c in DUMMY_QUAT):
             adr = int(self.model.joint(DUMMY_JOINT).qposadr[0])
             self._ball = adr, np.column_stack([self.log[c] for c in DUMMY_QUAT])
+        self._propellers = PropellerMotion.from_log(self.model, self.t, self.column)
 
     @property
     def t(self) -> np.ndarray:
@@ -140,6 +144,8 @@ class Replay:
             if q is not None:
                 adr = self._ball[0]
                 data.qpos[adr:adr + 4] = q
+        if self._propellers is not None:  # blade angles and blur from the rotor speeds
+            self._propellers.apply(self.model, data, t)
         mujoco.mj_kinematics(self.model, data)
         mujoco.mj_camlight(self.model, data)
 

@@ -121,28 +121,40 @@ def _com_offset(params: PlantParams, mode: StiffnessMode, rig: bool) -> float:
     return params.Ksp / ((params.mass - 2 * params.rotor_mass) * GRAVITY)
 
 
+# The arm as simple solids for the roll-inertia estimate (m): a tube from -Dt to +Dt
+# (Dt = 0.1674 m, Table 1) of radius 12 mm, a 30 mm hub sphere and, at each rotor, a motor
+# can (20 mm radius, 60 mm long), a guard disc (0.1 m radius, 40 mm deep, 35 mm up the
+# rotor axis) and a propeller plate (0.18 m x 24 mm x 4 mm, 50 mm up), all of one density.
+_G = mujoco.mjtGeom
+_PROXY_DT = 0.1674
+_PROXY_ARM = ((_G.mjGEOM_CAPSULE, (0.012, 0.0, 0.0), (-_PROXY_DT, 0.0, 0.0, _PROXY_DT, 0.0, 0.0)),
+              (_G.mjGEOM_SPHERE, (0.03, 0.0, 0.0), None))
+_PROXY_ROTOR = ((_G.mjGEOM_CYLINDER, (0.02, 0.03, 0.0), (0.0, 0.0, 0.0)),
+                (_G.mjGEOM_CYLINDER, (0.1, 0.02, 0.0), (0.0, 0.0, 0.035)),
+                (_G.mjGEOM_BOX, (0.09, 0.012, 0.002), (0.0, 0.0, 0.05)))
+_PROXY_ROTOR_FRAMES = (((_PROXY_DT, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)),
+                       ((-_PROXY_DT, 0.0, 0.0), (0.70710678, 0.70710678, 0.0, 0.0)))
+
+
 @lru_cache(maxsize=1)
 def _geometry_roll_ratio() -> float:
-    """Ixx / ((Iyy + Izz) / 2) of the arm's own geometry in aero2.xml (uniform density)."""
-    spec = mujoco.MjSpec.from_file(str(ROBOT_XML))
-    arm = spec.body("arm")
-    arm.explicitinertial = False
-    for body in (arm, spec.body("front_rotor"), spec.body("back_rotor")):
-        for geom in body.geoms:
-            geom.density = 1000.0
-    for body in (spec.body("front_rotor"), spec.body("back_rotor")):  # weld the rotors to the arm
-        for geom in list(body.geoms):
-            frame_geom = arm.add_geom()
-            frame_geom.type, frame_geom.size, frame_geom.density = geom.type, geom.size, 1000.0
-            rot = np.zeros(9)
-            mujoco.mju_quat2Mat(rot, np.asarray(body.quat, float))
-            frame_geom.pos = np.asarray(body.pos) + rot.reshape(3, 3) @ np.asarray(geom.pos)
-            q = np.zeros(4)
-            mujoco.mju_mulQuat(q, np.asarray(body.quat, float), np.asarray(geom.quat, float))
-            frame_geom.quat = q
-            frame_geom.fromto = geom.fromto
-        spec.delete(body)
+    """Ixx / ((Iyy + Izz) / 2) of the arm's simple solids (``_PROXY_*``) at uniform density."""
+    spec = mujoco.MjSpec()
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
+    arm = spec.worldbody.add_body(name="arm")
+    arm.add_joint(type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, -1.0, 0.0])
+    for gtype, size, fromto in _PROXY_ARM:
+        geom = arm.add_geom(type=gtype, size=size, density=1000.0)
+        if fromto is not None:
+            geom.fromto = fromto
+    for frame_pos, frame_quat in _PROXY_ROTOR_FRAMES:
+        quat = np.asarray(frame_quat)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        for gtype, size, pos in _PROXY_ROTOR:
+            geom = arm.add_geom(type=gtype, size=size, density=1000.0)
+            geom.pos = np.asarray(frame_pos) + rot.reshape(3, 3) @ np.asarray(pos)
+            geom.quat = quat
     with control_callback(None):
         m = spec.compile()
     body = m.body("arm")
@@ -156,11 +168,11 @@ def _geometry_roll_ratio() -> float:
 def roll_inertia(params: PlantParams) -> float:
     """Roll inertia of the moving body about the arm's long axis, kg m^2.
 
-    ``params.J_roll`` when given; otherwise an estimate from the geometry of aero2.xml: the
-    arm tube, hub, motor cans, guards and propellers at uniform density (MuJoCo computes
-    their inertia) give the ratio of the roll inertia to the mean of the pitch and yaw
-    inertias; scaled by (Jp + Jy) / 2 of the set. A guard or a propeller is a disc of
-    radius 0.1 m and 0.09 m: their mass off the arm's axis is what makes the roll inertia
+    ``params.J_roll`` when given; otherwise an estimate from the arm as simple solids (a
+    tube, a hub, motor cans, guard discs and propeller plates at uniform density; MuJoCo
+    computes their inertia): the ratio of the roll inertia to the mean of the pitch and yaw
+    inertias, 0.0972, scaled by (Jp + Jy) / 2 of the set. A guard or a propeller is a disc
+    of radius 0.1 m and 0.09 m: their mass off the arm's axis is what makes the roll inertia
     (see models/README.md).
     """
     if params.J_roll > 0:
@@ -315,16 +327,19 @@ def _add_rig_physics(spec: mujoco.MjSpec, params: PlantParams) -> None:
 
 
 def _finish_rig(model: mujoco.MjModel) -> None:
-    """Write each aero actuator's spin dof into ``biasprm[2]`` (known once compiled); no collision
-    detection when no geom pair can touch."""
+    """Write each aero actuator's spin dof into ``biasprm[2]`` (known once compiled)."""
     for name in rotor_physics.ROTORS:
         dof = float(model.joint(rotor_physics.SPIN_JOINTS[name]).dofadr[0])
         for kind in ("thrust", "drag"):
             model.actuator(f"{name}_{kind}").biasprm[2] = dof
+
+
+def _skip_collisions_if_none_can_touch(model: mujoco.MjModel) -> None:
+    """Disable collision detection when no geom pair can touch (every geom of the Aero 2 is
+    visual): the same trajectory, a faster step (runs, replays and identification roll the
+    model out at every evaluation)."""
     ct, ca = model.geom_contype, model.geom_conaffinity
     if model.npair == 0 and not ((ct[:, None] & ca[None, :]) | (ca[:, None] & ct[None, :])).any():
-        # no geom pair can touch: skip collision detection (the same trajectory, a faster step;
-        # the replay and identification roll rig models out at every evaluation)
         model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
 
 
@@ -341,6 +356,8 @@ def build_model(params: PlantParams, **kwargs) -> mujoco.MjModel:
             model = spec.compile()
         _finish_rig(model)
         rotor_physics.install()
-        return model
-    with control_callback(None):
-        return spec.compile()
+    else:
+        with control_callback(None):
+            model = spec.compile()
+    _skip_collisions_if_none_can_touch(model)
+    return model
