@@ -2,9 +2,11 @@
 
 Frame ``k`` shows the recorded pose at simulated time ``t_k = k * speed / fps``, so a
 run that covers ``D`` seconds gives ``round(D * fps / speed)`` frames. Each frame is
-drawn by :class:`mujoco.Renderer` from a named camera of ``models/scene.xml`` and gets a
-text overlay (run, time, angles in degrees, voltages). Frames go to ffmpeg through
-``imageio-ffmpeg``, which ships its own encoder binary (no system ffmpeg).
+drawn off-screen from a named camera of ``models/scene.xml`` with a text overlay (run,
+time, angles in degrees, voltages) by one :class:`~twin.apps.offscreen.OffscreenFrames`
+reused across frames, and goes as it is (no copy) to one ffmpeg process through
+``imageio-ffmpeg``, which ships its own encoder binary (no system ffmpeg). ffmpeg encodes
+while the next frame renders.
 
 OpenGL: ``MUJOCO_GL=egl`` (Mesa's software EGL on machines without a GPU) unless the
 environment asks for another backend; when EGL cannot make a context, OSMesa is tried,
@@ -23,10 +25,12 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
+from twin.apps.offscreen import OffscreenFrames
 from twin.io.replay import Replay, measured_ghost
 
 __all__ = ["RenderError", "RenderStats", "select_gl_backend", "render_video", "frame_count",
@@ -146,22 +150,39 @@ def overlay_text(replay: Replay, t: float) -> str:
             f"Vp {vf:+6.2f} V   Vy {vb:+6.2f} V")
 
 
-def _draw_overlay(frame: np.ndarray, text: str, font) -> np.ndarray:
-    from PIL import Image, ImageDraw
+def _frame_text(replay: Replay, ghost: Replay | None, t: float) -> str:
+    """:func:`overlay_text`, plus the measured pose when the log has one."""
+    text = overlay_text(replay, t)
+    if ghost is not None:
+        gp, gy = ghost.angles_at(t)
+        text += f"\nmeasured (ghost): pitch {gp * R2D:+7.2f} deg   yaw {gy * R2D:+7.2f} deg"
+    return text
 
-    img = Image.fromarray(frame)
-    draw = ImageDraw.Draw(img, "RGBA")
-    box = draw.multiline_textbbox((12, 10), text, font=font, spacing=4)
-    draw.rectangle((box[0] - 6, box[1] - 5, box[2] + 6, box[3] + 5), fill=(0, 0, 0, 150))
-    draw.multiline_text((12, 10), text, font=font, fill=(255, 255, 255, 255), spacing=4)
-    return np.asarray(img)
+
+ENCODER_PRESET = "veryfast"
+"""x264 preset: 4-5x the frames per second of the default (``medium``) at this frame content,
+for a somewhat larger file."""
+
+
+def _encoder(path: Path, width: int, height: int, fps: float):
+    """An imageio-ffmpeg frame writer (a generator: ``send`` each frame) of H.264 at ``fps``.
+
+    Frames are RGB bottom row first (OpenGL's order, :class:`OffscreenFrames`); ffmpeg flips
+    them (``vflip``). Each one goes to ffmpeg's stdin as it is, with no copy in Python.
+    """
+    import imageio_ffmpeg
+
+    return imageio_ffmpeg.write_frames(
+        str(path), (width, height), fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
+        quality=7, macro_block_size=2, ffmpeg_log_level="error",
+        output_params=["-vf", "vflip", "-preset", ENCODER_PRESET])
 
 
 GHOST_RGBA = (0.95, 0.55, 0.1, 0.35)
 """Colour of the measured pose of a replay log (translucent orange)."""
 
 
-def _add_ghost(ghost: Replay, data, t: float, scene, opt, pert) -> None:
+def _add_ghost(ghost: Replay, data, t: float, opt, pert, scene) -> None:
     """Add the moving bodies of ``ghost`` at ``t`` to ``scene``, tinted :data:`GHOST_RGBA`."""
     import mujoco
 
@@ -193,9 +214,7 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
     Raises:
         RenderError: bad arguments, no OpenGL, or the encoder fails.
     """
-    import imageio.v2 as imageio
     import mujoco
-    from PIL import ImageFont
 
     out = Path(out)
     if not (fps > 0 and math.isfinite(fps)):
@@ -232,35 +251,29 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
     data = mujoco.MjData(model)
     ghost = measured_ghost(replay)  # an `aero2-twin replay` log: the measured pose as a ghost
     ghost_data = mujoco.MjData(model) if ghost is not None else None
-    vis_opt, vis_pert = mujoco.MjvOption(), mujoco.MjvPerturb()
-    font = ImageFont.load_default(size=max(12, height // 36))
     tmp = out.with_name(out.stem + ".partial.mp4")
     t0 = time.perf_counter()
+    encoder = None
     try:
-        writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
-                                    pixelformat="yuv420p", quality=7, macro_block_size=2,
-                                    ffmpeg_log_level="error")
-        with writer, mujoco.Renderer(model, height, width) as renderer:
+        encoder = _encoder(tmp, width, height, fps)
+        encoder.send(None)  # start ffmpeg
+        with OffscreenFrames(model, width=width, height=height, camera=camera) as frames:
             for k in range(n):
                 t = min(k * speed / fps, replay.t_end)
                 replay.pose(data, t)
-                renderer.update_scene(data, camera=camera)
-                renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False  # 4-6x faster on llvmpipe
-                renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-                if ghost is not None:
-                    _add_ghost(ghost, ghost_data, t, renderer.scene, vis_opt, vis_pert)
-                frame = renderer.render()
-                if overlay:
-                    text = overlay_text(replay, t)
-                    if ghost is not None:
-                        gp, gy = ghost.angles_at(t)
-                        text += f"\nmeasured (ghost): pitch {gp * R2D:+7.2f} deg   yaw {gy * R2D:+7.2f} deg"
-                    frame = _draw_overlay(frame, text, font)
-                writer.append_data(frame)
+                add = None if ghost is None else partial(_add_ghost, ghost, ghost_data, t, frames.option,
+                                                         frames.perturb)
+                encoder.send(frames.draw(data, overlay=_frame_text(replay, ghost, t) if overlay else "",
+                                         add_geoms=add))
                 if progress:
                     progress(k + 1, n)
+        encoder.close()  # ffmpeg finishes the file
+        encoder = None
         os.replace(tmp, out)
     except BaseException as err:  # Ctrl-C included: no half-written video is left behind
+        if encoder is not None:
+            with contextlib.suppress(Exception):
+                encoder.close()
         with contextlib.suppress(OSError):
             tmp.unlink(missing_ok=True)
         if isinstance(err, (OSError, RuntimeError, mujoco.FatalError)):
