@@ -31,7 +31,7 @@ import numpy as np
 from twin.apps.render import overlay_text, render_video, select_gl_backend
 from twin.config.scenario import load_scenario
 from twin.io.replay import load_replay
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
