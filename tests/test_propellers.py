@@ -86,3 +86,34 @@ def test_from_a_log_the_table1_speeds_come_from_the_motor_lag_state():
     assert motion.speed_at("front", 0.5) == pytest.approx(183.0)
     assert motion.speed_at("back", 0.5) == pytest.approx(-102.0)
     assert PropellerMotion.from_log(model, T, {}.get) is None
+
+
+def test_the_viewer_shows_a_blur_disc_only_while_a_rotor_is_fast(tmp_path):
+    import socket
+
+    import viser
+
+    from conftest import small_scenario
+    from twin.apps.viewer_scene import Aero2Scene
+    from twin.config.scenario import parse_scenario
+    from twin.io.replay import load_replay
+    from twin.pipeline.run import run_scenario
+
+    run = run_scenario(parse_scenario(small_scenario(duration=1.5)), tmp_path / "run").out_dir
+    replay = load_replay(run)
+    fast = float(replay.t[np.argmax(np.abs(replay.column("act.front")))])
+    assert abs(replay.propellers.speed_at("front", fast)) > BLUR_FULL_RAD_S
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+    try:
+        scene = Aero2Scene(server, [replay])
+        front = next(h for rotor, _, h in scene.blur.discs if rotor == "front")
+        scene.update(0.0)
+        assert not front.visible  # at rest: the blades, no disc
+        scene.update(fast)
+        assert front.visible
+        np.testing.assert_allclose(front.position, scene.data.body("front_prop").xpos)
+    finally:
+        server.stop()

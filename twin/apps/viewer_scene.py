@@ -5,7 +5,10 @@ and the floor mapped to viser nodes; ``update_from_mjdata`` moves them). mjviser
 one model per server (its node names are fixed) with opaque materials, so the other
 runs are drawn here as translucent single-colour "ghosts": each moving body's visible
 geoms merged into one mesh with mjviser's own ``merge_geoms`` (same geometry, body
-frame), placed at the body's pose each time the time changes.
+frame), placed at the body's pose each time the time changes. mjviser bakes each geom's
+colour in when it builds the scene, so the blur disc of a fast propeller
+(:mod:`twin.plant.propellers`) is drawn here too: a translucent disc shown while the rotor
+turns faster than the blur speed.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from mjviser import ViserMujocoScene
 from mjviser.conversions import is_fixed_body, merge_geoms
 
 from twin.io.replay import Replay
+from twin.plant.propellers import ROTORS, blur_fraction
 
 __all__ = ["Aero2Scene", "GHOST_COLORS", "set_default_camera"]
 
@@ -66,6 +70,31 @@ class _Ghost:
             handle.wxyz = self.data.xquat[body].copy()
 
 
+class _BlurDiscs:
+    """The blur discs of one run's propellers, shown while a rotor is fast (blur >= 1/2)."""
+
+    COLOR = (150, 152, 158)
+    OPACITY = 0.4
+
+    def __init__(self, server: viser.ViserServer, replay: Replay) -> None:
+        m = replay.model
+        self.replay = replay
+        self.discs: list[tuple[str, int, viser.MeshHandle]] = []
+        for rotor in ROTORS:
+            geom = m.geom(f"{rotor}_blur").id
+            mesh = merge_geoms(m, [geom])
+            handle = server.scene.add_mesh_simple(
+                f"/blur/{rotor}", np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.uint32),
+                color=self.COLOR, opacity=self.OPACITY, cast_shadow=False, receive_shadow=False, visible=False)
+            self.discs.append((rotor, int(m.geom_bodyid[geom]), handle))
+
+    def update(self, data: mujoco.MjData, t: float) -> None:
+        for rotor, body, handle in self.discs:
+            handle.position = data.xpos[body].copy()
+            handle.wxyz = data.xquat[body].copy()
+            handle.visible = blur_fraction(self.replay.propellers.speed_at(rotor, t)) >= 0.5
+
+
 class Aero2Scene:
     """Runs drawn in one viser scene: ``replays[primary]`` opaque, the others as ghosts.
 
@@ -89,6 +118,7 @@ class Aero2Scene:
         self.mj_scene: ViserMujocoScene | None = None
         self.data: mujoco.MjData | None = None
         self.ghosts: list[_Ghost] = []
+        self.blur: _BlurDiscs | None = None
         self.set_primary(primary)
 
     def set_primary(self, index: int) -> None:
@@ -103,6 +133,7 @@ class Aero2Scene:
             self.mj_scene = ViserMujocoScene(self.server, primary.model, num_envs=1)
             self.mj_scene.camera_tracking_enabled = False  # fixed base: keep the floor at z = 0
             self.data = mujoco.MjData(primary.model)
+            self.blur = _BlurDiscs(self.server, primary) if primary.propellers is not None else None
             others = [r for i, r in enumerate(self.replays) if i != index]
             self.ghosts = [_Ghost(self.server, r, f"g{k}", GHOST_COLORS[k % len(GHOST_COLORS)],
                                   self.ghost_opacity) for k, r in enumerate(others)]
@@ -116,6 +147,8 @@ class Aero2Scene:
             with self.server.atomic():
                 self.replays[self.primary].pose(self.data, t)
                 self.mj_scene.update_from_mjdata(self.data)
+                if self.blur is not None:
+                    self.blur.update(self.data, t)
                 for ghost in self.ghosts:
                     ghost.update(t)
 

@@ -59,6 +59,7 @@ class Replay:
         scenario: the resolved scenario of the run.
         model: the MuJoCo model rebuilt from the scenario.
         sliding_names: the controller's sliding-variable signals (``ctrl.<name>`` columns).
+        propellers: the propellers driven by the logged rotor speeds (None when the log has none).
     """
 
     path: Path
@@ -69,7 +70,7 @@ class Replay:
     sliding_names: tuple[str, ...] = ()
     idx: JointIndices = field(init=False, repr=False)
     _ball: tuple[int, np.ndarray] | None = field(init=False, repr=False, default=None)
-    _propellers: PropellerMotion | None = field(init=False, repr=False, default=None)
+    propellers: PropellerMotion | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         self.idx = joint_indices(self.model)
@@ -77,7 +78,7 @@ class Replay:
         if DUMMY_JOINT in names and all(c in self.log.recording for c in DUMMY_QUAT):
             adr = int(self.model.joint(DUMMY_JOINT).qposadr[0])
             self._ball = adr, np.column_stack([self.log[c] for c in DUMMY_QUAT])
-        self._propellers = PropellerMotion.from_log(self.model, self.t, self.column)
+        self.propellers = PropellerMotion.from_log(self.model, self.t, self.column)
 
     @property
     def t(self) -> np.ndarray:
@@ -144,8 +145,8 @@ class Replay:
             if q is not None:
                 adr = self._ball[0]
                 data.qpos[adr:adr + 4] = q
-        if self._propellers is not None:  # blade angles and blur from the rotor speeds
-            self._propellers.apply(self.model, data, t)
+        if self.propellers is not None:  # blade angles and blur from the rotor speeds
+            self.propellers.apply(self.model, data, t)
         mujoco.mj_kinematics(self.model, data)
         mujoco.mj_camlight(self.model, data)
 
