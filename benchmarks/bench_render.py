@@ -4,7 +4,8 @@
                                       [--scenario scenarios/sta3_tracking.yaml]
 
 Runs the scenario once, then renders ``--frames`` frames of its log, each figure the best
-of ``--repeats`` interleaved rounds (the machine is shared), in frames per second:
+of ``--repeats`` interleaved rounds (the machine is shared), in frames per second, all at
+the video's anti-aliasing (``twin.apps.render.MSAA_SAMPLES``):
 
 * ``mujoco.Renderer alone``: one reused ``mujoco.Renderer``, pose + ``update_scene`` +
   ``render()`` per frame, no overlay, no encoding (shadows and reflections off);
@@ -28,7 +29,7 @@ from pathlib import Path
 import imageio_ffmpeg
 import numpy as np
 
-from twin.apps.render import overlay_text, render_video, select_gl_backend
+from twin.apps.render import MSAA_SAMPLES, overlay_text, render_video, select_gl_backend
 from twin.config.scenario import load_scenario
 from twin.io.replay import load_replay
 from twin.pipeline.run import run_scenario
@@ -124,6 +125,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         run_scenario(load_scenario(args.scenario), Path(tmp) / "run")
         replay = load_replay(Path(tmp) / "run")
+        replay.model.vis.quality.offsamples = MSAA_SAMPLES  # every case draws the same frames
         cases = {
             "mujoco.Renderer alone": lambda: renderer_alone(replay, *size),
             "OffscreenFrames alone (+ overlay)": lambda: offscreen_alone(replay, *size),
@@ -138,7 +140,7 @@ def main() -> None:
         for name in ("ref.mp4", "twin.mp4"):
             _check(Path(tmp) / name, args.frames, args.width, args.height)
     print(f"{args.frames} frames at {args.width}x{args.height}, camera {args.camera}, MUJOCO_GL={backend}, "
-          f"best of {args.repeats}")
+          f"{MSAA_SAMPLES} MSAA samples, best of {args.repeats}")
     base = best["mujoco.Renderer alone"]
     for name, fps in best.items():
         print(f"  {name:50s} {fps:7.1f} fps   ({fps / base:4.2f} x the renderer alone)")

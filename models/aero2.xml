@@ -16,8 +16,9 @@
   variant (spinning rotor bodies, DC motors) is aero2_rig.xml. models/README.md derives
   each number.
 
-  Geometry (m): sized by eye from the vendor's product photographs around the 0.1674 m
-  thrust arm of Table 1; colours: Quanser black and blue, aluminium axle and motors.
+  Geometry (m): chosen by eye to resemble the Aero 2 (not measured) around the 0.1674 m
+  thrust arm of Table 1; colours: black and Quanser blue, aluminium axle and motors, a red
+  front motor so that front and back are told apart.
 -->
 <mujoco model="aero2">
   <compiler angle="radian" autolimits="true" meshdir="meshes"/>

@@ -159,9 +159,13 @@ def _frame_text(replay: Replay, ghost: Replay | None, t: float) -> str:
     return text
 
 
+MSAA_SAMPLES = 0
+"""Multisample anti-aliasing of video frames (the scene's default is 4): a software renderer
+draws a 640x360 frame 2.5-3x faster without it, at the cost of slightly stepped edges."""
+
 ENCODER_PRESET = "veryfast"
-"""x264 preset: 4-5x the frames per second of the default (``medium``) at this frame content,
-for a somewhat larger file."""
+"""x264 preset: somewhat faster than the default (``medium``) for a 6 % larger file at
+640x360 (measured here: 65-88 against 66-73 frames/s for the encoder alone, under load)."""
 
 
 def _encoder(path: Path, width: int, height: int, fps: float):
@@ -195,7 +199,7 @@ def _add_ghost(ghost: Replay, data, t: float, opt, pert, scene) -> None:
 
 def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: int = 1280, height: int = 720,
                  camera: str = "iso", speed: float = 1.0, overlay: bool = True,
-                 progress: Callable[[int, int], None] | None = None,
+                 msaa_samples: int = MSAA_SAMPLES, progress: Callable[[int, int], None] | None = None,
                  warn: Callable[[str], None] | None = None) -> RenderStats:
     """Render ``replay`` to the MP4 file ``out``.
 
@@ -208,6 +212,7 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
         camera: a camera name of the scene (``front``, ``side``, ``iso``, ``top``).
         speed: simulated seconds per video second (> 0).
         overlay: draw the text overlay.
+        msaa_samples: multisample anti-aliasing samples per pixel (0: none, see :data:`MSAA_SAMPLES`).
         progress: called with (frames done, frames total) after each frame.
         warn: receives the message when the OpenGL backend falls back.
 
@@ -223,6 +228,8 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
         raise RenderError(f"--speed: expected a positive number, got {speed}")
     if not fps <= MAX_FPS:
         raise RenderError(f"--fps: expected at most {MAX_FPS:g} frames per second, got {fps:g}")
+    if not (isinstance(msaa_samples, int) and 0 <= msaa_samples <= 16):
+        raise RenderError(f"msaa_samples: expected an integer from 0 to 16, got {msaa_samples!r}")
     if width < 16 or height < 16 or width % 2 or height % 2 or width > MAX_SIDE_PX or height > MAX_SIDE_PX:
         raise RenderError(f"--width/--height: expected even sizes of 16 to {MAX_SIDE_PX} px, got {width}x{height}")
     planned = replay.duration * fps / speed
@@ -247,6 +254,7 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
 
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+    model.vis.quality.offsamples = msaa_samples
     n = frame_count(replay.duration, fps=fps, speed=speed)
     data = mujoco.MjData(model)
     ghost = measured_ghost(replay)  # an `aero2-twin replay` log: the measured pose as a ghost
