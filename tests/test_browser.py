@@ -67,16 +67,17 @@ def test_chromium_screenshot_shows_the_3d_rig_and_a_plot(tmp_path):
             img = shot
             scene = img[:, : int(W * 0.55)]   # left: the 3D canvas (the GUI panel floats on the right)
             panel = img[:, int(W * 0.6):]
-            # the rotor guards (material "guard", rgb 0.05 0.25 0.7) and the near-black base plate
-            blue = (scene[..., 2] > 120) & (scene[..., 0] < 70) & (scene[..., 2] - scene[..., 0] > 80)
-            dark = scene.max(axis=2) < 60
-            if blue.sum() > 500 and dark.sum() > 500 and near(panel, (31, 119, 180)).sum() > 50 \
+            # the rig's Quanser blue (base band, light ring, yoke label) and its black body, which
+            # the viewer's lights draw mid grey
+            blue = (scene[..., 2] > 150) & (scene[..., 2] - scene[..., 0] > 60)
+            dark = (scene.max(axis=2) - scene.min(axis=2) < 20) & (scene.max(axis=2) > 40) & (scene.max(axis=2) < 140)
+            if blue.sum() > 300 and dark.sum() > 500 and near(panel, (31, 119, 180)).sum() > 50 \
                     and near(panel, (214, 39, 40)).sum() > 30:
                 break  # a page still loading its scene or panels gets another shot
     assert img is not None, "headless Chromium hung on every attempt"
     assert img.shape == (H, W, 3)
-    assert blue.sum() > 500, f"no rotor guards in the 3D view ({blue.sum()} blue pixels)"
-    assert dark.sum() > 500, f"no base plate in the 3D view ({dark.sum()} dark pixels)"
+    assert blue.sum() > 300, f"no Quanser blue of the rig in the 3D view ({blue.sum()} blue pixels)"
+    assert dark.sum() > 500, f"no rig body in the 3D view ({dark.sum()} dark pixels)"
     # the pitch panel: the response (#1f77b4) and the reference (#d62728) lines, and the time marker
     assert near(panel, (31, 119, 180)).sum() > 50, "no pitch curve in the GUI panel"
     assert near(panel, (214, 39, 40)).sum() > 30, "no reference curve in the GUI panel"
