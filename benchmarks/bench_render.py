@@ -15,13 +15,16 @@ the video's anti-aliasing (``twin.apps.render.MSAA_SAMPLES``):
   writer, the way of rendering that copies and converts every frame (the reference);
 * ``render_video``: the twin's MP4 path (twin/apps/render.py): render, overlay, pipe to ffmpeg.
 
-The MP4s are read back (frame count and size) before any figure is printed. Prints the
-figures and their ratios, no verdict.
+Beside each rate: the CPU time per frame (this process with its renderer threads, plus
+ffmpeg), which a shared machine's load does not inflate as it does the wall time. The MP4s
+are read back (frame count and size) before any figure is printed. Prints the figures and
+their ratios, no verdict.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -35,6 +38,13 @@ from twin.io.replay import load_replay
 from twin.pipeline.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process (its renderer threads included) and its finished children
+    (ffmpeg)."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
 
 
 def _times(replay, frames: int) -> np.ndarray:
@@ -134,16 +144,20 @@ def main() -> None:
             "render_video (render + overlay + encode)": lambda: twin_mp4(replay, *size, Path(tmp) / "twin.mp4"),
         }
         best = {name: 0.0 for name in cases}
+        cpu_ms = {name: float("inf") for name in cases}
         for _ in range(args.repeats):
             for name, case in cases.items():
+                c0 = _cpu_s()
                 best[name] = max(best[name], case())
+                cpu_ms[name] = min(cpu_ms[name], (_cpu_s() - c0) / args.frames * 1e3)
         for name in ("ref.mp4", "twin.mp4"):
             _check(Path(tmp) / name, args.frames, args.width, args.height)
     print(f"{args.frames} frames at {args.width}x{args.height}, camera {args.camera}, MUJOCO_GL={backend}, "
           f"{MSAA_SAMPLES} MSAA samples, best of {args.repeats}")
     base = best["mujoco.Renderer alone"]
     for name, fps in best.items():
-        print(f"  {name:50s} {fps:7.1f} fps   ({fps / base:4.2f} x the renderer alone)")
+        print(f"  {name:50s} {fps:7.1f} fps   ({fps / base:4.2f} x the renderer alone)   "
+              f"{cpu_ms[name]:6.2f} ms CPU/frame")
 
 
 if __name__ == "__main__":

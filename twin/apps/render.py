@@ -164,8 +164,8 @@ MSAA_SAMPLES = 0
 draws a 640x360 frame 2.5-3x faster without it, at the cost of slightly stepped edges."""
 
 ENCODER_PRESET = "veryfast"
-"""x264 preset: somewhat faster than the default (``medium``) for a 6 % larger file at
-640x360 (measured here: 65-88 against 66-73 frames/s for the encoder alone, under load)."""
+"""x264 preset: at 640x360 it takes 4.3 ms of CPU per frame against 10.1 ms for the default
+(``medium``), for a 6 % larger file (``ultrafast``: 2.4 ms, 2.6x the file)."""
 
 
 def _encoder(path: Path, width: int, height: int, fps: float):
