@@ -10,7 +10,7 @@ import pytest
 from twin.plant.linearize import linearize
 from twin.plant.meshes import GUARD_RING
 from twin.plant.mjcf_sync import RIG_SET, RIG_XML, TABLE1_SET, stale_files
-from twin.plant.model import MODELS_DIR, ROBOT_XML, SCENE_XML, build_model, build_spec
+from twin.plant.model import MODELS_DIR, ROBOT_XML, SCENE_XML, build_model
 from twin.plant.naming import joint_indices
 from twin.plant.params import PARAMETER_SETS, get_params
 
