@@ -28,7 +28,6 @@ from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
-
 from twin.apps.offscreen import OffscreenFrames
 from twin.io.replay import Replay, measured_ghost
 
