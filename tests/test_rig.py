@@ -34,20 +34,50 @@ def _speed(model, rows, which):
     return rows[:, int(model.sensor(rotor.SPEED_SENSORS[which]).adr[0])]
 
 
-@pytest.mark.parametrize("volts, expected", [(10.0, 180.0), (18.0, 300.0)])
+@pytest.mark.parametrize("volts, expected", [(1.0, 12.0), (2.0, 40.0), (5.0, 102.0), (10.0, 183.0)])
 def test_steady_rotor_speed_matches_the_measured_speed_voltage_curve(volts, expected):
+    """Both rotors: the speeds measured on a real Aero at 1 / 2 / 5 / 10 V (the dead-zone shape)."""
     model = _model()
-    _, rows = _run(model, volts, volts, 2.0)
+    _, rows = _run(model, volts, volts, 3.0)
     for which in rotor.ROTORS:
         assert _speed(model, rows, which)[-1] == pytest.approx(expected, rel=0.02)
 
 
-def test_rotor_has_a_dead_zone_below_about_one_and_a_half_volts():
+def test_rotor_sticks_below_its_breakaway_voltage_and_turns_above():
     model = _model()
-    _, rows = _run(model, 1.0, 1.0, 2.0)
+    breakaway_V = RIG.Cr * RIG.Rm / RIG.Km
+    _, rows = _run(model, 0.8 * breakaway_V, 0.8 * breakaway_V, 2.0)
     assert abs(_speed(model, rows, "front")[-1]) < 1.0   # stiction holds it (soft constraint creep only)
-    _, rows = _run(model, 2.5, 2.5, 2.0)
-    assert _speed(model, rows, "front")[-1] > 10.0
+    _, rows = _run(model, 1.5 * breakaway_V, 1.5 * breakaway_V, 2.0)
+    assert _speed(model, rows, "front")[-1] > 5.0
+
+
+@pytest.mark.parametrize("volts", [24.0, -24.0])
+def test_amplifier_current_limit_caps_the_motor_torque_from_rest(volts):
+    """From rest at 24 V the motor would draw 24 / 8.4 = 2.9 A; the amplifier gives 2 A peak."""
+    model = _model()
+    d = mujoco.MjData(model)
+    d.ctrl[model.actuator("front_motor").id] = volts
+    mujoco.mj_forward(model, d)
+    assert d.actuator_force[model.actuator("front_motor").id] == pytest.approx(math.copysign(RIG.Km * RIG.I_max, volts))
+    unlimited = _model(RIG.replace(I_max=0.0))
+    d = mujoco.MjData(unlimited)
+    d.ctrl[unlimited.actuator("front_motor").id] = volts
+    mujoco.mj_forward(unlimited, d)
+    assert d.actuator_force[unlimited.actuator("front_motor").id] == pytest.approx(RIG.Km * volts / RIG.Rm)
+
+
+def test_compiled_rotor_law_equals_the_python_reference_for_every_actuator():
+    model = _model(RIG.replace(kT_rev=0.5 * RIG.kT_fwd, Cr_slide=0.5 * RIG.Cr))
+    d = mujoco.MjData(model)
+    spin = rotor.rotor_dofs(model)
+    for front, back, w_front, w_back in ((-20.0, 7.0, 50.0, -30.0), (24.0, -24.0, -300.0, 10.0), (0.3, 0.0, 0.0, 2.0)):
+        d.ctrl[model.actuator("front_motor").id], d.ctrl[model.actuator("back_motor").id] = front, back
+        d.qvel[spin[0]], d.qvel[spin[1]] = w_front, w_back
+        mujoco.mj_forward(model, d)
+        for i in range(model.nu):
+            if model.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_USER:
+                assert d.actuator_force[i] == pytest.approx(rotor.aero_bias(model, d, i), rel=1e-12, abs=1e-15)
 
 
 def test_rotor_speed_time_constant_is_the_measured_0_154_s_at_10_volts():

@@ -31,9 +31,9 @@ Cp, Cy                    ``pitch`` / ``yaw`` joint ``frictionloss``
 pitch_limit               ``pitch`` joint ``range`` = +-pitch_limit (0: none)
 Jr, rotor_mass            rotor bodies: mass, inertia (Jr/2, Jr/2, Jr) about the hub;
                           subtracted from the arm so the totals stay Jp and Jy
-Km, Rm                    ``*_motor``: gain Km/Rm (N m/V), bias -Km^2/Rm w
+Km, Rm, I_max, Cr_slide   ``*_motor``: user bias (twin/plant/rotor.py, motor_torque)
 Dr, Cr                    ``*_spin`` joint ``damping`` / ``frictionloss``
-kT_*, kQ_*                ``*_thrust`` / ``*_drag`` ``biasprm`` (user bias)
+kT_*, kQ_*, back_k*_ratio ``*_thrust`` / ``*_drag`` ``biasprm`` (user bias)
 J_roll                    arm inertia about x (0: the estimate of :func:`roll_inertia`)
 ========================  =====================================================
 
@@ -279,7 +279,6 @@ def _add_rig_physics(spec: mujoco.MjSpec, params: PlantParams) -> None:
     if params.pitch_limit > 0:
         pitch.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         pitch.range = [-params.pitch_limit, params.pitch_limit]
-    gain, back_emf = params.Km / params.Rm, params.Km**2 / params.Rm
     for name in rotor_physics.ROTORS:
         body = spec.body(f"{name}_rotor")
         body.explicitinertial = True
@@ -295,12 +294,14 @@ def _add_rig_physics(spec: mujoco.MjSpec, params: PlantParams) -> None:
         motor.trntype, motor.target = mujoco.mjtTrn.mjTRN_JOINT, spin.name
         motor.gear = [1.0, 0, 0, 0, 0, 0]
         motor.dyntype = mujoco.mjtDyn.mjDYN_NONE
-        motor.gainprm[0] = gain
-        motor.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        motor.biasprm[:3] = [0.0, 0.0, -back_emf]
+        motor.gainprm[0] = 0.0
+        motor.biastype = mujoco.mjtBias.mjBIAS_USER
+        motor.biasprm[:8] = [params.Km, params.Rm, 0.0, rotor_physics.MOTOR_LAW, params.I_max,
+                             params.Cr - params.Cr_slide, params.w_stribeck, params.v_max]
+        thrust, drag = (params.back_kT_ratio, params.back_kQ_ratio) if name == "back" else (1.0, 1.0)
         for kind, gear, k_fwd, k_rev in (
-                ("thrust", [0, 0, 1.0, 0, 0, 0], params.kT_fwd, params.kT_rev),
-                ("drag", [0, 0, 0, 0, 0, -_SPIN_SIGN[name]], params.kQ_fwd, params.kQ_rev)):
+                ("thrust", [0, 0, 1.0, 0, 0, 0], thrust * params.kT_fwd, thrust * params.kT_rev),
+                ("drag", [0, 0, 0, 0, 0, -_SPIN_SIGN[name]], drag * params.kQ_fwd, drag * params.kQ_rev)):
             act = spec.add_actuator()
             act.name, act.trntype, act.target = f"{name}_{kind}", mujoco.mjtTrn.mjTRN_SITE, f"{name}_rotor"
             act.gear = gear
@@ -319,7 +320,7 @@ def _finish_rig(model: mujoco.MjModel) -> None:
     detection when no geom pair can touch."""
     for name in rotor_physics.ROTORS:
         dof = float(model.joint(rotor_physics.SPIN_JOINTS[name]).dofadr[0])
-        for kind in ("thrust", "drag"):
+        for kind in ("motor", "thrust", "drag"):
             model.actuator(f"{name}_{kind}").biasprm[2] = dof
     ct, ca = model.geom_contype, model.geom_conaffinity
     if model.npair == 0 and not ((ct[:, None] & ca[None, :]) | (ca[:, None] & ct[None, :])).any():

@@ -4,8 +4,9 @@ Each set is a frozen :class:`PlantParams`. ``fellag2024`` (the default) is Table
 Fellag & Belhocine, ICINCO 2024; numbers the paper does not give come from the vendor's
 material, each with its source beside it. ``quanser_aero_rig`` is the rig-physics set
 (``plant.rotor: rig``, twin/plant/rotor.py): rotor speed states, thrust and drag in
-w|w|, Coulomb friction, built from the facts measured on a real Aero (DESIGN.md, "The
-real rig"). A scenario overrides any field by name (``plant.overrides``) without editing
+w|w| per rotor, the amplifier's current limit, Stribeck rotor friction and Coulomb friction
+on both axes, from the vendor's figures and from figures measured on public open-loop data
+of a real Quanser Aero (the notes above ``_RIG``). A scenario overrides any field by name (``plant.overrides``) without editing
 XML, or loads a whole set from a YAML file (``plant.params: path.yaml``, as written by
 ``aero2-twin identify``); :func:`twin.plant.model.build_model` turns a set into an
 ``mjModel``.
@@ -63,11 +64,18 @@ class PlantParams:
         Km: Motor torque constant = back-EMF constant, N m/A = V s/rad.
         Rm: Motor armature resistance, Ohm.
         Dr: Rotor viscous friction, N m s/rad.
-        Cr: Rotor Coulomb friction (stiction: the dead zone below Cr Rm / Km volts), N m.
-        kT_fwd, kT_rev: Thrust coefficient, forward / reverse spin, N s^2/rad^2
+        Cr: Rotor breakaway (static) friction, N m: the spin hinge's ``frictionloss``; the
+            rotor stays put below Cr Rm / Km volts.
+        Cr_slide: Rotor sliding friction at speed, N m (<= Cr): friction falls from Cr at rest
+            to Cr_slide as exp(-(w / w_stribeck)^2) (a Stribeck curve).
+        w_stribeck: Stribeck speed of that fall, rad/s.
+        I_max: Amplifier current limit, A (0: none): the motor torque is Km clip(i, +-I_max).
+        kT_fwd, kT_rev: Front-rotor thrust coefficient, forward / reverse spin, N s^2/rad^2
             (thrust = kT w|w|).
-        kQ_fwd, kQ_rev: Aerodynamic drag-torque coefficient, forward / reverse spin,
-            N m s^2/rad^2 (drag = kQ w|w|, opposing the spin).
+        kQ_fwd, kQ_rev: Front-rotor aerodynamic drag-torque coefficient, forward / reverse
+            spin, N m s^2/rad^2 (drag = kQ w|w|, opposing the spin).
+        back_kT_ratio, back_kQ_ratio: The back rotor's thrust and drag coefficients as
+            multiples of the front rotor's (both spin directions).
     """
 
     Jp: float = 0.0232
@@ -93,10 +101,15 @@ class PlantParams:
     Rm: float = 8.4
     Dr: float = 0.0
     Cr: float = 0.00635
+    Cr_slide: float = 0.00635
+    w_stribeck: float = 40.0
+    I_max: float = 0.0
     kT_fwd: float = 2.96e-6
     kT_rev: float = 2.96e-6
     kQ_fwd: float = 2.75e-7
     kQ_rev: float = 2.75e-7
+    back_kT_ratio: float = 1.0
+    back_kQ_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -106,13 +119,16 @@ class PlantParams:
         for name in ("Jp", "Jy", "mass", "Dt", "v_max"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}: expected a positive number, got {getattr(self, name)!r}")
-        for name in ("Jr", "rotor_mass", "Km", "Rm"):
+        for name in ("Jr", "rotor_mass", "Km", "Rm", "w_stribeck"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}: expected a positive number, got {getattr(self, name)!r}")
         for name in ("Dp", "Dy", "Ksp", "tau_m", "Cp", "Cy", "pitch_limit", "J_roll", "Dr", "Cr",
                      "kT_fwd", "kT_rev", "kQ_fwd", "kQ_rev"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: expected a number >= 0, got {getattr(self, name)!r}")
+        if self.Cr_slide > self.Cr:
+            raise ValueError(f"Cr_slide: expected at most the breakaway friction Cr = {self.Cr!r}, "
+                             f"got {self.Cr_slide!r}")
 
     def com_offset(self) -> float:
         """Centre-of-mass distance below the pitch axis, m, such that m g l = Ksp."""
@@ -134,31 +150,50 @@ class PlantParams:
         return dataclasses.replace(self, **overrides)
 
 
-RIG_FIELDS = ("Cp", "Cy", "pitch_limit", "J_roll", "Jr", "rotor_mass", "Km", "Rm", "Dr", "Cr",
-              "kT_fwd", "kT_rev", "kQ_fwd", "kQ_rev")
+RIG_FIELDS = ("Cp", "Cy", "pitch_limit", "J_roll", "Jr", "rotor_mass", "Km", "Rm", "Dr", "Cr", "Cr_slide",
+              "w_stribeck", "I_max", "kT_fwd", "kT_rev", "kQ_fwd", "kQ_rev", "back_kT_ratio", "back_kQ_ratio")
 """The fields of the rig physics (see :class:`PlantParams`)."""
 
-# The rig set, from the open-loop measurements of a real Aero (DESIGN.md, "The real rig"):
-# * rotor: Rm 8.4 Ohm (the armature resistance Quanser gives for its small coreless DC motors,
-#   e.g. the QUBE-Servo 2's; not checked for the Aero: only Km/Rm and Km^2/Rm enter); Km and kQ so
-#   that the steady speed is 180 rad/s at 10 V and 300 rad/s at 18 V with the dead zone
-#   at 1.5 V (Cr = 1.5 Km / Rm): (Km/Rm)(V - 1.5) = (Km^2/Rm) w + kQ w^2 at both points
-#   gives Km = 0.0356 V s/rad, kQ = 2.75e-7 N m s^2; Jr so that the speed time constant
-#   at 180 rad/s, Jr / (Km^2/Rm + 2 kQ w), is the measured 0.154 s: Jr = 3.84e-5 kg m^2.
-# * thrust: kT so that the linear gain at 10 V is 3x Table 1's Kpp ("Kpp about 3x
-#   larger"): kT (180 rad/s)^2 = 3 * 0.0032 N/V * 10 V -> kT = 2.96e-6 N s^2.
-# * pitch stiffness 0.040 N m/rad (measured); Coulomb friction on pitch and yaw and the
-#   yaw damping are estimates consistent with the constant-step decay and the dead stops
-#   seen in the data (not measured values: identify them on your rig); inertias as Table 1
-#   (only ratios to the inertias are identifiable from angle data).
-# * reverse coefficients equal to forward ones (no reverse data: identify them).
-# * Kpp .. Kyy, tau_m: the rig physics linearised at 10 V (the design model a controller gets;
-#   rig mode itself does not use them): thrust kT w^2 / 10 V = 0.00959 N/V, drag
-#   kQ w^2 / (10 V Dt) = 0.00532 N/V, tau_m the measured 0.154 s.
-_W10 = 180.0  # rad/s at 10 V
-_RIG = dict(Ksp=0.040, Dp=0.0020, Dy=0.012, Cp=0.0015, Cy=0.004, tau_m=0.154, v_max=24.0,
-            Kpp=2.96e-6 * _W10**2 / 10.0, Kyy=2.96e-6 * _W10**2 / 10.0,
-            Kyp=-2.75e-7 * _W10**2 / (10.0 * 0.1674), Kpy=2.75e-7 * _W10**2 / (10.0 * 0.1674))
+# The rig set (models/README.md, "Rig mode", has the provenance table). Sources:
+# [M] Quanser Aero 2 User Manual, system parameters: Rm 8.4 Ohm, kt = km 0.042 N m/A, motor
+#     rotor inertia 4.0e-6 kg m^2, 3050 rpm and 0.54 A at 18 V nominal, amplifier 2 A peak.
+# [Q] Quanser's public parameter files, quanser/Quanser_Academic_Resources,
+#     5_research/aero2/simulink/2dof_heli_PD/aero2_parameters*.m (Table 1's identified set).
+# [R] measured on public open-loop data of a real Quanser Aero (the training experiments
+#     only: motor-speed steps, yaw coast-downs, the static thrust table; no figure of the
+#     held-out two-motor step test enters): steady rotor speed 12 / 40 / 102 / 183 rad/s at
+#     1 / 2 / 5 / 10 V, spin-up time constant 0.154 s, yaw coast-downs 0.20-0.23 rad/s^2
+#     plus 0.02-0.06 1/s x rate, static thrust kT about 1.5e-6 N s^2, Ksp 0.040 N m/rad.
+# Derivations:
+# * Km, Rm, I_max from [M]. The steady rotor load Km (V - Km w) / Rm at the four [R] speeds
+#   is 2.48 / 1.60 / 3.58 / 11.57 mN m: it falls from 1 to 2 V, so the friction is a Stribeck
+#   curve. Cr + (Cr_slide - Cr)(1 - exp(-(w/w_s)^2)) + kQ w^2 fitted to the four points
+#   (within 0.3 %) gives Cr 2.64e-3 N m (breakaway: the rotor sticks below 0.53 V),
+#   Cr_slide 0, w_s 41.6 rad/s, kQ_fwd 3.44e-7 N m s^2 with Dr = 0 (steady speeds give the
+#   total load only: the split between aerodynamic drag kQ, which reaches the body, and
+#   bearing loss Dr, which does not, needs yaw data; kQ here is its upper bound). Check
+#   against a figure not fitted: 290 rad/s at 18 V, against [M]'s 319 rad/s (3050 rpm).
+# * Jr 4.53e-5 kg m^2 (motor rotor 4.0e-6 [M] plus the propeller): a 0 -> 10 V step of
+#   this model reaches 63 % of its speed in the measured 0.154 s [R]. Check against a figure
+#   not fitted: spin-down to 10 % takes 0.40 s, against about 0.41 s measured [R].
+# * kT_fwd 1.5e-6 [R] (10 V: 50 mN of thrust, 0.21 rad of static pitch with Ksp 0.040).
+# * back_kT_ratio 1.90 from [Q]: Kyy / Kpp = 0.0061 / 0.00321 (the rotors' thrust gains
+#   differ there by about 2x). back_kQ_ratio 1: [Q]'s Kpy / |Kyp| = 0.43 would make the back
+#   rotor spin at 207 rad/s at 10 V, against the 183 rad/s measured on both rotors [R].
+# * Cy = Jy 0.21 rad/s^2 = 5.0e-3 N m and Dy = Jy 0.04 1/s = 9.5e-4 N m s [R] (midpoints).
+# * Cp 1.5e-3 N m: an estimate (no pitch coast-down figure); Dp, Jp, Jy as Table 1 [Q].
+# * Reverse coefficients equal to the forward ones (no source: negative volts free them).
+# * Kpp .. Kyy, tau_m: the rig physics linearised at 10 V (183 rad/s): the design model a
+#   controller gets (rig mode itself does not use them).
+_W10 = 183.0  # rad/s at 10 V [R]
+_KM, _RM, _KQ, _KT = 0.042, 8.4, 3.44e-7, 1.5e-6
+_BACK_KT, _BACK_KQ = 0.0061 / 0.00321, 1.0
+_RIG = dict(Ksp=0.040, Dp=0.0020, Dy=0.0238 * 0.04, Cp=0.0015, Cy=0.0238 * 0.21, tau_m=0.154, v_max=24.0,
+            Km=_KM, Rm=_RM, I_max=2.0, Jr=4.53e-5, Dr=0.0,
+            Cr=2.64e-3, Cr_slide=0.0, w_stribeck=41.6,
+            kT_fwd=_KT, kT_rev=_KT, kQ_fwd=_KQ, kQ_rev=_KQ, back_kT_ratio=_BACK_KT, back_kQ_ratio=_BACK_KQ,
+            Kpp=_KT * _W10**2 / 10.0, Kyy=_BACK_KT * _KT * _W10**2 / 10.0,
+            Kyp=-_KQ * _W10**2 / (10.0 * 0.1674), Kpy=_BACK_KQ * _KQ * _W10**2 / (10.0 * 0.1674))
 
 PARAMETER_SETS: dict[str, PlantParams] = {
     # Table 1 of Fellag & Belhocine (2024); mass, tau_m, limits and encoders as above.

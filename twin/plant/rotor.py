@@ -7,24 +7,28 @@ spin-up reaction torque on the arm and the gyroscopic torques from the engine. P
 ==================  ===============================================================
 actuator            force
 ==================  ===============================================================
-``front_motor``     DC motor on the spin hinge: tau = (Km/Rm) V - (Km^2/Rm) w, i.e.
-                    MuJoCo's affine gain/bias (``gainprm[0] = Km/Rm``, ``biasprm[2] =
-                    -Km^2/Rm``); joint damping ``Dr`` and ``frictionloss`` ``Cr`` (the
-                    stiction that makes the dead zone below Cr Rm/Km volts)
+``front_motor``     DC motor on the spin hinge (:func:`motor_torque`): the current
+                    i = (V - Km w) / Rm clipped to the amplifier's +-I_max, torque Km i;
+                    joint damping ``Dr`` and ``frictionloss`` ``Cr`` (the breakaway
+                    friction: the rotor sticks below Cr Rm/Km volts), and the Stribeck
+                    relief (Cr - Cr_slide)(1 - exp(-(w/w_s)^2)) sign(w) that lowers the
+                    sliding friction to Cr_slide at speed
 ``front_thrust``    thrust kT w|w| along the rotor axis (site transmission on the rotor)
 ``front_drag``      drag torque kQ w|w| about the spin axis, opposing the spin: an
                     external torque on the rotor, so in steady state the whole body
                     feels it (the cross coupling Kyp / Kpy of Table 1)
 ==================  ===============================================================
 
-The thrust and drag actuators have ``biastype="user"``: MuJoCo asks
+The motor, thrust and drag actuators have ``biastype="user"`` (gain 0): MuJoCo asks
 :func:`aero_bias` for their force at every evaluation of the dynamics (each RK4 stage,
 every ``mj_forward``, inside ``mujoco.rollout`` too), from the rotor speed of that
 stage. This is why the w|w| law lives in the model rather than in the control callback:
 it is physics, a pure function of the state, right under every integrator and every
 caller that steps the model, with no state of its own. ``biasprm`` carries the law's
-numbers: ``[k_fwd, k_rev, spin dof address]``. :func:`rotor_load` is the law itself, a
-plain function of numbers that a compiled kernel can call as it is.
+numbers: ``[k_fwd, k_rev, spin dof address, 0]`` for thrust and drag, ``[Km, Rm, spin dof
+address, 1, I_max, Cr - Cr_slide, w_s, v_max]`` for a motor (which also reads its own
+``ctrl``, the volts, clipped to +-v_max). :func:`rotor_load` and :func:`motor_torque` are
+the laws themselves, plain functions of numbers that a compiled kernel can call as they are.
 
 The callback is process-global (``mujoco.set_mjcb_act_bias``); :func:`install` puts it in
 place when a rig model is built and refuses to replace another one (MuJoCo's compiler
@@ -46,13 +50,14 @@ volts raise pitch and turn yaw positive.
 from __future__ import annotations
 
 import ctypes
+import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import mujoco
 
-__all__ = ["rotor_load", "aero_bias", "compiled_bias", "install", "set_aside", "rotor_dofs", "rotor_columns", "ROTORS",
-           "SPIN_JOINTS", "SPEED_SENSORS", "SPEED_COLUMNS"]
+__all__ = ["rotor_load", "motor_torque", "actuator_bias", "MOTOR_LAW", "aero_bias", "compiled_bias", "install",
+           "set_aside", "rotor_dofs", "rotor_columns", "ROTORS", "SPIN_JOINTS", "SPEED_SENSORS", "SPEED_COLUMNS"]
 
 ROTORS = ("front", "back")
 SPIN_JOINTS = {"front": "front_spin", "back": "back_spin"}
@@ -74,10 +79,47 @@ def rotor_load(omega: float, k_fwd: float, k_rev: float) -> float:
     return (k_fwd if omega >= 0.0 else k_rev) * omega * abs(omega)
 
 
+MOTOR_LAW = 1.0
+"""``biasprm[3]`` of a motor actuator (0: a thrust or drag actuator)."""
+
+
+def motor_torque(volts: float, omega: float, Km: float, Rm: float, i_max: float, relief: float,
+                 w_s: float, v_max: float) -> float:
+    """Torque of a DC motor on its rotor, N m, with the Stribeck relief of its friction.
+
+    Args:
+        volts: commanded voltage, V (clipped to +-``v_max``).
+        omega: rotor speed w, rad/s.
+        Km: torque constant = back-EMF constant, N m/A.
+        Rm: armature resistance, Ohm.
+        i_max: amplifier current limit, A (0: none).
+        relief: Cr - Cr_slide, N m: how much the friction falls from breakaway to sliding.
+        w_s: Stribeck speed, rad/s.
+        v_max: amplifier voltage limit, V.
+
+    Returns:
+        Km clip((V - Km w) / Rm, +-i_max) + relief (1 - exp(-(w/w_s)^2)) sign(w).
+    """
+    v = min(max(volts, -v_max), v_max)
+    current = (v - Km * omega) / Rm
+    if i_max > 0.0:
+        current = min(max(current, -i_max), i_max)
+    stribeck = relief * (1.0 - math.exp(-(omega / w_s) ** 2))
+    return Km * current + (stribeck if omega >= 0.0 else -stribeck)
+
+
+def actuator_bias(p0: float, p1: float, p3: float, p4: float, p5: float, p6: float, p7: float,
+                  omega: float, ctrl: float) -> float:
+    """The force of one rig actuator from its ``biasprm`` (p0, p1, p3 .. p7), rotor speed and ctrl."""
+    if p3 == MOTOR_LAW:
+        return motor_torque(ctrl, omega, p0, p1, p4, p5, p6, p7)
+    return rotor_load(omega, p0, p1)
+
+
 def aero_bias(m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
     """``mjcb_act_bias``: the force of user-bias actuator ``i`` (see the module docstring)."""
     p = m.actuator_biasprm[i]
-    return rotor_load(d.qvel[int(p[2])], p[0], p[1])
+    return actuator_bias(p[0], p[1], p[3], p[4], p[5], p[6], p[7], d.qvel[int(p[2])], d.ctrl[i])
 
 
 _COMPILED = None
@@ -97,14 +139,17 @@ def compiled_bias():
         from twin.sim.mjdata_layout import checked_offsets
 
         off = checked_offsets()
-        off_prm, off_qvel = off.model_actuator_biasprm, off.qvel
-        load = njit(rotor_load)
+        off_prm, off_qvel, off_ctrl = off.model_actuator_biasprm, off.qvel, off.ctrl
+        load, motor = njit(rotor_load), njit(motor_torque)
         row = 8 * mujoco.mjNBIAS  # bytes per actuator in actuator_biasprm
 
         @cfunc(types.float64(types.intp, types.intp, types.int32), error_model="numpy")
         def bias(m, d, i):  # pragma: no cover - runs as C
-            prm = f64_at(i64_at(m + off_prm) + row * i, 3)
+            prm = f64_at(i64_at(m + off_prm) + row * i, 8)
             omega = f64_at(i64_at(d + off_qvel) + 8 * int(prm[2]), 1)[0]
+            ctrl = f64_at(i64_at(d + off_ctrl) + 8 * i, 1)[0]
+            if prm[3] == MOTOR_LAW:  # the dispatch of actuator_bias
+                return motor(ctrl, omega, prm[0], prm[1], prm[4], prm[5], prm[6], prm[7])
             return load(omega, prm[0], prm[1])
 
         _COMPILED = bias
