@@ -335,23 +335,26 @@ ProgramItem = Annotated[Union[StepItem, PulseItem, ChirpItem, PrbsItem, Multisin
 
 
 class OpenLoopConfig(ControllerConfigBase):
-    """Open-loop voltage programs per motor (controllers/open_loop.py): the sum of the items."""
+    """Open-loop voltage programs per motor (controllers/open_loop.py): the sum of the items.
+    ``limit_V``: the largest |V| a program may ask for, the vendor's recommended 18 V unless
+    raised towards the amplifier's 24 V (a replay of recorded volts)."""
 
     type: Literal["open_loop"]
     front: list[ProgramItem] = Field(default_factory=list)
     back: list[ProgramItem] = Field(default_factory=list)
+    limit_V: Annotated[float, Field(gt=0.0, le=24.0)] = OPEN_LOOP_LIMIT_V
 
     def programs(self) -> tuple[ol.Program, ol.Program]:
         return (ol.Program(tuple(i.build() for i in self.front)),
                 ol.Program(tuple(i.build() for i in self.back)))
 
     def check_duration(self, duration: float) -> str | None:
-        """The one-line problem if a program leaves +-18 V within ``duration`` s (sampled at the rate)."""
+        """The one-line problem if a program leaves +-limit_V within ``duration`` s (sampled at the rate)."""
         times = np.arange(int(np.floor(duration * self.rate + 1e-9))) / self.rate
         for name, program in zip(("front", "back"), self.programs()):
             peak = float(np.max(np.abs(program.sample(times)))) if len(times) else 0.0
-            if peak > OPEN_LOOP_LIMIT_V + 1e-9:
-                return f"{name}: the program reaches {peak:.2f} V; expected |V| <= {OPEN_LOOP_LIMIT_V:g} V"
+            if peak > self.limit_V + 1e-9:
+                return f"{name}: the program reaches {peak:.2f} V; expected |V| <= {self.limit_V:g} V"
         return None
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:

@@ -33,6 +33,7 @@ wrong) is one :class:`~twin.config.errors.ScenarioError` line naming the file.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -43,13 +44,23 @@ import numpy as np
 from twin.config.errors import ScenarioError
 from twin.io.files import not_regular
 
-__all__ = ["Measurement", "CHANNELS", "read_measurement", "parse_columns"]
+__all__ = ["Measurement", "CHANNELS", "read_measurement", "parse_columns", "MAX_PLAUSIBLE_V", "MAX_PLAUSIBLE_RATE",
+           "MAX_FILE_BYTES"]
 
 CHANNELS = ("pitch", "yaw", "pitch_rate", "yaw_rate", "front_speed", "back_speed")
 _ANGULAR = ("pitch", "yaw", "pitch_rate", "yaw_rate")
 _MAT_ROWS = ("t", "front_V", "back_V", "pitch", "yaw")
-_MAX_PLAUSIBLE_V = 30.0        # the amplifier gives +-24 V at most
+MAX_PLAUSIBLE_V = 30.0
+"""Largest |V| read as volts: the amplifier gives +-24 V (beyond it the twin clips, as the
+amplifier does, and says so); more is a unit or column mix-up."""
 _MAX_PLAUSIBLE_PITCH = math.pi  # the arm cannot turn over: more "rad" of pitch are degrees
+MAX_PLAUSIBLE_RATE = 25.0
+"""Largest |rate| of an angle channel read as rad/s (about 4 turns a second; the Aero's arm
+turns far slower): a faster one is in degrees (57x)."""
+RATE_SPAN_S = 0.05
+"""Span over which an angle's rate is taken for that check, s (longer than an encoder step)."""
+MAX_FILE_BYTES = 512 * 1024 * 1024
+"""Largest experiment file read, bytes."""
 D2R = math.pi / 180.0
 REST_WINDOW_S = 0.5
 """Longest start of a record averaged for the initial state, s."""
@@ -137,12 +148,11 @@ def _check(source: str, t: np.ndarray, volts: dict[str, np.ndarray], channels: d
         raise ScenarioError(source, "t", f"expected seconds, got samples {np.median(steps):g} apart over "
                                          f"{t[-1] - t[0]:g} (milliseconds?)")
     for name, v in volts.items():
-        if np.max(np.abs(v)) > _MAX_PLAUSIBLE_V:
-            raise ScenarioError(source, name, f"expected volts within +-24 V, got {np.max(np.abs(v)):.4g} "
-                                              "(a unit or column mix-up?)")
-    if "pitch" in channels and angle_unit == "rad" and np.max(np.abs(channels["pitch"])) > _MAX_PLAUSIBLE_PITCH:
-        raise ScenarioError(source, "pitch", f"expected radians, got |pitch| up to "
-                                             f"{np.max(np.abs(channels['pitch'])):.4g} (degrees? pass --angle-unit deg)")
+        if np.max(np.abs(v)) > MAX_PLAUSIBLE_V:
+            raise ScenarioError(source, name, f"expected volts (the rig's range is +-24 V), got "
+                                              f"{np.max(np.abs(v)):.4g} (a unit or column mix-up?)")
+    if angle_unit == "rad":
+        _sniff_degrees(source, t, channels)
     if angle_unit == "deg":
         channels = {k: (v * D2R if k in _ANGULAR else v) for k, v in channels.items()}
     if not channels:
@@ -150,13 +160,50 @@ def _check(source: str, t: np.ndarray, volts: dict[str, np.ndarray], channels: d
     return Measurement(source, t - t[0], volts["front_V"], volts["back_V"], channels)
 
 
-def _read_csv(path: Path, columns: Mapping[str, str], angle_unit: str) -> Measurement:
+def _sniff_degrees(source: str, t: np.ndarray, channels: dict[str, np.ndarray]) -> None:
+    """ScenarioError when a channel read as radians looks like degrees: |pitch| > pi, or an
+    angle or rate faster than :data:`MAX_PLAUSIBLE_RATE`."""
+    hint = "(degrees? pass --angle-unit deg)"
+    if "pitch" in channels and np.max(np.abs(channels["pitch"])) > _MAX_PLAUSIBLE_PITCH:
+        raise ScenarioError(source, "pitch", f"expected radians, got |pitch| up to "
+                                             f"{np.max(np.abs(channels['pitch'])):.4g} {hint}")
+    lag = max(1, int(np.searchsorted(t, t[0] + RATE_SPAN_S)))
+    for name in ("pitch", "yaw"):
+        if name in channels and len(t) > lag:
+            rate = np.abs(channels[name][lag:] - channels[name][:-lag]) / (t[lag:] - t[:-lag])
+            if float(np.max(rate)) > MAX_PLAUSIBLE_RATE:
+                raise ScenarioError(source, name, f"expected radians, got a rate of {float(np.max(rate)):.4g} "
+                                                  f"units/s over {RATE_SPAN_S:g} s {hint}")
+    for name in ("pitch_rate", "yaw_rate"):
+        if name in channels and float(np.max(np.abs(channels[name]))) > MAX_PLAUSIBLE_RATE:
+            raise ScenarioError(source, name, f"expected rad/s, got |{name}| up to "
+                                              f"{float(np.max(np.abs(channels[name]))):.4g} {hint}")
+
+
+def _text(path: Path) -> str:
+    """The file as text: UTF-8, else Latin-1 (every byte is a character; the numbers are ASCII)."""
     source = str(path)
     try:
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(source, "", f"the file holds {size / 2**20:.0f} MiB; expected at most "
+                                            f"{MAX_FILE_BYTES // 2**20} MiB")
+        raw = path.read_bytes()
     except OSError as err:
         raise ScenarioError(source, "", f"cannot read the file ({err.strerror})") from None
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
+
+
+def _read_csv(path: Path, columns: Mapping[str, str], angle_unit: str) -> Measurement:
+    source = str(path)
+    text = _text(path)
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as err:
+        raise ScenarioError(source, "", f"expected comma-separated numbers ({err})") from None
     rows = [r for r in rows if any(c.strip() for c in r)]
     if not rows:
         raise ScenarioError(source, "", "the file is empty (expected a header t, front_V, back_V, ...)")

@@ -25,7 +25,7 @@ import yaml
 from controllers.linear_model import LinearModel, aero2_linear_model
 
 __all__ = ["PlantParams", "PARAMETER_SETS", "SET_ROTOR", "RIG_FIELDS", "get_params", "load_params_file",
-           "params_to_yaml", "resolve_params", "GRAVITY"]
+           "params_to_yaml", "resolve_params", "GRAVITY", "RIG_PRIOR_SIGMA"]
 
 GRAVITY = 9.81
 """Gravitational acceleration used by the model, m/s^2 (MuJoCo's default magnitude)."""
@@ -205,6 +205,20 @@ PARAMETER_SETS: dict[str, PlantParams] = {
     # The rig-physics set (plant.rotor: rig): see the notes above _RIG.
     "quanser_aero_rig": PlantParams(**_RIG),
 }
+
+RIG_PRIOR_SIGMA: dict[str, float] = {
+    "Jp": 0.05, "Jy": 0.05,                    # [Q] Table 1; only ratios to them are identifiable
+    "Km": 0.05, "Rm": 0.1, "I_max": 0.1,       # [M]
+    "Jr": 0.2,                                 # [R] time constant 0.154 s, the propeller's share
+    "Cr": 0.3, "w_stribeck": 0.3,              # [R] a four-point fit
+    "kT_fwd": 0.2, "kQ_fwd": 0.3,              # [R] thrust table; kQ an upper bound (see Dr)
+    "kT_rev": 0.5, "kQ_rev": 0.5,              # no source: as forward
+    "back_kT_ratio": 0.4, "back_kQ_ratio": 0.4,  # [Q] / [R], the rotors' gains disagree there
+    "Ksp": 0.1, "Dp": 0.5, "Cp": 0.7,          # [R] free decay; Dp from [Q]; Cp an estimate
+    "Dy": 0.5, "Cy": 0.2,                      # [R] coast-downs (ranges 0.02-0.06 and 0.20-0.23)
+}
+"""The stated uncertainty of the rig set: 1-sigma of the natural log of each multiplier
+(0.1: about +-10 %), the Gaussian prior of ``aero2-twin identify``."""
 
 SET_ROTOR: dict[str, str] = {"quanser_aero_rig": "rig"}
 """The rotor model a set is meant for (``plant.rotor`` when a scenario does not say); the

@@ -55,9 +55,10 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 import mujoco
+import numpy as np
 
 __all__ = ["rotor_load", "motor_torque", "actuator_bias", "MOTOR_LAW", "aero_bias", "compiled_bias", "install",
-           "set_aside", "rotor_dofs", "rotor_columns", "ROTORS", "SPIN_JOINTS", "SPEED_SENSORS", "SPEED_COLUMNS"]
+           "set_aside", "rotor_dofs", "rotor_columns", "rotor_constants", "speed_history", "ROTORS", "SPIN_JOINTS", "SPEED_SENSORS", "SPEED_COLUMNS"]
 
 ROTORS = ("front", "back")
 SPIN_JOINTS = {"front": "front_spin", "back": "back_spin"}
@@ -194,3 +195,62 @@ def rotor_dofs(model: mujoco.MjModel) -> tuple[int, int] | tuple[()]:
 def rotor_columns(model: mujoco.MjModel) -> tuple[str, ...]:
     """:data:`SPEED_COLUMNS` for a rig model, () for a Table-1 model."""
     return SPEED_COLUMNS if rotor_dofs(model) else ()
+
+
+def rotor_constants(params, which: str) -> tuple[float, ...]:
+    """The numbers :func:`speed_history` needs for rotor ``which`` of a :class:`PlantParams`:
+    ``(Km, Rm, I_max, Cr, Cr_slide, w_stribeck, v_max, Dr, kQ_fwd, kQ_rev, Jr)`` (the back
+    rotor's drag scaled by ``back_kQ_ratio``)."""
+    drag = params.back_kQ_ratio if which == "back" else 1.0
+    return (params.Km, params.Rm, params.I_max, params.Cr, params.Cr_slide, params.w_stribeck, params.v_max,
+            params.Dr, drag * params.kQ_fwd, drag * params.kQ_rev, params.Jr)
+
+
+def _speed_loop(load, motor):
+    """The loop of :func:`speed_history` over the laws ``load`` and ``motor`` (plain or compiled)."""
+
+    def loop(volts, dt, w0, Km, Rm, i_max, Cr, Cr_slide, w_s, v_max, Dr, kq_fwd, kq_rev, Jr):
+        out = np.empty(len(volts))
+        w = w0
+        relief = Cr - Cr_slide
+        for k in range(len(volts)):
+            out[k] = w
+            drive = motor(volts[k], w, Km, Rm, i_max, relief, w_s, v_max) - Dr * w - load(w, kq_fwd, kq_rev)
+            if w == 0.0:
+                if abs(drive) <= Cr:
+                    continue  # stuck: the breakaway friction holds it
+                friction = Cr if drive > 0.0 else -Cr
+            else:
+                friction = Cr if w > 0.0 else -Cr
+            w_next = w + dt * (drive - friction) / Jr
+            w = 0.0 if w_next * w < 0.0 else w_next  # friction stops it; it does not reverse it
+        return out
+
+    return loop
+
+
+_SPEED_HISTORY = None
+
+
+def speed_history(volts: np.ndarray, dt: float, constants: tuple[float, ...], w0: float = 0.0) -> np.ndarray:
+    """Rotor speed at every step of a voltage history, rad/s: the rotor alone (its motor,
+    friction and drag as in the model), semi-explicit Euler at ``dt``; the arm's motion
+    (gyroscopic terms) is left out. It estimates the unmeasured rotor speeds at the start of
+    a prediction window from the voltages played before it (compiled with numba once per
+    process).
+
+    Args:
+        volts: volts at each step (n,), V.
+        dt: step, s.
+        constants: :func:`rotor_constants`.
+        w0: speed at step 0, rad/s.
+
+    Returns:
+        (n,) speeds, entry k at the start of step k.
+    """
+    global _SPEED_HISTORY
+    if _SPEED_HISTORY is None:
+        from numba import njit
+
+        _SPEED_HISTORY = njit(_speed_loop(njit(rotor_load), njit(motor_torque)))
+    return _SPEED_HISTORY(np.ascontiguousarray(volts, dtype=np.float64), float(dt), float(w0), *constants)
