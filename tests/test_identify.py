@@ -1,9 +1,17 @@
-"""Identification on synthetic data: a known "true rig", encoder quantization and noise."""
+"""Identification on synthetic data made by the twin from a known "true rig".
+
+The true rig is the rig set with several parameters moved by 15-40 %; the data carry
+2048-count encoder angles plus 0.1 deg noise and no rotor speeds, as on the real rig. The
+pulses log one axis each (as the real pulse experiments do): the front drag kQ_fwd then acts
+on the data only through the rotor speed it loads, at one voltage level, where the thrust
+kT w^2 hides it: confounded with kT_fwd.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -12,108 +20,166 @@ import numpy as np
 import pytest
 import yaml
 
-from twin.analysis.identify import DEFAULT_FIT, data_warnings, identify
+import twin.analysis.identify as identify_module
+from twin.analysis.identify import candidates, identify
+from twin.analysis.segments import Diverged
 from twin.config.scenario import load_scenario
 from twin.io.measured import Measurement, read_measurement
-from twin.plant.params import load_params_file, resolve_params
+from twin.plant.params import get_params, params_to_yaml, resolve_params
 from twin.sim.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
-TRUE_RIG = ROOT / "tests" / "data" / "true_rig.yaml"
-EXPERIMENTS = ("rig_pitch_pulse", "rig_yaw_pulse", "rig_two_step")
+BASE = get_params("quanser_aero_rig")
+TRUTH = BASE.replace(Ksp=BASE.Ksp * 1.15, Cy=BASE.Cy * 0.7, Dy=BASE.Dy * 1.4, kT_fwd=BASE.kT_fwd * 1.25)
+ENV = {"PYTHONPATH": str(ROOT), "PATH": ""}
 
 
-def synthetic(name: str, out: Path, *, noise_deg: float = 0.1):
-    """Run a shipped experiment on the true rig: 2048-count encoders plus Gaussian noise;
-    the measurement keeps the encoder angles only (no rotor speeds, as on the rig)."""
-    sc = load_scenario(ROOT / "scenarios" / f"{name}.yaml",
-                       sets=[f"plant.params={TRUE_RIG}", f"plant.sensors.noise_std_deg={noise_deg}"])
-    run_scenario(sc, out / name)
-    m = read_measurement(out / name)
-    return dataclasses.replace(m, channels={k: v for k, v in m.channels.items() if k in ("pitch", "yaw")})
+def synthetic(scenario: str, out: Path, truth_file: Path, keep: tuple[str, ...], *, duration: float,
+              noise_deg: float = 0.1) -> Measurement:
+    """Run a shipped experiment on the true rig (2048-count encoders plus noise); keep the
+    channels ``keep`` only (no rotor speeds, as on the rig)."""
+    sc = load_scenario(ROOT / "scenarios" / f"{scenario}.yaml",
+                       sets=[f"plant.params={truth_file}", f"plant.sensors.noise_std_deg={noise_deg}",
+                             f"duration={duration}"])
+    run_scenario(sc, out / scenario)
+    m = read_measurement(out / scenario)
+    return dataclasses.replace(m, channels={k: v for k, v in m.channels.items() if k in keep})
 
 
 @pytest.fixture(scope="module")
-def fitted(tmp_path_factory):
+def pulses(tmp_path_factory):
     work = tmp_path_factory.mktemp("identify")
-    data = [synthetic(n, work / "data") for n in EXPERIMENTS]
-    result = identify(data, work / "fit", report=True)
-    return result, data, work
+    truth_file = work / "truth.yaml"
+    truth_file.write_text(params_to_yaml(TRUTH, rotor="rig", name="truth"))
+    data = [synthetic("rig_pitch_pulse", work / "data", truth_file, ("pitch",), duration=12.0),
+            synthetic("rig_yaw_pulse", work / "data", truth_file, ("yaw",), duration=12.0)]
+    held = synthetic("rig_two_step", work / "data", truth_file, ("pitch", "yaw"), duration=25.0)
+    result = identify(data, work / "fit", validate=[held], starts=1)
+    return result, work
 
 
-def test_every_fitted_parameter_is_within_2_percent_of_the_truth_and_inside_its_interval(fitted):
-    result, _, _ = fitted
-    truth, _ = load_params_file(TRUE_RIG)
-    assert set(result.summary["parameters"]) == set(DEFAULT_FIT)
+def test_pulses_pin_what_they_excite_within_10_percent_and_inside_the_interval(pulses):
+    result, _ = pulses
+    p = result.summary["parameters"]
+    for name in ("Ksp", "kT_fwd", "Cy"):
+        assert p[name]["identified"], (name, p[name]["reason"])
+        assert p[name]["fitted"] == pytest.approx(getattr(TRUTH, name), rel=0.10), name
+        lo, hi = p[name]["interval_95"]
+        assert lo < p[name]["fitted"] < hi
+
+
+def test_the_term_the_pulses_cannot_pin_is_not_identified_and_stays_at_its_prior(pulses):
+    result, _ = pulses
+    kq = result.summary["parameters"]["kQ_fwd"]
+    assert kq["identified"] is False and kq["fitted"] == BASE.kQ_fwd
+    assert "kQ_fwd" in result.summary["not_identified"] and kq["reason"]
+    assert any(w.startswith("kQ_fwd: not identified") for w in result.summary["warnings"])
+
+
+def test_the_true_model_explains_the_data_at_the_noise_floor(pulses):
+    result, _ = pulses
+    assert result.summary["model_explains_data"], result.summary["cost_over_noise_floor"]
+
+
+def test_every_parameter_gets_a_verdict_and_not_identified_ones_keep_their_base_value(pulses):
+    result, _ = pulses
     for name, p in result.summary["parameters"].items():
-        true = getattr(truth, name)
-        assert p["fitted"] == pytest.approx(true, rel=0.02), name
-        lo, hi = p["interval_95"]
-        assert lo <= true <= hi, (name, lo, true, hi)
-    assert not result.summary["warnings"]
+        assert isinstance(p["identified"], bool)
+        if not p["identified"]:
+            assert p["reason"] and p["fitted"] == getattr(BASE, name), name
 
 
-def test_the_fit_leaves_only_noise_and_improves_every_experiment(fitted):
-    result, _, _ = fitted
-    for exp in result.summary["experiments"]:
-        for axis in ("pitch", "yaw"):
-            assert exp["rmse_after"][axis] < 0.0025  # encoder noise 0.1 deg + 2048-count quantization
-            assert exp["rmse_after"][axis] < 0.2 * exp["rmse_before"][axis]
+def test_held_out_step_test_is_replayed_and_improves_on_the_base_set(pulses):
+    result, _ = pulses
+    held, = result.summary["validation"]
+    assert held["name"] == "rig_two_step"
+    assert held["rmse_open_loop_fitted"]["pitch"] < held["rmse_open_loop_base"]["pitch"]
+    assert held["rmse_windowed_fitted"]["pitch"] < 0.01
 
 
-def test_outputs_params_yaml_loads_by_name_and_in_a_scenario_and_the_report_exists(fitted, tmp_path):
-    result, data, work = fitted
+def test_outputs_are_valid_json_a_loadable_set_a_report_and_figures(pulses):
+    result, work = pulses
     out = work / "fit"
+    text = (out / "identify.json").read_text()
+    summary = json.loads(text, parse_constant=lambda c: pytest.fail(f"bare {c} in identify.json"))
+    assert {"cost_over_noise_floor", "correlation", "starts", "model_explains_data"} <= set(summary)
+    assert summary["starts"][0]["cost"] is not None
     params, rotor = resolve_params(str(out / "params.yaml"))
     assert rotor == "rig" and params == result.params
-    summary = json.loads((out / "identify.json").read_text())
-    assert {"initial", "fitted", "interval_95"} <= set(summary["parameters"]["Ksp"])
-    assert {"rmse_before", "rmse_after"} <= set(summary["experiments"][0])
-    assert all((out / f"overlay_{m.name}.png").stat().st_size > 10_000 for m in data)
-    assert (out / "report" / "report.html").stat().st_size > 10_000
-    sc = load_scenario(ROOT / "scenarios" / "rig_two_step.yaml", sets=[f"plant.params={out / 'params.yaml'}",
-                                                                       "duration=2.0"])
-    assert sc.plant.resolved_params() == result.params
-    proc = subprocess.run([sys.executable, "-m", "twin", "replay", str(work / "data" / "rig_two_step"),
-                           "--params", str(out / "params.yaml"), "--out", str(tmp_path / "rep")],
-                          capture_output=True, text=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": ""})
-    assert proc.returncode == 0, proc.stderr
-    rep = json.loads((tmp_path / "rep" / "replay.json").read_text())
-    assert rep["rmse_rad"]["pitch"] < 0.0025 and rep["rmse_rad"]["yaw"] < 0.0025
+    report = (out / "report.md").read_text()
+    assert "| kQ_fwd | no |" in report and "Held out" in report
+    assert (out / "experiment_rig_pitch_pulse.png").stat().st_size > 10_000
+    assert (out / "experiment_rig_two_step.png").stat().st_size > 10_000
 
 
-def test_data_that_cannot_pin_a_parameter_is_named():
+def test_fit_set_follows_the_data_negative_volts_free_the_reverse_coefficients():
     t = np.arange(0, 4, 0.002)
-    m = Measurement("pitch_only.csv", t, np.where(t > 1.0, 10.0, 0.0), np.zeros_like(t), {"pitch": np.zeros_like(t)})
-    why = data_warnings(["Dy", "kQ_fwd", "kT_rev", "Km", "Cr", "Jp", "Ksp"], [m])
-    assert set(why) == {"Dy", "kQ_fwd", "kT_rev", "Km", "Cr", "Jp"}  # pitch + one 10 V level pins Ksp only
-    assert "no experiment measures yaw" in why["Dy"]
-    assert "front volts with yaw measured" in why["kQ_fwd"]
-    assert "negative volts" in why["kT_rev"]
-    assert "only ratios to the inertias" in why["Jp"]
+    zero = np.zeros_like(t)
+    forward = Measurement("f.csv", t, np.where(t > 1.0, 10.0, 0.0), zero, {"pitch": zero})
+    reverse = Measurement("r.csv", t, np.where(t > 1.0, -20.0, 0.0), zero, {"pitch": zero, "yaw": zero})
+    names, why = candidates([forward], [], BASE)
+    assert "kT_rev" not in names and "negative" in why["kT_rev"]
+    assert "Dy" not in names and "yaw" in why["Dy"]
+    assert "Km" not in names and "rotor speeds" in why["Km"]
+    names, _ = candidates([reverse], [], BASE)
+    assert {"kT_rev", "kQ_rev", "kQ_fwd", "Dy", "Cy"} <= set(names)
 
 
-def test_cli_identify_names_the_set_after_its_folder_and_replaces_the_folder_whole(tmp_path):
-    sc = load_scenario(ROOT / "scenarios" / "rig_pitch_pulse.yaml", sets=["duration=3.0"])
-    run_scenario(sc, tmp_path / "data")
-    env = {"PYTHONPATH": str(ROOT), "PATH": ""}
-    cmd = [sys.executable, "-m", "twin", "identify", str(tmp_path / "data"), "--out", str(tmp_path / "fit"),
-           "--fit", "Ksp", "--starts", "1", "--no-report"]
-    first = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env)
-    assert first.returncode == 0, first.stderr
-    assert yaml.safe_load((tmp_path / "fit" / "params.yaml").read_text())["name"] == "identified_fit"
-    (tmp_path / "fit" / "stale_from_before.png").write_bytes(b"old")
-    assert subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env).returncode == 0
-    assert sorted(p.name for p in (tmp_path / "fit").iterdir()) == ["identify.json", "overlay_data.png",
-                                                                   "params.yaml"]
+def test_all_zero_voltage_record_identifies_nothing_and_never_gives_zero_width_intervals(tmp_path):
+    t = np.arange(0, 3, 0.002)
+    zero = np.zeros_like(t)
+    m = Measurement("rest.csv", t, zero, zero, {"pitch": zero, "yaw": zero})
+    result = identify([m], tmp_path / "fit", starts=1, figures=False)
+    for name, p in result.summary["parameters"].items():
+        assert p["identified"] is False, name
+        if p["interval_95"] is not None:
+            lo, hi = p["interval_95"]
+            assert hi > lo * 1.2, name
+    json.loads((tmp_path / "fit" / "identify.json").read_text(), parse_constant=lambda c: pytest.fail(c))
 
 
-def test_cli_identify_bad_parameter_name_is_one_line(tmp_path):
+def test_a_diverging_start_is_recorded_and_the_fit_goes_on(tmp_path, monkeypatch):
+    t = np.arange(0, 3, 0.002)
+    volts = np.where(t > 0.5, 10.0, 0.0)
+    m = Measurement("p.csv", t, volts, np.zeros_like(t), {"pitch": 0.01 * np.minimum(t, 1.0)})
+    real = identify_module._least_squares
+    calls = []
+
+    def first_diverges(problem, z0, lo, hi, evals):
+        calls.append(1)
+        if len(calls) == 1:
+            raise Diverged("p.csv", 1.25)
+        return real(problem, z0, lo, hi, evals)
+
+    monkeypatch.setattr(identify_module, "_least_squares", first_diverges)
+    result = identify([m], tmp_path / "fit", fit=["Ksp"], starts=2, figures=False)
+    first, second = result.summary["starts"]
+    assert first["cost"] is None and "diverged at t = 1.25 s" in first["error"]
+    assert second["cost"] is not None
+
+
+def test_cli_identify_one_line_problems_and_nothing_written(tmp_path):
     m = tmp_path / "m.csv"
     m.write_text("t,front_V,back_V,pitch\n0,0,0,0\n0.002,1,0,0\n")
-    proc = subprocess.run([sys.executable, "-m", "twin", "identify", str(m), "--out", str(tmp_path / "o"),
-                           "--fit", "Ksp,bogus"], capture_output=True, text=True, cwd=ROOT,
-                          env={"PYTHONPATH": str(ROOT), "PATH": ""})
-    assert proc.returncode == 2
-    assert proc.stderr.count("\n") == 1 and "bogus: expected a rig parameter" in proc.stderr
+    for args, expected in ((["--fit", "Ksp,bogus"], "bogus: expected a rig parameter"),
+                           (["--starts", "99999999999999999999"], "--starts: expected 1 to 50"),
+                           (["--timestep", "1e-300"], "--timestep: expected a step in"),
+                           (["--bounds", "Ksp=2:1"], "expected NAME=LO:HI")):
+        proc = subprocess.run([sys.executable, "-m", "twin", "identify", str(m), "--out", str(tmp_path / "o"),
+                               *args], capture_output=True, text=True, cwd=ROOT, env=ENV)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert proc.stderr.count("\n") == 1 and expected in proc.stderr, proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv"]  # no output folder, no staging folder
+
+
+def test_cli_identify_names_the_set_after_its_folder(tmp_path):
+    sc = load_scenario(ROOT / "scenarios" / "rig_pitch_pulse.yaml", sets=["duration=3.0"])
+    run_scenario(sc, tmp_path / "data")
+    cmd = [sys.executable, "-m", "twin", "identify", str(tmp_path / "data"), "--out", str(tmp_path / "fit"),
+           "--fit", "Ksp", "--starts", "1", "--no-figures", "--window", "0"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=ENV)
+    assert proc.returncode == 0, proc.stderr
+    assert yaml.safe_load((tmp_path / "fit" / "params.yaml").read_text())["name"] == "identified_fit"
+    assert "Ksp" in proc.stdout and "x the noise floor" in proc.stdout
+    assert not (ROOT / "MUJOCO_LOG.TXT").exists() and not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert math.isfinite(json.loads((tmp_path / "fit" / "identify.json").read_text())["cost_after"])

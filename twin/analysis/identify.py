@@ -70,11 +70,11 @@ DEFAULT_WINDOW_S = 5.0
 """Length of the multiple-shooting windows, s (about one pitch period of the rig set)."""
 DEFAULT_STARTS = 3
 MAX_STARTS = 50
-COARSE_TIMESTEP = 0.004
-"""Physics step of the multi-start stage, s (4x cheaper; the refinement runs at the real step)."""
-START_EVALS = 8
+COARSE_TIMESTEP = 0.002
+"""Physics step of the multi-start stage, s (2x cheaper; the refinement runs at the real step)."""
+START_EVALS = 15
 """Residual evaluations (most with a Jacobian) per start."""
-REFINE_EVALS = 3
+REFINE_EVALS = 4
 """Evaluations of the refinement at the real step (it starts next to the optimum)."""
 FTOL = 1e-3
 """A start stops when an accepted step lowers the cost by less than this fraction."""
@@ -120,8 +120,8 @@ def candidates(measurements: Sequence[Measurement], tables: Sequence[SteadyTable
         "Cy": None if yaw else "no experiment measures yaw",
         "kT_fwd": None if both("pitch", fwd_front) or any(q in ("thrust_N", "pitch_rad") for *_, q in table_rows)
         else "no experiment plays positive front volts with pitch measured",
-        "kQ_fwd": None if both("yaw", fwd_front) or both("front_speed", fwd_front) or speeds
-        else "the front drag needs front volts with yaw (or the rotor speed) measured",
+        "kQ_fwd": None if both("yaw", fwd_front) or both("pitch", fwd_front) or speeds
+        else "the front drag needs front volts with yaw, pitch or the rotor speed measured",
         "kT_rev": None if both("pitch", rev_front) else "no experiment plays negative front volts with pitch measured",
         "kQ_rev": None if both("yaw", rev_any) or both("pitch", lambda m: m.back_V < -_DEAD_ZONE_V)
         else "no experiment plays negative volts with the axis their drag turns measured",

@@ -47,8 +47,11 @@ SENSOR_OF = {"pitch": "pitch_angle", "yaw": "yaw_angle", "pitch_rate": "pitch_ra
 """Measured channel -> model sensor."""
 CHUNK_BYTES = 64 * 2**20
 """Most bytes of rollout output held at once (segments are rolled out in chunks)."""
-SMOOTH_S = 0.1
-"""Span of the local quadratic that smooths a window's initial angles and gives its rates, s."""
+SMOOTH_S = 0.5
+"""Span of the local quadratic that smooths a window's initial angles and gives its rates, s:
+long enough that encoder steps and noise barely move the rate (on the twin's own 2048-count
+data the k-step cost of the true parameters is 105x the noise floor at 0.1 s, 5x at 0.3 s,
+0.9x at 0.5 s), short against the 4.8 s pitch period."""
 
 
 class Diverged(NonFiniteStateError):
