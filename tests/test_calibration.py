@@ -152,3 +152,16 @@ def test_steady_tables_are_read_and_fitted(tmp_path):
     for name in ("Cr", "kQ_fwd"):
         p = result.summary["parameters"][name]
         assert p["identified"] and p["fitted"] == pytest.approx(getattr(truth, name), rel=0.05), name
+
+
+def test_a_scenarios_parameter_file_is_found_beside_the_scenario_not_in_the_working_folder(tmp_path, monkeypatch):
+    from twin.config.scenario import load_scenario
+
+    folder = tmp_path / "project"
+    folder.mkdir()
+    (folder / "mine.yaml").write_text(params_to_yaml(RIG.replace(Ksp=0.05), rotor="rig", name="mine"))
+    text = (ROOT / "scenarios" / "rig_pitch_pulse.yaml").read_text().replace("params: quanser_aero_rig",
+                                                                            "params: mine.yaml")
+    (folder / "s.yaml").write_text(text)
+    monkeypatch.chdir(tmp_path)
+    assert load_scenario(folder / "s.yaml").plant.resolved_params().Ksp == 0.05

@@ -22,6 +22,7 @@ import yaml
 
 import twin.analysis.identify as identify_module
 from twin.analysis.identify import candidates, identify
+from twin.analysis.replay_measured import simulate
 from twin.analysis.segments import Diverged
 from twin.config.scenario import load_scenario
 from twin.io.measured import Measurement, read_measurement
@@ -32,6 +33,15 @@ ROOT = Path(__file__).resolve().parent.parent
 BASE = get_params("quanser_aero_rig")
 TRUTH = BASE.replace(Ksp=BASE.Ksp * 1.15, Cy=BASE.Cy * 0.7, Dy=BASE.Dy * 1.4, kT_fwd=BASE.kT_fwd * 1.25)
 ENV = {"PYTHONPATH": str(ROOT), "PATH": ""}
+
+
+def quantized(angle: np.ndarray, counts: int = 2048) -> np.ndarray:
+    q = 2 * math.pi / counts
+    return np.round(angle / q) * q
+
+
+def simulate_pitch(m: Measurement, params) -> np.ndarray:
+    return quantized(simulate(m, params, "rig").channels["pitch"])
 
 
 def synthetic(scenario: str, out: Path, truth_file: Path, keep: tuple[str, ...], *, duration: float,
@@ -58,27 +68,28 @@ def pulses(tmp_path_factory):
     return result, work
 
 
-def test_pulses_pin_what_they_excite_within_10_percent_and_inside_the_interval(pulses):
+def test_pulses_pin_what_they_excite_within_5_percent(pulses):
     result, _ = pulses
     p = result.summary["parameters"]
-    for name in ("Ksp", "kT_fwd", "Cy"):
+    for name in ("Ksp", "kT_fwd", "Cy", "Dy"):
         assert p[name]["identified"], (name, p[name]["reason"])
-        assert p[name]["fitted"] == pytest.approx(getattr(TRUTH, name), rel=0.10), name
+        assert p[name]["fitted"] == pytest.approx(getattr(TRUTH, name), rel=0.05), name
         lo, hi = p[name]["interval_95"]
-        assert lo < p[name]["fitted"] < hi
-
-
-def test_the_term_the_pulses_cannot_pin_is_not_identified_and_stays_at_its_prior(pulses):
-    result, _ = pulses
-    kq = result.summary["parameters"]["kQ_fwd"]
-    assert kq["identified"] is False and kq["fitted"] == BASE.kQ_fwd
-    assert "kQ_fwd" in result.summary["not_identified"] and kq["reason"]
-    assert any(w.startswith("kQ_fwd: not identified") for w in result.summary["warnings"])
+        assert lo < p[name]["fitted"] < hi and hi > lo
 
 
 def test_the_true_model_explains_the_data_at_the_noise_floor(pulses):
     result, _ = pulses
     assert result.summary["model_explains_data"], result.summary["cost_over_noise_floor"]
+    assert result.summary["cost_over_noise_floor"] < 2.0
+
+
+def test_what_the_pulses_never_reach_is_not_free_with_the_reason(pulses):
+    result, _ = pulses
+    p = result.summary["parameters"]
+    assert p["I_max"]["identified"] is False and "current limit" in p["I_max"]["reason"]
+    assert p["kT_rev"]["identified"] is False and "negative" in p["kT_rev"]["reason"]
+    assert p["I_max"]["fitted"] == BASE.I_max and p["kT_rev"]["fitted"] == BASE.kT_rev
 
 
 def test_every_parameter_gets_a_verdict_and_not_identified_ones_keep_their_base_value(pulses):
@@ -107,9 +118,35 @@ def test_outputs_are_valid_json_a_loadable_set_a_report_and_figures(pulses):
     params, rotor = resolve_params(str(out / "params.yaml"))
     assert rotor == "rig" and params == result.params
     report = (out / "report.md").read_text()
-    assert "| kQ_fwd | no |" in report and "Held out" in report
+    assert "| I_max | no |" in report and "Held out" in report
     assert (out / "experiment_rig_pitch_pulse.png").stat().st_size > 10_000
     assert (out / "experiment_rig_two_step.png").stat().st_size > 10_000
+
+
+def test_a_parameter_the_data_cannot_tell_from_its_prior_is_not_identified_and_left_there(tmp_path):
+    """The rotor's Stribeck speed shapes the speed-voltage curve below about 100 rad/s, which a
+    10 V pulse crosses in a few tens of milliseconds: freed anyway, it gains nothing on its
+    prior and stays at it, with the reason."""
+    t = np.arange(0, 6, 0.002)
+    m = Measurement("p.csv", t, np.where((t > 0.5) & (t < 3.0), 10.0, 0.0), np.zeros_like(t), {"pitch": 0 * t})
+    m = dataclasses.replace(m, channels={"pitch": simulate_pitch(m, TRUTH)})
+    result = identify([m], tmp_path / "fit", fit=["w_stribeck", "Ksp", "kT_fwd"], starts=1, figures=False)
+    ws = result.summary["parameters"]["w_stribeck"]
+    assert ws["identified"] is False and ws["fitted"] == BASE.w_stribeck and ws["reason"]
+    assert result.summary["parameters"]["Ksp"]["identified"]
+
+
+def test_a_truth_the_model_does_not_contain_is_flagged_not_fitted_with_confidence(tmp_path):
+    """Unequal rotors in the truth (the back rotor's thrust 1.0x the front's, not 1.9x) and a fit
+    that cannot change that ratio: the yaw pulse cannot be explained, and identify says so."""
+    truth = TRUTH.replace(back_kT_ratio=1.0)
+    t = np.arange(0, 10, 0.002)
+    m = Measurement("y.csv", t, np.zeros_like(t), np.where((t > 1.0) & (t < 5.0), 10.0, 0.0), {"yaw": 0 * t})
+    m = dataclasses.replace(m, channels={"yaw": quantized(simulate(m, truth, "rig").channels["yaw"])})
+    result = identify([m], tmp_path / "fit", fit=["Dy", "Cy"], starts=1, figures=False)
+    s = result.summary
+    assert s["model_explains_data"] is False and s["cost_over_noise_floor"] > 10
+    assert any("cannot explain the data" in w for w in s["warnings"])
 
 
 def test_fit_set_follows_the_data_negative_volts_free_the_reverse_coefficients():
@@ -122,7 +159,7 @@ def test_fit_set_follows_the_data_negative_volts_free_the_reverse_coefficients()
     assert "Dy" not in names and "yaw" in why["Dy"]
     assert "Km" not in names and "rotor speeds" in why["Km"]
     names, _ = candidates([reverse], [], BASE)
-    assert {"kT_rev", "kQ_rev", "kQ_fwd", "Dy", "Cy"} <= set(names)
+    assert {"kT_rev", "kQ_rev", "Dy", "Cy"} <= set(names) and "kQ_fwd" not in names  # no forward front volts
 
 
 def test_all_zero_voltage_record_identifies_nothing_and_never_gives_zero_width_intervals(tmp_path):

@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from twin.analysis.fit_problem import RigFit
-from twin.analysis.identifiability import MISMATCH_RATIO, Assessment, assess
+from twin.analysis.identifiability import MISMATCH_RATIO, assess
 from twin.analysis.segments import Diverged
 from twin.config.errors import NonFiniteStateError, ScenarioError
 from twin.io.files import write_atomic

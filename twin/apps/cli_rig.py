@@ -18,7 +18,6 @@ line naming the time; nothing is written then.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 

@@ -8,8 +8,8 @@ Top-level keys (unknown keys are errors)::
     seed: 0                    # seeds noise and random draws
     physics: {timestep: 0.001, integrator: Euler}
     plant:
-      params: fellag2024       # a set of twin/plant/params.py, or a parameter file *.yaml (path
-                               # as given: relative to the current folder)
+      params: fellag2024       # a set of twin/plant/params.py, or a parameter file *.yaml (a
+                               # relative path is relative to this scenario file's folder)
       rotor: table1            # or rig (twin/plant/rotor.py); default: the set's (table1)
       overrides: {Dp: 0.0021}  # any PlantParams field but tau_m
       motor_lag: 0.155         # tau_m, s (default: the set's); 0 = no lag
@@ -485,10 +485,20 @@ def apply_set(raw: dict, assignment: str, source: str) -> dict:
     return out
 
 
+def _params_beside(raw: dict, folder: Path) -> dict:
+    """``raw`` with a relative ``plant.params`` file path made relative to ``folder`` (the
+    scenario file's); set names and ``--set`` values (relative to the working folder) untouched."""
+    plant = raw.get("plant") if isinstance(raw, dict) else None
+    params = plant.get("params") if isinstance(plant, dict) else None
+    if isinstance(params, str) and params.endswith((".yaml", ".yml")) and not Path(params).is_absolute():
+        return {**raw, "plant": {**plant, "params": str(folder / params)}}
+    return raw
+
+
 def load_scenario(path: str | Path, *, sets: list[str] = (), seed: int | None = None) -> Scenario:
     """Load, apply ``--set`` assignments and ``--seed``, and validate a scenario file."""
     source = str(path)
-    raw = load_mapping(path, "scenario")
+    raw = _params_beside(load_mapping(path, "scenario"), Path(path).parent)
     for assignment in sets:
         raw = apply_set(raw, assignment, source)
     if seed is not None:
