@@ -175,9 +175,19 @@ def _sniff_degrees(source: str, t: np.ndarray, channels: dict[str, np.ndarray]) 
                 raise ScenarioError(source, name, f"expected radians, got a rate of {float(np.max(rate)):.4g} "
                                                   f"units/s over {RATE_SPAN_S:g} s {hint}")
     for name in ("pitch_rate", "yaw_rate"):
-        if name in channels and float(np.max(np.abs(channels[name]))) > MAX_PLAUSIBLE_RATE:
+        if name not in channels:
+            continue
+        if float(np.max(np.abs(channels[name]))) > MAX_PLAUSIBLE_RATE:
             raise ScenarioError(source, name, f"expected rad/s, got |{name}| up to "
                                               f"{float(np.max(np.abs(channels[name]))):.4g} {hint}")
+        angle = name.removesuffix("_rate")
+        if angle in channels and len(t) > 2:
+            slope = float(np.sqrt(np.mean(np.gradient(channels[angle], t) ** 2)))
+            ratio = float(np.sqrt(np.mean(channels[name] ** 2))) / slope if slope > 0 else 0.0
+            if 20.0 < ratio < 200.0:
+                raise ScenarioError(source, name, f"expected rad/s, got a rate {ratio:.3g}x the slope of {angle} "
+                                                  f"(180/pi = 57.3: {name} in deg/s? pass --angle-unit deg "
+                                                  "for both)")
 
 
 def _text(path: Path) -> str:
