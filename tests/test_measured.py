@@ -72,7 +72,7 @@ BAD = {
     "degrees_as_radians": (["t", "front_V", "back_V", "pitch"], [(0, 0, 0, 0), (0.1, 5, 0, 30.0)],
                            "pitch: expected radians, got |pitch| up to 30 (degrees? pass --angle-unit deg)"),
     "millivolts": (["t", "front_V", "back_V", "pitch"], [(0, 0, 0, 0), (0.1, 10000, 0, 0.1)],
-                   "front_V: expected volts within +-24 V"),
+                   "front_V: expected volts (the rig's range is +-24 V)"),
     "milliseconds": (["t", "front_V", "back_V", "pitch"], [(2.0 * k, 0, 0, 0) for k in range(3000)],
                      "t: expected seconds, got samples 2 apart over 5998 (milliseconds?)"),
     "no_channel": (["t", "front_V", "back_V"], [(0, 0, 0), (0.1, 1, 0)], "expected at least one measured channel"),
