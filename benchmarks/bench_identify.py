@@ -25,7 +25,7 @@ from twin.analysis.identify import identify
 from twin.config.scenario import load_scenario
 from twin.io.measured import read_measurement
 from twin.plant.params import get_params, params_to_yaml
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = get_params("quanser_aero_rig")

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from controllers import kernels
 from controllers.base import KernelBlock, check_gains, state_slot
@@ -36,20 +37,23 @@ __all__ = ["AdaptiveStaGains", "AdaptiveStaAxis"]
 class AdaptiveStaGains:
     """One axis (units with s in rad/s: alpha rad^(1/2)/s^(3/2), beta rad/s^3)."""
 
-    lam: float
-    mu: float
-    alpha0: float
-    alpha_min: float = 0.01
-    alpha_max: float = 5.0
-    omega1: float = 1.0
+    lam: float = 1.5
+    mu: float = 0.2
+    alpha0: float = 0.3
+    alpha_min: float = 0.3
+    alpha_max: float = 2.0
+    omega1: float = 0.5
     gamma1: float = 2.0
-    eps_b: float = 0.5
+    eps_b: float = 0.05
     lambda_b: float = 0.01
     eta: float = 0.1
 
+    POSITIVE: ClassVar[tuple[str, ...]] = ("lam", "mu", "alpha0", "alpha_min", "alpha_max", "omega1", "gamma1",
+                                          "eps_b", "eta")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("lambda_b",)
+
     def __post_init__(self) -> None:
-        check_gains(self, positive=("lam", "mu", "alpha0", "alpha_min", "alpha_max", "omega1", "gamma1",
-                                    "eps_b", "eta"), nonnegative=("lambda_b",))
+        check_gains(self)
         if not self.alpha_min <= self.alpha0 <= self.alpha_max:
             raise ValueError("alpha0: expected alpha_min <= alpha0 <= alpha_max")
 

@@ -41,6 +41,7 @@ the config defaults: classical 0.1 rad/s, adaptive STA band mu 0.2, proposed 0.0
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar, Literal
 
 from controllers import kernels
 from controllers.base import KernelBlock, check_gains, state_slot
@@ -65,16 +66,19 @@ class BarrierGains:
         m_max: cap on M, rad/s^2.
     """
 
-    lam: float
-    eps: float
+    lam: float = 1.5
+    eps: float = 0.1
     m_bar: float = 1.0
     m0: float = 0.0
     m_scale: float = 1.0
-    m_max: float = 1.0
-    adapt: str = "s"
+    m_max: float = 0.5
+    adapt: Literal["s", "s_rate"] = "s"
+
+    POSITIVE: ClassVar[tuple[str, ...]] = ("lam", "eps", "m_scale", "m_max")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("m_bar", "m0")
 
     def __post_init__(self) -> None:
-        check_gains(self, positive=("lam", "eps", "m_scale", "m_max"), nonnegative=("m_bar", "m0"))
+        check_gains(self)
         if self.adapt not in ADAPT_ON:
             raise ValueError(f"adapt: expected one of {ADAPT_ON}, got {self.adapt!r}")
 

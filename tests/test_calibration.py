@@ -16,7 +16,7 @@ from twin.analysis.fit_problem import steady_prediction
 from twin.analysis.identify import identify
 from twin.analysis.replay_measured import simulate
 from twin.analysis.segments import segments
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.io.measured import Measurement, read_measurement
 from twin.io.steady import SteadyTable, read_steady_table
 from twin.plant import rotor

@@ -105,7 +105,7 @@ def test_numbers_without_physical_sense_are_refused(case, tmp_path, capsys):
 
 
 def test_a_run_larger_than_the_memory_is_refused_before_it_starts(tmp_path, capsys, monkeypatch):
-    from twin.sim import sizing
+    from twin.config import sizing
 
     monkeypatch.setattr(sizing, "available_memory", lambda: 100 * 2**20)  # a 100 MiB machine
     path = tmp_path / "s.yaml"
@@ -208,7 +208,7 @@ def test_a_folder_that_is_no_output_is_refused_and_left_alone(tmp_path, capsys):
 
 
 def test_a_full_disk_is_refused_before_the_simulation(tmp_path, capsys, monkeypatch):
-    from twin.io import files
+    from twin.core import files
 
     monkeypatch.setattr(files.shutil, "disk_usage", lambda _p: shutil._ntuple_diskusage(10**9, 10**9, 1000))
     sc = tmp_path / "s.yaml"
@@ -275,12 +275,12 @@ def test_an_error_never_runs_into_a_progress_line(capsys):
     assert err.endswith("60.0 s\naero2-twin: error: something\n")
 
 
-def test_the_readme_lists_the_bounds_the_models_declare():
-    from twin.config.bounds import README_END, README_START, bounds_table
+def test_the_scenario_page_lists_the_bounds_the_models_declare():
+    from twin.config.bounds import TABLE_END, TABLE_START, bounds_table
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    listed = readme.split(README_START)[1].split(README_END)[0].strip()
-    assert listed == bounds_table(), "regenerate the README's table: python -m twin.config.bounds"
+    page = (Path(__file__).resolve().parent.parent / "docs" / "scenario-format.md").read_text()
+    listed = page.split(TABLE_START)[1].split(TABLE_END)[0].strip()
+    assert listed == bounds_table(), "regenerate docs/scenario-format.md's table: python -m twin.config.bounds"
     assert "| `plant.initial.pitch_deg` | >= -180 | <= 180 |" in listed
 
 

@@ -27,7 +27,7 @@ from twin.analysis.segments import Diverged
 from twin.config.scenario import load_scenario
 from twin.io.measured import Measurement, read_measurement
 from twin.plant.params import get_params, params_to_yaml, resolve_params
-from twin.sim.run import run_scenario
+from twin.pipeline.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = get_params("quanser_aero_rig")

@@ -49,8 +49,8 @@ import numpy as np
 from twin.analysis.fit_problem import RigFit
 from twin.analysis.identifiability import MISMATCH_RATIO, assess
 from twin.analysis.segments import Diverged
-from twin.config.errors import NonFiniteStateError, ScenarioError
-from twin.io.files import write_atomic
+from twin.core.errors import NonFiniteStateError, ScenarioError
+from twin.core.files import write_atomic
 from twin.io.json_safe import dumps
 from twin.io.measured import Measurement
 from twin.io.steady import SteadyTable

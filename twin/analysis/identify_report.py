@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from twin.io.files import write_atomic
+from twin.core.files import write_atomic
 from twin.io.measured import CHANNELS, Measurement
 from twin.plant.params import PlantParams
 

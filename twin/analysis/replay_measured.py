@@ -37,8 +37,8 @@ import mujoco
 import numpy as np
 
 from twin.analysis.segments import SENSOR_OF, channels_of, predict, segments, step_controls
-from twin.config.errors import ScenarioError
-from twin.io.files import write_atomic
+from twin.core.errors import ScenarioError
+from twin.core.files import write_atomic
 from twin.io.measured import CHANNELS, Measurement
 from twin.io.json_safe import dumps
 from twin.plant.model import build_model

@@ -18,7 +18,7 @@ sample (multiple shooting, a k-step prediction), so a lightly damped or integrat
   bends pitch through the arm's inertia).
 
 :func:`predict` rolls many segments out in one ``mujoco.rollout`` call (one model per
-segment, threads shared) under a :class:`~twin.sim.mj_warnings.WarningCapture` (nothing
+segment, threads shared) under a :class:`~twin.core.mj_warnings.WarningCapture` (nothing
 printed, no ``MUJOCO_LOG.TXT``) and reports a divergence as :class:`Diverged` with the
 record time at which it happened.
 """
@@ -33,11 +33,11 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from twin.config.errors import NonFiniteStateError
+from twin.core.errors import NonFiniteStateError
 from twin.io.measured import Measurement
 from twin.plant import rotor as rotor_physics
 from twin.plant.params import PlantParams
-from twin.sim.mj_warnings import WarningCapture
+from twin.core.mj_warnings import WarningCapture
 
 __all__ = ["Segment", "segments", "predict", "channels_of", "Diverged", "SENSOR_OF", "SMOOTH_S", "step_controls",
            "smoothed_state"]

@@ -13,7 +13,7 @@ column              unit    meaning
 
 and optionally ``rotor`` (``front`` or ``back``, default ``front``). Empty cells are "not
 measured". ``aero2-twin identify`` fits these next to the time records. Every problem is
-one :class:`~twin.config.errors.ScenarioError` line naming the file.
+one :class:`~twin.core.errors.ScenarioError` line naming the file.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.config.errors import ScenarioError
+from twin.core.errors import ScenarioError
 from twin.io.measured import MAX_FILE_BYTES, MAX_PLAUSIBLE_V
 
 __all__ = ["SteadyTable", "QUANTITIES", "is_steady_table", "read_steady_table"]
