@@ -44,7 +44,7 @@ def add_parsers(sub) -> None:
                      help="also predict in windows of SECONDS, each from the measured state (k-step prediction)")
     _data_options(rep)
 
-    idf = sub.add_parser("identify", help="fit the rig parameters to experiments (mujoco.sysid): params.yaml, "
+    idf = sub.add_parser("identify", help="fit the rig parameters to experiments (mujoco.rollout, scipy least squares): params.yaml, "
                                           "identify.json, figures, report")
     idf.add_argument("data", nargs="+", help="experiments: .csv, QUARC .mat, twin logs, steady-state tables")
     idf.add_argument("--out", required=True, help="output folder")
