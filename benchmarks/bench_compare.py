@@ -1,4 +1,4 @@
-"""The seed-001 study against bare ``mj_step`` on the same cores, measured side by side in one run.
+"""The Park, Kim & Suk study against bare ``mj_step`` on the same cores, measured side by side in one run.
 
     python benchmarks/bench_compare.py [--trials 8] [--workers 2] [--repeats 1] [--backend python|compiled]
 

@@ -1,7 +1,7 @@
 """Adaptive-gain super-twisting control, Shtessel, Taleb & Plestan (2012).
 
 Y. Shtessel, M. Taleb, F. Plestan, "A novel adaptive-gain supertwisting sliding mode
-controller: methodology and application", Automatica 48(5):759-769, 2012. Seed 001
+controller: methodology and application", Automatica 48(5):759-769, 2012. Park, Kim & Suk
 compares an "Adaptive Super-Twisting SMC" (its ref. [21], not in the extracted text);
 this is the published law the twin implements in its place.
 

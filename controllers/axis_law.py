@@ -1,4 +1,4 @@
-"""The frame shared by the per-axis laws of seed 001's study: state source, voltage map, anti-windup.
+"""The frame shared by the per-axis laws of Park, Kim & Suk's study: state source, voltage map, anti-windup.
 
 Each law of ``pd``, ``smc_barrier``, ``sta``, ``adaptive_sta`` and ``pi_observer_smc`` is
 a per-axis :class:`AxisLaw` that turns the tracking errors ``e = x_angle - angle_d``,
@@ -11,12 +11,12 @@ The state ``x`` comes from one of three sources (``observer`` in the scenario):
 
 * ``none``: the measurements themselves -- encoder angles and the measured rates
   (the law sets ``rate_input = True`` and the twin passes ``y = (theta, psi, theta',
-  psi')``, the rates with the scenario's rate-sensor noise); seed 001's baselines used the
+  psi')``, the rates with the scenario's rate-sensor noise); Park, Kim & Suk's baselines used the
   EKF's angles and rates the same way;
 * ``p``: the per-axis proportional observer of :mod:`controllers.pi_observer`;
 * ``pi``: the PI observer, eqs. (20)-(21), whose integral state gives ``h`` (eq. 42).
 
-As in seed 001, the sliding variable of an observer-based law is computed on the
+As in Park, Kim & Suk, the sliding variable of an observer-based law is computed on the
 estimate (eq. 26) and the observer is fed with the command (clipped to the amplifier
 limit), not with the unknown actuator output: the discontinuous control acts in the
 observer loop, which has no actuator lag.

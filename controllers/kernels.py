@@ -20,7 +20,7 @@ Block layouts (offsets relative to the block's base; sizes ``*_SIZE``):
 * sta3 (:mod:`controllers.sta3`, Fellag & Belhocine 2024 eqs. 5-13): parameters
   k1 k2 k3 per axis, the Luenberger observer's ``Ad`` (16), ``Bd`` (8), ``Ld`` (8);
   state ``xhat`` (4), ``P`` (2), ``phi`` (2), ``v`` (2).
-* axis frame (:mod:`controllers.axis_law`): per-axis P/PI observers (seed 001 eqs.
+* axis frame (:mod:`controllers.axis_law`): per-axis P/PI observers (Park, Kim & Suk eqs.
   20-21; per axis ``Ad`` 3x3, ``bw`` 3, ``ly`` 3, a P observer uses the leading 2x2),
   ``B_lower`` and its inverse, the two per-axis laws' parameters and the flags (observer
   kind, law kinds, h feedback); state: observer states (3 per axis), ``v``, ``h`` and
@@ -224,7 +224,7 @@ def adaptive_sta_advance(a, p, s, period, frozen):
     a[s + 2] = min(max(a[s + 2] + da * period, a[p + 2]), a[p + 3])
 
 
-# ---- barrier-function gain and SMC (controllers/smc_barrier.py, seed 001 eqs. 42-43) ----------
+# ---- barrier-function gain and SMC (controllers/smc_barrier.py, Park, Kim & Suk eqs. 42-43) ----------
 
 def barrier_gain(a, p, s, sv):
     """M(s) of eq. (43) for the sliding variable ``sv`` (written at ``a[s + 1]``): phase a
@@ -308,7 +308,7 @@ def axis_law_signals(kind, a, p, s, out):
 
 def axis_observer_step(a, p, z, n, w, y):
     """One axis' P (n = 2) or PI (n = 3) observer over one period: z <- Ad z + bw w + ly y
-    (``Ad`` 3x3 row-major, ``bw``, ``ly`` at ``p``, ``p + 9``, ``p + 12``; seed 001 eqs. 20-21)."""
+    (``Ad`` 3x3 row-major, ``bw``, ``ly`` at ``p``, ``p + 9``, ``p + 12``; Park, Kim & Suk eqs. 20-21)."""
     z0, z1, z2 = a[z], a[z + 1], a[z + 2]
     if n == 3:  # the rows written out (see luenberger_step)
         a[z] = a[p] * z0 + a[p + 1] * z1 + a[p + 2] * z2 + a[p + 9] * w + a[p + 12] * y
@@ -336,7 +336,7 @@ def axis_frame_update(a, par, st, io, vm, period, v_max):
 
     State from the measurements (observer none) or the P/PI observers; per axis
     ``v = law(e, e')``; ``u = B_lower^-1 (v + r'' - A_lower x)`` (+ h = -B_lower^-1 dhat with
-    the PI observer's h feedback, seed 001 eq. 42); the laws advance (frozen while either
+    the PI observer's h feedback, Park, Kim & Suk eq. 42); the laws advance (frozen while either
     command exceeds ``v_max``); the observers step with the clipped command.
     """
     obs = a[par + AX_FLAGS]

@@ -19,7 +19,7 @@ index  name                    unit     bound  source
 8, 9   last_front, last_back   1        1      the previous action (the motors lag it
                                                by 0.155 s)
 10-13  xhat (optional)         rad,     2 pi,  Luenberger estimate [theta, psi, theta',
-                               rad/s    200    psi'], eqs. (5)-(7) of seed 000, exact at
+                               rad/s    200    psi'], eqs. (5)-(7) of Fellag & Belhocine, exact at
                                                T, fed with the clipped command and the
                                                encoder angles
 =====  ======================  =======  =====  =====================================

@@ -1,4 +1,4 @@
-"""PD control, the first baseline of Park, Kim & Suk (seed 001, Section V).
+"""PD control, the first baseline of Park, Kim & Suk (Section V).
 
 Per axis, on the tracking error ``e = angle - angle_d`` and its rate::
 
@@ -6,7 +6,7 @@ Per axis, on the tracking error ``e = angle - angle_d`` and its rate::
 
 asked of the plant as the acceleration ``a = v + angle_d''`` through the voltage map of
 sta3 (:mod:`controllers.axis_law`); the known stiffness and damping of A are cancelled.
-Seed 001 gives no PD gains; the twin's are tuned for a critically damped pair of poles
+Park, Kim & Suk gives no PD gains; the twin's are tuned for a critically damped pair of poles
 well inside the 0.155 s motor lag (see the scenarios).
 """
 

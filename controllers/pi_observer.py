@@ -1,9 +1,9 @@
-"""Per-axis proportional (P) and proportional-integral (PI) observers, Park, Kim & Suk (seed 001).
+"""Per-axis proportional (P) and proportional-integral (PI) observers, Park, Kim & Suk.
 
 The Aero 2 model (eq. 3 of Fellag & Belhocine) is block-diagonal in A: per axis
 ``angle'' = a0 angle + a1 angle' + w + d`` with ``w = (B_lower u)_axis`` the acceleration
 the two motors give the axis (rad/s^2) and ``d`` an unknown input-equivalent disturbance.
-Only the angle is measured (encoders). Seed 001's PI observer, eqs. (20)-(21)::
+Only the angle is measured (encoders). Park, Kim & Suk's PI observer, eqs. (20)-(21)::
 
     xhat' = A xhat + B nu_cmd + Lp C (x - xhat) - B h                          (20)
     h'    = -Li C (x - xhat)                                                   (21)
@@ -19,8 +19,8 @@ The gains place the eigenvalues of ``A' - L' C'`` (eqs. 40-41) with
 ``A' = [[A, B], [0, 0]]`` and ``C' = [C 0]`` (per axis ``[[0, 1, 0], [a0, a1, 1], [0, 0, 0]]``,
 ``[1, 0, 0]``). The P observer is the same without the integral state (l3 = 0, order 2).
 
-Pole sets (seed 001, Section IV.C): nominal (-1, -9, -10, -10), fast (-1, -15, -16, -16)
-and very fast (-1, -21, -22, -22). Seed 001's longitudinal observer has order 4 (three
+Pole sets (Park, Kim & Suk, Section IV.C): nominal (-1, -9, -10, -10), fast (-1, -15, -16, -16)
+and very fast (-1, -21, -22, -22). Park, Kim & Suk's longitudinal observer has order 4 (three
 states u, q, theta and one integral state) and measures the angle *and* the rate; the
 repeated pole belongs to the rate channel ("accumulates the integral error through the
 pitch rate error"). An Aero 2 axis has order 3 (angle, rate, integral) and measures
@@ -50,7 +50,7 @@ POLE_SETS: dict[str, tuple[float, float, float]] = {
     "fast": (-1.0, -15.0, -16.0),
     "very_fast": (-1.0, -21.0, -22.0),
 }
-"""Seed 001's three sets, adapted to the per-axis order 3 of the Aero 2 (see module docstring)."""
+"""Park, Kim & Suk's three sets, adapted to the per-axis order 3 of the Aero 2 (see module docstring)."""
 
 
 def observer_design(a0: float, a1: float, poles: Sequence[float], *, integral: bool

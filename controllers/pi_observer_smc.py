@@ -1,4 +1,4 @@
-"""PI observer + barrier-adaptive SMC: the proposed law of Park, Kim & Suk (seed 001).
+"""PI observer + barrier-adaptive SMC: the proposed law of Park, Kim & Suk.
 
 * PI observer, eqs. (20)-(21), gains by pole placement on ``A' - L' C'`` (eqs. 40-41):
   :mod:`controllers.pi_observer` (per-axis order 3 on the Aero 2; pole sets nominal
@@ -13,7 +13,7 @@ The observer is fed with the command (``clip(nu_cmd, -v_max, v_max)``), not with
 (unmodeled) actuator output, so the discontinuous control closes through the ideal
 observer loop; the plant enters only through ``Lp (y - C xhat)`` and ``Li``. Replacing the
 PI observer by a P observer (``observer: p``) or by the measurements (``observer: none``)
-gives the two other configurations of seed 001's Fig. 6.
+gives the two other configurations of Park, Kim & Suk's Fig. 6.
 """
 
 from __future__ import annotations

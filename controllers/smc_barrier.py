@@ -1,4 +1,4 @@
-"""Sliding mode control with the two-phase barrier-function gain, Park, Kim & Suk (seed 001).
+"""Sliding mode control with the two-phase barrier-function gain, Park, Kim & Suk.
 
 Per axis, on the tracking error ``e = angle - angle_d`` of the law's state (measured,
 or the estimate of a P/PI observer, eq. 26: ``s_hat = F x_hat``)::
@@ -14,26 +14,26 @@ The gain has two phases, eq. (43) (barrier function of Obeid, Fridman, Laghrouch
 Harmouche, "Barrier function-based adaptive sliding mode control", Automatica 2018)::
 
     M = Ma,   Ma' = Mbar |s|                       for 0 < t <= tbar   (adapt: s, Obeid et al.)
-              Ma' = Mbar |s'|                                          (adapt: s_rate, seed 001 as printed)
+              Ma' = Mbar |s'|                                          (adapt: s_rate, Park, Kim & Suk as printed)
     M = Mb = Mscale |s| / (eps - |s|)              for t >= tbar
 
-``tbar`` is the first time ``|s| <= eps/2`` (seed 001: "the sliding manifold reaches a
-small neighborhood of zero, specifically within eps/2"). Seed 001 prints the reaching
+``tbar`` is the first time ``|s| <= eps/2`` (Park, Kim & Suk: "the sliding manifold reaches a
+small neighborhood of zero, specifically within eps/2"). Park, Kim & Suk prints the reaching
 law on ``|s'|``; from M(0) = 0 and a start off the surface with s not moving (e.g. at rest
 with an angle error) that gain never grows and the law stalls off the surface. Obeid et
-al.'s law, which seed 001 cites, grows the gain with ``|s|`` itself, so M increases for as
+al.'s law, which Park, Kim & Suk cites, grows the gain with ``|s|`` itself, so M increases for as
 long as |s| > eps/2 and the surface is reached from any start (once M exceeds the
 disturbance). The default is Obeid's (``adapt: s``, Mbar in 1/s^2); ``adapt: s_rate`` keeps
 the printed form (Mbar dimensionless, ``s'`` the backward difference of s over one
 controller period). Eq. (43) is dimensionless; ``Mscale``
-(rad/s^2) gives Mb the unit of v (seed 001's input is a normalised deflection, i.e.
+(rad/s^2) gives Mb the unit of v (Park, Kim & Suk's input is a normalised deflection, i.e.
 ``Mscale = 1`` in its units). Near ``s = 0`` the barrier acts like a boundary layer of
 slope ``Mscale / eps`` (no chattering); the barrier is infinite at ``|s| = eps``, so
 the twin caps M at ``m_max`` (rad/s^2) in both phases (if |s| leaves the band, e.g.
 after a reference step, M = m_max: a saturated reaching law). Ma is frozen while the
 motors saturate (anti-windup).
 
-Sliding region eps (rad/s): seed 001 Table II uses classical : super-twisting : proposed
+Sliding region eps (rad/s): Park, Kim & Suk Table II uses classical : super-twisting : proposed
 = 2 : 4 : 1 (pitch 5, 10, 2.5). The twin keeps these ratios on the Aero 2's scale (see
 the config defaults: classical 0.1 rad/s, adaptive STA band mu 0.2, proposed 0.05).
 """
@@ -49,7 +49,7 @@ from controllers.base import KernelBlock, check_gains, state_slot
 __all__ = ["BarrierGains", "BarrierGain", "BarrierSMCAxis", "ADAPT_ON"]
 
 ADAPT_ON = ("s", "s_rate")
-"""What the reaching-phase gain integrates: |s| (Obeid et al. 2018) or |s'| (seed 001 as printed)."""
+"""What the reaching-phase gain integrates: |s| (Obeid et al. 2018) or |s'| (Park, Kim & Suk as printed)."""
 
 
 @dataclass(frozen=True)

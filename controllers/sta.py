@@ -10,7 +10,7 @@ Per axis, on the first-order sliding variable of the tracking error::
 + w + f`` with f the model error; s and s' reach zero in finite time for a Lipschitz f
 when k1, k2 are large enough, e.g. k1 = 1.5 sqrt(C), k2 = 1.1 C for |f'| <= C.)
 w is integrated by forward Euler at the controller period and frozen while the motors
-saturate (anti-windup, as sta3). Sliding region for the metrics: seed 001 Table II
+saturate (anti-windup, as sta3). Sliding region for the metrics: Park, Kim & Suk Table II
 (super-twisting 4x the proposed law's).
 """
 

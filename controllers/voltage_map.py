@@ -13,7 +13,7 @@ inverse exists. This is the design choice of the twin (the paper leaves the mapp
 implicit); the cos(theta) couplings the linear model drops are left to the robustness
 of the law. This is ``mode = "full"``.
 
-``mode = "decoupled"`` is the design of seed 000 as written ("assuming decoupled system",
+``mode = "decoupled"`` is the design of Fellag & Belhocine as written ("assuming decoupled system",
 Sect. 3.2.1): each axis is its own double integrator with one motor, so only the diagonal
 of ``B_lower`` is inverted and nothing is cancelled::
 
@@ -51,7 +51,7 @@ def _map_matrices(model: LinearModel, mode: str) -> tuple[np.ndarray, np.ndarray
 
 
 def uncancelled_acceleration(model: LinearModel, mode: str, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """f of seed 000 eqs. (12)-(13): the model's acceleration at state x (..., 4) under volts u
+    """f of Fellag & Belhocine eqs. (12)-(13): the model's acceleration at state x (..., 4) under volts u
     (..., 2) minus what the map was asked for, ``A_lower x + B_lower u - a`` with ``a`` the
     acceleration the map turns into u; rad/s^2, shape (..., 2). Zero for ``full``."""
     inv, al = _map_matrices(model, mode)

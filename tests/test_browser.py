@@ -1,4 +1,4 @@
-"""A real browser: headless Chromium (Debian ``chromium``, flags from DESIGN.md) opens the
+"""A real browser: headless Chromium (Debian ``chromium``, with the flags that make it render a WebGL page headless) opens the
 viewer of a short run, and its screenshot shows the 3D scene and a plot (pixels checked)."""
 
 from __future__ import annotations

@@ -174,7 +174,7 @@ def test_ctrl_c_during_compare_stops_the_workers_with_one_line(tmp_path, after_s
     assert not alive
 
 
-# ---- issue 8: --backend, the batch executor ----
+# ---- --backend, the batch executor ----
 
 STA3 = {"type": "sta3", "pitch": {"k1": 0.5, "k2": 0.5, "k3": 0.05}, "yaw": {"k1": 0.5, "k2": 0.5, "k3": 0.05}}
 

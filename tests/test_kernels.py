@@ -117,7 +117,7 @@ def test_a_reference_the_host_replaces_is_what_the_law_tracks():
     assert np.all(rec["ref.pitch_rate"] == 0.05)
 
 
-# ---- issue 10's law and plant changes, on both backends ------------------------------------
+# ---- the decoupled voltage map, barrier reaching laws and plant extras, on both backends ------------------------------------
 
 @pytest.mark.parametrize("adapt", ["s", "s_rate"])
 def test_the_barrier_gains_reaching_laws_run_the_same_on_both_backends(adapt):
@@ -166,7 +166,7 @@ def test_rates_differentiated_from_the_encoders_run_the_same_on_both_backends(la
                                (1 - a) * np.diff(rec["meas.pitch"]) / T, rtol=0, atol=1e-9)
 
 
-# ---- open-loop programs and rig mode (issue 9 on the kernel) -------------------------------
+# ---- open-loop programs and rig mode on the kernel -------------------------------
 
 PROGRAMS = {
     "type": "open_loop", "rate": 500,

@@ -56,7 +56,7 @@ def test_measure_oscillation_reads_a_sinusoid():
 
 @pytest.mark.parametrize("case", ["sta_lag", "sta3_lag_delay"])
 def test_the_twin_oscillates_where_harmonic_balance_says(case):
-    """Frequency within 10 %, amplitude within 25 % (issue 10)."""
+    """Frequency within 10 %, amplitude within 25 %."""
     pred = max((c for c in lc.predict(case) if c.stable), key=lambda c: c.amplitude)
     twin = lc.twin_oscillation(lc.case_scenario(case, duration=45.0), settle=25.0)
     assert abs(pred.frequency_hz / twin["frequency_hz"] - 1) < 0.10

@@ -1,4 +1,4 @@
-"""plot: every figure of seed 000 (Figs. 4-8) is written, non-empty, in png and pdf; run
+"""plot: every figure of Fellag & Belhocine (Figs. 4-8) is written, non-empty, in png and pdf; run
 --plot makes them at the end of a run; bad arguments give one line."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Seed 001's sliding-mode stability analysis (eqs. 29, 36-39) on plants with closed-form answers, and on the twin."""
+"""Park, Kim & Suk's sliding-mode stability analysis (eqs. 29, 36-39) on plants with closed-form answers, and on the twin."""
 
 from __future__ import annotations
 

@@ -262,7 +262,7 @@ def test_a_random_draw_out_of_range_fails_only_its_own_run(tmp_path):
     assert all("greater than 0" in r["error"] for r in rows if r["status"] == "failed")
 
 
-# ---- issue 8: one parse per run, --backend, the executor choice ----
+# ---- one parse per run, --backend, the executor choice ----
 
 def test_each_run_is_parsed_once_and_the_executors_parse_none(tmp_path, monkeypatch):
     import twin.config.sweep_runs as runs_mod

@@ -2,7 +2,7 @@
 
 The loop is cut at the law's discontinuous part. Everything else is linear near the
 origin and evaluated in the frequency domain at ``p = j w``: the plant per axis (eq. 3 of
-seed 000), the common motor lag and delay ``G_z(p) = exp(-p (T_d + T/2)) / (tau_m p + 1)``
+Fellag & Belhocine), the common motor lag and delay ``G_z(p) = exp(-p (T_d + T/2)) / (tau_m p + 1)``
 in front of it (T/2: the controller's zero-order hold at period T), the voltage map's
 cancellation ``-A_lower xhat`` and the law's linear terms, and the observer (the 4-state
 Luenberger observer of the 3-STA, eqs. 5-7) or the measured state (no observer)::
@@ -245,7 +245,7 @@ CASES = {
 }
 """The STA of the study (lam 1.5, k1 0.3, k2 0.05; measured rates) and the tuned 3-STA
 (1.0, 0.5, 0.05; observer poles -20..-23) behind the Aero 2's motor lag, without and with
-seed 001's 0.028 s motor delay."""
+Park, Kim & Suk's 0.028 s motor delay."""
 
 STA_GAINS = {"lam": 1.5, "k1": 0.3, "k2": 0.05}
 STA3_GAINS = {"k1": 1.0, "k2": 0.5, "k3": 0.05}

@@ -5,7 +5,7 @@ All errors in degrees at the edges (``*_deg``); volts for inputs.
 * ``rmse_deg``, ``max_abs_error_deg``: tracking error true - reference per axis, over
   ``t >= settle_window_s`` (named in the file).
 * ``control_effort``: {front, back}: sqrt(sum over ticks of u^2) per motor, V, as in Park,
-  Kim & Suk (seed 001) ("the root of the sum of squared control inputs"), on the
+  Kim & Suk ("the root of the sum of squared control inputs"), on the
   *commanded* voltage u = clip(u_cmd, -v_max, v_max) -- what the law asks of the
   amplifier, without the scenario's voltage disturbance; it grows with the run length
   and the control rate.

@@ -1,4 +1,4 @@
-"""``aero2-twin plot``: the figures of seed 000 (Fellag & Belhocine 2024) for any run.
+"""``aero2-twin plot``: the figures of Fellag & Belhocine ( 2024) for any run.
 
 =========  ==============================================================  ===========
 file       content (paper figure)                                          units
@@ -48,7 +48,7 @@ def agg_pyplot():
 
 
 def third_state(r: Replay, axis: str):
-    """(x5 or x6 = P + f, P) of seed 000 eqs. (12)-(13) in rad/s^2 (module docstring), or None."""
+    """(x5 or x6 = P + f, P) of Fellag & Belhocine eqs. (12)-(13) in rad/s^2 (module docstring), or None."""
     import numpy as np
 
     from controllers.voltage_map import uncancelled_acceleration

@@ -1,8 +1,8 @@
-"""``aero2-twin analyze poles``: seed 001's Fig. 7 on the twin, phase portraits of the first 5 s per observer pole set.
+"""``aero2-twin analyze poles``: Park, Kim & Suk's Fig. 7 on the twin, phase portraits of the first 5 s per observer pole set.
 
 The law and plant come from one controller of a compare file (default: the PI-observer
-SMC of scenarios/self_excitation.yaml, which puts seed 001's servo, delay and notch in
-front of the Aero 2's motor lag, trial 0); only the observer poles change: seed 001's
+SMC of scenarios/self_excitation.yaml, which puts Park, Kim & Suk's servo, delay and notch in
+front of the Aero 2's motor lag, trial 0); only the observer poles change: Park, Kim & Suk's
 nominal (-1, -9, -10), fast (-1, -15, -16) and very fast (-1, -21, -22) per axis, and the
 slow set (-1, -4, -5) this project found best (docs/park-kim-suk-study.md, scenarios/self_excitation.yaml).
 The four runs of ``duration`` s go to one ``mujoco.batch.Batch`` (the compiled tick,
@@ -93,6 +93,6 @@ def poles_figure(report: dict):
             ax.set_title(f"{name} {tuple(int(v) for v in s['poles'])}", fontsize=9)
             if row == 0 and col == 0:
                 ax.legend(fontsize=7)
-    fig.suptitle(f"Seed 001 Fig. 7 on the Aero 2: phase portraits of the first {report['duration_s']:g} s "
+    fig.suptitle(f"Park, Kim & Suk Fig. 7 on the Aero 2: phase portraits of the first {report['duration_s']:g} s "
                  f"({Path(report['compare']).name}, {report['label']})", fontsize=10)
     return fig

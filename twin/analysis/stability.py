@@ -1,7 +1,7 @@
-"""Stability of the sliding motion against actuator bandwidth, Park, Kim & Suk (seed 001) eqs. (17)-(39).
+"""Stability of the sliding motion against actuator bandwidth, Park, Kim & Suk eqs. (17)-(39).
 
 Each Aero 2 axis, seen through the voltage map (which inverts B's input block, so both
-motors' common lag acts on the axis' commanded acceleration), is seed 001's regular-form
+motors' common lag acts on the axis' commanded acceleration), is Park, Kim & Suk's regular-form
 plant (17)-(19) with n = 2, m = 1 and an actuator (18) in front of it::
 
     x = [angle, rate],  A = [[0, 1], [a0, a1]],  B = [0, 1]^T,  C = [1, 0]     (17), (19)
@@ -59,7 +59,7 @@ ACTUATORS = ("first_order", "second_order", "seed001_stage")
 
 SEED001_STAGE = {"delay": 0.028, "notch": {"frequency_hz": 12.5, "q": 1.0},
                  "second_order": {"omega_n": 50.54, "zeta": 0.5}}
-"""The unmodeled stage of scenarios/self_excitation.yaml (seed 001's motor delay, flapping
+"""The unmodeled stage of scenarios/self_excitation.yaml (Park, Kim & Suk's motor delay, flapping
 notch and servo), in front of the motor lag whose bandwidth ``seed001_stage`` sweeps."""
 
 
@@ -97,7 +97,7 @@ def axis_models(model) -> tuple[AxisModel, AxisModel]:
 
 def actuator_ss(kind: str, bandwidth_rad_s: float, zeta: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Az, Bz, Cz) of eq. (18), unit DC gain: ``first_order`` w/(p + w) (the Aero 2 motor,
-    w = 1/tau_m), ``second_order`` w^2/(p^2 + 2 zeta w p + w^2) (seed 001's servo), or
+    w = 1/tau_m), ``second_order`` w^2/(p^2 + 2 zeta w p + w^2) (Park, Kim & Suk's servo), or
     ``seed001_stage``: the motor w/(p + w) behind :data:`SEED001_STAGE` (servo, notch
     (p^2 + w0^2)/(p^2 + (w0/q) p + w0^2), and the delay as its (3, 3) Pade approximant)."""
     w = float(bandwidth_rad_s)
@@ -148,7 +148,7 @@ def _tf(A, B, C, D=0.0) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class SlidingAnalysis:
-    """Conditions (i)-(ii) of seed 001 at one actuator bandwidth.
+    """Conditions (i)-(ii) of Park, Kim & Suk at one actuator bandwidth.
 
     Attributes:
         bandwidth_rad_s: actuator bandwidth w.

@@ -5,7 +5,7 @@ other at rest), with no noise, no encoder quantization, no disturbance and the n
 plant, and runs the law for ``duration`` s with the actuator of the analysis: the motor
 lag ``tau_m = 1/w`` (``first_order``) or, with the motor lag off, the second-order stage
 of twin/plant/actuator.py at ``omega_n = w`` (``second_order``), or the motor lag behind
-seed 001's delay, notch and servo (``seed001_stage``). The growth rate of the
+Park, Kim & Suk's delay, notch and servo (``seed001_stage``). The growth rate of the
 tracking error is fitted on its envelope (the maxima of |e| over ``window`` s windows,
 log-linear least squares) while it is small (below ``linear_max_rad``, the linear regime)
 and above ``floor_rad``; > 0 means the sliding motion is self-excited. The twin's critical

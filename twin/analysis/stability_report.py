@@ -1,4 +1,4 @@
-"""``aero2-twin analyze stability``: seed 001's sliding-mode stability analysis on the Aero 2, checked on the twin.
+"""``aero2-twin analyze stability``: Park, Kim & Suk's sliding-mode stability analysis on the Aero 2, checked on the twin.
 
 Per axis, for the law's manifold ``s_hat = xhat_rate + lam xhat_angle`` behind the P or PI
 observer and the chosen actuator: W_o(p)'s zeros (29), the roots of det(pI - A*(p)) (39)
@@ -24,7 +24,7 @@ from twin.plant.params import get_params
 __all__ = ["ANALYSIS_POLE_SETS", "LAWS", "law_section", "resolve_poles", "stability_report", "stability_figure"]
 
 ANALYSIS_POLE_SETS = {**POLE_SETS, "slow": (-1.0, -4.0, -5.0)}
-"""Seed 001's three sets (per axis) and the slow set of scenarios/self_excitation.yaml."""
+"""Park, Kim & Suk's three sets (per axis) and the slow set of scenarios/self_excitation.yaml."""
 
 LAWS = ("pi_observer_smc", "smc_barrier", "sta", "adaptive_sta")
 """Laws with the first-order manifold s = e' + lam e that the analysis covers."""
@@ -128,7 +128,7 @@ def stability_report(*, law: str = "pi_observer_smc", observer: str = "pi", pole
 
 
 def stability_figure(report: dict):
-    """Seed 001 Fig. 5 for the Aero 2: per axis, the largest real part of the roots of (39)
+    """Park, Kim & Suk Fig. 5 for the Aero 2: per axis, the largest real part of the roots of (39)
     against bandwidth (with the boundary-layer loop and the twin's growth rates), and the
     root loci coloured by bandwidth (W_o's zeros as crosses)."""
     from twin.analysis.plots import agg_pyplot
@@ -184,6 +184,6 @@ def stability_figure(report: dict):
         sm = plt.cm.ScalarMappable(cmap=cmap, norm=LogNorm(g[0], g[-1]))
         fig.colorbar(sm, ax=ax, label="bandwidth (rad/s)")
     poles = s.get("poles")
-    fig.suptitle(f"Seed 001 Fig. 5 on the Aero 2: {s['law']}, observer {s['observer']} {poles}, lam {s['lam']}",
+    fig.suptitle(f"Park, Kim & Suk Fig. 5 on the Aero 2: {s['law']}, observer {s['observer']} {poles}, lam {s['lam']}",
                  fontsize=10)
     return fig

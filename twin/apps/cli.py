@@ -54,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=None, help="override the scenario seed")
     run.add_argument("--driver", choices=("callback", "loop"), default="callback",
                      help="controller in mjcb_control (default) or an explicit loop")
-    run.add_argument("--plot", action="store_true", help="also write seed 000's Figs. 4-8 to OUT/plots/")
+    run.add_argument("--plot", action="store_true", help="also write Fellag & Belhocine's Figs. 4-8 to OUT/plots/")
     _add_live_flags(run)
     _add_backend_flag(run)
 
@@ -485,7 +485,7 @@ def _add_sink_parsers(sub) -> None:
     ren.add_argument("--speed", type=float, default=1.0, help="simulated seconds per video second (default 1)")
     ren.add_argument("--no-overlay", action="store_true", help="no text overlay")
 
-    plo = sub.add_parser("plot", help="seed 000's Figs. 4-8 of a logged run (png or pdf)")
+    plo = sub.add_parser("plot", help="Fellag & Belhocine's Figs. 4-8 of a logged run (png or pdf)")
     plo.add_argument("path", metavar="LOG_OR_RUN_DIR")
     plo.add_argument("--out", default=None, help="output folder (default: <run folder>/plots)")
     plo.add_argument("--format", dest="fmt", choices=("png", "pdf"), default="png")

@@ -1,4 +1,4 @@
-"""``aero2-twin analyze {stability,poles,limit-cycle}``: seed 001's analyses on the Aero 2 twin.
+"""``aero2-twin analyze {stability,poles,limit-cycle}``: Park, Kim & Suk's analyses on the Aero 2 twin.
 
 * ``stability``: twin/analysis/stability_report.py (eqs. 29, 36-39, Fig. 5, a twin sweep);
 * ``poles``: twin/analysis/poles.py (Fig. 7 phase portraits from twin runs);
@@ -30,7 +30,7 @@ def _poles_arg(text: str):
 
 
 def add_analyze_parser(sub) -> None:
-    an = sub.add_parser("analyze", help="seed 001's analyses: stability vs actuator bandwidth, observer poles, limit cycle")
+    an = sub.add_parser("analyze", help="Park, Kim & Suk's analyses: stability vs actuator bandwidth, observer poles, limit cycle")
     what = an.add_subparsers(dest="what", required=True, parser_class=type(an))
     st = what.add_parser("stability", help="eqs. 29, 36-39 and Fig. 5 per axis, checked by a twin bandwidth sweep")
     st.add_argument("--law", default="pi_observer_smc", choices=("pi_observer_smc", "smc_barrier", "sta", "adaptive_sta"))
@@ -38,7 +38,7 @@ def add_analyze_parser(sub) -> None:
     st.add_argument("--poles", default="fast", help="nominal | fast | very_fast | slow | comma-separated per-axis poles")
     st.add_argument("--actuator", default="first_order", choices=("first_order", "second_order", "seed001_stage"),
                     help="first_order: the motor lag of bandwidth w; second_order: a servo of bandwidth w (no motor "
-                         "lag); seed001_stage: the motor lag w behind seed 001's delay, notch and servo")
+                         "lag); seed001_stage: the motor lag w behind Park, Kim & Suk's delay, notch and servo")
     st.add_argument("--eps", type=float, default=0.002,
                     help="sliding region of the twin's law, rad/s (boundary-layer gain 1/eps; default near-ideal)")
     st.add_argument("--lam", type=float, default=1.5, help="manifold slope, 1/s")
@@ -46,7 +46,7 @@ def add_analyze_parser(sub) -> None:
     st.add_argument("--workers", type=int, default=2)
     st.add_argument("--out", default=None, help="output folder (default runs/analyze_stability)")
     st.add_argument("--json", action="store_true", help="print the JSON")
-    po = what.add_parser("poles", help="Fig. 7: phase portraits of the first 5 s for seed 001's pole sets and the slow set")
+    po = what.add_parser("poles", help="Fig. 7: phase portraits of the first 5 s for Park, Kim & Suk's pole sets and the slow set")
     po.add_argument("--out", default=None, help="output folder (default runs/analyze_poles)")
     po.add_argument("--workers", type=int, default=2)
     po.add_argument("--json", action="store_true")

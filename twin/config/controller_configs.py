@@ -45,7 +45,7 @@ class ControllerConfigBase(StrictModel):
         sliding_epsilon: per-axis band (pitch, yaw) of the sliding variable that counts as
             "reached" in the metrics and tests (units of the law's sliding variable).
         voltage_map: ``full`` (invert B's input block, cancel A's known terms) or
-            ``decoupled`` (seed 000's per-axis design: diagonal gains only), see
+            ``decoupled`` (Fellag & Belhocine's per-axis design: diagonal gains only), see
             controllers/voltage_map.py.
     """
 
@@ -71,7 +71,7 @@ class Sta3Config(ControllerConfigBase):
                               x0=self.initial_estimate, voltage_map=self.voltage_map)
 
 
-# ---- seed 001's laws (Park, Kim & Suk): per-axis laws in the frame of controllers/axis_law.py --
+# ---- Park, Kim & Suk's laws: per-axis laws in the frame of controllers/axis_law.py --
 
 PoleSpec = Union[Literal["nominal", "fast", "very_fast"], list[Annotated[float, Field(lt=0)]]]
 """A named set of controllers.pi_observer.POLE_SETS or the per-axis poles (3 for pi, 2 for p)."""
@@ -112,7 +112,7 @@ class _AxisLawConfig(ControllerConfigBase):
 
 
 class PDConfig(_AxisLawConfig):
-    """PD baseline of seed 001 (controllers/pd.py)."""
+    """PD baseline of Park, Kim & Suk (controllers/pd.py)."""
 
     type: Literal["pd"]
     pitch: PDGainsField = PDGains(kp=2.25, kd=3.0)
@@ -121,7 +121,7 @@ class PDConfig(_AxisLawConfig):
 
 
 class SmcBarrierConfig(_AxisLawConfig):
-    """Classical SMC with the barrier-function gain (seed 001's baseline, eqs. 42-43 without h)."""
+    """Classical SMC with the barrier-function gain (Park, Kim & Suk's baseline, eqs. 42-43 without h)."""
 
     type: Literal["smc_barrier"]
     pitch: BarrierGainsField = BarrierGains()
@@ -130,7 +130,7 @@ class SmcBarrierConfig(_AxisLawConfig):
 
 
 class PiObserverSmcConfig(_AxisLawConfig):
-    """Seed 001's proposed law: PI observer (20-21, poles 40-41) + SMC on the estimate (26, 42, 43) + h."""
+    """Park, Kim & Suk's proposed law: PI observer (20-21, poles 40-41) + SMC on the estimate (26, 42, 43) + h."""
 
     type: Literal["pi_observer_smc"]
     observer: Literal["none", "p", "pi"] = "pi"
@@ -154,7 +154,7 @@ class StaConfig(_AxisLawConfig):
 
 
 class AdaptiveStaConfig(_AxisLawConfig):
-    """Adaptive-gain super-twisting (Shtessel, Taleb & Plestan 2012; seed 001's third baseline)."""
+    """Adaptive-gain super-twisting (Shtessel, Taleb & Plestan 2012; Park, Kim & Suk's third baseline)."""
 
     type: Literal["adaptive_sta"]
     pitch: AdaptiveStaGainsField = AdaptiveStaGains()

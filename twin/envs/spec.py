@@ -11,11 +11,11 @@ plant a scenario run simulates.
 =========  ==============================================================================
 task       what it is
 =========  ==============================================================================
-track      the paper's references (seed 000): squares of +-15 deg pitch / 20 s and +-30 deg
+track      the paper's references (Fellag & Belhocine): squares of +-15 deg pitch / 20 s and +-30 deg
            yaw / 30 s (``reference="square"``, as scenarios/sta3_tracking.yaml) or the same
            with rate- and acceleration-limited edges (``"smoothed"``, 20 deg/s, 20 deg/s^2,
            as scenarios/sta3_smoothed.yaml), under the disturbances of eq. (14); 60 s.
-hold       hold level (0, 0) against seed 001's dummy mass (89 g, 10 deg initial swing at a
+hold       hold level (0, 0) against Park, Kim & Suk's dummy mass (89 g, 10 deg initial swing at a
            random azimuth) and eq. (14), plus a 0.002 N m pitch torque step at 10 s; 30 s.
 recover    return to level (0, 0) from a random attitude: pitch U(-45, 45) deg, yaw U(-90, 90)
            deg, rates U(-20, 20) deg/s each (drawn at every reset); 20 s.
@@ -49,7 +49,7 @@ the scenarios' 1 ms step."""
 
 D2R = math.pi / 180.0
 
-_EQ14 = [  # eq. (14) of seed 000, on the motor voltages (V)
+_EQ14 = [  # eq. (14) of Fellag & Belhocine, on the motor voltages (V)
     {"type": "sinusoid", "axis": "pitch", "channel": "voltage", "amplitude": 0.2, "omega_rad_s": 1.0,
      "offset": 0.5},
     {"type": "sinusoid", "axis": "yaw", "channel": "voltage", "amplitude": 0.2, "omega_rad_s": 1.0,
@@ -105,7 +105,7 @@ class EnvSpec:
         control_timestep: s, a whole multiple of ``scenario.physics.timestep``.
         initial: the random initial attitude drawn at each reset.
         reward: the reward weights.
-        observer: add the Luenberger observer's estimate (eqs. 5-7 of seed 000, poles of
+        observer: add the Luenberger observer's estimate (eqs. 5-7 of Fellag & Belhocine, poles of
             ``observer_poles``, exact at the control period) to the observation.
         observer_poles: 1/s.
         randomization: a :class:`twin.envs.randomization.ParameterRandomizer` or None; the

@@ -1,4 +1,4 @@
-"""Repeated-trial comparison of control laws (seed 001's study): ``aero2-twin compare FILE``.
+"""Repeated-trial comparison of control laws (Park, Kim & Suk's study): ``aero2-twin compare FILE``.
 
 The pieces, one job each: the compare file (:mod:`twin.config.compare_spec`), running and
 summarising the trials (:mod:`twin.pipeline.compare_trials`), the tables and figures

@@ -4,7 +4,7 @@
   0 for one trial) over the trials that finished of every METRIC_KEYS value, plus every
   trial's values, its uncertainty draw and status;
 * ``comparison.csv``: the same means and deviations, one row per controller;
-* ``boxplots.png``: RMSE per axis and control effort per controller (as seed 001 Fig. 9);
+* ``boxplots.png``: RMSE per axis and control effort per controller (as Park, Kim & Suk Fig. 9);
 * ``errors.png``: mean +- 1 std over trials of the tracking error in time (as Fig. 8).
 """
 

@@ -1,4 +1,4 @@
-"""Unmodeled actuator dynamics between the amplifier and the motors (seed 001's self-excitation study).
+"""Unmodeled actuator dynamics between the amplifier and the motors (Park, Kim & Suk's self-excitation study).
 
 The stage runs at the controller rate on the amplifier output (volts, after the
 voltage disturbance and the +-v_max limit) and writes what it gives to ``mjData.ctrl``,
@@ -6,13 +6,13 @@ in front of MuJoCo's first-order motor lag::
 
     u_applied --> delay (n ticks) --> notch --> second-order actuator --> clip --> ctrl --> motor lag
 
-* ``delay``: a pure input delay, rounded to whole controller periods (seed 001's motor
+* ``delay``: a pure input delay, rounded to whole controller periods (Park, Kim & Suk's motor
   model has 0.028 s).
 * ``notch``: ``H(s) = (s^2 + w0^2) / (s^2 + (w0/q) s + w0^2)`` at ``frequency_hz``, discretised
-  by the bilinear transform pre-warped at w0 (seed 001 notches the 12-13 Hz flapping noise
+  by the bilinear transform pre-warped at w0 (Park, Kim & Suk notches the 12-13 Hz flapping noise
   at the control input; it acts as unmodeled phase lag below w0).
 * ``second_order``: ``wn^2 / (s^2 + 2 zeta wn s + wn^2)``, exact zero-order-hold
-  discretisation (seed 001's servo: wn = 50.54 rad/s, zeta = 0.5).
+  discretisation (Park, Kim & Suk's servo: wn = 50.54 rad/s, zeta = 0.5).
 
 The controllers know none of it (they keep the nominal model). With no option set the
 stage is the identity and the run is the foundation's to the last bit.
@@ -46,12 +46,12 @@ ACT_STATE_SIZE = 8
 
 
 class SecondOrderConfig(StrictModel):
-    omega_n: PositiveFloat = 50.54   # rad/s, seed 001 Section III.D (servo)
-    zeta: PositiveFloat = 0.5        # seed 001 Section III.D
+    omega_n: PositiveFloat = 50.54   # rad/s, Park, Kim & Suk Section III.D (servo)
+    zeta: PositiveFloat = 0.5        # Park, Kim & Suk Section III.D
 
 
 class NotchConfig(StrictModel):
-    frequency_hz: PositiveFloat = 12.5   # seed 001: 12-13 Hz flapping frequency
+    frequency_hz: PositiveFloat = 12.5   # Park, Kim & Suk: 12-13 Hz flapping frequency
     q: PositiveFloat = 1.0
 
 

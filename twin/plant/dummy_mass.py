@@ -1,6 +1,6 @@
-"""A dangling dummy mass (seed 001's disturbance): a point mass on a light rod, ball-jointed to the arm.
+"""A dangling dummy mass (Park, Kim & Suk's disturbance): a point mass on a light rod, ball-jointed to the arm.
 
-Seed 001 hangs a 10 g mass beneath its 120 g vehicle (8.3 % of the vehicle's mass) so that
+Park, Kim & Suk hangs a 10 g mass beneath its 120 g vehicle (8.3 % of the vehicle's mass) so that
 it swings freely and disturbs the attitude. Scaled by that mass ratio to the Aero 2's
 1.07 kg moving body the default is ``0.010 / 0.120 * 1.07 = 0.089 kg``. The Aero 2's rotors
 are weak (24 V gives about 0.013 N m of pitch torque), so the default hangs the mass
@@ -35,7 +35,7 @@ __all__ = ["DummyMassConfig", "dummy_mass_modifier", "DummyMass", "DEFAULT_MASS"
            "swing_angle"]
 
 DEFAULT_MASS = 0.010 / 0.120 * 1.07
-"""kg: seed 001's 10 g on 120 g, scaled to the Aero 2's 1.07 kg body (vendor)."""
+"""kg: Park, Kim & Suk's 10 g on 120 g, scaled to the Aero 2's 1.07 kg body (vendor)."""
 SPHERE_RADIUS = 0.015  # m, visual and inertia of the "point" mass
 JOINT = "dummy_mass_swing"
 QUAT_COLUMNS = ("dummy.qw", "dummy.qx", "dummy.qy", "dummy.qz")

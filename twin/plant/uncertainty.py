@@ -4,7 +4,7 @@
 multiplies each named parameter of the resolved parameter set by an independent factor
 ``1 + U(-percent, +percent) / 100`` (uniform), drawn from the scenario seed (its own
 stream of a ``numpy.random.SeedSequence``, so the draw does not depend on the noise
-settings, and the same seed gives the same plant). Seed 001 perturbs drag, aerodynamic
+settings, and the same seed gives the same plant). Park, Kim & Suk perturbs drag, aerodynamic
 centre and control-moment magnitude by +-20 %; the Aero 2 counterparts are the damping,
 stiffness, thrust/cross gains, inertias and the motor lag. In rig mode (``plant.rotor:
 rig``) the forces come from the rig parameters instead: name them, e.g.

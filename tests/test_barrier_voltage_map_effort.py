@@ -1,5 +1,5 @@
-"""Issue 10's fixes: the barrier gain's reaching phase, one sensor set per comparison, the
-decoupled voltage map of seed 000, control effort per motor on the commanded voltage."""
+"""The barrier gain's reaching phase, one sensor set per comparison, the decoupled voltage
+map of Fellag & Belhocine, control effort per motor on the commanded voltage."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def test_barrier_smc_without_observer_reaches_the_surface_from_a_5_degree_start(
 
 
 def test_the_printed_reaching_law_on_s_rate_stalls_off_the_surface():
-    """Seed 001 as printed (Ma' = Mbar |s'|, M(0) = 0): s does not move, M never grows."""
+    """Park, Kim & Suk as printed (Ma' = Mbar |s'|, M(0) = 0): s does not move, M never grows."""
     rec = Simulation(parse_scenario(_stall("s_rate"))).run().recording
     assert abs(rec["state.pitch"][-1]) * R2D > 4.5
     assert rec["ctrl.M.pitch"][-1] < 1e-3           # (only encoder steps move s)

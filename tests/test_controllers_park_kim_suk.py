@@ -1,4 +1,4 @@
-"""Seed 001's laws (Park, Kim & Suk): observers on the analytic model, the barrier gain, and
+"""Park, Kim & Suk's laws: observers on the analytic model, the barrier gain, and
 every shipped law stabilising the nominal twin and tracking a step on both axes within +-24 V."""
 
 from __future__ import annotations
