@@ -12,7 +12,6 @@ injection columns side by side) and the servo of twin/plant/actuator.py.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
 __all__ = ["zoh"]
 
@@ -25,5 +24,7 @@ def zoh(A: np.ndarray, B: np.ndarray, period: float) -> tuple[np.ndarray, np.nda
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A
     M[:n, n:] = B
+    from scipy.linalg import expm  # here: importing the module loads no scipy
+
     E = expm(M * period)
     return E[:n, :n], E[:n, n:]

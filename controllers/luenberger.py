@@ -16,7 +16,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.signal import place_poles
 
 from controllers import kernels
 from controllers.base import KernelBlock
@@ -36,6 +35,8 @@ def observer_gain(model: LinearModel, poles: Sequence[float]) -> np.ndarray:
         raise ValueError(f"expected {model.A.shape[0]} observer poles, got {poles.shape[0]}")
     if np.any(poles >= 0):
         raise ValueError("observer poles must be negative (stable)")
+    from scipy.signal import place_poles  # here: only pole placement needs scipy.signal (a second to import)
+
     return place_poles(model.A.T, model.C.T, poles).gain_matrix.T
 
 

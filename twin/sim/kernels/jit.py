@@ -2,17 +2,21 @@
 
 :func:`jitted` compiles a plain function of the kernel sources (and, recursively, the
 plain functions of those sources it calls) without changing the source modules, which
-stay importable and runnable without numba. Every such function is inlined into its
-caller (numba's ``inline="always"``), so an entry point compiles to one function with no
-calls between the pieces: the tick runs inside ``mj_step`` between the physics, with
-cold caches and branch predictors, where each call and each array handed over (its
-reference count) costs: inlining, with the C callback calling the tick itself, took the
-compiled sta3 tick from about 0.43 to 0.24-0.27 us per step over a bare ``mj_step``
-(best of interleaved rounds, CPU time; ``benchmarks/bench_compiled.py``). The entry points (:func:`entries`) and
-the C callback (:func:`c_callback`) are cached on disk (numba's ``cache=True``, in
-``__pycache__``): they are closures over a digest of every kernel source file, and
-numba keys its cache by a function's bytecode and closure, so editing any piece
-recompiles them (about a minute on a loaded 2-core machine; loading takes milliseconds).
+stay importable and runnable without numba (:mod:`twin.sim.kernels.plain` runs them as
+they are). The tick's steps (:mod:`twin.sim.kernels.tick`: ``due``, ``begin``, ``law``,
+``end``, ``tick``) are inlined into each entry point (numba's ``inline="always"``), so an
+entry point hands the arrays over once; every other piece (the laws, the plant
+functions) compiles once into a function of its own that its callers link, and LLVM
+inlines the small ones. Inlining every piece too makes each entry point one function but
+compiles every law once per caller: 1.36 GB and about two minutes of CPU for the C
+callback alone, against 0.3 GB and 24 s; it saves 0.1-0.3 us of the 0.7-1.0 us a tick
+adds to a 4-6 us step of a loaded 2-core machine (``docs/performance.md``). The entry
+points (:func:`entries`) and the C callback (:func:`c_callback`) are cached on disk
+(numba's ``cache=True``, in ``__pycache__`` or ``NUMBA_CACHE_DIR``): they are closures
+over a digest of every kernel source file, and numba keys its cache by a function's
+bytecode and closure, so editing any piece recompiles them; :func:`cached_entries` loads
+them from that cache without ever compiling (:mod:`twin.sim.kernels.build` fills it, in a
+background process of its own).
 
 Entry points (``ud``: the run's userdata; addresses of the arrays in its header):
 
@@ -33,7 +37,7 @@ import sys
 import types
 from pathlib import Path
 
-from numba import cfunc, njit
+from numba import njit
 from numba.core import config as numba_config
 from numba.core import types as nbtypes
 
@@ -42,7 +46,8 @@ from twin.sim.kernels.layout import (HAS_NOISE, HAS_RATE_NOISE, HEADER_SIZE, MAG
                                      N_TICKS, PTR_DATA, PTR_NOISE, PTR_RATE_NOISE, PTR_REC, SIZE, SIZES)
 from twin.core.pointers import f64_at, i64_at
 
-__all__ = ["jitted", "entries", "c_callback", "cache_dir", "buffers", "KERNEL_MODULES", "source_digest"]
+__all__ = ["jitted", "entries", "cached_entries", "ENTRY_SIGNATURES", "c_callback", "cache_dir", "buffers",
+           "KERNEL_MODULES", "source_digest"]
 
 KERNEL_MODULES = ("controllers.kernels", "controllers.open_loop", "twin.plant.references", "twin.plant.disturbances", "twin.plant.sensors",
                   "twin.plant.actuator", "twin.plant.dummy_mass", "twin.sim.kernels.layout",
@@ -53,7 +58,8 @@ _JITTED: dict = {}
 
 
 def jitted(fn: types.FunctionType):
-    """A numba dispatcher (inlined into its callers) of the plain function ``fn``; the plain kernel
+    """A numba dispatcher of the plain function ``fn`` (inlined into its callers if it is one of the tick's
+    steps, :mod:`twin.sim.kernels.tick`; else linked by them); the plain kernel
     functions it calls are compiled the same way (a copy of its globals points them to their dispatchers)."""
     if fn in _JITTED:
         return _JITTED[fn]
@@ -64,7 +70,7 @@ def jitted(fn: types.FunctionType):
             glob[name] = jitted(obj)
     clone = types.FunctionType(fn.__code__, glob, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__qualname__, clone.__module__ = fn.__qualname__, fn.__module__
-    _JITTED[fn] = out = njit(inline="always", **OPTIONS)(clone)
+    _JITTED[fn] = out = njit(inline="always" if fn.__module__ == _tick.__name__ else "never", **OPTIONS)(clone)
     return out
 
 
@@ -108,9 +114,7 @@ tick, due, begin, law, end = (jitted(f) for f in (_tick.tick, _tick.due, _tick.b
 
 @njit(**OPTIONS)
 def tick_views(ud):
-    """One whole tick on the arrays at the addresses in ``ud``: the body ``control_at`` and ``tick_at``
-    share (compiled once for both, not inlined into each: a cold start compiles the tick
-    once less, about 45 s of CPU; one call per tick from a Python-dispatched entry costs nothing measurable)."""
+    """One whole tick on the arrays at the addresses in ``ud``: the body ``control_at`` and ``tick_at`` share."""
     qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
     rec, noise, rate_noise = buffers(ud)
     return tick(ud, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)
@@ -181,14 +185,31 @@ def _make_c_callback(digest: str, offsets: tuple[int, ...]):
     return mjcb_control
 
 
-def c_callback(offsets: tuple[int, ...]):
-    """The compiled backend's C callback (a numba ``cfunc``, cached on disk like the entry points)
-    for the mjData byte offsets ``offsets`` (see :func:`_make_c_callback`)."""
-    return cfunc(nbtypes.void(nbtypes.intp, nbtypes.intp), cache=True, **OPTIONS)(
-        _make_c_callback(source_digest(), tuple(int(o) for o in offsets)))
+def c_callback(offsets: tuple[int, ...], *, cached_only: bool = False):
+    """The compiled backend's C callback (a numba ``CFunc``, cached on disk like the entry points)
+    for the mjData byte offsets ``offsets`` (see :func:`_make_c_callback`); with ``cached_only``,
+    None unless it loads from the disk cache (nothing is compiled)."""
+    from numba.core.ccallback import CFunc
+
+    fn = CFunc(_make_c_callback(source_digest(), tuple(int(o) for o in offsets)), (_C_ARGS, nbtypes.void),
+               locals={}, options=dict(OPTIONS))
+    fn.enable_caching()
+    if cached_only and fn._cache.load_overload(fn._sig, fn._targetdescr.target_context) is None:
+        return None
+    fn.compile()  # from the disk cache when it is there (what numba's cfunc(cache=True) does)
+    return fn
+
+
+_C_ARGS = (nbtypes.intp, nbtypes.intp)
+"""``(const mjModel* m, mjData* d)`` as integers."""
 
 
 _ENTRIES: dict | None = None
+
+_UD = nbtypes.float64[::1]
+ENTRY_SIGNATURES = {"control_at": (_UD, nbtypes.float64), "tick_at": (_UD,), "due_at": (_UD, nbtypes.float64),
+                    "begin_at": (_UD,), "law_at": (_UD,), "end_at": (_UD,)}
+"""The argument types each entry point is called with (``ud`` a C-contiguous float64 array, ``time`` a float)."""
 
 
 def entries() -> dict:
@@ -196,4 +217,24 @@ def entries() -> dict:
     global _ENTRIES
     if _ENTRIES is None:
         _ENTRIES = {name: njit(cache=True, **OPTIONS)(fn) for name, fn in _make_entries(source_digest()).items()}
+    return _ENTRIES
+
+
+def cached_entries() -> dict | None:
+    """The entry points of :func:`entries` with every signature of :data:`ENTRY_SIGNATURES` loaded from the
+    disk cache, or None if any is not there (then nothing is compiled: the caller runs the plain tick)."""
+    found = {}
+    for name, disp in entries().items():
+        sig = ENTRY_SIGNATURES[name]
+        if sig in disp.overloads:
+            continue
+        cres = disp._cache.load_overload(sig, disp.targetctx)  # numba's own cache look-up, without compiling
+        if cres is None:
+            return None
+        found[name] = cres
+    for name, cres in found.items():  # what Dispatcher.compile does on a cache hit
+        disp = _ENTRIES[name]
+        disp._cache_hits[ENTRY_SIGNATURES[name]] += 1
+        disp.targetctx.insert_user_function(cres.entry_point, cres.fndesc, [cres.library])
+        disp.add_overload(cres)
     return _ENTRIES
