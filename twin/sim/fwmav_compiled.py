@@ -115,8 +115,9 @@ euler_angles = _jitted(_trim.euler_angles)
 
 
 def _digest() -> str:
+    """sha256 of the sources the callback compiles (numba's cache key holds it)."""
     h = hashlib.sha256()
-    for name in MODULES + (__name__,):
+    for name in MODULES + ("twin.core.pointers", __name__):
         h.update(Path(sys.modules[name].__file__).read_bytes())
     return h.hexdigest()
 
