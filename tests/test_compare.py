@@ -120,7 +120,7 @@ def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tm
     spec = load_compare(path)
     pd = spec.scenarios["pd"]
     # a scenario that the worker cannot use (it raises there, a ValueError), the other runs
-    bad_ctrl = pd.controller.model_copy(update={"pitch": pd.controller.pitch.model_copy(update={"kp": -1.0})})
+    bad_ctrl = pd.controller.model_copy(update={"observer": "pi", "poles": [-1.0]})  # one pole for an observer of three
     spec.scenarios["pd"] = pd.model_copy(update={"controller": bad_ctrl})
     monkeypatch.setattr(twin.config.compare_spec, "load_compare", lambda *a, **k: spec)
     out = tmp_path / "out"
@@ -130,7 +130,7 @@ def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tm
     summary = json.loads((out / "comparison.json").read_text())
     c = summary["controllers"]
     assert (c["pd"]["n_ok"], c["pd"]["n_failed"], c["proposed"]["n_ok"]) == (0, 2, 2)
-    assert all(t["status"] == "failed" and "kp" in t["error"] for t in c["pd"]["trials"])
+    assert all(t["status"] == "failed" and "observer poles" in t["error"] for t in c["pd"]["trials"])
     assert c["pd"]["metrics"]["rmse_deg.pitch"]["mean"] is None
     rows = {r["controller"]: r for r in csv.DictReader((out / "comparison.csv").open())}
     assert (rows["pd"]["n_ok"], rows["pd"]["n_failed"], rows["proposed"]["n_ok"]) == ("0", "2", "2")

@@ -259,7 +259,7 @@ def test_a_random_draw_out_of_range_fails_only_its_own_run(tmp_path):
     rows = _table(tmp_path / "out")
     failed = {int(r["run"]) for r in rows if r["status"] == "failed"}
     assert failed == negative
-    assert all("greater than 0" in r["error"] for r in rows if r["status"] == "failed")
+    assert all("k1: expected a positive finite number" in r["error"] for r in rows if r["status"] == "failed")
 
 
 # ---- one parse per run, --backend, the executor choice ----
