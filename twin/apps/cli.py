@@ -1,20 +1,30 @@
 """``aero2-twin``: the command line, a thin layer over the Python API.
 
 Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``, ``view``, ``render``,
-``plot``, and ``replay``, ``identify``, ``excite`` (twin/apps/cli_rig.py). Bad input prints one line
-(``aero2-twin: error: FILE: key.path: expected ...``) and exits with status 2; a run whose
-state became non-finite exits with status 3 after writing what it recorded; SIGINT (Ctrl-C)
-and SIGTERM exit with 130 and 143 after writing what ran (twin/sim/interrupts.py). No
-error prints a traceback (``AERO2_TWIN_TRACEBACK=1`` shows it for an unexpected one).
-Output folders of run, compare and sweep are replaced whole (twin/io/files.py).
+``plot``, and ``replay``, ``identify``, ``excite`` (twin/apps/cli_rig.py). Exit statuses:
+
+* 0: done;
+* 1: an unexpected error (a bug), or the terminal output could not be written (stdout on
+  a full disk, ``>/dev/full``): one line naming ``stdout``;
+* 2: bad input, one line (``aero2-twin: error: FILE: key.path: expected ...``), nothing written;
+* 3: a run that failed (non-finite state, a policy that raised), after writing what it recorded;
+* 128 + N: signal N (SIGINT 130, SIGTERM 143, SIGHUP 129, ...; twin/sim/interrupts.py), after
+  writing what ran; a closed pipe on stdout (``| head -1``) ends quietly with 141.
+
+No error prints a traceback (``AERO2_TWIN_TRACEBACK=1`` shows it for an unexpected one).
+Output folders are replaced whole, and only when the twin made them (twin/io/files.py;
+``--force`` for an unmarked folder). Policies are code and load only with ``--allow-code``
+(twin/envs/policy.py). A closed stdin, stdout or stderr is reopened on ``/dev/null``.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import json
 import os
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -23,13 +33,16 @@ from pathlib import Path
 from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
 from twin.apps import cli_rig
 from twin.config.errors import OutputError, ScenarioError, one_line
-from twin.io.files import staged_folder
+from twin.io import files
+from twin.io.files import resumed_folder, staged_folder
 from twin.sim import interrupts
 
 __all__ = ["main", "entry", "build_parser"]
 
+EXIT_UNEXPECTED = 1
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
+EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE
 
 
 MUJOCO_GL_VALUES = ("", "egl", "osmesa", "glfw", "disable", "disabled", "off", "false", "0")
@@ -54,6 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="controller in mjcb_control (default) or an explicit loop")
     run.add_argument("--plot", action="store_true", help="also write seed 000's Figs. 4-8 to OUT/plots/")
     _add_backend_flag(run)
+    _add_trust_flags(run)
 
     val = sub.add_parser("validate", help="check a scenario file and print its resolved form")
     val.add_argument("scenario")
@@ -71,17 +85,56 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--out", default=None, help="output folder (default: runs/<compare name>)")
     cmp_.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     _add_backend_flag(cmp_)
+    _add_trust_flags(cmp_)
 
     _add_sweep_parser(sub)  # defined below, with _cmd_sweep
     _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
     add_analyze_parser(sub)  # analyze stability|poles|limit-cycle: twin/apps/cli_analyze.py
     cli_rig.add_parsers(sub)  # replay, identify, excite: twin/apps/cli_rig.py
+    for name in ("replay", "identify"):
+        _add_force_flag(sub.choices[name])
+    _add_allow_code_flag(sub.choices["view"])
     return p
 
 
 def _add_backend_flag(parser) -> None:
     parser.add_argument("--backend", choices=("python", "compiled"), default=None,
                         help="controller.backend of every run (default: the file's)")
+
+
+def _add_force_flag(parser) -> None:
+    parser.add_argument("--force", action="store_true",
+                        help="replace an --out folder that aero2-twin did not mark as its own (never the "
+                             "working directory or a folder holding an input)")
+
+
+def _add_allow_code_flag(parser) -> None:
+    parser.add_argument("--allow-code", action="store_true",
+                        help="load the policies the files name (controller.type: policy imports a Python "
+                             "module or unpickles an SB3 zip): only for files you trust")
+
+
+def _add_trust_flags(parser) -> None:
+    _add_force_flag(parser)
+    _add_allow_code_flag(parser)
+
+
+def _prepare_policies(scenarios, source: str) -> None:
+    """Load (and probe) each scenario's policy before anything is made: a one-line
+    ScenarioError unless the user trusts code (``--allow-code``) or when it cannot act."""
+    from twin.envs.policy import code_trusted, untrusted_message
+
+    for scenario in scenarios:
+        config = scenario.controller
+        if not getattr(config, "runs_code", False):
+            continue
+        if not code_trusted():
+            raise ScenarioError(source, "controller.policy", untrusted_message(config.policy))
+        params = scenario.plant.resolved_params()
+        try:
+            config.build(params.linear_model(), scenario.control_period, params.v_max)
+        except ValueError as err:
+            raise ScenarioError(source, "controller", str(err)) from None
 
 
 _OPEN_LINE = [False]  # a progress line (``\r...``) is on stderr without its newline yet
@@ -100,8 +153,11 @@ def _end_progress_line() -> None:
 
 
 def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
-    _end_progress_line()  # never run an error into a progress line
-    print(f"aero2-twin: error: {one_line(message)}", file=sys.stderr)
+    try:
+        _end_progress_line()  # never run an error into a progress line
+        print(f"aero2-twin: error: {one_line(message)}", file=sys.stderr, flush=True)
+    except (OSError, ValueError, interrupts.Interrupted):
+        pass  # stderr itself is gone (a closed pipe): the exit status still says it
     return code
 
 
@@ -176,6 +232,7 @@ def _cmd_run(args) -> int:
         return _fail(f"{args.scenario}: controller.backend: compiled runs in the control callback only "
                      "(drop --driver loop or use backend: python)")
     out_dir = Path(args.out) if args.out else Path("runs") / scenario.name
+    _prepare_policies([scenario], args.scenario)
     show, close = _progress_printer(scenario.duration)
     loaded: list[float] = []
     output = run_scenario(scenario, out_dir, driver=args.driver, progress=show,  # checks out_dir first
@@ -193,6 +250,8 @@ def _cmd_run(args) -> int:
               f"({'disk cache' if info['kernel_from_cache'] else 'compiled, now cached'}), "
               f"mjData layout check {info['check_s']:.2f} s")
     print(_summary(output.metrics, out_dir))
+    if output.earlier is not None:
+        print(output.earlier.note())
     if output.result.status == "failed":
         return _fail(f"{args.scenario}: run failed: {output.result.error} (log so far in {out_dir})",
                      EXIT_RUN_FAILED)
@@ -288,6 +347,7 @@ def _cmd_compare(args) -> int:
     if (problem := _workers_problem(args.workers)) is not None:
         return _fail(problem)
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
+    _prepare_policies(spec.scenarios.values(), args.file)
     total = spec.trials * len(spec.scenarios)
     done = [0]
 
@@ -312,6 +372,8 @@ def _cmd_compare(args) -> int:
             cells.append(f"{'-':>18}" if m["mean"] is None else f"{m['mean']:>10.{nd}f} +- {m['std']:<4.{nd}f}")
         print(f"{label:<{width}}" + "".join(f"{x:>18}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
     print(f"wrote {out_dir}/comparison.json, comparison.csv, boxplots.png, errors.png, runs/")
+    if stage.earlier is not None:
+        print(stage.earlier.note())
     failed = sum(c["n_failed"] for c in summary["controllers"].values())
     if failed:
         return _fail(f"{args.file}: {failed} run(s) failed (see comparison.json)", EXIT_RUN_FAILED)
@@ -333,6 +395,7 @@ def _add_sweep_parser(sub) -> None:
     sw.add_argument("--logs", action="store_true", help="also write each run's log.mcap and scenario.yaml")
     sw.add_argument("--plot", action="store_true", help="draw OUT/rmse_map.png over the first two axes")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_trust_flags(sw)
 
 
 def _cmd_sweep(args) -> int:
@@ -347,12 +410,13 @@ def _cmd_sweep(args) -> int:
         return _fail(problem)
     if args.address:
         _check_ray_address(args.address)  # before anything is made
-    with contextlib.nullcontext(None) if args.resume else staged_folder(out_dir) as stage:
+    _prepare_policies([r.scenario for r in loaded[1] if r.scenario is not None], args.file)
+    with resumed_folder(out_dir) if args.resume else staged_folder(out_dir) as stage:
         # replaced whole at the end (also when interrupted: the finished runs, for --resume)
-        summary = run_sweep(args.file, stage.path if stage else out_dir, executor=args.executor,
+        summary = run_sweep(args.file, out_dir if args.resume else stage.path, executor=args.executor,
                             workers=args.workers, address=args.address, resume=args.resume, logs=args.logs,
                             progress=not args.no_progress, loaded=loaded)
-    if stage is not None and summary.table is not None:
+    if not args.resume and summary.table is not None:
         summary.table = out_dir / Path(summary.table).name
     print(f"{spec.name}: {summary.n_runs} runs on {summary.executor} ({summary.workers} workers): "
           f"{summary.ran} ran ({summary.ok} ok, {summary.failed} failed), {summary.skipped} already done")
@@ -360,8 +424,11 @@ def _cmd_sweep(args) -> int:
         print(f"simulated {summary.simulated_s:.0f} s in {summary.wall_s:.2f} s "
               f"({summary.throughput:.0f}x real time)")
     print(f"wrote {summary.table}, {out_dir}/runs/<id>/metrics.json")
+    if not args.resume and stage.earlier is not None:
+        print(stage.earlier.note())
     if args.plot and summary.table is not None:
         print(f"wrote {plot_rmse_map(summary.table, out_dir / 'rmse_map.png')}")
+        files.add_to_run(out_dir / "rmse_map.png")
     if summary.interrupted:
         return _fail(f"interrupted: {out_dir} holds the finished runs (--resume runs the rest)",
                      interrupts.exit_status())
@@ -443,13 +510,28 @@ def _check_port(port: int) -> None:
         raise ScenarioError("--port", "", f"expected 1-65535, got {port}")
 
 
+def _check_view_host(host: str) -> None:
+    """Refuse a host the viewer cannot bind (within about a second); warn beyond loopback."""
+    from twin.apps.viewer_server import check_host
+
+    try:
+        warning = check_host(host)
+    except ValueError as err:
+        raise ScenarioError("--host", "", f"{host!r}: {err}") from None
+    if warning:
+        print(f"aero2-twin: warning: {warning}", file=sys.stderr)
+
+
 def _cmd_view(args) -> int:
     _check_port(args.port)
+    _check_view_host(args.host)  # before the logs load
     if args.live:
         from twin.apps.viewer_live import serve_live
+        from twin.config.scenario import load_scenario
 
         if len(args.paths) != 1:
             return _fail("view --live: expected one scenario YAML file")
+        _prepare_policies([load_scenario(args.paths[0], sets=args.sets)], args.paths[0])
         serve_live(args.paths[0], sets=args.sets, host=args.host, port=args.port)
         return 0
     from twin.apps.viewer import serve_logs
@@ -497,6 +579,7 @@ def _plot_run(path, out_dir, fmt: str) -> int:
         paths = write_figures(replay, out, fmt=fmt)
     except OSError as err:
         return _fail(f"--out {out}: cannot write the figures ({err.strerror or err})")
+    files.add_to_run(out)  # a run's plots/: part of that run from now on
     print(f"wrote {len(paths)} figures to {out}/: " + ", ".join(p.name for p in paths))
     return 0
 
@@ -512,37 +595,109 @@ COMMANDS["analyze"] = cmd_analyze
 COMMANDS.update(cli_rig.COMMANDS)
 
 
+def _note_inputs(args: argparse.Namespace) -> None:
+    """Every path given on the command line (but ``--out``) is an input: no output folder holding one is replaced."""
+    for key, value in vars(args).items():
+        for item in value if isinstance(value, list) else [value]:
+            if key != "out" and isinstance(item, str) and item and os.path.lexists(item):
+                files.note_input(item)
+
+
+def _stdout_broken() -> bool:
+    """stdout cannot take what was printed (a full disk, ``/dev/full``, a closed pipe)."""
+    try:
+        sys.stdout.flush()
+    except OSError:
+        return True
+    return False
+
+
+def _quiet_broken_pipe() -> int:
+    """A closed pipe on stdout (``| head -1``): nothing more is printed, status 141."""
+    _silence_stdout()
+    return EXIT_BROKEN_PIPE
+
+
+def _silence_stdout() -> None:
+    """stdout on /dev/null from now on, so that nothing fails again when Python exits."""
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+
+
+def _os_error(err: OSError) -> int:
+    """One line for an OSError: ``stdout`` when it is the terminal output that failed."""
+    if isinstance(err, BrokenPipeError) or err.errno == errno.EPIPE:
+        return _quiet_broken_pipe()
+    if err.filename is None and _stdout_broken():
+        _silence_stdout()
+        why = "no space left on the device" if files.no_space(err) else (err.strerror or str(err))
+        return _fail(f"stdout: cannot write the command's output ({why})", EXIT_UNEXPECTED)
+    where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+    why = "no space left on the device" if files.no_space(err) and not isinstance(err, OutputError) else \
+        (err.strerror or str(err))
+    return _fail(f"{where}{why}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    interrupts.install()  # SIGTERM stops a run like Ctrl-C: what ran is written
+    interrupts.install()  # SIGTERM, SIGHUP, ... stop a run like Ctrl-C: what ran is written
     try:
         args = build_parser().parse_args(argv)
+        if args.command == "view":
+            interrupts.install(pipe=False)  # its sockets handle a closed connection themselves
+        files.set_invocation(args.command, ["aero2-twin", *(sys.argv[1:] if argv is None else argv)],
+                             force=getattr(args, "force", False))
+        _note_inputs(args)
+        if getattr(args, "allow_code", False):
+            from twin.envs.policy import allow_code
+
+            allow_code()
         gl = os.environ.get("MUJOCO_GL", "").strip().lower()
         if gl not in MUJOCO_GL_VALUES:  # else importing mujoco fails
             return _fail(f"MUJOCO_GL={gl}: expected one of {', '.join(v for v in MUJOCO_GL_VALUES if v)} "
                          "(environment variable)")
-        return COMMANDS[args.command](args)
+        code = COMMANDS[args.command](args)
+        sys.stdout.flush()  # inside: a full stdout is one line here, not an error at exit
+        return code
     except (ScenarioError, OutputError) as err:
         return _fail(str(err))
     except KeyboardInterrupt:
-        return _fail("interrupted", interrupts.exit_status())
+        if interrupts.last_signal() == signal.SIGPIPE:
+            return _quiet_broken_pipe()
+        signum = interrupts.last_signal() or signal.SIGINT
+        return _fail(f"interrupted by {signal.Signals(signum).name}", interrupts.exit_status())
     except MemoryError:
         return _fail("out of memory (try a shorter duration or fewer runs)")
     except OSError as err:
-        where = f"{err.filename}: " if getattr(err, "filename", None) else ""
-        return _fail(f"{where}{err.strerror or err}")
+        return _os_error(err)
     except Exception as err:  # noqa: BLE001 - a bug: one line, the traceback on request
         if os.environ.get("AERO2_TWIN_TRACEBACK"):
             raise
         message = " ".join(str(err).split())[:300]
-        return _fail(f"unexpected {type(err).__name__}: {message} (AERO2_TWIN_TRACEBACK=1 shows where)", 1)
+        return _fail(f"unexpected {type(err).__name__}: {message} (AERO2_TWIN_TRACEBACK=1 shows where)",
+                     EXIT_UNEXPECTED)
     finally:
-        _end_progress_line()
+        with contextlib.suppress(OSError, ValueError):
+            _end_progress_line()
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+def _standard_streams_open() -> None:
+    """A closed stdin, stdout or stderr (``2>&-``) is reopened on /dev/null before anything
+    else opens a file, so that no file the twin writes takes its number and no message
+    meant for stderr lands on stdout."""
+    for fd, name, mode in ((0, "stdin", "r"), (1, "stdout", "w"), (2, "stderr", "w")):
+        try:
+            os.fstat(fd)
+        except OSError:
+            devnull = os.open(os.devnull, os.O_RDONLY if fd == 0 else os.O_WRONLY)
+            if devnull != fd:
+                os.dup2(devnull, fd)
+                os.close(devnull)
+            setattr(sys, name, open(fd, mode, closefd=False))
 
 
 def entry() -> None:
     """The console script and ``python -m twin``: ``sys.exit(main())``."""
+    _standard_streams_open()
     sys.exit(main())

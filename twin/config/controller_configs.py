@@ -7,10 +7,10 @@ its name to :data:`ControllerConfig`.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, ClassVar, Literal, Union
 
 import numpy as np
-from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
+from pydantic import Field, NonNegativeFloat, PositiveFloat, field_validator, model_validator
 
 from twin.config.strict import StrictModel
 from controllers.base import Controller
@@ -229,7 +229,11 @@ class AdaptiveStaConfig(_AxisLawConfig):
 
 class PolicyConfig(ControllerConfigBase):
     """A learned policy (twin/envs/policy.py): ``policy`` is "module:function" or an SB3 .zip;
-    ``rate`` must be the rate it was trained at (1 / the environment's control_timestep)."""
+    ``rate`` must be the rate it was trained at (1 / the environment's control_timestep).
+
+    A policy is code: validating the scenario checks the reference's form only
+    (:meth:`check_build` builds the controller around a stand-in), and :meth:`build` loads
+    it only when the user trusts it (``--allow-code``, ``AERO2_TRUST_POLICIES=1``)."""
 
     type: Literal["policy"]
     rate: PositiveFloat = 100.0
@@ -238,6 +242,25 @@ class PolicyConfig(ControllerConfigBase):
     observer: bool = False
     observer_poles: list[Annotated[float, Field(lt=0)]] = Field(
         default=[-20.0, -21.0, -22.0, -23.0], min_length=4, max_length=4)
+
+    runs_code: ClassVar[bool] = True
+    """Building it imports or unpickles what ``policy`` names."""
+
+    @field_validator("policy")
+    @classmethod
+    def _reference(cls, ref: str) -> str:
+        from twin.envs.policy import reference_problem
+
+        if (problem := reference_problem(ref)) is not None:
+            raise ValueError(problem)
+        return ref
+
+    def check_build(self, model: LinearModel, period: float, v_max: float) -> Controller:
+        """The controller around a stand-in policy (observer gains and all), nothing loaded."""
+        from twin.envs.policy import PolicyController
+
+        return PolicyController(lambda obs: (0.0, 0.0), model, period, v_max, observer=self.observer,
+                                observer_poles=self.observer_poles, checked=True)
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
         from twin.envs.policy import PolicyController, checked_policy  # gymnasium and torch only when used

@@ -409,12 +409,13 @@ _CONTROLLER_PROBLEMS: dict[tuple, str | None] = {}
 
 
 def _controller_problem(config, params: PlantParams, period: float) -> str | None:
-    """Why the controller of ``config`` cannot be built for ``params`` (None: it can);
-    remembered (512 entries), since the runs of a sweep or compare file mostly share one."""
+    """Why the controller of ``config`` cannot be built for ``params`` (None: it can), with
+    its ``check_build`` where it has one (a policy: nothing imported); remembered (512
+    entries), since the runs of a sweep or compare file mostly share one."""
     key = (type(config).__name__, config.model_dump_json(), params, period)
     if key not in _CONTROLLER_PROBLEMS:
         try:
-            config.build(params.linear_model(), period, params.v_max)
+            getattr(config, "check_build", config.build)(params.linear_model(), period, params.v_max)
             problem = None
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as err:
             problem = str(err) or type(err).__name__

@@ -28,7 +28,7 @@ from typing import Any
 import yaml
 
 from twin.config.errors import ScenarioError
-from twin.io.files import not_regular
+from twin.io.files import not_regular, note_input
 
 __all__ = ["load_yaml", "load_mapping", "parse_yaml_text", "file_kind", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_NODES"]
 
@@ -130,6 +130,8 @@ def parse_yaml_text(text: str, source: str) -> Any:
             raise ScenarioError(source, "", f"unsupported YAML{_where(mark)}: {problem}") from None
         if "duplicate key" in problem:
             raise ScenarioError(source, "", f"{problem}{_where(mark)}; expected each key once") from None
+        if "nesting depth" in problem:  # PyYAML's own limit, met before the event count reaches ours
+            raise ScenarioError(source, "", f"nested deeper than {MAX_DEPTH} levels{_where(mark)}") from None
         if context and "single document" in context:
             raise ScenarioError(source, "", f"expected a single YAML document, found another{_where(mark)}") from None
         raise ScenarioError(source, "", f"YAML syntax error{_where(mark) or ' '}: {problem}") from None
@@ -143,6 +145,7 @@ def parse_yaml_text(text: str, source: str) -> Any:
 
 
 def _read_text(path: Path, source: str) -> str:
+    note_input(path)  # an input: no output folder that holds it is replaced
     try:
         st = os.stat(path)
     except FileNotFoundError:

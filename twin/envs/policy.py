@@ -8,6 +8,13 @@
   A2C or DDPG; the ``rl`` extra), acting deterministically. A relative path is taken
   from the working directory.
 
+Both are code: importing a module runs it, and an SB3 zip holds pickled objects that
+unpickling runs. So a policy is loaded only when the user trusts the files that name it:
+``--allow-code`` on the command line or ``AERO2_TRUST_POLICIES=1`` in the environment
+(:func:`code_trusted`); otherwise :func:`load_policy` raises :class:`UntrustedCode`
+before it imports or opens anything. :func:`reference_problem` checks a reference's
+form without loading it (what ``validate`` and reading a log do).
+
 :class:`PolicyController` builds, at every control tick, exactly the observation an
 environment of the same control period shows (angles from the encoders, their backward
 difference, the references, the previous action, the optional Luenberger estimate), calls
@@ -19,6 +26,7 @@ scenario and compare files beside the classical laws, with the same metrics.
 from __future__ import annotations
 
 import importlib
+import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -28,7 +36,54 @@ from controllers.base import Reference
 from controllers.linear_model import LinearModel
 from twin.envs.observation import observation, observer_matrices, observer_step
 
-__all__ = ["PolicyController", "load_policy", "checked_policy", "observation_size", "SB3_ALGORITHMS"]
+__all__ = ["PolicyController", "load_policy", "checked_policy", "observation_size", "SB3_ALGORITHMS",
+           "TRUST_ENV", "code_trusted", "allow_code", "UntrustedCode", "reference_problem", "untrusted_message"]
+
+TRUST_ENV = "AERO2_TRUST_POLICIES"
+"""The environment variable that trusts policies (``1``); ``--allow-code`` sets it, so that
+the worker processes of compare and sweep inherit it."""
+
+
+class UntrustedCode(PermissionError):
+    """A policy was to be loaded without the user's trust (``str(err)``: one line)."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def code_trusted() -> bool:
+    """The user trusts policies: ``AERO2_TRUST_POLICIES=1`` (set by ``--allow-code``)."""
+    return os.environ.get(TRUST_ENV, "").strip() == "1"
+
+
+def allow_code() -> None:
+    """Trust policies in this process and its children (``--allow-code``)."""
+    os.environ[TRUST_ENV] = "1"
+
+
+def untrusted_message(ref: str) -> str:
+    """Why the policy ``ref`` is not loaded: one line with the way to allow it."""
+    what = "an SB3 zip, whose pickled objects run when loaded" if ref.endswith(".zip") else \
+        "a Python module, which runs when imported"
+    return (f"policy {ref!r} is code ({what}); it is loaded only with --allow-code or {TRUST_ENV}=1, "
+            "for files you trust")
+
+
+def reference_problem(ref: str) -> str | None:
+    """Why ``ref`` is no policy reference (None: it has the form of one), without importing
+    or opening anything: ``package.module:function`` of Python identifiers, or a path ending
+    in ``.zip`` that names a regular file."""
+    if ref.endswith(".zip"):
+        return None if Path(ref).is_file() else f"no saved model at {ref!r}"
+    module_name, sep, attr = ref.partition(":")
+    parts = module_name.split(".") + attr.split(".")
+    if not sep or not all(p.isidentifier() for p in parts):
+        return f"expected 'module:function' (Python names separated by dots) or a path to a .zip model, got {ref!r}"
+    return None
 
 SB3_ALGORITHMS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
 Policy = Callable[[np.ndarray], Sequence[float]]
@@ -48,7 +103,7 @@ def probe_policy(policy: Policy, n_obs: int) -> None:
     scenario is validated)."""
     try:
         probe = np.asarray(policy(np.zeros(n_obs, dtype=np.float32)), dtype=float)
-    except Exception as err:  # noqa: BLE001 - whatever the user's callable raises
+    except (Exception, SystemExit, GeneratorExit) as err:  # noqa: BLE001 - whatever the user's callable raises
         raise ValueError(f"policy: calling it on a zero observation of {n_obs} values raised "
                          f"{type(err).__name__}: {err}") from None
     if probe.shape != (2,):
@@ -77,11 +132,14 @@ def checked_policy(ref: str, *, algorithm: str = "PPO", observer: bool = False) 
 
 def load_policy(ref: str, *, algorithm: str = "PPO") -> Policy:
     """The callable ``ref`` names (module docstring); ``ValueError`` with one line if it cannot
-    be loaded."""
+    be loaded, :class:`UntrustedCode` (before anything is imported or opened) unless
+    :func:`code_trusted`."""
+    if (problem := reference_problem(ref)) is not None:
+        raise ValueError(f"policy: {problem}")
+    if not code_trusted():
+        raise UntrustedCode(untrusted_message(ref))
     if ref.endswith(".zip"):
         path = Path(ref)
-        if not path.is_file():
-            raise ValueError(f"policy: no saved model at {ref!r}")
         if algorithm not in SB3_ALGORITHMS:
             raise ValueError(f"algorithm: expected one of {list(SB3_ALGORITHMS)}, got {algorithm!r}")
         try:
@@ -94,13 +152,13 @@ def load_policy(ref: str, *, algorithm: str = "PPO") -> Policy:
             raise ValueError(f"policy: cannot load {ref!r} as a {algorithm} model ({type(err).__name__}: {err})") \
                 from None
         return lambda obs: model.predict(obs, deterministic=True)[0]
-    module_name, sep, attr = ref.partition(":")
-    if not sep or not module_name or not attr:
-        raise ValueError(f"policy: expected 'module:function' or a path to a .zip model, got {ref!r}")
+    module_name, _, attr = ref.partition(":")
     try:
         obj = importlib.import_module(module_name)
     except ImportError as err:
         raise ValueError(f"policy: cannot import {module_name!r} ({err})") from None
+    except (Exception, SystemExit, GeneratorExit) as err:  # noqa: BLE001 - the module's own code failed
+        raise ValueError(f"policy: importing {module_name!r} raised {type(err).__name__}: {err}") from None
     for part in attr.split("."):
         if not hasattr(obj, part):
             raise ValueError(f"policy: {module_name!r} has no attribute {attr!r}")

@@ -1,47 +1,99 @@
-"""Atomic file writes and whole-folder replacement: every output of the twin goes through here.
+"""Atomic file writes and output folders that are the twin's own: every output goes through here.
 
 * :func:`write_atomic` and :func:`atomic_stream` write a file as ``NAME.partial``, flush it
   to disk (fsync) and rename it over ``NAME``: a crash leaves the old file or the new one,
   never half of one.
 * :func:`staged_folder` gives a command its output folder. The outputs are written into a
-  hidden sibling folder (``.NAME.partial-PID``) that replaces ``NAME`` whole when the block
-  ends, so a folder never mixes two runs and the new files appear together. Before any
-  work it refuses, with one line, an ``--out`` that is a file, a folder that is no output
-  of the twin (one that holds other files), a read-only folder and a disk too full for the
-  expected outputs (a probe file is written).
+  hidden staging folder on the target's own file system (``.NAME.partial-PID`` beside a new
+  folder; ``NAME/.aero2-twin.partial-PID`` inside an empty folder or a mount point), which
+  replaces ``NAME`` when the block ends, so a folder never mixes two runs and no rename
+  crosses devices. The last file written is the marker :data:`MARKER` (program, command,
+  run id, the list of files): the proof that the twin made the folder.
+
+What may be replaced (:func:`check_output_folder`, before any work; each refusal is one
+:class:`~twin.config.errors.OutputError` line):
+
+* a new or empty folder;
+* a folder with a marker that holds only the files the marker lists (files a later command
+  added to the run, such as ``plots/``, are listed by :func:`add_to_run`);
+* with ``force`` (``--force``), also a folder without a marker or with other files.
+
+Never, not even with ``force``: the working directory or a folder above it, a home folder
+or ``/``, a folder holding an input of the command (:func:`note_input`), a symbolic link.
+A file, a read-only folder and a disk too full for the expected outputs are refused too.
 """
 
 from __future__ import annotations
 
 import errno
+import json
 import os
 import shutil
 import signal
 import stat
+import sys
 import threading
-from collections.abc import Iterator
+import time
+import uuid
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
 
 from twin.config.errors import OutputError
 
-__all__ = ["write_atomic", "atomic_stream", "not_regular", "staged_folder", "Stage", "check_output_folder", "OUTPUT_MARKERS"]
+__all__ = ["write_atomic", "atomic_stream", "not_regular", "staged_folder", "Stage", "check_output_folder",
+           "Earlier", "MARKER", "PROGRAM", "note_input", "set_invocation", "add_to_run", "read_marker",
+           "mark_folder", "no_space", "resumed_folder"]
 
-OUTPUT_MARKERS = ("metrics.json", "log.mcap", "scenario.yaml", "comparison.json", "sweep.json", "results.csv",
-                  "replay.json", "identify.json")
-"""Files at the top of a folder that make it an output of the twin (run, compare, sweep,
-replay, identify), which a new output may replace."""
-
+MARKER = ".aero2-twin.json"
+"""The marker file at the top of every output folder the twin made."""
+PROGRAM = "aero2-twin"
 _PROBE_BYTES = 4096
-_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+_INSIDE_STAGE = ".aero2-twin.partial-"
+
+
+@dataclass
+class _Invocation:
+    command: str = "python"
+    argv: tuple[str, ...] = ()
+    force: bool = False
+    inputs: set[Path] = field(default_factory=set)
+
+
+_INVOCATION = _Invocation(argv=tuple(sys.argv))
+
+
+def set_invocation(command: str, argv: Sequence[str], *, force: bool = False) -> None:
+    """What the marker records (``command``, ``argv``) and whether ``--force`` was given; the
+    CLI calls this once (the Python API writes ``python`` and ``sys.argv``)."""
+    _INVOCATION.command, _INVOCATION.argv, _INVOCATION.force = command, tuple(argv), force
+
+
+def note_input(path: str | Path) -> None:
+    """Remember ``path`` as an input of this process: no output folder that holds it is replaced."""
+    try:
+        _INVOCATION.inputs.add(Path(path).resolve())
+    except (OSError, RuntimeError, ValueError):
+        pass
+
+
+def no_space(err: OSError) -> bool:
+    """The error is a full disk or quota."""
+    return err.errno in (errno.ENOSPC, errno.EDQUOT)
+
+
+def _why(err: OSError) -> str:
+    return "no space left on the device" if no_space(err) else (err.strerror or str(err))
 
 
 @contextmanager
 def atomic_stream(path: str | Path) -> Iterator[BinaryIO]:
     """A binary stream to ``path.partial`` that is flushed to disk (fsync) and renamed over
     ``path`` when the block ends; on an exception (a signal included) the partial file is
-    removed, so ``path`` is either the old file or the complete new one."""
+    removed, so ``path`` is either the old file or the complete new one. A full disk is an
+    :class:`OutputError` naming ``path`` and "no space"."""
     path = Path(path)
     tmp = path.with_name(path.name + ".partial")
     try:
@@ -50,6 +102,11 @@ def atomic_stream(path: str | Path) -> Iterator[BinaryIO]:
             stream.flush()
             os.fsync(stream.fileno())
         os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        if no_space(err) and not isinstance(err, OutputError):
+            raise OutputError(f"{path}: cannot write it (no space left on the device)") from None
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -75,32 +132,148 @@ def not_regular(st: os.stat_result) -> str | None:
     return _KINDS.get(stat.S_IFMT(st.st_mode), "not a regular file")
 
 
-def _why(err: OSError) -> str:
-    return err.strerror or str(err)
+# ---- the marker ----------------------------------------------------------------------------
+
+def _tree(folder: Path) -> list[str]:
+    """Every file and folder below ``folder`` (relative POSIX paths, folders ending in ``/``),
+    without the marker and staging folders; links are listed, never followed."""
+    found: list[str] = []
+    for root, dirs, names in os.walk(folder):
+        rel = Path(root).relative_to(folder)
+        dirs[:] = [d for d in dirs if not (rel == Path(".") and d.startswith(_INSIDE_STAGE))]
+        found += [(rel / d).as_posix() + "/" for d in dirs]
+        found += [(rel / n).as_posix() for n in names if not (rel == Path(".") and n == MARKER)]
+    return sorted(found)
 
 
-def check_output_folder(out: str | Path, *, flag: str = "--out", needed_bytes: int = 0) -> None:
-    """Refuse (:class:`OutputError`, one line) an output folder that cannot take a new output:
-    a file, a folder holding files that are no output of the twin, a read-only folder, or a
-    disk with less than ``needed_bytes`` free."""
+def read_marker(folder: str | Path) -> dict | None:
+    """The marker of ``folder`` (None: no readable marker of this program)."""
+    try:
+        with open(Path(folder) / MARKER, "rb") as stream:
+            marker = json.loads(stream.read(64 << 20))
+    except (OSError, ValueError):
+        return None
+    ok = isinstance(marker, dict) and marker.get("program") == PROGRAM and isinstance(marker.get("files"), list)
+    return marker if ok else None
+
+
+def mark_folder(folder: str | Path, *, derived: Sequence[str] = (), run_id: str | None = None) -> dict:
+    """Write the marker of ``folder`` (atomically): program, command, argv, run id, time and
+    the list of the files now in it; ``derived`` names those a later command added."""
+    folder = Path(folder)
+    marker = {"program": PROGRAM, "command": _INVOCATION.command, "argv": list(_INVOCATION.argv),
+              "run_id": run_id or uuid.uuid4().hex, "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+              "files": _tree(folder), "derived": sorted(derived)}
+    write_atomic(folder / MARKER, json.dumps(marker, indent=1))
+    return marker
+
+
+def add_to_run(path: str | Path) -> bool:
+    """List ``path`` (a file or folder a command wrote inside a marked run folder, e.g. its
+    ``plots/``) in that folder's marker, so that the run stays the twin's own; a later
+    replacement names it as removed. False when no marked folder holds ``path``."""
+    path = Path(path).absolute()
+    for folder in path.parents:
+        marker = read_marker(folder)
+        if marker is not None:
+            rel = path.relative_to(folder).as_posix()
+            derived = {d for d in marker.get("derived", []) if isinstance(d, str)} | {rel}
+            mark_folder(folder, derived=sorted(derived), run_id=marker.get("run_id"))
+            return True
+    return False
+
+
+# ---- what may be replaced --------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Earlier:
+    """What an output replaces: the earlier run's marker (None: an unmarked folder replaced
+    under ``--force``) and the derived files removed with it."""
+
+    folder: Path
+    marker: dict | None
+    derived: tuple[str, ...]
+
+    def note(self) -> str:
+        """One line for the user: what was replaced."""
+        if self.marker is None:
+            return f"replaced {self.folder} (no aero2-twin marker; --force)"
+        line = (f"replaced the earlier {self.marker.get('command', '?')} output in {self.folder} "
+                f"(run {str(self.marker.get('run_id', '?'))[:8]} of {self.marker.get('created_utc', '?')})")
+        if self.derived:
+            line += f"; removed with it: {', '.join(self.derived)}"
+        return line
+
+
+def _refuse(flag: str, out: Path, why: str) -> OutputError:
+    return OutputError(f"{flag} {out}: {why}")
+
+
+def _never(out: Path, flag: str) -> None:
+    """The folders that no output replaces, not even with --force."""
+    if out.is_symlink():
+        raise _refuse(flag, out, "is a symbolic link; expected a folder of its own")
+    resolved = out.resolve()
+    cwd = Path.cwd().resolve()
+    if resolved == cwd or resolved in cwd.parents:
+        raise _refuse(flag, out, "is the working directory or a folder above it; an output folder is replaced "
+                                 "whole, so expected a folder of its own (such as runs/NAME)")
+    home = Path.home().resolve()
+    if resolved == Path(resolved.anchor) or resolved == home or resolved in home.parents:
+        raise _refuse(flag, out, "is a home or root folder; expected a folder of its own (such as runs/NAME)")
+    for inp in sorted(_INVOCATION.inputs):
+        if inp == resolved or resolved in inp.parents:
+            raise _refuse(flag, out, f"holds {inp}, an input of this command; expected another output folder")
+
+
+def _earlier(out: Path, flag: str, force: bool) -> Earlier | None:
+    """What ``out`` holds that the new output replaces (None: nothing), or the refusal."""
+    names = [p.name for p in out.iterdir() if not p.name.startswith(_INSIDE_STAGE)]
+    if not names:
+        return None
+    marker = read_marker(out)
+    hint = "; --force replaces it anyway" if not force else ""
+    if marker is None:
+        if force:
+            return Earlier(out, None, ())
+        raise _refuse(flag, out, "the folder holds files that are no output of aero2-twin (no "
+                                 f"{MARKER} marker) and would be replaced whole; expected a new, empty or "
+                                 f"earlier output folder{hint}")
+    listed = {f for f in marker["files"] if isinstance(f, str)}
+    derived = {d for d in marker.get("derived", []) if isinstance(d, str)}
+    foreign = [p for p in _tree(out) if p not in listed and not any(p == d or p.startswith(d.rstrip("/") + "/")
+                                                                     for d in derived)]
+    if foreign and not force:
+        raise _refuse(flag, out, f"the folder holds {foreign[0]}, which is no output of aero2-twin "
+                                 f"(not in its {MARKER}); expected only the earlier output's files{hint}")
+    return Earlier(out, marker, tuple(sorted(derived)))
+
+
+def check_output_folder(out: str | Path, *, flag: str = "--out", needed_bytes: int = 0,
+                        force: bool | None = None) -> Earlier | None:
+    """Refuse (:class:`OutputError`, one line) an output folder that this output may not
+    replace (module docstring), a file, a read-only folder or a disk with less than
+    ``needed_bytes`` free; else what it replaces (None: nothing). ``force`` defaults to the
+    invocation's ``--force``."""
     out = Path(out)
-    if out.exists() or out.is_symlink():
+    force = _INVOCATION.force if force is None else force
+    _never(out, flag)
+    earlier = None
+    if out.exists():
         if not out.is_dir():
-            raise OutputError(f"{flag} {out}: expected a folder, found a file")
-        names = {p.name for p in out.iterdir()}
-        if names and not names & set(OUTPUT_MARKERS):
-            raise OutputError(f"{flag} {out}: the folder holds files that are no output of aero2-twin "
-                              "(it would be replaced whole); expected a new, empty or earlier output folder")
+            raise _refuse(flag, out, "expected a folder, found a file")
+        earlier = _earlier(out, flag, force)
         if not os.access(out, os.W_OK | os.X_OK):
-            raise OutputError(f"{flag} {out}: the folder is read-only")
+            raise _refuse(flag, out, "the folder is read-only")
     parent = _existing_parent(out)
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{flag} {out}: cannot write in {parent} (read-only)")
+        raise _refuse(flag, out, f"cannot write in {parent} (read-only)")
     if needed_bytes:
-        free = shutil.disk_usage(parent).free
+        free = shutil.disk_usage(parent if not out.exists() else out).free
         if free < needed_bytes + _PROBE_BYTES:
-            raise OutputError(f"{flag} {out}: the outputs need about {needed_bytes / 1e6:.1f} MB, "
-                              f"the disk has {free / 1e6:.1f} MB free")
+            raise _refuse(flag, out, f"the outputs need about {needed_bytes / 1e6:.1f} MB, the disk has "
+                                     f"{free / 1e6:.1f} MB free (no space)")
+    return earlier
 
 
 def _existing_parent(out: Path) -> Path:
@@ -110,31 +283,42 @@ def _existing_parent(out: Path) -> Path:
     return parent
 
 
-class Stage:
-    """A staging folder (``path``) that replaces ``target`` whole on :meth:`commit`."""
+# ---- staging and the swap ------------------------------------------------------------------
 
-    def __init__(self, path: Path, target: Path) -> None:
-        self.path, self.target, self.committed = path, target, False
+class Stage:
+    """A staging folder (``path``) that replaces ``target`` whole on :meth:`commit`;
+    ``earlier`` is what it replaces (None: nothing)."""
+
+    def __init__(self, path: Path, target: Path, earlier: Earlier | None, in_place: bool) -> None:
+        self.path, self.target, self.earlier, self.committed = path, target, earlier, False
+        self.in_place = in_place
 
     def commit(self) -> None:
+        """Mark the staged outputs and put them in the target's place (signals held meanwhile)."""
         if not self.committed:
-            _swap_in(self.path, self.target)
+            mark_folder(self.path)
+            with _signals_blocked():
+                if self.in_place:
+                    _fill_in_place(self.path, self.target)
+                else:
+                    _swap_in(self.path, self.target)
             self.committed = True
 
 
 @contextmanager
 def staged_folder(out: str | Path, *, flag: str = "--out", needed_bytes: int = 0) -> Iterator[Stage]:
-    """Yield a :class:`Stage`: a new, empty folder beside ``out`` that replaces ``out`` whole
-    (old files removed) on ``commit()`` or when the block ends without an exception; on an
-    exception before the commit it is removed and ``out`` is left as it was. Checked first
-    with :func:`check_output_folder` and a probe write."""
+    """Yield a :class:`Stage`: a new, empty folder on the file system of ``out`` that
+    replaces ``out`` whole (old files removed) on ``commit()`` or when the block ends without
+    an exception; on an exception before the commit it is removed and ``out`` is left as it
+    was. Checked first with :func:`check_output_folder` and a probe write."""
     out = Path(out)
-    check_output_folder(out, flag=flag, needed_bytes=needed_bytes)
+    earlier = check_output_folder(out, flag=flag, needed_bytes=needed_bytes)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise OutputError(f"{flag} {out}: cannot create the folder ({_why(err)})") from None
-    path = out.parent / f".{out.name}.partial-{os.getpid()}"
+        raise _refuse(flag, out, f"cannot create the folder ({_why(err)})") from None
+    in_place = out.is_dir() and (earlier is None or os.path.ismount(out))
+    path = out / f"{_INSIDE_STAGE}{os.getpid()}" if in_place else out.parent / f".{out.name}.partial-{os.getpid()}"
     shutil.rmtree(path, ignore_errors=True)
     try:
         path.mkdir()
@@ -146,9 +330,8 @@ def staged_folder(out: str | Path, *, flag: str = "--out", needed_bytes: int = 0
         probe.unlink()
     except OSError as err:
         shutil.rmtree(path, ignore_errors=True)
-        full = err.errno in (errno.ENOSPC, errno.EDQUOT)
-        raise OutputError(f"{flag} {out}: cannot write there ({'disk full' if full else _why(err)})") from None
-    stage = Stage(path, out)
+        raise _refuse(flag, out, f"cannot write there ({_why(err)})") from None
+    stage = Stage(path, out, earlier, in_place)
     try:
         yield stage
         stage.commit()
@@ -158,25 +341,63 @@ def staged_folder(out: str | Path, *, flag: str = "--out", needed_bytes: int = 0
         raise
 
 
-def _swap_in(stage: Path, out: Path) -> None:
-    """Put ``stage`` in the place of ``out``: two renames on one file system, then the old
-    folder is removed, with SIGINT/SIGTERM blocked meanwhile (delivered right after, unless
-    the caller had them blocked)."""
-    old = out.parent / f".{out.name}.old-{os.getpid()}"
-    main = threading.current_thread() is threading.main_thread()
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS) if main else None
+@contextmanager
+def resumed_folder(out: str | Path, *, flag: str = "--out") -> Iterator[Path]:
+    """An output folder that a command adds to in place (``sweep --resume``): checked as by
+    :func:`check_output_folder` (an earlier output of the twin, or new), made, and marked
+    again when the block ends, however it ends, with the earlier run id."""
+    out = Path(out)
+    earlier = check_output_folder(out, flag=flag)
     try:
-        if out.is_dir() and not out.is_symlink() and not any(out.iterdir()):
-            for entry in stage.iterdir():  # an empty folder (a mount point, say) is kept and filled
-                os.replace(entry, out / entry.name)
-            stage.rmdir()
-            return
-        if out.is_dir() and not out.is_symlink():
-            os.replace(out, old)
-        elif out.exists() or out.is_symlink():
-            out.unlink()
-        os.replace(stage, out)
-        shutil.rmtree(old, ignore_errors=True)
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise _refuse(flag, out, f"cannot create the folder ({_why(err)})") from None
+    marker = earlier.marker if earlier is not None else None
+    try:
+        yield out
     finally:
-        if mask is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # the caller's mask again
+        with _signals_blocked():
+            mark_folder(out, derived=marker.get("derived", []) if marker else (),
+                        run_id=marker.get("run_id") if marker else None)
+
+
+@contextmanager
+def _signals_blocked() -> Iterator[None]:
+    """Every signal that can be blocked waits until the block ends (then it is delivered,
+    unless the caller had it blocked); outside the main thread the block runs as is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, signal.valid_signals())
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
+def _remove(entry: Path) -> None:
+    if entry.is_dir() and not entry.is_symlink():
+        shutil.rmtree(entry)
+    else:
+        entry.unlink()
+
+
+def _fill_in_place(stage: Path, out: Path) -> None:
+    """An empty folder or a mount point keeps its place: the earlier output's entries are
+    removed and the staged ones moved up (renames inside one file system)."""
+    for entry in out.iterdir():
+        if entry != stage:
+            _remove(entry)
+    for entry in stage.iterdir():
+        os.replace(entry, out / entry.name)
+    stage.rmdir()
+
+
+def _swap_in(stage: Path, out: Path) -> None:
+    """Put ``stage`` in the place of ``out``: two renames in one parent folder, then the old
+    folder is removed."""
+    old = out.parent / f".{out.name}.old-{os.getpid()}"
+    if out.is_dir():
+        os.replace(out, old)
+    os.replace(stage, out)
+    shutil.rmtree(old, ignore_errors=True)

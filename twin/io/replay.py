@@ -2,7 +2,8 @@
 
 The sinks take ``LOG_OR_RUN_DIR``: a run folder (``DIR/log.mcap``) or an MCAP file. The
 model is rebuilt from the scenario embedded in the log (so a run with extra bodies, a
-dummy mass for instance, is drawn with them), and the pose at any time is interpolated
+dummy mass for instance, is drawn with them; a policy the scenario names is never loaded,
+the log holds what it did), and the pose at any time is interpolated
 linearly between the logged ticks: the pitch and yaw angles and, when the log has them
 (``dummy.qw .. dummy.qz``), the dummy mass's ball-joint quaternion (normalised linear
 interpolation; a log written before those columns leaves the joint where ``mjData`` has it,
@@ -150,6 +151,7 @@ def load_replay(path: str | Path, *, label: str | None = None) -> Replay:
     Raises:
         ScenarioError: no log there, or a file that is not a log of this twin.
     """
+    from twin.sim.instance import PlantInstance
     from twin.sim.runtime import Simulation  # the model and controller as the run built them
 
     file = resolve_log(path)
@@ -162,10 +164,12 @@ def load_replay(path: str | Path, *, label: str | None = None) -> Replay:
         raise ScenarioError(str(path), "", f"expected an aero2-twin MCAP log ({type(err).__name__}: {err})") from None
     if log.recording.n == 0:
         raise ScenarioError(str(path), "", "the log holds no ticks")
-    sim = Simulation(scenario)
     name = label or (file.parent.name if file.name == "log.mcap" else file.stem)
     if log.status != "ok":
         name += f" ({log.status})"
+    if getattr(scenario.controller, "runs_code", False):  # a policy: never loaded to read its log
+        return Replay(file, name, log, scenario, PlantInstance.from_scenario(scenario).model, ())
+    sim = Simulation(scenario)
     return Replay(file, name, log, scenario, sim.model, tuple(sim.controller.sliding_names))
 
 

@@ -40,6 +40,8 @@ from collections.abc import Callable, Iterable, Sequence
 from multiprocessing.reduction import ForkingPickler
 from typing import Any, TypeVar
 
+from twin.sim import interrupts
+
 __all__ = ["run_pool", "run_batch_shards", "warm_up", "run_clean", "error_line", "default_workers",
            "single_threaded_blas", "start_method", "WorkerDied"]
 
@@ -113,9 +115,7 @@ def error_line(err: BaseException) -> str:
 
 
 def _worker_init(parent: int | None) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the workers
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's interrupt: terminate() ends a worker
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+    interrupts.worker_defaults()  # Ctrl-C is the parent's; terminate() and the other signals end a worker
     _end_with_parent(parent)
     single_threaded_blas()
 
@@ -207,7 +207,8 @@ class _Workers:
         old = signal.getsignal(signal.SIGINT) if main else None
         if old is not None:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
-            mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # held, not lost: delivered below
+            held = set(interrupts.SIGNALS) - {signal.SIGINT}
+            mask = signal.pthread_sigmask(signal.SIG_BLOCK, held)  # held, not lost: delivered below
         try:
             proc.start()
         finally:
@@ -221,12 +222,13 @@ class _Workers:
     def give(self, payload: bytes, index: int) -> None:
         """Send a pickled task to an idle worker (one that died after its last answer is replaced)."""
         conn = self.idle.pop()
-        try:
-            conn.send_bytes(payload)
-        except (BrokenPipeError, ConnectionResetError):
-            self._replace(conn, again=True)
-            conn = self.idle.pop()
-            conn.send_bytes(payload)
+        with interrupts.pipe_errors_handled():  # a dead worker's pipe: BrokenPipeError, not SIGPIPE
+            try:
+                conn.send_bytes(payload)
+            except (BrokenPipeError, ConnectionResetError):
+                self._replace(conn, again=True)
+                conn = self.idle.pop()
+                conn.send_bytes(payload)
         self.busy[conn] = index
 
     def _replace(self, conn, *, again: bool) -> None:
@@ -266,12 +268,13 @@ class _Workers:
 
     def stop(self, *, force: bool) -> None:
         """End the workers: told to stop (``force``: terminated), then joined."""
-        for conn in self.idle + list(self.busy):
-            if not force:
-                try:
-                    conn.send(None)
-                except OSError:
-                    pass
+        with interrupts.pipe_errors_handled():
+            for conn in self.idle + list(self.busy):
+                if not force:
+                    try:
+                        conn.send(None)
+                    except OSError:
+                        pass
         procs = list(self.proc_of.values())  # the dead ones were joined when they were replaced
         for proc in procs:
             if force and proc.is_alive():

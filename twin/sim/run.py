@@ -3,12 +3,12 @@
 The Python API behind ``aero2-twin run``.
 
 * **Folders are replaced whole.** The outputs are written into a hidden staging folder
-  beside ``DIR`` which replaces ``DIR`` when they are complete (twin/io/files.py): running
-  the same command twice just gives the newer run, never a mix of two runs; a folder that
-  holds other files than an earlier output is refused. The folder is checked (writable,
-  free space for the expected log) before the simulation starts.
+  on the file system of ``DIR`` which replaces ``DIR`` when they are complete
+  (twin/io/files.py): running the same command twice just gives the newer run, never a mix
+  of two runs; a folder the twin did not mark as its own is refused. The folder is checked
+  (writable, free space for the expected log) before the simulation starts.
 * **Every file is written atomically** (temporary name, fsync, rename).
-* **Signals keep what ran.** A run interrupted by SIGINT or SIGTERM (see
+* **Signals keep what ran.** A run interrupted by SIGINT, SIGTERM, SIGHUP, ... (see
   twin/sim/interrupts.py) or that failed (non-finite state) still writes what it
   recorded, with its status (``interrupted`` / ``failed``). A signal arriving while the
   outputs are written does not cut them: they are completed with status ``interrupted``.
@@ -24,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from twin.io.files import staged_folder, write_atomic
+from twin.io.files import Earlier, staged_folder, write_atomic
 from twin.io.log import write_log
 from twin.analysis.metrics import compute_metrics
 from twin.sim import interrupts
@@ -41,6 +41,8 @@ class RunOutput:
     result: RunResult
     metrics: dict
     out_dir: Path | None
+    earlier: Earlier | None = None
+    """The earlier output that ``out_dir`` replaced (None: none)."""
 
 
 def finite_json(value):
@@ -164,4 +166,4 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, drive
         with interrupts.held(redeliver=False):  # a signal now: outputs completed, "interrupted"
             metrics = write_outputs(result, stage.path)
             stage.commit()
-    return RunOutput(result, metrics, Path(out_dir))
+    return RunOutput(result, metrics, Path(out_dir), stage.earlier)

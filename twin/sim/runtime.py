@@ -50,6 +50,7 @@ from twin.plant.rotor import rotor_dofs
 from twin.sim.callback import control_callback
 from twin.sim.capabilities import COMPILED_LAWS
 from twin.sim.instance import PlantInstance
+from twin.sim.interrupts import Interrupted
 from twin.sim.kernels import layout as L
 from twin.sim.kernels.pack import host_law_pack, law_pack, pack_run, write_addresses
 from twin.sim.recording import Recording
@@ -200,7 +201,9 @@ class Simulation:
             try:
                 ud[io + lk.IO_U:io + lk.IO_U + 2] = c.update(t, y, r)
                 sig = c.signals()
-            except Exception as err:  # noqa: BLE001 - whatever the user's law raises ends the run, recorded so far
+            except Interrupted:
+                raise
+            except BaseException as err:  # noqa: BLE001 - whatever the user's law raises (SystemExit too) fails the run
                 raise ControllerError(f"the controller {type(c).__name__} raised {type(err).__name__}: {err} "
                                       f"at t = {t:.4f} s") from err
             ud[io + lk.IO_SIG:io + lk.IO_SIG + len(sig)] = sig
