@@ -32,6 +32,7 @@ from pathlib import Path
 
 from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
 from twin.apps import cli_rig
+from twin.apps.terminal import StdoutError, open_standard_streams, silence_stdout
 from twin.config.errors import OutputError, ScenarioError, one_line
 from twin.io import files
 from twin.io.files import resumed_folder, staged_folder
@@ -257,6 +258,9 @@ def _cmd_run(args) -> int:
                      EXIT_RUN_FAILED)
     if output.result.status == "interrupted":
         return _fail(f"{output.result.error} (log so far in {out_dir})", interrupts.exit_status())
+    if (late := interrupts.last_signal()) is not None:  # came while the complete outputs were put in place
+        return _fail(f"{signal.Signals(late).name} arrived once the run was complete (all of it is in {out_dir})",
+                     interrupts.exit_status())
     if getattr(args, "plot", False):
         return _plot_run(out_dir, out_dir / "plots", "png")
     return 0
@@ -603,40 +607,19 @@ def _note_inputs(args: argparse.Namespace) -> None:
                 files.note_input(item)
 
 
-def _stdout_broken() -> bool:
-    """stdout cannot take what was printed (a full disk, ``/dev/full``, a closed pipe)."""
-    try:
-        sys.stdout.flush()
-    except OSError:
-        return True
-    return False
-
-
-def _quiet_broken_pipe() -> int:
-    """A closed pipe on stdout (``| head -1``): nothing more is printed, status 141."""
-    _silence_stdout()
-    return EXIT_BROKEN_PIPE
-
-
-def _silence_stdout() -> None:
-    """stdout on /dev/null from now on, so that nothing fails again when Python exits."""
-    with contextlib.suppress(OSError, ValueError):
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
+def _stdout_failed(err: StdoutError) -> int:
+    """stdout could not take the output: a closed pipe (``| head -1``) ends quietly with 141,
+    anything else (a full disk, ``>/dev/full``) is one line naming stdout, status 1."""
+    silence_stdout()
+    if err.broken_pipe:
+        return EXIT_BROKEN_PIPE
+    why = "no space left on the device" if files.no_space(err) else (err.strerror or str(err))
+    return _fail(f"stdout: cannot write the command's output ({why})", EXIT_UNEXPECTED)
 
 
 def _os_error(err: OSError) -> int:
-    """One line for an OSError: ``stdout`` when it is the terminal output that failed."""
-    if isinstance(err, BrokenPipeError) or err.errno == errno.EPIPE:
-        return _quiet_broken_pipe()
-    if err.filename is None and _stdout_broken():
-        _silence_stdout()
-        why = "no space left on the device" if files.no_space(err) else (err.strerror or str(err))
-        return _fail(f"stdout: cannot write the command's output ({why})", EXIT_UNEXPECTED)
     where = f"{err.filename}: " if getattr(err, "filename", None) else ""
-    why = "no space left on the device" if files.no_space(err) and not isinstance(err, OutputError) else \
-        (err.strerror or str(err))
+    why = "no space left on the device" if files.no_space(err) else (err.strerror or str(err))
     return _fail(f"{where}{why}")
 
 
@@ -658,13 +641,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _fail(f"MUJOCO_GL={gl}: expected one of {', '.join(v for v in MUJOCO_GL_VALUES if v)} "
                          "(environment variable)")
         code = COMMANDS[args.command](args)
-        sys.stdout.flush()  # inside: a full stdout is one line here, not an error at exit
+        sys.stdout.flush()  # here: a full stdout is one line, not an error at exit
         return code
     except (ScenarioError, OutputError) as err:
         return _fail(str(err))
+    except StdoutError as err:
+        return _stdout_failed(err)
     except KeyboardInterrupt:
-        if interrupts.last_signal() == signal.SIGPIPE:
-            return _quiet_broken_pipe()
+        if interrupts.last_signal() == signal.SIGPIPE:  # sent by the kernel or by kill: quiet
+            silence_stdout()
+            return EXIT_BROKEN_PIPE
         signum = interrupts.last_signal() or signal.SIGINT
         return _fail(f"interrupted by {signal.Signals(signum).name}", interrupts.exit_status())
     except MemoryError:
@@ -682,22 +668,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             _end_progress_line()
 
 
-def _standard_streams_open() -> None:
-    """A closed stdin, stdout or stderr (``2>&-``) is reopened on /dev/null before anything
-    else opens a file, so that no file the twin writes takes its number and no message
-    meant for stderr lands on stdout."""
-    for fd, name, mode in ((0, "stdin", "r"), (1, "stdout", "w"), (2, "stderr", "w")):
-        try:
-            os.fstat(fd)
-        except OSError:
-            devnull = os.open(os.devnull, os.O_RDONLY if fd == 0 else os.O_WRONLY)
-            if devnull != fd:
-                os.dup2(devnull, fd)
-                os.close(devnull)
-            setattr(sys, name, open(fd, mode, closefd=False))
-
-
 def entry() -> None:
     """The console script and ``python -m twin``: ``sys.exit(main())``."""
-    _standard_streams_open()
+    open_standard_streams()
     sys.exit(main())

@@ -45,7 +45,7 @@ from twin.plant.dummy_mass import DummyMass
 from twin.plant.params import PlantParams
 from twin.sim.instance import PlantInstance
 
-__all__ = ["PlantIO", "Episode", "plant_instance"]
+__all__ = ["PlantIO", "Episode", "plant_instance", "checked_actions"]
 
 D2R = math.pi / 180.0
 
@@ -226,6 +226,25 @@ class PlantIO:
         e = angles - ref[:, :2]
         reward = -(self.w_angle * (2.0 * (1.0 - np.cos(e))).sum(axis=1) + self.w_effort * (a * a).sum(axis=1))
         return obs, reward, k >= self.n_steps
+
+
+def checked_actions(action, n: int) -> np.ndarray:
+    """``action`` as an (n, 2) float array, refused (``ValueError``, one line) before it
+    touches any state when it is not real numbers of that shape or holds NaN or infinity
+    (the Gymnasium contract: an action outside the space is the caller's error)."""
+    try:
+        arr = np.asarray(action)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"action: expected {n} x 2 numbers in [-1, 1], got {type(action).__name__} ({err})") from None
+    if arr.dtype.kind not in "biuf":
+        what = "complex numbers" if arr.dtype.kind == "c" else f"dtype {arr.dtype}"
+        raise ValueError(f"action: expected real numbers in [-1, 1], got {what}")
+    if arr.size != 2 * n:
+        raise ValueError(f"action: expected {n} x 2 numbers, got shape {arr.shape}")
+    arr = arr.astype(float).reshape(n, 2)
+    if not np.isfinite(arr).all():
+        raise ValueError(f"action: expected finite numbers in [-1, 1], got {arr.tolist() if n == 1 else 'NaN or inf'}")
+    return arr
 
 
 def _columns(i: int, j: int):

@@ -9,6 +9,11 @@ reward: :mod:`twin.envs.core` (actions in [-1, 1]^2, the motor voltages over 24 
 noise), so a seed gives the same episode bit for bit. Episodes are
 truncated at the task's duration; ``info`` carries the true state (``state``: pitch, yaw,
 rates), the applied volts (``u_applied``) and the time (``t``).
+
+The Gymnasium contract at the boundary: ``step()`` before ``reset()``, after truncation or
+after a step that raised is ``gymnasium.error.ResetNeeded``; an action that is not two
+finite real numbers (NaN, infinity, complex, another shape) is a ``ValueError`` raised
+before the state changes (:func:`twin.envs.core.checked_actions`).
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from twin.envs.core import PlantIO, plant_instance
+from twin.envs.core import PlantIO, checked_actions, plant_instance
 from twin.envs.observation import OBSERVATION_BOUNDS
 from twin.envs.spec import EnvSpec, scenario_spec, task_spec
 from twin.config.scenario import Scenario
@@ -68,6 +73,7 @@ class Aero2Env(gym.Env):
         """What each observation entry is (twin/envs/core.py)."""
         self._bind()
         self._renderer = self._render_model = None
+        self._ended: str | None = "no episode yet"  # why step() needs a reset() first (None: it does not)
 
     def _set_model(self, model: mujoco.MjModel) -> None:
         self.model = model
@@ -87,13 +93,22 @@ class Aero2Env(gym.Env):
         else:
             mujoco.mj_resetData(self.model, self.data)
         self.io.start(0, episode, self.model)
+        self._ended = None
         return self.io.obs[0].astype(np.float32), self._info()
 
     def step(self, action):
+        """One control step. Raises ``gymnasium.error.ResetNeeded`` before a reset and after the
+        episode ended (truncation, or a step that failed), ``ValueError`` for an action that is
+        not two finite real numbers, before anything changes."""
+        if self._ended is not None:
+            raise gym.error.ResetNeeded(f"step() after {self._ended}: call reset() first")
+        a = checked_actions(action, 1)
         io = self.io
-        io.apply(np.asarray(action, dtype=float).reshape(1, 2))
+        self._ended = "a step that failed"  # until this one completes
+        io.apply(a)
         mujoco.mj_step(self.model, self.data, nstep=self.env_spec.n_substeps)
         obs, reward, truncated = io.advance()
+        self._ended = f"the episode was truncated at step {int(io.k[0])}" if truncated[0] else None
         return obs[0].astype(np.float32), float(reward[0]), False, bool(truncated[0]), self._info()
 
     def _info(self) -> dict:

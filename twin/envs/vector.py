@@ -34,7 +34,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from twin.config.scenario import Scenario
-from twin.envs.core import PlantIO, plant_instance
+from twin.envs.core import PlantIO, checked_actions, plant_instance
 from twin.envs.gym_env import make_spaces
 from twin.envs.spec import EnvSpec, scenario_spec, task_spec
 
@@ -107,7 +107,7 @@ class Aero2VectorEnv(VectorEnv):
         return self.io.obs.astype(np.float32), {}
 
     def step(self, actions):
-        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, 2)
+        actions = checked_actions(actions, self.num_envs)  # refused before any state changes
         n = self.num_envs
         rewards = np.zeros(n)
         truncated = np.zeros(n, dtype=bool)

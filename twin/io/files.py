@@ -193,15 +193,20 @@ class Earlier:
     folder: Path
     marker: dict | None
     derived: tuple[str, ...]
+    foreign: tuple[str, ...] = ()
+    """Files the marker does not list, replaced under ``--force``."""
 
     def note(self) -> str:
         """One line for the user: what was replaced."""
         if self.marker is None:
             return f"replaced {self.folder} (no aero2-twin marker; --force)"
-        line = (f"replaced the earlier {self.marker.get('command', '?')} output in {self.folder} "
+        line = (f"replaced the earlier output of `{self.marker.get('command', '?')}` in {self.folder} "
                 f"(run {str(self.marker.get('run_id', '?'))[:8]} of {self.marker.get('created_utc', '?')})")
         if self.derived:
             line += f"; removed with it: {', '.join(self.derived)}"
+        if self.foreign:
+            shown = ", ".join(self.foreign[:5]) + (f" and {len(self.foreign) - 5} more" if len(self.foreign) > 5 else "")
+            line += f"; removed under --force: {shown}"
         return line
 
 
@@ -246,7 +251,7 @@ def _earlier(out: Path, flag: str, force: bool) -> Earlier | None:
     if foreign and not force:
         raise _refuse(flag, out, f"the folder holds {foreign[0]}, which is no output of aero2-twin "
                                  f"(not in its {MARKER}); expected only the earlier output's files{hint}")
-    return Earlier(out, marker, tuple(sorted(derived)))
+    return Earlier(out, marker, tuple(sorted(derived)), tuple(foreign))
 
 
 def check_output_folder(out: str | Path, *, flag: str = "--out", needed_bytes: int = 0,
