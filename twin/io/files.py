@@ -67,8 +67,10 @@ _INVOCATION = _Invocation(argv=tuple(sys.argv))
 
 def set_invocation(command: str, argv: Sequence[str], *, force: bool = False) -> None:
     """What the marker records (``command``, ``argv``) and whether ``--force`` was given; the
-    CLI calls this once (the Python API writes ``python`` and ``sys.argv``)."""
+    CLI calls this once per command, before it reads any input (the Python API writes
+    ``python`` and ``sys.argv``). The inputs noted so far are forgotten."""
     _INVOCATION.command, _INVOCATION.argv, _INVOCATION.force = command, tuple(argv), force
+    _INVOCATION.inputs.clear()
 
 
 def note_input(path: str | Path) -> None:
