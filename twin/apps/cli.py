@@ -317,6 +317,9 @@ def _cmd_validate(args) -> int:
         print(scenario_to_yaml(scenario), end="")
     print(f"{args.scenario}: valid ({scenario.n_ticks} control ticks, {scenario.steps_per_tick} "
           f"physics step(s) per tick)")
+    if getattr(scenario.controller, "runs_code", False):  # its form was checked, nothing was imported
+        print(f"{args.scenario}: controller.policy {scenario.controller.policy!r} is code: run loads it only "
+              "with --allow-code (or AERO2_TRUST_POLICIES=1)")
     return 0
 
 
