@@ -21,7 +21,7 @@ import yaml
 
 from conftest import ROOT, small_scenario
 from twin.apps.cli import main
-from twin.envs.policy import TRUST_ENV
+from controllers.policy import TRUST_ENV
 from twin.io.log import read
 
 EVIL = textwrap.dedent("""

@@ -12,9 +12,9 @@ Subcommands: ``run``, ``validate``, ``linearize``, ``compare``, ``sweep``, ``vie
   writing what ran; a closed pipe on stdout (``| head -1``) ends quietly with 141.
 
 No error prints a traceback (``AERO2_TWIN_TRACEBACK=1`` shows it for an unexpected one).
-Output folders are replaced whole, and only when the twin made them (twin/io/files.py;
+Output folders are replaced whole, and only when the twin made them (twin/core/files.py;
 ``--force`` for an unmarked folder). Policies are code and load only with ``--allow-code``
-(twin/envs/policy.py). A closed stdin, stdout or stderr is reopened on ``/dev/null``.
+(controllers/policy.py). A closed stdin, stdout or stderr is reopened on ``/dev/null``.
 """
 
 from __future__ import annotations
@@ -33,9 +33,9 @@ from pathlib import Path
 from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
 from twin.apps import cli_rig
 from twin.apps.terminal import StdoutError, open_standard_streams, silence_stdout
-from twin.config.errors import OutputError, ScenarioError, one_line
-from twin.io import files
-from twin.io.files import resumed_folder, staged_folder
+from twin.core import files
+from twin.core.errors import OutputError, ScenarioError, one_line
+from twin.core.files import resumed_folder, staged_folder
 from twin.sim import interrupts
 
 __all__ = ["main", "entry", "build_parser"]
@@ -123,7 +123,7 @@ def _add_trust_flags(parser) -> None:
 def _prepare_policies(scenarios, source: str) -> None:
     """Load (and probe) each scenario's policy before anything is made: a one-line
     ScenarioError unless the user trusts code (``--allow-code``) or when it cannot act."""
-    from twin.envs.policy import code_trusted, untrusted_message
+    from controllers.policy import code_trusted, untrusted_message
 
     for scenario in scenarios:
         config = scenario.controller
@@ -224,7 +224,7 @@ def _summary(metrics: dict, out_dir: Path) -> str:
 
 
 def _cmd_run(args) -> int:
-    from twin.sim.run import run_scenario
+    from twin.pipeline.run import run_scenario
     from twin.config.scenario import load_scenario
 
     backend = [f"controller.backend={args.backend}"] if args.backend else []
@@ -271,11 +271,11 @@ COMPILE_NOTICE_S = 2.0
 
 
 def _load_tick(scenario) -> float:
-    """:func:`twin.sim.run.load_tick` (not for a learned policy: that would call it once more
+    """:func:`twin.pipeline.run.load_tick` (not for a learned policy: that would call it once more
     before its run), with a notice on a terminal once it has taken :data:`COMPILE_NOTICE_S`."""
     import threading
 
-    from twin.sim.run import load_tick
+    from twin.sim.backends import load_tick
 
     if scenario.controller.type == "policy":
         return 0.0
@@ -302,7 +302,7 @@ def _cmd_validate(args) -> int:
         return 0
     if isinstance(raw, dict) and ("base" in raw or "scenario" in raw) and \
             any(k in raw for k in ("grid", "random", "trials")) and not args.sets:
-        from twin.analysis.sweep import default_executor  # a sweep file (aero2-twin sweep)
+        from twin.pipeline.sweep import default_executor  # a sweep file (aero2-twin sweep)
         from twin.config.sweep_spec import load_sweep
 
         spec, runs = load_sweep(args.scenario)
@@ -310,7 +310,7 @@ def _cmd_validate(args) -> int:
         return 0
     scenario = load_scenario(args.scenario, sets=args.sets)
     if scenario.controller.backend == "compiled":
-        from twin.sim.capabilities import check_compilable
+        from twin.config.capabilities import check_compilable
 
         check_compilable(scenario, args.scenario)  # one line: what has no compiled form
     if not args.quiet:
@@ -344,7 +344,7 @@ def _cmd_linearize(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from twin.analysis.compare import run_compare
+    from twin.pipeline.compare import run_compare
     from twin.config.compare_spec import load_compare
 
     spec = load_compare(args.file, trials=args.trials, backend=args.backend)
@@ -406,8 +406,8 @@ def _add_sweep_parser(sub) -> None:
 
 
 def _cmd_sweep(args) -> int:
-    from twin.analysis.sweep import run_sweep
-    from twin.analysis.sweep_plot import plot_rmse_map
+    from twin.pipeline.sweep import run_sweep
+    from twin.pipeline.sweep_plot import plot_rmse_map
     from twin.config.sweep_spec import load_sweep
 
     loaded = load_sweep(args.file, backend=args.backend)
@@ -636,7 +636,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                              force=getattr(args, "force", False))
         _note_inputs(args)
         if getattr(args, "allow_code", False):
-            from twin.envs.policy import allow_code
+            from controllers.policy import allow_code
 
             allow_code()
         gl = os.environ.get("MUJOCO_GL", "").strip().lower()

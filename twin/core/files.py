@@ -11,7 +11,7 @@
   run id, the list of files): the proof that the twin made the folder.
 
 What may be replaced (:func:`check_output_folder`, before any work; each refusal is one
-:class:`~twin.config.errors.OutputError` line):
+:class:`~twin.core.errors.OutputError` line):
 
 * a new or empty folder;
 * a folder with a marker that holds only the files the marker lists (files a later command
@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
 
-from twin.config.errors import OutputError
+from twin.core.errors import OutputError
 
 __all__ = ["write_atomic", "atomic_stream", "not_regular", "staged_folder", "Stage", "check_output_folder",
            "Earlier", "MARKER", "PROGRAM", "note_input", "set_invocation", "add_to_run", "read_marker",
