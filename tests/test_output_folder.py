@@ -19,7 +19,7 @@ import yaml
 
 from conftest import ROOT, small_scenario
 from twin.apps.cli import main
-from twin.io import files
+from twin.core import files
 
 
 def _scenario(tmp_path: Path, name: str = "s.yaml", **keys) -> Path:
