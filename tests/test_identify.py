@@ -102,10 +102,10 @@ def test_cli_identify_names_the_set_after_its_folder_and_replaces_the_folder_who
     first = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env)
     assert first.returncode == 0, first.stderr
     assert yaml.safe_load((tmp_path / "fit" / "params.yaml").read_text())["name"] == "identified_fit"
-    (tmp_path / "fit" / "stale_from_before.png").write_bytes(b"old")
-    assert subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env).returncode == 0
-    assert sorted(p.name for p in (tmp_path / "fit").iterdir()) == ["identify.json", "overlay_data.png",
-                                                                   "params.yaml"]
+    (tmp_path / "fit" / "stale_from_before.png").write_bytes(b"old")  # not the twin's: replaced under --force
+    assert subprocess.run([*cmd, "--force"], capture_output=True, text=True, cwd=ROOT, env=env).returncode == 0
+    assert sorted(p.name for p in (tmp_path / "fit").iterdir()) == [".aero2-twin.json", "identify.json",
+                                                                   "overlay_data.png", "params.yaml"]
 
 
 def test_cli_identify_bad_parameter_name_is_one_line(tmp_path):

@@ -105,8 +105,8 @@ def test_replay_command_writes_json_png_and_a_log_with_the_measurement_as_a_ghos
     assert not np.array_equal(twin.log["state.pitch"], ghost.log["state.pitch"])
     assert _cli("plot", tmp_path / "rep", "--out", tmp_path / "plots").returncode == 0
     # a second replay into the folder replaces it whole (as run, compare and sweep do) ...
-    (tmp_path / "rep" / "stale_from_before.png").write_bytes(b"old")
-    again = _cli("replay", tmp_path / "run", "--params", "quanser_aero_rig", "--out", tmp_path / "rep")
+    (tmp_path / "rep" / "stale_from_before.png").write_bytes(b"old")  # not the twin's: replaced under --force
+    again = _cli("replay", tmp_path / "run", "--params", "quanser_aero_rig", "--out", tmp_path / "rep", "--force")
     assert again.returncode == 0, again.stderr
     assert not (tmp_path / "rep" / "stale_from_before.png").exists()
     assert json.loads((tmp_path / "rep" / "replay.json").read_text())["rmse_rad"] != summary["rmse_rad"]

@@ -119,7 +119,7 @@ def test_run_writes_log_metrics_and_resolved_scenario(tmp_path, capsys):
     assert main(["run", str(path), "--out", str(out)]) == 0
     stdout = capsys.readouterr().out
     assert "RMSE (deg)" in stdout
-    assert sorted(p.name for p in out.iterdir()) == ["log.mcap", "metrics.json", "scenario.yaml"]
+    assert sorted(p.name for p in out.iterdir()) == [".aero2-twin.json", "log.mcap", "metrics.json", "scenario.yaml"]
     metrics = json.loads((out / "metrics.json").read_text())
     for key in ("rmse_deg", "max_abs_error_deg", "control_effort", "max_abs_voltage", "saturation_fraction",
                 "chattering", "reaching_time_s", "estimation_rmse", "wall_s", "log_write_s", "realtime_factor"):

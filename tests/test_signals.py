@@ -98,7 +98,7 @@ def test_a_signal_during_the_simulation_keeps_a_readable_log_of_what_ran(tmp_pat
     metrics = json.loads((out / "metrics.json").read_text())
     assert log.status == metrics["status"] == "interrupted"
     assert 0 < log.recording.n < 60000 and 0 < metrics["simulated_s"] < 600.0
-    assert sorted(p.name for p in out.iterdir()) == ["log.mcap", "metrics.json", "scenario.yaml"]
+    assert sorted(p.name for p in out.iterdir()) == [".aero2-twin.json", "log.mcap", "metrics.json", "scenario.yaml"]
     assert not _staging(out)
 
 
@@ -128,7 +128,8 @@ def test_a_signal_before_the_simulation_writes_nothing_and_keeps_the_old_run(tmp
     _wait_for(lambda: _catches_sigterm(proc.pid), proc, "the CLI's signal handlers")
     proc.send_signal(signum)  # the CLI has just started: it is importing MuJoCo, SciPy, the controllers
     err = _finish(proc, signum)
-    assert err.strip().splitlines()[-1] == "aero2-twin: error: interrupted"
+    named = "" if signum == signal.SIGINT else f" by {signum.name}"
+    assert err.strip().splitlines()[-1] == f"aero2-twin: error: interrupted{named}"
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert not _staging(out)
 

@@ -654,8 +654,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if interrupts.last_signal() == signal.SIGPIPE:  # sent by the kernel or by kill: quiet
             silence_stdout()
             return EXIT_BROKEN_PIPE
-        signum = interrupts.last_signal() or signal.SIGINT
-        return _fail(f"interrupted by {signal.Signals(signum).name}", interrupts.exit_status())
+        signum = interrupts.last_signal()  # Ctrl-C is plain "interrupted"; another signal is named
+        named = "" if signum in (None, signal.SIGINT) else f" by {signal.Signals(signum).name}"
+        return _fail(f"interrupted{named}", interrupts.exit_status())
     except MemoryError:
         return _fail("out of memory (try a shorter duration or fewer runs)")
     except OSError as err:
