@@ -627,11 +627,21 @@ def _os_error(err: OSError) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    interrupts.install()  # SIGTERM, SIGHUP, ... stop a run like Ctrl-C: what ran is written
+    """Run one command (``argv``: the arguments after the program name; default
+    ``sys.argv[1:]``); its exit status. The signal handlers it installs are undone when it
+    returns."""
+    previous = interrupts.install()  # SIGTERM, SIGHUP, ... stop a run like Ctrl-C: what ran is written
+    try:
+        return _command(argv)
+    finally:
+        interrupts.restore(previous)
+
+
+def _command(argv: Sequence[str] | None) -> int:
     try:
         args = build_parser().parse_args(argv)
         if args.command == "view":
-            interrupts.install(pipe=False)  # its sockets handle a closed connection themselves
+            signal.signal(signal.SIGPIPE, signal.SIG_IGN)  # its sockets handle a closed connection themselves
         files.set_invocation(args.command, ["aero2-twin", *(sys.argv[1:] if argv is None else argv)],
                              force=getattr(args, "force", False))
         _note_inputs(args)

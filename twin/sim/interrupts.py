@@ -22,7 +22,7 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["Interrupted", "install", "held", "Held", "last_signal", "exit_status", "SIGNALS",
+__all__ = ["Interrupted", "install", "restore", "held", "Held", "last_signal", "exit_status", "SIGNALS",
            "pipe_errors_handled", "worker_defaults"]
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGUSR1, signal.SIGUSR2, signal.SIGALRM,
@@ -48,14 +48,25 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def install(*, pipe: bool = True) -> None:
-    """Every one of :data:`SIGNALS` raises :class:`Interrupted` in the main thread (CLI entry);
-    ``pipe=False`` leaves SIGPIPE ignored (Python's default: a write to a closed pipe or
-    socket raises ``BrokenPipeError`` where it happens), for a server."""
-    if _main_thread():
-        for s in SIGNALS:
-            if s != signal.SIGPIPE or pipe:
-                signal.signal(s, _raise)
+Handlers = dict[int, object]
+
+
+def install(*, pipe: bool = True) -> Handlers:
+    """Every one of :data:`SIGNALS` raises :class:`Interrupted` in the main thread (a CLI
+    command starts: the signals received so far are forgotten); ``pipe=False`` leaves
+    SIGPIPE ignored (Python's default: a write to a closed pipe or socket raises
+    ``BrokenPipeError`` where it happens), for a server. Returns the handlers it replaced,
+    for :func:`restore`."""
+    if not _main_thread():
+        return {}
+    _last.clear()
+    return {s: signal.signal(s, _raise if s != signal.SIGPIPE or pipe else signal.SIG_IGN) for s in SIGNALS}
+
+
+def restore(previous: Handlers) -> None:
+    """The handlers :func:`install` replaced, back (a command run in-process has ended)."""
+    for s, handler in previous.items():
+        signal.signal(s, handler)
 
 
 def worker_defaults() -> None:
