@@ -225,8 +225,11 @@ def _never(out: Path, flag: str) -> None:
     if resolved == cwd or resolved in cwd.parents:
         raise _refuse(flag, out, "is the working directory or a folder above it; an output folder is replaced "
                                  "whole, so expected a folder of its own (such as runs/NAME)")
-    home = Path.home().resolve()
-    if resolved == Path(resolved.anchor) or resolved == home or resolved in home.parents:
+    try:
+        home: Path | None = Path.home().resolve()
+    except (RuntimeError, KeyError, OSError):  # no HOME and no password entry
+        home = None
+    if resolved == Path(resolved.anchor) or home is not None and (resolved == home or resolved in home.parents):
         raise _refuse(flag, out, "is a home or root folder; expected a folder of its own (such as runs/NAME)")
     for inp in sorted(_INVOCATION.inputs):
         if inp == resolved or resolved in inp.parents:
