@@ -192,3 +192,15 @@ def test_the_cli_refuses_the_working_directory_before_simulating(tmp_path):
         assert res.returncode == 2 and "simulating" not in res.stderr, res.stderr
         assert res.stderr.strip().splitlines()[-1].startswith(f"aero2-twin: error: --out {out}: is the working")
         assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.yaml", "src"]
+
+
+def test_replay_never_writes_over_the_log_it_reads(tmp_path, capsys, monkeypatch):
+    """``replay DATA --out DATA``: the data (a run folder here) is an input, not even --force replaces it."""
+    monkeypatch.chdir(tmp_path)
+    sc, out = _scenario(tmp_path), tmp_path / "rig"
+    assert main(["run", str(sc), "--out", str(out)]) == 0
+    before = _snapshot(out)
+    capsys.readouterr()
+    assert main(["replay", str(out), "--out", str(out), "--force"]) == 2
+    assert f"--out {out}: holds {out}, an input of this command" in _one_line(capsys)
+    assert _snapshot(out) == before

@@ -119,8 +119,10 @@ def test_the_viewer_warns_beyond_loopback_and_exits_143_on_sigterm(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "twin", "view", "out", "--host", "0.0.0.0", "--port", "8791"],
                             cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        line = proc.stdout.readline()  # "aero2-twin view: 1 run(s) at http://... (Ctrl-C to stop)"
-        assert "Ctrl-C to stop" in line, proc.stderr.read() if proc.poll() is not None else line
+        lines = []  # viser's banner, then "aero2-twin view: 1 run(s) at http://... (Ctrl-C to stop)"
+        while not any("Ctrl-C to stop" in ln for ln in lines) and len(lines) < 50 and proc.poll() is None:
+            lines.append(proc.stdout.readline())
+        assert any("Ctrl-C to stop" in ln for ln in lines), (lines, proc.poll())
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=60) == 143
     finally:
