@@ -14,7 +14,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -93,7 +92,8 @@ def test_a_full_disk_while_writing_names_the_file_and_no_space(tmp_path, capsys,
     sc = _scenario(tmp_path)
     assert main(["run", str(sc), "--out", str(tmp_path / "out")]) == 2
     line = capsys.readouterr().err.strip().splitlines()[-1]
-    assert line.startswith("aero2-twin: error: ") and "metrics.json: cannot write it (no space left on the device)" in line
+    assert line.startswith("aero2-twin: error: ")
+    assert "metrics.json: cannot write it (no space left on the device)" in line
     assert not (tmp_path / "out").exists() and not [p for p in tmp_path.iterdir() if ".partial" in p.name]
 
 

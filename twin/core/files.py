@@ -207,7 +207,8 @@ class Earlier:
         if self.derived:
             line += f"; removed with it: {', '.join(self.derived)}"
         if self.foreign:
-            shown = ", ".join(self.foreign[:5]) + (f" and {len(self.foreign) - 5} more" if len(self.foreign) > 5 else "")
+            more = len(self.foreign) - 5
+            shown = ", ".join(self.foreign[:5]) + (f" and {more} more" if more > 0 else "")
             line += f"; removed under --force: {shown}"
         return line
 
