@@ -42,7 +42,7 @@ VALUE_CASES = {  # scenario keys -> what the line says
                         "reference.pitch.amplitude_deg: Input should be less than or equal to 3600"),
     "initial angle 1e10 deg": ({"plant": {"initial": {"pitch_deg": 1e10}}}, "plant.initial.pitch_deg"),
     "gain 1e300": ({"controller": {"type": "sta3", "pitch": {"k1": 1e300, "k2": 1, "k3": 1}}},
-                   "controller.pitch.k1: expected a finite number between"),
+                   "controller.pitch.k1: expected a number between"),
     "torque 1e300": ({"disturbances": [{"type": "step", "axis": "yaw", "channel": "torque", "value": 1e300}]},
                      "disturbances.0.value"),
     "override 1e300": ({"plant": {"overrides": {"Dp": 1e300}}}, "plant.overrides.Dp: expected a number between"),
