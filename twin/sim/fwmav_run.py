@@ -1,0 +1,224 @@
+"""Flights of the four-wing flapping-wing MAV: the physics loop, its actuators, sensing and control.
+
+One physics step (``scenario.timestep``): the servo (delta_e) and the motors (mean and
+differential flapping frequency) advance on their commands and write ``ctrl``; ``mj_step``
+runs with :class:`twin.plant.fwmav.physics.AeroForces` in ``mjcb_control`` (eqs. 4-16
+and the flapping wobble as forces); the flapping phase advances. One controller tick
+(``controller.rate_hz``): the onboard estimate is sampled, the outer loop (at
+``outer_rate_hz``) turns the filtered waypoint into an attitude, a flapping frequency and
+a yaw command, the attitude law gives (delta_e, delta_f) about the trim, and the notch
+filters at the flapping frequency filter that command on its way to the actuators.
+
+The recorded columns (one row per controller tick, SI units, the paper's axes for
+angles and rates) are listed in :data:`COLUMNS` and the attitude law's signals after them.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from twin.config.fwmav_scenario import FwmavScenario
+from twin.plant.fwmav.actuators import Motor, Notch, Servo
+from twin.plant.fwmav.control import AttitudeController, OuterLoop, axis_designs
+from twin.plant.fwmav.estimate import OnboardEstimate
+from twin.plant.fwmav.linearize import mjcf_linearization, paper_model
+from twin.plant.fwmav.model import ROOT_JOINT, DummyMassSpec, build_fwmav_model
+from twin.plant.fwmav.params import NOMINAL, FwmavParams, perturbed
+from twin.plant.fwmav.physics import AeroForces
+from twin.plant.fwmav.trim import hover_trim, trim_quat
+from twin.core.callback import control_callback
+
+__all__ = ["COLUMNS", "FlightResult", "Flight", "fly", "fly_trials", "design_model"]
+
+COLUMNS = ("t", "pos.x", "pos.y", "pos.z", "vel.x", "vel.y", "vel.z", "att.roll", "att.pitch", "att.yaw",
+           "rate.p", "rate.q", "rate.r", "est.roll", "est.pitch", "est.p", "est.q", "ref.roll", "ref.pitch",
+           "target.x", "target.y", "target.z", "nu.e", "nu.f", "cmd.e", "cmd.f", "act.flap_hz", "act.e", "act.f",
+           "act.yaw", "flap.phase")
+
+
+@dataclass
+class FlightResult:
+    """One flight: ``data`` (ticks x columns), the plant's parameters, the trial's perturbation
+    factors and the wall time of the loop (s)."""
+
+    scenario: FwmavScenario
+    trial: int
+    columns: tuple[str, ...]
+    data: np.ndarray
+    params: FwmavParams
+    factors: tuple[float, float, float]
+    wall_s: float
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[:, self.columns.index(name)]
+
+    def metrics(self, *, skip_s: float = 0.0) -> dict[str, float]:
+        """RMSE of the roll and pitch tracking errors (deg), control effort (the root of the
+        sum of the squared inputs nu times the tick, i.e. its L2 norm, normalised units s^0.5),
+        and the largest |angle| (deg), over ``t >= skip_s``."""
+        keep = self["t"] >= skip_s
+        if not keep.any():
+            raise ValueError(f"metrics: no tick at t >= {skip_s} s in a {self.scenario.duration} s flight")
+        dt = 1.0 / self.scenario.controller.rate_hz
+        out = {}
+        for axis, nu in (("roll", "nu.f"), ("pitch", "nu.e")):
+            e = (self[f"att.{axis}"] - self[f"ref.{axis}"])[keep]
+            out[f"rmse_{axis}_deg"] = float(np.degrees(np.sqrt(np.mean(e * e))))
+            out[f"effort_{axis}"] = float(np.sqrt(np.sum(self[nu][keep] ** 2) * dt))
+            out[f"max_{axis}_deg"] = float(np.degrees(np.max(np.abs(self[f"att.{axis}"][keep]))))
+        out["real_time_factor"] = self.scenario.duration / self.wall_s if self.wall_s > 0 else math.inf
+        return out
+
+
+def design_model(params: FwmavParams = NOMINAL):
+    """(pitch, roll) :class:`~twin.plant.fwmav.control.AxisDesign` from the MJCF linearisation of ``params``."""
+    return axis_designs(*paper_model(mjcf_linearization(params)))
+
+
+def _trial_factors(sc: FwmavScenario, rng: np.random.Generator) -> tuple[float, float, float]:
+    pt = sc.plant.perturbation
+    if pt.random:
+        return tuple(float(v) for v in rng.uniform(1.0 - pt.spread, 1.0 + pt.spread, 3))
+    return pt.drag_x, pt.cop, pt.moment
+
+
+def _target(sc: FwmavScenario, t: float) -> tuple[list[float], float]:
+    wp = sc.waypoints[0]
+    for w in sc.waypoints:
+        if w.t <= t:
+            wp = w
+    return list(wp.position), math.radians(wp.heading_deg)
+
+
+class Flight:
+    """One trial of ``sc`` built and ready to fly (module docstring).
+
+    ``designs`` reuses a design model (nominal parameters); the vehicle starts
+    ``pitch_offset_rad`` off its trim pitch. :meth:`run` flies the whole scenario;
+    :meth:`tick` advances one controller period, the outer loop's commands optionally given
+    by the caller (a Gymnasium agent) instead of the waypoints.
+    """
+
+    def __init__(self, sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0) -> None:
+        self.sc, self.trial = sc, trial
+        rng = np.random.default_rng(sc.seed + trial)
+        self.factors = _trial_factors(sc, rng)
+        act = sc.plant.actuators
+        params = perturbed(NOMINAL, drag_x=self.factors[0], cop=self.factors[1], moment=self.factors[2])
+        self.params = FwmavParams(**{**params.__dict__, "servo_omega": act.servo_omega, "servo_zeta": act.servo_zeta,
+                                     "motor_tau": act.motor_tau, "motor_delay": act.motor_delay})
+        dm = sc.plant.dummy_mass
+        self.model = model = build_fwmav_model(
+            self.params, timestep=sc.timestep, dummy_mass=DummyMassSpec(mass=dm.mass, length=dm.length)
+            if dm.enabled else None)
+        self.data = data = mujoco.MjData(model)
+        self.trim = trim = hover_trim(NOMINAL)           # the controller knows the nominal vehicle only
+        self.adr = adr = int(model.joint(ROOT_JOINT).qposadr[0])
+        self.vadr = int(model.joint(ROOT_JOINT).dofadr[0])
+        data.qpos[adr:adr + 3] = sc.start
+        data.qpos[adr + 3:adr + 7] = trim_quat(trim.pitch_rad + pitch_offset_rad, trim.roll_rad)
+        if dm.enabled:
+            az = rng.uniform(0.0, 2.0 * math.pi) if sc.plant.perturbation.random else math.radians(dm.azimuth_deg)
+            a = math.radians(dm.initial_swing_deg)
+            j = int(model.joint("dummy_mass_swing").qposadr[0])
+            data.qpos[j:j + 4] = (math.cos(a / 2), math.sin(a / 2) * math.sin(az), -math.sin(a / 2) * math.cos(az),
+                                  0.0)
+        cfg = sc.controller
+        self.dt = dt = sc.timestep
+        self.period = period = 1.0 / cfg.rate_hz
+        self.ctrl_every = int(round(period / dt))
+        self.outer_every = max(1, int(round(1.0 / (cfg.outer_rate_hz * period))))
+        self.law = AttitudeController(designs or design_model(NOMINAL), cfg.law, observer=cfg.observer,
+                                      poles=cfg.poles, lam=tuple(cfg.lam),
+                                      eps_deg_s=tuple(cfg.eps_deg_s) if cfg.eps_deg_s else None, period=period)
+        self.outer = OuterLoop(NOMINAL, trim, period=period * self.outer_every)
+        est = sc.plant.estimate
+        self.estimate = OnboardEstimate(model, rng, angle_noise_rad=math.radians(est.angle_noise_deg),
+                                        rate_noise_rad_s=math.radians(est.rate_noise_deg_s),
+                                        latency_ticks=int(round(est.latency_s / period)))
+        self.servo = Servo(act.servo_omega, act.servo_zeta, dt, y0=trim.delta_e)
+        self.motor_f = Motor(act.motor_tau, act.motor_delay, dt, y0=trim.flap_hz)
+        self.motor_df = Motor(act.motor_tau, act.motor_delay, dt)
+        self.notch_e = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
+        self.notch_f = Notch(trim.flap_hz, act.notch_q, period, enabled=act.notch)
+        self.notch_e.reset(trim.delta_e)
+        self.aero = AeroForces(model, self.params, flapping=sc.plant.flapping)
+        data.ctrl[:4] = (trim.flap_hz, trim.delta_e, 0.0, 0.0)
+        self.columns = COLUMNS + self.law.signal_names
+        n_ticks = -(-int(round(sc.duration / dt)) // self.ctrl_every)
+        self.buf = np.full((n_ticks, len(self.columns)), np.nan)
+        self.target = list(sc.start)
+        self.alpha = 1.0 - math.exp(-period * self.outer_every / sc.target_filter_s)
+        self.commands = (trim.pitch_rad, trim.roll_rad, trim.flap_hz, 0.0)
+        self.cmd = (trim.delta_e, 0.0)
+        self.n_ticks = 0
+        with control_callback(self.aero):
+            mujoco.mj_forward(model, data)
+
+    @property
+    def t(self) -> float:
+        return self.n_ticks * self.period
+
+    def tick(self, commands: tuple[float, float, float, float] | None = None) -> None:
+        """One controller period (the physics steps in it included); ``commands`` = (theta_d,
+        phi_d rad, mean flapping frequency Hz, yaw command) replace the outer loop's."""
+        with control_callback(self.aero):
+            self._tick(commands)
+
+    def _tick(self, commands) -> None:
+        data, trim, ctrl = self.data, self.trim, self.data.ctrl
+        t = self.t
+        phi, theta, psi, p, q, r = self.estimate.sample(data)
+        pos = data.qpos[self.adr:self.adr + 3].tolist()
+        vel = data.qvel[self.vadr:self.vadr + 3].tolist()
+        if commands is not None:
+            self.commands = commands
+        elif self.n_ticks % self.outer_every == 0:
+            goal, psi_d = _target(self.sc, t)
+            self.target = [a + self.alpha * (g - a) for a, g in zip(self.target, goal)]
+            self.commands = self.outer.update(pos, vel, self.target, psi, r, psi_d)
+        theta_d, phi_d, f_cmd, yaw_cmd = self.commands
+        nu_e, nu_f = self.law.update(q, theta, p, phi, theta_d, phi_d)
+        cmd_e = self.notch_e.step(max(-1.0, min(1.0, trim.delta_e + nu_e)))
+        cmd_f = self.notch_f.step(max(-1.0, min(1.0, nu_f)))
+        if self.n_ticks < len(self.buf):
+            row = self.buf[self.n_ticks]
+            row[:len(COLUMNS)] = (t, *pos, *vel, *self.estimate.truth(data), phi, theta, p, q, phi_d, theta_d,
+                                  *self.target, nu_e, nu_f, cmd_e, cmd_f, *ctrl[:4].tolist(), self.aero.phase)
+            row[len(COLUMNS):] = self.law.signals()
+        for _ in range(self.ctrl_every):
+            ctrl[0] = self.motor_f.step(f_cmd)
+            ctrl[1] = max(-1.0, min(1.0, self.servo.step(cmd_e)))
+            ctrl[2] = max(-1.0, min(1.0, self.motor_df.step(cmd_f)))
+            ctrl[3] = yaw_cmd
+            mujoco.mj_step(self.model, data)
+            self.aero.advance(data, self.dt)
+        self.n_ticks += 1
+        if not math.isfinite(data.qvel[self.vadr]):
+            raise FloatingPointError(f"{self.sc.name}: the state became non-finite at t = {self.t:.3f} s")
+
+    def run(self) -> FlightResult:
+        """Fly the scenario's whole duration."""
+        wall0 = time.perf_counter()
+        with control_callback(self.aero):
+            for _ in range(len(self.buf) - self.n_ticks):
+                self._tick(None)
+        wall = time.perf_counter() - wall0
+        return FlightResult(self.sc, self.trial, self.columns, self.buf[:self.n_ticks], self.params, self.factors,
+                            wall)
+
+
+def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0) -> FlightResult:
+    """Fly one trial of ``sc`` (:class:`Flight`)."""
+    return Flight(sc, trial=trial, designs=designs, pitch_offset_rad=pitch_offset_rad).run()
+
+
+def fly_trials(sc: FwmavScenario) -> list[FlightResult]:
+    """Every trial of ``sc`` (seeds ``seed + i``), sharing one design model."""
+    designs = design_model(NOMINAL)
+    return [fly(sc, trial=i, designs=designs) for i in range(sc.trials)]
