@@ -47,6 +47,8 @@ EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE
 
 MUJOCO_GL_VALUES = ("", "egl", "osmesa", "glfw", "disable", "disabled", "off", "false", "0")
 """What ``import mujoco`` accepts in ``$MUJOCO_GL``."""
+NO_GL_COMMANDS = ("run", "validate", "linearize", "compare", "sweep")
+"""Commands that render nothing: unless ``$MUJOCO_GL`` says otherwise, MuJoCo starts there without OpenGL."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -65,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=None, help="override the scenario seed")
     run.add_argument("--driver", choices=("callback", "loop"), default="callback",
                      help="controller in mjcb_control (default) or an explicit loop")
-    run.add_argument("--plot", action="store_true", help="also write seed 000's Figs. 4-8 to OUT/plots/")
+    run.add_argument("--plot", action="store_true", help="also write Fellag & Belhocine's Figs. 4-8 to OUT/plots/")
     _add_live_flags(run)
     _add_backend_flag(run)
     _add_trust_flags(run)
@@ -556,7 +558,7 @@ def _add_sink_parsers(sub) -> None:
     ren.add_argument("--speed", type=float, default=1.0, help="simulated seconds per video second (default 1)")
     ren.add_argument("--no-overlay", action="store_true", help="no text overlay")
 
-    plo = sub.add_parser("plot", help="seed 000's Figs. 4-8 of a logged run (png or pdf)")
+    plo = sub.add_parser("plot", help="Fellag & Belhocine's Figs. 4-8 of a logged run (png or pdf)")
     plo.add_argument("path", metavar="LOG_OR_RUN_DIR")
     plo.add_argument("--out", default=None, help="output folder (default: <run folder>/plots)")
     plo.add_argument("--format", dest="fmt", choices=("png", "pdf"), default="png")
@@ -703,6 +705,8 @@ def _command(argv: Sequence[str] | None) -> int:
         if gl not in MUJOCO_GL_VALUES:  # else importing mujoco fails
             return _fail(f"MUJOCO_GL={gl}: expected one of {', '.join(v for v in MUJOCO_GL_VALUES if v)} "
                          "(environment variable)")
+        if not gl and args.command in NO_GL_COMMANDS:
+            os.environ["MUJOCO_GL"] = "disable"  # import mujoco loads no OpenGL library (glfw: 0.1-0.4 s)
         code = COMMANDS[args.command](args)
         sys.stdout.flush()  # here: a full stdout is one line, not an error at exit
         return code

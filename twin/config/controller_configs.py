@@ -45,7 +45,7 @@ class ControllerConfigBase(StrictModel):
         sliding_epsilon: per-axis band (pitch, yaw) of the sliding variable that counts as
             "reached" in the metrics and tests (units of the law's sliding variable).
         voltage_map: ``full`` (invert B's input block, cancel A's known terms) or
-            ``decoupled`` (seed 000's per-axis design: diagonal gains only), see
+            ``decoupled`` (Fellag & Belhocine's per-axis design: diagonal gains only), see
             controllers/voltage_map.py.
     """
 
@@ -71,7 +71,7 @@ class Sta3Config(ControllerConfigBase):
                               x0=self.initial_estimate, voltage_map=self.voltage_map)
 
 
-# ---- seed 001's laws (Park, Kim & Suk): per-axis laws in the frame of controllers/axis_law.py --
+# ---- Park, Kim & Suk's laws: per-axis laws in the frame of controllers/axis_law.py --
 
 PoleSpec = Union[Literal["nominal", "fast", "very_fast"], list[Annotated[float, Field(lt=0)]]]
 """A named set of controllers.pi_observer.POLE_SETS or the per-axis poles (3 for pi, 2 for p)."""
@@ -112,7 +112,7 @@ class _AxisLawConfig(ControllerConfigBase):
 
 
 class PDConfig(_AxisLawConfig):
-    """PD baseline of seed 001 (controllers/pd.py)."""
+    """PD baseline of Park, Kim & Suk (controllers/pd.py)."""
 
     type: Literal["pd"]
     pitch: PDGainsField = PDGains(kp=2.25, kd=3.0)
@@ -121,7 +121,7 @@ class PDConfig(_AxisLawConfig):
 
 
 class SmcBarrierConfig(_AxisLawConfig):
-    """Classical SMC with the barrier-function gain (seed 001's baseline, eqs. 42-43 without h)."""
+    """Classical SMC with the barrier-function gain (Park, Kim & Suk's baseline, eqs. 42-43 without h)."""
 
     type: Literal["smc_barrier"]
     pitch: BarrierGainsField = BarrierGains()
@@ -130,7 +130,7 @@ class SmcBarrierConfig(_AxisLawConfig):
 
 
 class PiObserverSmcConfig(_AxisLawConfig):
-    """Seed 001's proposed law: PI observer (20-21, poles 40-41) + SMC on the estimate (26, 42, 43) + h."""
+    """Park, Kim & Suk's proposed law: PI observer (20-21, poles 40-41) + SMC on the estimate (26, 42, 43) + h."""
 
     type: Literal["pi_observer_smc"]
     observer: Literal["none", "p", "pi"] = "pi"
@@ -154,7 +154,7 @@ class StaConfig(_AxisLawConfig):
 
 
 class AdaptiveStaConfig(_AxisLawConfig):
-    """Adaptive-gain super-twisting (Shtessel, Taleb & Plestan 2012; seed 001's third baseline)."""
+    """Adaptive-gain super-twisting (Shtessel, Taleb & Plestan 2012; Park, Kim & Suk's third baseline)."""
 
     type: Literal["adaptive_sta"]
     pitch: AdaptiveStaGainsField = AdaptiveStaGains()
@@ -293,23 +293,26 @@ ProgramItem = Annotated[Union[StepItem, PulseItem, ChirpItem, PrbsItem, Multisin
 
 
 class OpenLoopConfig(ControllerConfigBase):
-    """Open-loop voltage programs per motor (controllers/open_loop.py): the sum of the items."""
+    """Open-loop voltage programs per motor (controllers/open_loop.py): the sum of the items.
+    ``limit_V``: the largest |V| a program may ask for, the vendor's recommended 18 V unless
+    raised towards the amplifier's 24 V (a replay of recorded volts)."""
 
     type: Literal["open_loop"]
     front: list[ProgramItem] = Field(default_factory=list)
     back: list[ProgramItem] = Field(default_factory=list)
+    limit_V: Annotated[float, Field(gt=0.0, le=24.0)] = OPEN_LOOP_LIMIT_V
 
     def programs(self) -> tuple[ol.Program, ol.Program]:
         return (ol.Program(tuple(i.build() for i in self.front)),
                 ol.Program(tuple(i.build() for i in self.back)))
 
     def check_duration(self, duration: float) -> str | None:
-        """The one-line problem if a program leaves +-18 V within ``duration`` s (sampled at the rate)."""
+        """The one-line problem if a program leaves +-limit_V within ``duration`` s (sampled at the rate)."""
         times = np.arange(int(np.floor(duration * self.rate + 1e-9))) / self.rate
         for name, program in zip(("front", "back"), self.programs()):
             peak = float(np.max(np.abs(program.sample(times)))) if len(times) else 0.0
-            if peak > OPEN_LOOP_LIMIT_V + 1e-9:
-                return f"{name}: the program reaches {peak:.2f} V; expected |V| <= {OPEN_LOOP_LIMIT_V:g} V"
+            if peak > self.limit_V + 1e-9:
+                return f"{name}: the program reaches {peak:.2f} V; expected |V| <= {self.limit_V:g} V"
         return None
 
     def build(self, model: LinearModel, period: float, v_max: float) -> Controller:
