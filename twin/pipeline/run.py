@@ -3,16 +3,16 @@
 The Python API behind ``aero2-twin run``.
 
 * **Folders are replaced whole.** The outputs are written into a hidden staging folder
-  beside ``DIR`` which replaces ``DIR`` when they are complete (twin/core/files.py): running
-  the same command twice just gives the newer run, never a mix of two runs; a folder that
-  holds other files than an earlier output is refused. The folder is checked (writable,
-  free space for the expected log) before the simulation starts.
+  on the file system of ``DIR`` which replaces ``DIR`` when they are complete
+  (twin/core/files.py): running the same command twice just gives the newer run, never a
+  mix of two runs; a folder the twin did not mark as its own is refused. The folder is
+  checked (writable, free space for the expected log) before the simulation starts.
 * **Every file is written atomically** (temporary name, fsync, rename), except the log of
   :func:`run_scenario`, which is **written as the run goes** into the staging folder (each
   simulated second as it is done, twin/io/log_stream.py) and fsynced at the end: a run killed
   outright (SIGKILL, power loss) leaves ``.DIR.partial-PID/log.mcap``, which
   :func:`twin.io.log.read` opens up to its last complete second (status ``incomplete``).
-* **Signals keep what ran.** A run interrupted by SIGINT or SIGTERM (see
+* **Signals keep what ran.** A run interrupted by SIGINT, SIGTERM, SIGHUP, ... (see
   twin/sim/interrupts.py) or that failed (non-finite state) still writes what it
   recorded, with its status (``interrupted`` / ``failed``). A signal arriving while the
   outputs are written does not cut them: they are completed with status ``interrupted``.
@@ -29,7 +29,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from twin.core.files import staged_folder, write_atomic
+from twin.core.files import Earlier, staged_folder, write_atomic
 from twin.io.log import write_log
 from twin.io.log_stream import LogFeed, LogWriter, Sink, channel_specs
 from twin.io.mcap_bulk import ChannelSpec
@@ -49,6 +49,8 @@ class RunOutput:
     result: RunResult
     metrics: dict
     out_dir: Path | None
+    earlier: Earlier | None = None
+    """The earlier output that ``out_dir`` replaced (None: none)."""
 
 
 def finite_json(value):
@@ -177,4 +179,4 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, drive
                                          lambda _text: writer.refinish(result.status, result.error), feed.seconds)
                 os.fsync(stream.fileno())
             stage.commit()
-    return RunOutput(result, metrics, Path(out_dir))
+    return RunOutput(result, metrics, Path(out_dir), stage.earlier)
