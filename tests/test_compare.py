@@ -135,7 +135,7 @@ def test_a_trial_whose_worker_raises_is_recorded_failed_and_the_study_goes_on(tm
     rows = {r["controller"]: r for r in csv.DictReader((out / "comparison.csv").open())}
     assert (rows["pd"]["n_ok"], rows["pd"]["n_failed"], rows["proposed"]["n_ok"]) == ("0", "2", "2")
     rec = json.loads((out / "runs" / "pd" / "trial_0" / "metrics.json").read_text())
-    assert rec["status"] == "failed" and "kp" in rec["error"]
+    assert rec["status"] == "failed" and "observer poles" in rec["error"]
     for name in ("boxplots.png", "errors.png"):
         assert (out / name).stat().st_size > 0
 
