@@ -28,7 +28,7 @@ __all__ = ["plain_entries"]
 
 def _view(a: np.ndarray | None) -> memoryview:
     """A flat float64 memoryview of ``a`` (its own memory: ``a`` must be C-contiguous); empty for None."""
-    if a is None:
+    if a is None or a.size == 0:  # None, or a model without that array (no actuator state: act)
         return memoryview(np.zeros(0))
     flat = a.reshape(-1)
     if not (flat.flags.c_contiguous and flat.dtype == np.float64) or not np.shares_memory(flat, a):
