@@ -14,7 +14,7 @@ HOVER = "scenarios/fwmav_hover.yaml"
 def test_run_writes_the_log_metrics_and_scenario_of_a_fwmav_flight(tmp_path, capsys):
     out = tmp_path / "hover"
     assert main(["run", HOVER, "--out", str(out), "--set", "duration=1.0"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["log.mcap", "metrics.json", "scenario.yaml"]
+    assert sorted(p.name for p in out.iterdir()) == [".aero2-twin.json", "log.mcap", "metrics.json", "scenario.yaml"]
     metrics = json.loads((out / "metrics.json").read_text())["trials"][0]
     assert metrics["rmse_pitch_deg"] < 1.0
     with open(out / "log.mcap", "rb") as stream:
