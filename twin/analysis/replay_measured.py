@@ -17,7 +17,10 @@ Fit numbers per measured channel (``replay.json``):
   channel that does not move);
 * ``range``: max - min of the measured channel.
 
-``windowed: {window_s, n_windows, rmse_rad: {pitch, yaw}}`` holds the windowed figures.
+``windowed: {window_s, n_windows, rmse_rad: {pitch, yaw}}`` holds the windowed figures, and
+``closed_loop: {scenario, reference_source, rmse_rad: {pitch, yaw}, rmse_volts: {front, back}}``
+those of a closed-loop replay (the scenario's controller on the twin against the recorded
+reference, twin/analysis/replay_closed_loop.py), drawn in replay.png beside the others.
 
 ``aero2-twin replay DATA --params SET_OR_FILE --out DIR`` writes ``replay.json``,
 ``replay.png`` and ``log.mcap``: the twin's run as an ``aero2-twin run`` log (its embedded
@@ -201,7 +204,8 @@ def _recording(model: mujoco.MjModel, m: Measurement, pred: Prediction):
     return Recording.from_arrays(names, np.column_stack([cols[c] for c in names]))
 
 
-def _figure(m: Measurement, pred: Prediction, path: Path, label: str, windowed: Prediction | None = None) -> None:
+def _figure(m: Measurement, pred: Prediction, path: Path, label: str, windowed: Prediction | None = None,
+            closed=None) -> None:
     import matplotlib
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -216,15 +220,21 @@ def _figure(m: Measurement, pred: Prediction, path: Path, label: str, windowed: 
         if windowed is not None:
             ax.plot(windowed.t, windowed.channels[ch], "-", color="C2", lw=0.9,
                     label=f"{windowed.n_segments} windows from the measured state")
+        if closed is not None and ch in closed.channels:
+            ax.plot(closed.t, closed.channels[ch], "-", color="C4", lw=0.9, label="twin in closed loop")
         ax.set_ylabel(f"{ch} ({unit})")
         ax.legend(loc="best", fontsize=7)
     ax = axes[-1]
     ax.plot(m.t, m.front_V, color="C0", lw=1.0, label="front")
     ax.plot(m.t, m.back_V, color="C1", lw=1.0, label="back")
+    if closed is not None:
+        ax.plot(closed.t, closed.channels["front_V"], ":", color="C0", lw=1.0, label="front, twin in closed loop")
+        ax.plot(closed.t, closed.channels["back_V"], ":", color="C1", lw=1.0, label="back, twin in closed loop")
     ax.set_ylabel("voltage (V)")
     ax.set_xlabel("time (s)")
     ax.legend(loc="best", fontsize=7)
-    fig.suptitle(f"{m.name}: measured vs twin (open-loop replay" + (", k-step windows" if windowed else "") + ")",
+    fig.suptitle(f"{m.name}: measured vs twin (open-loop replay" + (", k-step windows" if windowed else "")
+                 + (", closed loop" if closed is not None else "") + ")",
                  fontsize=10)
     fig.savefig(path.with_name(path.name + ".partial.png"), dpi=110)
     plt.close(fig)
@@ -232,12 +242,16 @@ def _figure(m: Measurement, pred: Prediction, path: Path, label: str, windowed: 
 
 
 def replay(m: Measurement, params_arg: str, out_dir: str | Path, *, timestep: float = 0.001,
-           figure: bool = True, log: bool = True, window_s: float | None = None) -> ReplayResult:
+           figure: bool = True, log: bool = True, window_s: float | None = None,
+           closed_loop=None) -> ReplayResult:
     """Replay ``m`` on the parameter set or file ``params_arg``; write the outputs to ``out_dir``.
 
     Args:
         window_s: also a k-step prediction in windows of this length, s (``windowed`` in
             replay.json).
+        closed_loop: a finished closed-loop replay
+            (:class:`twin.analysis.replay_closed_loop.ClosedLoopRun`): its figures go in
+            replay.json (``closed_loop``) and its response in replay.png.
 
     Raises:
         ScenarioError: a parameter set or file that cannot be used, or a replay too large.
@@ -274,6 +288,8 @@ def replay(m: Measurement, params_arg: str, out_dir: str | Path, *, timestep: fl
     }
     if windowed is not None:
         summary["windowed"] = windowed_figures(m, windowed, window_s)
+    if closed_loop is not None:
+        summary["closed_loop"] = closed_loop.summary
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if log:
@@ -282,6 +298,6 @@ def replay(m: Measurement, params_arg: str, out_dir: str | Path, *, timestep: fl
         write_log(out / "log.mcap", _recording(model, m, pred), every=scenario.ticks_per_log,
                   scenario_yaml=scenario_to_yaml(scenario))
     if figure:
-        _figure(m, pred, out / "replay.png", Path(params_arg).stem, windowed)
+        _figure(m, pred, out / "replay.png", Path(params_arg).stem, windowed, closed_loop)
     write_atomic(out / "replay.json", dumps(summary))
     return ReplayResult(summary, pred, out)

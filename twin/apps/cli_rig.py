@@ -2,7 +2,9 @@
 
 * ``replay DATA --params SET_OR_FILE --out DIR [--window SECONDS]``: open-loop replay of a
   measured experiment, and a k-step prediction in windows started from the measured state
-  (twin/analysis/replay_measured.py): replay.json, replay.png, log.mcap.
+  (twin/analysis/replay_measured.py): replay.json, replay.png, log.mcap. ``--closed-loop
+  SCENARIO`` also runs that scenario's controller on the twin against the recorded reference
+  (twin/analysis/replay_closed_loop.py); a policy controller needs ``--allow-code``.
 * ``identify DATA [DATA ...] --out DIR [--validate HELD_OUT ...] [--params BASE] [--fit NAMES]
   [--fix NAMES] [--bounds NAME=LO:HI,...] [--window SECONDS]``: fit the rig parameters to
   experiments and steady-state tables (twin/analysis/identify.py).
@@ -42,6 +44,12 @@ def add_parsers(sub) -> None:
     rep.add_argument("--out", required=True, help="output folder")
     rep.add_argument("--window", type=float, default=None, metavar="SECONDS",
                      help="also predict in windows of SECONDS, each from the measured state (k-step prediction)")
+    rep.add_argument("--closed-loop", default=None, metavar="SCENARIO",
+                     help="also run SCENARIO's controller on the twin against the recorded reference "
+                          "(ref_pitch / ref_yaw columns, else the scenario's) and compare closed-loop responses")
+    rep.add_argument("--allow-code", action="store_true",
+                     help="load the policy a --closed-loop scenario names (imports a Python module or "
+                          "unpickles an SB3 zip): only for files you trust")
     _data_options(rep)
 
     idf = sub.add_parser("identify", help="fit the rig parameters to experiments (mujoco.rollout, scipy least squares): params.yaml, "
@@ -101,6 +109,19 @@ def _clipping(measurements, v_max: float) -> None:
             _warn(f"{m.source}: {motor}: {n} samples beyond +-{v_max:g} V are clipped to it (the amplifier's limit)")
 
 
+def _closed_loop(measurement, args):
+    """The closed-loop replay of ``--closed-loop SCENARIO`` (None without it); ScenarioError
+    for a scenario that cannot be used, or a policy without ``--allow-code``."""
+    if args.closed_loop is None:
+        return None
+    from twin.analysis.replay_closed_loop import closed_loop_scenario, run_closed_loop
+    from twin.apps.cli import _prepare_policies
+
+    scenario, source = closed_loop_scenario(measurement, args.closed_loop, args.params)
+    _prepare_policies([scenario], args.closed_loop)
+    return run_closed_loop(measurement, scenario, args.closed_loop, source)
+
+
 def _cmd_replay(args) -> int:
     from twin.analysis.replay_measured import replay
     from twin.analysis.segments import Diverged
@@ -115,8 +136,10 @@ def _cmd_replay(args) -> int:
         return _fail(f"--params: {err}")
     _clipping([measurement], v_max)
     try:
+        closed = _closed_loop(measurement, args)  # before the folder: bad input writes nothing
         with staged_folder(args.out) as stage:  # replaced whole when complete, as run/compare/sweep
-            result = replay(measurement, args.params, stage.path, timestep=args.timestep, window_s=args.window)
+            result = replay(measurement, args.params, stage.path, timestep=args.timestep, window_s=args.window,
+                            closed_loop=closed)
     except Diverged as err:
         return _fail(str(err), 3)
     s = result.summary
@@ -131,6 +154,12 @@ def _cmd_replay(args) -> int:
         w = s["windowed"]
         cells = ", ".join(f"{a} {v:.4f} rad" for a, v in w["rmse_rad"].items())
         print(f"{w['n_windows']} windows of {w['window_s']:g} s from the measured state: RMS {cells}")
+    if "closed_loop" in s:
+        c = s["closed_loop"]
+        cells = ", ".join(f"{a} {v:.4f} rad" for a, v in c["rmse_rad"].items())
+        volts = ", ".join(f"{k} {v:.3f} V" for k, v in c["rmse_volts"].items())
+        refs = ", ".join(f"{a} from the {src}" for a, src in c["reference_source"].items())
+        print(f"closed loop ({c['controller']}, reference: {refs}): RMS {cells}; {volts}")
     if s["not_predicted"]:
         print(f"not predicted by this model (Table 1 has no rotor speed): {', '.join(s['not_predicted'])}")
     print(f"simulated {s['duration_s']:.1f} s in {s['simulate_s']:.3f} s; wrote {args.out}/replay.json, "

@@ -203,7 +203,7 @@ class SmoothedSquareRef(StrictModel):
 class WaypointsRef(StrictModel):
     type: Literal["waypoints"]
     points_deg: list[Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(min_length=2, max_length=100_000)
-    interpolation: Literal["linear", "pchip"] = "linear"
+    interpolation: Literal["linear", "pchip", "hold"] = "linear"
 
     @model_validator(mode="after")
     def _check(self) -> "WaypointsRef":

@@ -15,6 +15,9 @@ channel             unit    meaning
 ``back_speed``      rad/s   back rotor speed
 ==================  ======  ===========================================================
 
+A closed-loop record may also carry the reference it tracked: ``ref_pitch`` and ``ref_yaw``
+(rad, or deg with ``angle_unit="deg"``), kept apart in :attr:`Measurement.references`.
+
 Formats:
 
 * CSV with a header: ``t`` (s), ``front_V``, ``back_V`` (V) and any channels. ``columns``
@@ -44,10 +47,12 @@ import numpy as np
 from twin.core.errors import ScenarioError
 from twin.core.files import not_regular
 
-__all__ = ["Measurement", "CHANNELS", "read_measurement", "parse_columns", "MAX_PLAUSIBLE_V", "MAX_PLAUSIBLE_RATE",
+__all__ = ["Measurement", "CHANNELS", "REFERENCES", "read_measurement", "parse_columns", "MAX_PLAUSIBLE_V", "MAX_PLAUSIBLE_RATE",
            "MAX_FILE_BYTES"]
 
 CHANNELS = ("pitch", "yaw", "pitch_rate", "yaw_rate", "front_speed", "back_speed")
+REFERENCES = ("ref_pitch", "ref_yaw")
+"""Optional reference columns of a closed-loop record (rad)."""
 _ANGULAR = ("pitch", "yaw", "pitch_rate", "yaw_rate")
 _MAT_ROWS = ("t", "front_V", "back_V", "pitch", "yaw")
 MAX_PLAUSIBLE_V = 30.0
@@ -77,6 +82,7 @@ class Measurement:
         t: sample times, s, strictly increasing, from 0.
         front_V, back_V: motor voltages, V.
         channels: measured channel name -> samples (see the module table).
+        references: ``ref_pitch`` / ``ref_yaw`` -> the reference tracked, rad (closed-loop records).
     """
 
     source: str
@@ -84,6 +90,7 @@ class Measurement:
     front_V: np.ndarray
     back_V: np.ndarray
     channels: dict[str, np.ndarray] = field(default_factory=dict)
+    references: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -125,17 +132,19 @@ def parse_columns(text: str | None) -> dict[str, str]:
         name, col = name.strip(), col.strip()
         if not sep or not name or not col:
             raise ScenarioError("--columns", part, "expected NAME=COLUMN pairs separated by commas")
-        if name not in ("t", "front_V", "back_V", *CHANNELS):
-            raise ScenarioError("--columns", name, f"expected one of t, front_V, back_V, {', '.join(CHANNELS)}")
+        if name not in ("t", "front_V", "back_V", *CHANNELS, *REFERENCES):
+            raise ScenarioError("--columns", name, f"expected one of t, front_V, back_V, "
+                                                   f"{', '.join(CHANNELS + REFERENCES)}")
         out[name] = col
     return out
 
 
 def _check(source: str, t: np.ndarray, volts: dict[str, np.ndarray], channels: dict[str, np.ndarray],
-           angle_unit: str) -> Measurement:
+           angle_unit: str, references: dict[str, np.ndarray] | None = None) -> Measurement:
+    references = references or {}
     if len(t) < 2:
         raise ScenarioError(source, "t", f"expected at least 2 samples, got {len(t)}")
-    for name, x in {"t": t, **volts, **channels}.items():
+    for name, x in {"t": t, **volts, **channels, **references}.items():
         bad = np.flatnonzero(~np.isfinite(x))
         if bad.size:
             raise ScenarioError(source, name, f"expected finite numbers, got {x[bad[0]]} at sample {bad[0]}")
@@ -155,9 +164,10 @@ def _check(source: str, t: np.ndarray, volts: dict[str, np.ndarray], channels: d
         _sniff_degrees(source, t, channels)
     if angle_unit == "deg":
         channels = {k: (v * D2R if k in _ANGULAR else v) for k, v in channels.items()}
+        references = {k: v * D2R for k, v in references.items()}
     if not channels:
         raise ScenarioError(source, "", f"expected at least one measured channel of {', '.join(CHANNELS)}")
-    return Measurement(source, t - t[0], volts["front_V"], volts["back_V"], channels)
+    return Measurement(source, t - t[0], volts["front_V"], volts["back_V"], channels, references)
 
 
 def _sniff_degrees(source: str, t: np.ndarray, channels: dict[str, np.ndarray]) -> None:
@@ -221,7 +231,7 @@ def _read_csv(path: Path, columns: Mapping[str, str], angle_unit: str) -> Measur
     body = rows[1:]
     if not body:
         raise ScenarioError(source, "", "the file has a header but no samples")
-    want = {name: columns.get(name, name) for name in ("t", "front_V", "back_V", *CHANNELS)}
+    want = {name: columns.get(name, name) for name in ("t", "front_V", "back_V", *CHANNELS, *REFERENCES)}
     for name in ("t", "front_V", "back_V"):
         if want[name] not in header:
             raise ScenarioError(source, want[name], f"required column is missing (columns: {', '.join(header)}; "
@@ -241,7 +251,8 @@ def _read_csv(path: Path, columns: Mapping[str, str], angle_unit: str) -> Measur
     t = column("t")
     volts = {"front_V": column("front_V"), "back_V": column("back_V")}
     channels = {n: column(n) for n in CHANNELS if n in index}
-    return _check(source, t, volts, channels, angle_unit)
+    references = {n: column(n) for n in REFERENCES if n in index}
+    return _check(source, t, volts, channels, angle_unit, references)
 
 
 def _read_mat(path: Path, columns: Mapping[str, str], angle_unit: str) -> Measurement:
@@ -274,7 +285,8 @@ def _read_mat(path: Path, columns: Mapping[str, str], angle_unit: str) -> Measur
         rows = {n: r for n, r in rows.items() if r < data.shape[0]}
     volts = {"front_V": data[rows["front_V"]], "back_V": data[rows["back_V"]]}
     channels = {n: data[r] for n, r in rows.items() if n in CHANNELS}
-    return _check(source, data[rows["t"]], volts, channels, angle_unit)
+    references = {n: data[r] for n, r in rows.items() if n in REFERENCES}
+    return _check(source, data[rows["t"]], volts, channels, angle_unit, references)
 
 
 def _read_mcap(path: Path) -> Measurement:
@@ -292,7 +304,8 @@ def _read_mcap(path: Path) -> Measurement:
              "back_speed": "rotor.back_speed"}
     channels = {n: rec[c].copy() for n, c in names.items() if c in rec}
     volts = {"front_V": rec["u_applied.front"].copy(), "back_V": rec["u_applied.back"].copy()}
-    return _check(source, rec["t"].copy(), volts, channels, "rad")
+    references = {f"ref_{a}": rec[f"ref.{a}"].copy() for a in ("pitch", "yaw") if f"ref.{a}" in rec}
+    return _check(source, rec["t"].copy(), volts, channels, "rad", references)
 
 
 def read_measurement(path: str | Path, *, columns: Mapping[str, str] | None = None,

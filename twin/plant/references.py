@@ -169,8 +169,10 @@ class SmoothedSquare(Profile):
 
 
 class Waypoints(Profile):
-    """Through (time s, angle rad) points: ``linear`` (rates piecewise constant) or
-    ``pchip`` (shape-preserving cubic, continuous rate). Held constant outside the points.
+    """Through (time s, angle rad) points: ``linear`` (rates piecewise constant),
+    ``pchip`` (shape-preserving cubic, continuous rate) or ``hold`` (each value held from
+    its time to the next, rate and acceleration zero: a sampled reference, as a recorded
+    one). Held constant outside the points.
 
     Table: the n times, the n values, then for ``pchip`` the 4 x (n - 1) coefficients
     of scipy's :class:`~scipy.interpolate.PchipInterpolator` (row k: power 3 - k).
@@ -187,7 +189,8 @@ class Waypoints(Profile):
             self._coefficients = PchipInterpolator(self.times, self.values).c
 
     def pack(self, table_at: int = 0) -> list[float]:
-        return _fill([REF_WAYPOINTS, table_at, len(self.times), 1.0 if self._coefficients is not None else 0.0])
+        mode = {"linear": _LINEAR, "pchip": _PCHIP, "hold": _HOLD}[self.interpolation]
+        return _fill([REF_WAYPOINTS, table_at, len(self.times), mode])
 
     def table(self) -> list[float]:
         extra = [] if self._coefficients is None else self._coefficients.ravel().tolist()
@@ -197,7 +200,11 @@ class Waypoints(Profile):
         return [float(t) for t in self.times[:-1] if t < duration]
 
 
-def _waypoints(a, base: int, n: int, pchip: float, t: float) -> Sample:
+_LINEAR, _PCHIP, _HOLD = 0.0, 1.0, 2.0
+"""Packed interpolation flag of :class:`Waypoints`."""
+
+
+def _waypoints(a, base: int, n: int, mode: float, t: float) -> Sample:
     """(r, r', r'') of the waypoint table at ``a[base:]`` (see :class:`Waypoints`)."""
     vals = base + n
     if t <= a[base]:
@@ -213,7 +220,9 @@ def _waypoints(a, base: int, n: int, pchip: float, t: float) -> Sample:
             hi = mid
     i = lo
     s = t - a[base + i]
-    if pchip == 0.0:
+    if mode == _HOLD:
+        return a[vals + i], 0.0, 0.0
+    if mode == _LINEAR:
         slope = (a[vals + i + 1] - a[vals + i]) / (a[base + i + 1] - a[base + i])
         return a[vals + i] + slope * s, slope, 0.0
     m = n - 1  # coefficients c[k, i] at vals + n + k m + i; evaluated in scipy's order (evaluate_poly1)
@@ -250,5 +259,5 @@ def sample(a, base: int, t: float) -> Sample:
             start, delta = p4 - sgn * p0, 2 * sgn * p0
         r, rd, rdd = _transition(delta, tau, p2, p3)
         return start + r, rd, rdd
-    # waypoints: table position, number of points, pchip flag
+    # waypoints: table position, number of points, interpolation flag
     return _waypoints(a, int(p0), int(p1), p2, t)
