@@ -107,3 +107,15 @@ def test_a_bad_closed_loop_scenario_is_one_line_exit_2_and_nothing_written(recor
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "gain_typo" in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_held_waypoints_hold_each_value_with_zero_rate():
+    from twin.analysis.replay_closed_loop import reference_points_deg
+    from twin.plant.references import Waypoints
+
+    held = Waypoints([0.0, 1.0, 2.0], [0.0, 0.5, -0.2], "hold")
+    assert [held(0.99), held(1.0), held(1.99), held(5.0)] == [(0.0, 0.0, 0.0), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0),
+                                                               (-0.2, 0.0, 0.0)]
+    t = np.array([0.0, 0.1, 0.2, 0.3])
+    points = reference_points_deg(t, np.radians([1.0, 1.0, 2.0, 2.0]))
+    np.testing.assert_allclose(points, [[0.0, 1.0], [0.15, 2.0], [0.25, 2.0]])
