@@ -118,4 +118,4 @@ def test_held_waypoints_hold_each_value_with_zero_rate():
                                                                (-0.2, 0.0, 0.0)]
     t = np.array([0.0, 0.1, 0.2, 0.3])
     points = reference_points_deg(t, np.radians([1.0, 1.0, 2.0, 2.0]))
-    np.testing.assert_allclose(points, [[0.0, 1.0], [0.15, 2.0], [0.25, 2.0]])
+    np.testing.assert_allclose(points, [[0.0, 1.0], [0.1999, 2.0], [0.2999, 2.0]])

@@ -10,8 +10,9 @@ closed loop, and comparing the two closed-loop responses:
 * the twin starts from the record's initial state (twin/io/measured.py ``initial``) and
   runs the record's duration;
 * the reference is the record's ``ref_pitch`` / ``ref_yaw`` columns, played as ``waypoints``
-  with ``interpolation: hold``: each sample holds from half a sample before its time to
-  half a sample before the next, so the controller reads the sample nearest its tick, with
+  with ``interpolation: hold``: each sample holds from its time to the next (a zero-order
+  hold, as a logger records; each start is moved :data:`HOLD_LEAD` of a sample interval
+  earlier so that a tick at a sample's time reads that sample despite rounding), with
   rate and acceleration zero (a recorded reference carries values only: a controller's
   reference feed-forward is absent where the original reference moved smoothly). An axis
   the record has no reference for keeps the scenario's own; replay.json says which in
@@ -37,9 +38,11 @@ from twin.core.errors import ScenarioError
 from twin.io.measured import Measurement
 from twin.plant.params import PARAMETER_SETS, resolve_params
 
-__all__ = ["ClosedLoopRun", "closed_loop_scenario", "reference_points_deg", "run_closed_loop"]
+__all__ = ["ClosedLoopRun", "HOLD_LEAD", "closed_loop_scenario", "reference_points_deg", "run_closed_loop"]
 
 R2D = 180.0 / np.pi
+HOLD_LEAD = 1e-3
+"""Fraction of a sample interval by which a held reference sample starts before its time."""
 
 
 @dataclass(frozen=True)
@@ -53,9 +56,9 @@ class ClosedLoopRun:
 
 def reference_points_deg(t: np.ndarray, r: np.ndarray) -> list[list[float]]:
     """``[time s, angle deg]`` held waypoints of the sampled reference ``r`` (rad): sample k
-    from midway between samples k - 1 and k (the first from 0), only where the value changes,
-    and the last sample (a waypoint table has two points at least)."""
-    starts = np.concatenate(([0.0], 0.5 * (t[1:] + t[:-1])))
+    from its time (less :data:`HOLD_LEAD` of the interval before it; the first from 0), only
+    where the value changes, and the last sample (a waypoint table has two points at least)."""
+    starts = np.concatenate(([0.0], t[1:] - HOLD_LEAD * np.diff(t)))
     keep = np.ones(len(t), bool)
     keep[1:] = r[1:] != r[:-1]
     keep[-1] = True
