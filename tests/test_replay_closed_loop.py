@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
+from controllers.policy import TRUST_ENV
 from twin.io.log import read
 from twin.plant.params import get_params, params_to_yaml
 from twin.pipeline.run import run_scenario
@@ -34,9 +36,9 @@ SCENARIO = {
 }
 
 
-def _cli(*args):
+def _cli(*args, cwd: Path = ROOT):
     return subprocess.run([sys.executable, "-m", "twin", *map(str, args)], capture_output=True, text=True,
-                          cwd=ROOT, env=ENV)
+                          cwd=cwd, env=ENV)
 
 
 @pytest.fixture(scope="module")
@@ -119,3 +121,22 @@ def test_held_waypoints_hold_each_value_with_zero_rate():
     t = np.array([0.0, 0.1, 0.2, 0.3])
     points = reference_points_deg(t, np.radians([1.0, 1.0, 2.0, 2.0]))
     np.testing.assert_allclose(points, [[0.0, 1.0], [0.1999, 2.0], [0.2999, 2.0]])
+
+
+def test_a_policy_controller_runs_only_with_allow_code(record, tmp_path):
+    _folder, csv, _scenario, _params = record
+    assert TRUST_ENV not in ENV and TRUST_ENV not in os.environ
+    (tmp_path / "probe_policy.py").write_text('from pathlib import Path\nPath("IMPORTED").write_text("ran")\n'
+                                              "def act(obs):\n    return [0.0, 0.0]\n")
+    policy = tmp_path / "policy.yaml"
+    policy.write_text(yaml.safe_dump({**SCENARIO, "controller": {"type": "policy", "policy": "probe_policy:act",
+                                                                  "rate": 100.0}, "log": {"rate": 100.0}}))
+    args = ("replay", csv, "--params", "fellag2024", "--out", tmp_path / "out", "--closed-loop", policy)
+    proc = _cli(*args, cwd=tmp_path)
+    assert proc.returncode == 2 and "--allow-code" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "IMPORTED").exists() and not (tmp_path / "out").exists()
+    proc = _cli(*args, "--allow-code", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "IMPORTED").exists()
+    closed = json.loads((tmp_path / "out" / "replay.json").read_text())["closed_loop"]
+    assert closed["controller"] == "policy" and closed["rmse_volts"]["front"] > 1.0  # zero volts: not the record's
