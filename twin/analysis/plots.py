@@ -31,7 +31,7 @@ from pathlib import Path
 
 from twin.io.replay import Replay
 
-__all__ = ["FIGURES", "make_figures", "write_figures", "FORMATS", "third_state", "agg_pyplot"]
+__all__ = ["FIGURES", "make_figures", "write_figures", "save_figures", "FORMATS", "third_state", "agg_pyplot"]
 
 R2D = 180.0 / math.pi
 FORMATS = ("png", "pdf")
@@ -171,13 +171,19 @@ def write_figures(replay: Replay, out_dir: str | Path, *, fmt: str = "png", dpi:
         ValueError: an unknown format.
         OSError: the folder cannot be created or written.
     """
+    return save_figures(make_figures, replay, out_dir, fmt=fmt, dpi=dpi)
+
+
+def save_figures(make, run, out_dir: str | Path, *, fmt: str = "png", dpi: int = 130) -> list[Path]:
+    """Write the figures ``make(run)`` returns (name -> Figure) to ``out_dir/<name>.<fmt>``,
+    closing each; returns the paths. Raises as :func:`write_figures`."""
     if fmt not in FORMATS:
         raise ValueError(f"format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     plt = agg_pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, fig in make_figures(replay).items():
+    for name, fig in make(run).items():
         path = out / f"{name}.{fmt}"
         try:
             fig.savefig(path, dpi=dpi)

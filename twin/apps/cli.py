@@ -554,7 +554,8 @@ def _add_sink_parsers(sub) -> None:
     ren.add_argument("--fps", type=float, default=30.0, help="frames per second of the video (default 30)")
     ren.add_argument("--width", type=int, default=1280, help="frame width, px (even; default 1280)")
     ren.add_argument("--height", type=int, default=720, help="frame height, px (even; default 720)")
-    ren.add_argument("--camera", default="iso", help="scene camera: front, side, iso (default), top")
+    ren.add_argument("--camera", default=None, help="scene camera: front, side, iso (default), top; "
+                     "a MAV flight: chase (default), side, room")
     ren.add_argument("--speed", type=float, default=1.0, help="simulated seconds per video second (default 1)")
     ren.add_argument("--no-overlay", action="store_true", help="no text overlay")
 
@@ -604,9 +605,10 @@ def _cmd_render(args) -> int:
 
     os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco's GL modules load
     from twin.apps.render import RenderError, render_video
+    from twin.io.fwmav_replay import is_fwmav_log, load_fwmav_replay
     from twin.io.replay import load_replay
 
-    replay = load_replay(args.path)
+    replay = load_fwmav_replay(args.path) if is_fwmav_log(args.path) else load_replay(args.path)
     start = time.perf_counter()
 
     def progress(done: int, total: int) -> None:
@@ -629,9 +631,15 @@ def _cmd_render(args) -> int:
 
 
 def _plot_run(path, out_dir, fmt: str) -> int:
-    from twin.analysis.plots import write_figures
-    from twin.io.replay import load_replay, resolve_log
+    from twin.io.fwmav_replay import is_fwmav_log
+    from twin.io.replay import resolve_log
 
+    if is_fwmav_log(path):  # a four-wing MAV flight (twin/analysis/fwmav_plots.py)
+        from twin.analysis.fwmav_plots import write_fwmav_figures as write_figures
+        from twin.io.fwmav_replay import load_fwmav_replay as load_replay
+    else:
+        from twin.analysis.plots import write_figures
+        from twin.io.replay import load_replay
     replay = load_replay(path)
     out = Path(out_dir) if out_dir else resolve_log(path).parent / "plots"
     try:

@@ -29,6 +29,7 @@ from functools import partial
 from pathlib import Path
 
 from twin.apps.offscreen import OffscreenFrames
+from twin.io.fwmav_replay import FwmavReplay
 from twin.io.replay import Replay, measured_ghost
 
 __all__ = ["RenderError", "RenderStats", "select_gl_backend", "render_video", "frame_count",
@@ -148,8 +149,19 @@ def overlay_text(replay: Replay, t: float) -> str:
             f"Vp {vf:+6.2f} V   Vy {vb:+6.2f} V")
 
 
-def _frame_text(replay: Replay, ghost: Replay | None, t: float) -> str:
-    """:func:`overlay_text`, plus the measured pose when the log has one."""
+def fwmav_overlay_text(replay: FwmavReplay, t: float) -> str:
+    """The overlay of a MAV flight's frame at ``t`` (s): run, time, attitude (deg), height (m), flapping (Hz)."""
+    roll, pitch = replay.value_at("att.roll", t), replay.value_at("att.pitch", t)
+    rr, rp = replay.value_at("ref.roll", t), replay.value_at("ref.pitch", t)
+    return (f"{replay.label}   t = {t:6.2f} s\n"
+            f"roll {roll * R2D:+7.2f} deg (ref {rr * R2D:+7.2f})   pitch {pitch * R2D:+7.2f} deg (ref {rp * R2D:+7.2f})\n"
+            f"z {replay.value_at('pos.z', t):5.2f} m   flapping {replay.value_at('act.flap_hz', t):5.2f} Hz")
+
+
+def _frame_text(replay: Replay | FwmavReplay, ghost: Replay | None, t: float) -> str:
+    """:func:`overlay_text` (:func:`fwmav_overlay_text` for a MAV flight), plus the measured pose when the log has one."""
+    if isinstance(replay, FwmavReplay):
+        return fwmav_overlay_text(replay, t)
     text = overlay_text(replay, t)
     if ghost is not None:
         gp, gy = ghost.angles_at(t)
@@ -195,19 +207,20 @@ def _add_ghost(ghost: Replay, data, t: float, opt, pert, scene) -> None:
         scene.geoms[i].rgba[:] = GHOST_RGBA
 
 
-def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: int = 1280, height: int = 720,
-                 camera: str = "iso", speed: float = 1.0, overlay: bool = True,
+def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 30.0, width: int = 1280,
+                 height: int = 720, camera: str | None = None, speed: float = 1.0, overlay: bool = True,
                  msaa_samples: int = MSAA_SAMPLES, progress: Callable[[int, int], None] | None = None,
                  warn: Callable[[str], None] | None = None) -> RenderStats:
     """Render ``replay`` to the MP4 file ``out``.
 
     Args:
-        replay: the run.
+        replay: the run (an Aero 2 run or a four-wing MAV flight).
         out: the .mp4 path (its folder must exist); written beside and renamed when complete
             (the partial file is removed on any failure, Ctrl-C included, and the error re-raised).
         fps: frames per second of the video (> 0).
         width, height: frame size in pixels (even, at least 16: H.264 with 4:2:0 chroma).
-        camera: a camera name of the scene (``front``, ``side``, ``iso``, ``top``).
+        camera: a camera name of the scene (Aero 2: ``front``, ``side``, ``iso``, ``top``; MAV:
+            ``chase``, ``side``, ``room``); None: ``iso`` (Aero 2) or ``chase`` (MAV).
         speed: simulated seconds per video second (> 0).
         overlay: draw the text overlay.
         msaa_samples: multisample anti-aliasing samples per pixel (0: none, see :data:`MSAA_SAMPLES`).
@@ -235,6 +248,8 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
         raise RenderError(f"--speed {speed:g} / --fps {fps:g}: the {replay.duration:g} s run would take "
                           f"{planned:.3g} frames; expected at most {MAX_FRAMES} (raise --speed or lower --fps)")
     model = replay.model
+    if camera is None:
+        camera = "chase" if isinstance(replay, FwmavReplay) else "iso"
     cameras = [model.camera(i).name for i in range(model.ncam)]
     if camera not in cameras:
         raise RenderError(f"--camera: expected one of {', '.join(cameras)}, got {camera!r}")
@@ -255,7 +270,8 @@ def render_video(replay: Replay, out: str | Path, *, fps: float = 30.0, width: i
     model.vis.quality.offsamples = msaa_samples
     n = frame_count(replay.duration, fps=fps, speed=speed)
     data = mujoco.MjData(model)
-    ghost = measured_ghost(replay)  # an `aero2-twin replay` log: the measured pose as a ghost
+    # an `aero2-twin replay` log: the measured pose as a ghost
+    ghost = measured_ghost(replay) if isinstance(replay, Replay) else None
     ghost_data = mujoco.MjData(model) if ghost is not None else None
     tmp = out.with_name(out.stem + ".partial.mp4")
     t0 = time.perf_counter()

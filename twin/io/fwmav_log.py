@@ -13,7 +13,9 @@ topic                   fields (SI units; angles and rates in the paper's axes)
 ======================  =========================================================
 
 Every message carries ``t`` (s); the scenario is embedded as the metadata record
-``scenario`` and the attachment ``scenario.yaml``. Messages are built in bulk after the
+``scenario`` and the attachment ``scenario.yaml``, the recorded column names (in order) as
+the metadata record ``fwmav.columns`` (``names``: a JSON list; :func:`column_field` maps a
+column to its message field). Messages are built in bulk after the
 flight (:class:`twin.io.mcap_bulk.McapStream`, one block) and the file is written atomically.
 """
 
@@ -28,7 +30,7 @@ from twin.core.files import atomic_stream
 from twin.io.foxglove_scene import json_rows, number_columns
 from twin.io.mcap_bulk import ChannelMessages, ChannelSpec, McapStream
 
-__all__ = ["FWMAV_TOPICS", "write_fwmav_log"]
+__all__ = ["FWMAV_TOPICS", "COLUMNS_RECORD", "column_field", "write_fwmav_log"]
 
 FWMAV_TOPICS = {"pos": "/fwmav/state", "vel": "/fwmav/state", "att": "/fwmav/state", "rate": "/fwmav/state",
                 "est": "/fwmav/estimate", "ref": "/fwmav/reference", "target": "/fwmav/reference",
@@ -36,9 +38,12 @@ FWMAV_TOPICS = {"pos": "/fwmav/state", "vel": "/fwmav/state", "att": "/fwmav/sta
                 "s": "/fwmav/controller", "M": "/fwmav/controller", "h": "/fwmav/controller"}
 """Column prefix -> topic."""
 _BARE = {"att", "rate", "est", "ref", "flap"}   # field = the column's name after the prefix
+COLUMNS_RECORD = "fwmav.columns"
+"""Name of the metadata record that lists the recorded columns."""
 
 
-def _field(column: str) -> str:
+def column_field(column: str) -> str:
+    """The message field of a recorded column (``att.roll`` -> ``roll``, ``pos.x`` -> ``pos_x``)."""
     prefix, _, rest = column.partition(".")
     return rest if prefix in _BARE else f"{prefix}_{rest}"
 
@@ -54,7 +59,7 @@ def write_fwmav_log(path: str | Path, columns: tuple[str, ...], data: np.ndarray
         topics.setdefault(FWMAV_TOPICS[col.partition(".")[0]], []).append(col)
     specs, messages = [], []
     for topic, cols in topics.items():
-        names = [_field(c) for c in cols]
+        names = [column_field(c) for c in cols]
         props = {"t": {"type": "number"}, **{n: {"type": "number"} for n in names}}
         schema = json.dumps({"title": topic, "type": "object", "properties": props}).encode()
         values = rows[:, [columns.index("t")] + [columns.index(c) for c in cols]]
@@ -62,7 +67,8 @@ def write_fwmav_log(path: str | Path, columns: tuple[str, ...], data: np.ndarray
         specs.append(ChannelSpec(topic, topic.strip("/").replace("/", "."), "jsonschema", schema, "json"))
         messages.append(ChannelMessages(log_ns, json_rows(template, number_columns(values))))
     with atomic_stream(path) as stream:
-        mcap = McapStream(stream, specs, library="aero2-twin", metadata=[("scenario", {"yaml": scenario_yaml})],
+        metadata = [("scenario", {"yaml": scenario_yaml}), (COLUMNS_RECORD, {"names": json.dumps(list(columns))})]
+        mcap = McapStream(stream, specs, library="aero2-twin", metadata=metadata,
                           attachments=[("scenario.yaml", "application/yaml", scenario_yaml.encode())])
         mcap.write_block(messages)
         mcap.finish()

@@ -1,0 +1,105 @@
+"""plot, render, view and compare on a four-wing MAV flight (``plant.vehicle: fwmav``)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import imageio.v2 as imageio
+import imageio_ffmpeg
+import mujoco
+import numpy as np
+import pytest
+
+from twin.analysis.fwmav_plots import FWMAV_FIGURES, make_fwmav_figures
+from twin.apps.cli import main
+from twin.apps.cli_fwmav import load_with_sets
+from twin.apps.render import frame_count, render_video
+from twin.io.fwmav_replay import is_fwmav_log, load_fwmav_replay
+from twin.plant.fwmav.model import BODY
+from twin.plant.fwmav.trim import euler_from_xmat
+from twin.sim.fwmav_run import fly
+
+HOVER = "scenarios/fwmav_hover.yaml"
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fwmav") / "hover"
+    assert main(["run", HOVER, "--out", str(out), "--set", "duration=2.0"]) == 0
+    return out
+
+
+def test_the_log_reads_back_every_recorded_column(flight):
+    assert is_fwmav_log(flight) and not is_fwmav_log(flight / "metrics.json")
+    r = load_fwmav_replay(flight)
+    assert r.data.shape == (1000, len(r.columns))
+    assert r.columns[:4] == ("t", "pos.x", "pos.y", "pos.z") and "s.pitch" in r.columns
+    flown = fly(load_with_sets(HOVER, ["duration=2.0"], None))   # the same flight, seeded
+    assert r.columns == flown.columns
+    np.testing.assert_allclose(r.data, flown.data, rtol=1e-12, atol=1e-12)
+
+
+def test_the_pose_puts_the_body_where_and_how_the_log_says(flight):
+    r = load_fwmav_replay(flight)
+    data = mujoco.MjData(r.model)
+    for t in (0.5, 1.3, 2.0):
+        r.pose(data, t)
+        k = r.row_at(t)
+        body = r.model.body(BODY).id
+        np.testing.assert_allclose(data.xpos[body], [r["pos.x"][k], r["pos.y"][k], r["pos.z"][k]], atol=1e-12)
+        np.testing.assert_allclose(euler_from_xmat(data.xmat[body]),
+                                   [r["att.roll"][k], r["att.pitch"][k], r["att.yaw"][k]], atol=1e-9)
+
+
+def test_plot_writes_the_mav_figures_with_the_logged_curves(flight, tmp_path, capsys):
+    assert main(["plot", str(flight)]) == 0
+    assert "wrote 4 figures" in capsys.readouterr().out
+    for name in FWMAV_FIGURES:
+        assert (flight / "plots" / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["plot", str(flight), "--format", "pdf", "--out", str(tmp_path / "pdf")]) == 0
+    assert sorted(p.name for p in (tmp_path / "pdf").iterdir()) == sorted(f"{n}.pdf" for n in FWMAV_FIGURES)
+    r = load_fwmav_replay(flight)
+    figures = make_fwmav_figures(r)
+    roll_axis = figures["fwmav_attitude"].axes[0]
+    curves = {line.get_label(): line.get_ydata() for line in roll_axis.get_lines()}
+    np.testing.assert_allclose(curves["roll"], np.degrees(r["att.roll"]))
+    np.testing.assert_allclose(curves["reference"], np.degrees(r["ref.roll"]))
+    z_axis = figures["fwmav_position"].axes[2]
+    np.testing.assert_allclose(z_axis.get_lines()[1].get_ydata(), r["pos.z"])
+
+
+def test_plot_of_a_file_that_is_no_log_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "log.mcap"
+    bad.write_text("not an mcap file")
+    assert main(["plot", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"aero2-twin: error: {bad}") and "\n" not in err
+
+
+def _frames(path) -> np.ndarray:
+    with imageio.get_reader(path) as reader:
+        return np.stack([f.astype(float) for f in reader])
+
+
+def test_render_draws_the_flight_to_an_mp4(flight, tmp_path, capsys):
+    out = tmp_path / "v.mp4"
+    assert main(["render", str(flight), "--out", str(out), "--fps", "10", "--width", "320", "--height", "240"]) == 0
+    assert "20 frames 320x240" in capsys.readouterr().out
+    replay = load_fwmav_replay(flight)
+    assert imageio_ffmpeg.count_frames_and_secs(str(out))[0] == frame_count(replay.duration, fps=10, speed=1) == 20
+    assert not list(tmp_path.glob("*.partial.mp4"))
+    # the fixed room camera: the vehicle moved 5 m away changes the picture
+    away = dataclasses.replace(replay, data=replay.data.copy())
+    away.data[:, away.columns.index("pos.x")] += 5.0
+    kw = dict(fps=2, width=160, height=120, camera="room", overlay=False)
+    render_video(replay, tmp_path / "here.mp4", **kw)
+    render_video(away, tmp_path / "away.mp4", **kw)
+    here, there = _frames(tmp_path / "here.mp4"), _frames(tmp_path / "away.mp4")
+    assert here.shape == there.shape == (4, 120, 160, 3)
+    assert np.abs(here - there).max() > 50
+
+
+def test_render_of_a_camera_the_mav_scene_lacks_is_one_line(flight, tmp_path, capsys):
+    assert main(["render", str(flight), "--out", str(tmp_path / "v.mp4"), "--camera", "iso"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--camera: expected one of chase, side, room" in err and "\n" not in err
