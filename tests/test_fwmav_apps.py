@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import socket
+import urllib.request
 
 import imageio.v2 as imageio
 import imageio_ffmpeg
@@ -15,8 +17,8 @@ from twin.apps.cli import main
 from twin.apps.cli_fwmav import load_with_sets
 from twin.apps.render import frame_count, render_video
 from twin.io.fwmav_replay import is_fwmav_log, load_fwmav_replay
-from twin.plant.fwmav.model import BODY
-from twin.plant.fwmav.trim import euler_from_xmat
+from twin.plant.fwmav.model import BODY, WINGS
+from twin.plant.fwmav.trim import euler_from_xmat, trim_quat
 from twin.sim.fwmav_run import fly
 
 HOVER = "scenarios/fwmav_hover.yaml"
@@ -103,3 +105,39 @@ def test_render_of_a_camera_the_mav_scene_lacks_is_one_line(flight, tmp_path, ca
     assert main(["render", str(flight), "--out", str(tmp_path / "v.mp4"), "--camera", "iso"]) == 2
     err = capsys.readouterr().err.strip()
     assert "--camera: expected one of chase, side, room" in err and "\n" not in err
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_view_serves_the_mav_and_poses_it_from_the_log(flight):
+    from twin.apps.viewer_fwmav import FwmavLogViewer
+
+    replay = load_fwmav_replay(flight)
+    port = _free_port()
+    with FwmavLogViewer([replay], port=port) as viewer:
+        assert viewer.url == f"http://127.0.0.1:{port}"
+        assert "<html" in urllib.request.urlopen(viewer.url, timeout=10).read().decode().lower()
+        m = replay.model
+        drawn = {int(b) for group in viewer.scene.mj_scene._mesh_groups for b in group.body_ids}
+        assert drawn == {int(m.geom_bodyid[m.geom(name).id]) for name in WINGS + ("fuselage", "nose")}
+        for t in (0.4, 1.6):
+            viewer.timeline.value = t  # what the slider in the page does
+            pos, quat = viewer.scene.body_pose(BODY)
+            k = replay.row_at(t)
+            np.testing.assert_allclose(pos, [replay["pos.x"][k], replay["pos.y"][k], replay["pos.z"][k]], atol=1e-6)
+            q = trim_quat(replay["att.pitch"][k], replay["att.roll"][k], replay["att.yaw"][k])
+            assert min(np.abs(quat - q).max(), np.abs(quat + q).max()) < 1e-5
+        assert "roll" in viewer.readout.content and [p.spec.title for p in viewer.panels][:2] == ["roll angle",
+                                                                                                "pitch angle"]
+
+
+def test_view_of_a_mav_flight_beside_an_aero2_log_is_one_line(flight, tmp_path, capsys):
+    other = tmp_path / "log.mcap"
+    other.write_text("not a MAV log")
+    assert main(["view", str(flight), str(other), "--port", str(_free_port())]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"aero2-twin: error: {other}: expected a MAV flight log") and "\n" not in err

@@ -594,8 +594,16 @@ def _cmd_view(args) -> int:
         _prepare_policies([load_scenario(args.paths[0], sets=args.sets)], args.paths[0])
         serve_live(args.paths[0], sets=args.sets, host=args.host, port=args.port, foxglove_port=args.foxglove_port)
         return 0
-    from twin.apps.viewer import serve_logs
+    from twin.io.fwmav_replay import is_fwmav_log
 
+    mav = [is_fwmav_log(p) for p in args.paths]
+    if any(mav):  # four-wing MAV flights (twin/apps/viewer_fwmav.py)
+        if not all(mav):
+            other = args.paths[mav.index(False)]
+            return _fail(f"{other}: expected a MAV flight log like {args.paths[mav.index(True)]} (one vehicle per page)")
+        from twin.apps.viewer_fwmav import serve_fwmav_logs as serve_logs
+    else:
+        from twin.apps.viewer import serve_logs
     serve_logs(args.paths, host=args.host, port=args.port)
     return 0
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import viser
 
 from twin.io.replay import Replay, load_replays
-from twin.apps.viewer_panels import Panel, panels_for
+from twin.apps.viewer_panels import Panel, PanelSpec, panels_for
 from twin.apps.viewer_scene import Aero2Scene, set_default_camera
 from twin.apps.viewer_server import DEFAULT_HOST, ServedPage, serve_until_interrupt
 
@@ -117,14 +117,17 @@ class LogViewer(ServedPage):
         return (f"**t = {t:.2f} s** · pitch {pitch * R2D:+.2f}° · yaw {yaw * R2D:+.2f}° · "
                 f"Vp {vf:+.2f} V · Vy {vb:+.2f} V")
 
+    def _panel_specs(self, primary: Replay, ghost_labels: list[str]) -> list[PanelSpec]:
+        """The panels of the selected run, with the ghosts' series labelled ``ghost_labels``."""
+        return panels_for(primary.log.recording.columns, primary.sliding_names, ghost_labels=ghost_labels)
+
     def _load_panels(self) -> None:
         """(Re)create the panels for the selected run (and the ghosts' angles)."""
         for p in self.panels:
             p.handle.remove()
         primary = self.selected
         ghosts = [r for r in self.replays if r is not primary]
-        specs = panels_for(primary.log.recording.columns, primary.sliding_names,
-                           ghost_labels=[f"ghost {k + 1}" for k in range(len(ghosts))])
+        specs = self._panel_specs(primary, [f"ghost {k + 1}" for k in range(len(ghosts))])
         runs = [primary, *ghosts]
         with self.panel_folder:
             self.panels = [Panel(self.server.gui, s) for s in specs]

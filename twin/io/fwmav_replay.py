@@ -68,6 +68,7 @@ class FwmavReplay:
     scenario: FwmavScenario
     model: mujoco.MjModel
     wings: WingPose = field(init=False, repr=False)
+    propellers = None  # no rotors to blur (what the viewer asks of an Aero 2 run)
 
     def __post_init__(self) -> None:
         self.wings = WingPose(self.model)
@@ -86,6 +87,11 @@ class FwmavReplay:
     @property
     def t_end(self) -> float:
         return float(self.t[-1])
+
+    @property
+    def period(self) -> float:
+        """The log's tick, s."""
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
 
     @property
     def duration(self) -> float:
