@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import csv
 import dataclasses
+import io
+import json
 import socket
 import urllib.request
 
@@ -11,11 +14,13 @@ import imageio_ffmpeg
 import mujoco
 import numpy as np
 import pytest
+import yaml
 
 from twin.analysis.fwmav_plots import FWMAV_FIGURES, make_fwmav_figures
 from twin.apps.cli import main
 from twin.apps.cli_fwmav import load_with_sets
 from twin.apps.render import frame_count, render_video
+from twin.config.fwmav_compare_spec import load_fwmav_compare
 from twin.io.fwmav_replay import is_fwmav_log, load_fwmav_replay
 from twin.plant.fwmav.model import BODY, WINGS
 from twin.plant.fwmav.trim import euler_from_xmat, trim_quat
@@ -141,3 +146,50 @@ def test_view_of_a_mav_flight_beside_an_aero2_log_is_one_line(flight, tmp_path, 
     assert main(["view", str(flight), str(other), "--port", str(_free_port())]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"aero2-twin: error: {other}: expected a MAV flight log") and "\n" not in err
+
+
+def _compare_file(tmp_path, **extra) -> str:
+    doc = {"name": "mav_cmp", "trials": 2,
+           "base": {"duration": 1.0, "plant": {"vehicle": "fwmav", "perturbation": {"random": True, "spread": 0.2}},
+                    "controller": {"law": "pd"}},
+           "controllers": {"pd": {"law": "pd"}, "proposed": {"law": "pi_observer_smc", "poles": "fast"}}, **extra}
+    path = tmp_path / "cmp.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return str(path)
+
+
+def test_compare_flies_seeded_trials_per_law_and_writes_the_tables(tmp_path, capsys):
+    out = tmp_path / "study"
+    path = _compare_file(tmp_path)
+    assert main(["compare", path, "--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    summary = json.loads((out / "comparison.json").read_text())
+    assert summary["vehicle"] == "fwmav" and list(summary["controllers"]) == ["pd", "proposed"]
+    for label, law in (("pd", "pd"), ("proposed", "pi_observer_smc")):
+        c = summary["controllers"][label]
+        assert c["law"] == law and c["n_ok"] == 2 and c["n_failed"] == 0
+        for i in range(2):
+            assert (out / "runs" / label / f"trial_{i}" / "log.mcap").is_file()
+        rmse = [t["values"]["rmse_pitch_deg"] for t in c["trials"]]
+        assert c["metrics"]["rmse_pitch_deg"]["mean"] == pytest.approx(np.mean(rmse))
+        assert c["metrics"]["rmse_pitch_deg"]["std"] == pytest.approx(np.std(rmse, ddof=1))
+    # trial i of every law flies the same perturbation draw; the draws differ between trials
+    factors = [[t["factors"] for t in c["trials"]] for c in summary["controllers"].values()]
+    assert factors[0] == factors[1] and factors[0][0] != factors[0][1]
+    # the proposed law's trial 1 is its scenario flown with seed + 1 (metrics after min(2 s, duration / 2))
+    flown = fly(load_fwmav_compare(path).scenarios["proposed"], trial=1)
+    assert summary["controllers"]["proposed"]["trials"][1]["values"]["rmse_pitch_deg"] == pytest.approx(
+        flown.metrics(skip_s=0.5)["rmse_pitch_deg"], rel=1e-12)
+    rows = list(csv.DictReader(io.StringIO((out / "comparison.csv").read_text())))
+    assert [r["controller"] for r in rows] == ["pd", "proposed"]
+    assert float(rows[1]["rmse_roll_deg_mean"]) == pytest.approx(
+        summary["controllers"]["proposed"]["metrics"]["rmse_roll_deg"]["mean"], rel=1e-5)
+
+
+def test_a_bad_mav_controller_in_a_compare_file_is_one_line_and_writes_nothing(tmp_path, capsys):
+    path = _compare_file(tmp_path, controllers={"x": {"law": "lqr"}})
+    out = tmp_path / "study"
+    assert main(["compare", path, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"aero2-twin: error: {path}: controllers.x.law") and "\n" not in err
+    assert not out.exists()

@@ -336,8 +336,9 @@ def _cmd_validate(args) -> int:
         return cmd_validate_fwmav(args)
     if isinstance(raw, dict) and "controllers" in raw and "base" in raw and not args.sets:
         from twin.config.compare_spec import load_compare  # a compare file (aero2-twin compare)
+        from twin.config.fwmav_compare_spec import is_fwmav_compare, load_fwmav_compare
 
-        spec = load_compare(args.scenario)
+        spec = (load_fwmav_compare if is_fwmav_compare(args.scenario) else load_compare)(args.scenario)
         print(f"{args.scenario}: valid compare file ({len(spec.scenarios)} controllers x {spec.trials} trials)")
         return 0
     if isinstance(raw, dict) and ("base" in raw or "scenario" in raw) and \
@@ -386,6 +387,13 @@ def _cmd_linearize(args) -> int:
 def _cmd_compare(args) -> int:
     from twin.pipeline.compare import run_compare
     from twin.config.compare_spec import load_compare
+    from twin.config.fwmav_compare_spec import is_fwmav_compare
+
+    if is_fwmav_compare(args.file):  # a plant.vehicle: fwmav base (twin/apps/cli_fwmav.py)
+        from twin.apps.cli_fwmav import cmd_compare_fwmav
+
+        failed = cmd_compare_fwmav(args)
+        return _fail(f"{args.file}: {failed} run(s) failed (see comparison.json)", EXIT_RUN_FAILED) if failed else 0
 
     spec = load_compare(args.file, trials=args.trials, backend=args.backend)
     if spec.trials * len(spec.scenarios) > MAX_COMPARE_RUNS:

@@ -4,13 +4,15 @@
 ``--out`` whole when complete: ``log.mcap`` (the first trial; ``log_<i>.mcap`` for the
 others), ``metrics.json`` (per trial: RMSE, effort, largest angles, real-time factor) and
 ``scenario.yaml`` (the metrics from t = 2 s, after the take-off). ``validate`` prints the
-resolved scenario. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
+resolved scenario. ``compare FILE`` with a MAV base scenario flies every listed law's
+trials (twin/pipeline/fwmav_compare.py) into a staged folder. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
 as JSON (twin/analysis/fwmav_figures.py).
 """
 
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -23,11 +25,7 @@ from twin.core.files import staged_folder, write_atomic
 if TYPE_CHECKING:
     from twin.config.fwmav_scenario import FwmavScenario
 
-__all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]
-
-
-METRICS_SKIP_S = 2.0
-"""The metrics leave out the first seconds of a flight (the take-off), at most half of it."""
+__all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "cmd_compare_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]
 
 
 def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenario:
@@ -48,6 +46,7 @@ def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenari
 
 def cmd_run_fwmav(args) -> int:
     from twin.io.fwmav_log import write_fwmav_log
+    from twin.pipeline.fwmav_compare import METRICS_SKIP_S
     from twin.sim.fwmav_run import fly_trials
 
     sc = load_with_sets(args.scenario, args.sets, args.seed)
@@ -69,6 +68,37 @@ def cmd_run_fwmav(args) -> int:
               f"{m['real_time_factor']:.1f}x real time")
     print(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
     return 0
+
+
+def cmd_compare_fwmav(args) -> int:
+    """``compare`` of a MAV compare file: writes the study, prints the table; returns the number of failed runs."""
+    from twin.config.fwmav_compare_spec import load_fwmav_compare
+    from twin.pipeline.fwmav_compare import run_fwmav_compare
+
+    spec = load_fwmav_compare(args.file, trials=args.trials, backend=args.backend)
+    out_dir = Path(args.out) if args.out else Path("runs") / spec.name
+    total = spec.trials * len(spec.scenarios)
+    done = [0]
+
+    def show(res: dict) -> None:
+        done[0] += 1
+        print(f"\r  {done[0]}/{total} flights ({res['label']} trial {res['trial']}: {res['status']})   ",
+              end="", file=sys.stderr, flush=True)
+
+    with staged_folder(out_dir) as stage:  # replaced whole when complete
+        summary = run_fwmav_compare(spec, stage.path, progress=show)
+    print(file=sys.stderr)
+    keys = (("rmse_roll_deg", "RMSE roll deg"), ("rmse_pitch_deg", "RMSE pitch deg"), ("effort_roll", "effort roll"),
+            ("effort_pitch", "effort pitch"))
+    width = max(len(lb) for lb in summary["controllers"]) + 2
+    print(f"{spec.name}: {spec.trials} trials per controller, mean +- std")
+    print(" " * width + "".join(f"{name:>20}" for _, name in keys) + "   ok")
+    for label, c in summary["controllers"].items():
+        cells = ["-" if c["metrics"][k]["mean"] is None else f"{c['metrics'][k]['mean']:.3f} +- {c['metrics'][k]['std']:.3f}"
+                 for k, _ in keys]
+        print(f"{label:<{width}}" + "".join(f"{x:>20}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
+    print(f"wrote {out_dir}/comparison.json, comparison.csv, runs/")
+    return sum(c["n_failed"] for c in summary["controllers"].values())
 
 
 def cmd_validate_fwmav(args) -> int:

@@ -29,7 +29,7 @@ from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenari
 from twin.core.strict import StrictModel
 from twin.core.yaml_load import load_mapping
 
-__all__ = ["SpectrumConfig", "CompareSpec", "load_compare"]
+__all__ = ["SpectrumConfig", "CompareSpec", "CompareBase", "load_compare", "read_compare_file"]
 
 _LABEL = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -84,32 +84,53 @@ def load_compare(path: str | Path, *, trials: int | None = None,
     ``controller.backend`` of every controller (a law without a compiled form is then a
     one-line error naming it)."""
     source = str(path)
+    spec, base = read_compare_file(path)
+    if trials is not None and trials < 1:
+        raise ScenarioError(source, "--trials", f"expected a positive number of trials, got {trials}")
+    scenarios = {}
+    for label, ctrl in spec.controllers.items():
+        if backend is not None:
+            ctrl = {**ctrl, "backend": backend}
+        merged = {**base.raw, "controller": ctrl}
+        try:
+            scenarios[label] = parse_scenario(merged, base.source)  # builds it too (compiled form included)
+        except ScenarioError as err:
+            raise base.relabel(err, label) from None
+    return CompareSpec(spec.name, spec.description, trials or spec.trials, scenarios, spec.spectrum, source)
+
+
+@dataclass(frozen=True)
+class CompareBase:
+    """The base scenario of a compare file: its YAML mapping, the file it came from
+    (``source``: the compare file's own for an inline base) and the key prefix of an inline
+    base (``base.``) in error messages."""
+
+    raw: dict[str, Any]
+    source: str
+    prefix: str
+    compare_source: str
+
+    def relabel(self, err: ScenarioError, label: str) -> ScenarioError:
+        """``err`` of controller ``label``'s scenario, its key named as in the compare file."""
+        if err.key == "controller" or err.key.startswith("controller."):
+            return ScenarioError(self.compare_source, f"controllers.{label}{err.key[len('controller'):]}",
+                                 err.expected)
+        return ScenarioError(err.source, f"{self.prefix}{err.key}" if err.key else self.prefix.rstrip("."),
+                             err.expected)
+
+
+def read_compare_file(path: str | Path) -> tuple[_CompareFile, CompareBase]:
+    """The validated compare file at ``path`` and its base scenario (raises ScenarioError)."""
+    source = str(path)
     raw = load_mapping(path, "compare")
     try:
         spec = _CompareFile.model_validate(raw)
     except ValidationError as err:
         raise validation_error(err, raw, source) from None
-    if trials is not None and trials < 1:
-        raise ScenarioError(source, "--trials", f"expected a positive number of trials, got {trials}")
     if isinstance(spec.base, str):
         base_path = Path(path).parent / spec.base
         base_raw = load_yaml(base_path)
-        base_source, prefix = str(base_path), ""
         if not isinstance(base_raw, dict):
-            raise ScenarioError(base_source, "", "expected a mapping of scenario keys at the top level")
-    else:
-        base_raw, base_source, prefix = spec.base, source, "base."
-    scenarios = {}
-    for label, ctrl in spec.controllers.items():
-        if backend is not None:
-            ctrl = {**ctrl, "backend": backend}
-        merged = {**base_raw, "controller": ctrl}
-        try:
-            scenarios[label] = parse_scenario(merged, base_source)  # builds it too (compiled form included)
-        except ScenarioError as err:
-            if err.key == "controller" or err.key.startswith("controller."):
-                raise ScenarioError(source, f"controllers.{label}{err.key[len('controller'):]}",
-                                    err.expected) from None
-            raise ScenarioError(err.source, f"{prefix}{err.key}" if err.key else prefix.rstrip("."),
-                                err.expected) from None
-    return CompareSpec(spec.name, spec.description, trials or spec.trials, scenarios, spec.spectrum, source)
+            raise ScenarioError(str(base_path), "", "expected a mapping of scenario keys at the top level")
+        return spec, CompareBase(base_raw, str(base_path), "", source)
+    return spec, CompareBase(spec.base, source, "base.", source)

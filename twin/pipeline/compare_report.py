@@ -22,12 +22,13 @@ from twin.pipeline.compare_trials import METRIC_KEYS
 from twin.config.compare_spec import CompareSpec
 from twin.core.files import write_atomic
 
-__all__ = ["summary_of", "write_report"]
+__all__ = ["summary_of", "write_report", "mean_std"]
 
 _TRIAL_KEYS = ("trial", "seed", "status", "error", "values", "uncertainty", "dummy_mass_azimuth_deg")
 
 
-def _stats(xs: list[float]) -> dict[str, float | None]:
+def mean_std(xs: list[float]) -> dict[str, float | None]:
+    """Mean and sample standard deviation (ddof = 1; 0 for one value; None for none) of ``xs``."""
     if not xs:
         return {"mean": None, "std": None}
     a = np.asarray(xs, dtype=float)
@@ -46,7 +47,7 @@ def summary_of(spec: CompareSpec, results: list[dict]) -> dict[str, Any]:
         summary["controllers"][label] = {
             "type": spec.scenarios[label].controller.type,
             "n_ok": len(ok), "n_failed": len(mine) - len(ok),
-            "metrics": {k: _stats([r["values"][k] for r in ok if r["values"][k] is not None]) for k in METRIC_KEYS},
+            "metrics": {k: mean_std([r["values"][k] for r in ok if r["values"][k] is not None]) for k in METRIC_KEYS},
             "trials": [{k: r[k] for k in _TRIAL_KEYS} for r in mine],
         }
     return summary
