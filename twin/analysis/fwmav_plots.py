@@ -4,8 +4,8 @@
 file             content                                                     units
 ===============  ==========================================================  ==========
 fwmav_attitude   roll and pitch vs the outer loop's reference, onboard        deg
-                 estimate dotted
-fwmav_rates      body rates p, q (true and estimated) and r                  deg/s
+                 estimate thin grey behind
+fwmav_rates      body rates p, q (true; estimated grey) and r                 deg/s
 fwmav_inputs     the law's outputs nu_e, nu_f, the applied wing-root          -, Hz
                  deflection delta_e and the flapping frequency
 fwmav_position   x, y, z vs the filtered waypoint target                     m
@@ -30,9 +30,9 @@ FWMAV_FIGURES = ("fwmav_attitude", "fwmav_rates", "fwmav_inputs", "fwmav_positio
 def _attitude_figure(plt, r: FwmavReplay):
     fig, axes = plt.subplots(2, 1, figsize=(7.0, 4.6), sharex=True, layout="constrained")
     for ax, axis in zip(axes, ("roll", "pitch")):
-        ax.plot(r.t, r[f"ref.{axis}"] * R2D, "-", color="k", lw=1.2, label="reference")
-        ax.plot(r.t, r[f"att.{axis}"] * R2D, "--", color="C0", lw=1.4, label=axis)
-        ax.plot(r.t, r[f"est.{axis}"] * R2D, ":", color="C1", lw=0.8, label=f"estimated {axis}")
+        ax.plot(r.t, r[f"ref.{axis}"] * R2D, "-", color="k", lw=1.2, label="reference", zorder=3)
+        ax.plot(r.t, r[f"att.{axis}"] * R2D, "--", color="C0", lw=1.4, label=axis, zorder=4)
+        ax.plot(r.t, r[f"est.{axis}"] * R2D, "-", color="0.75", lw=0.5, label=f"estimated {axis}", zorder=1)
         ax.set_ylabel(f"{axis} (deg)")
         ax.legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
@@ -43,9 +43,9 @@ def _attitude_figure(plt, r: FwmavReplay):
 def _rates_figure(plt, r: FwmavReplay):
     fig, axes = plt.subplots(3, 1, figsize=(7.0, 6.0), sharex=True, layout="constrained")
     for ax, (name, est) in zip(axes, (("p", "est.p"), ("q", "est.q"), ("r", None))):
-        ax.plot(r.t, r[f"rate.{name}"] * R2D, "-", color="C0", lw=1.0, label=f"{name} (true)")
         if est is not None:
-            ax.plot(r.t, r[est] * R2D, "--", color="C1", lw=0.8, label=f"{name} (estimated)")
+            ax.plot(r.t, r[est] * R2D, "-", color="0.75", lw=0.5, label=f"{name} (estimated)")
+        ax.plot(r.t, r[f"rate.{name}"] * R2D, "-", color="C0", lw=1.0, label=f"{name} (true)")
         ax.set_ylabel(f"{name} (deg/s)")
         ax.legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
