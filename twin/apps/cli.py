@@ -336,8 +336,9 @@ def _cmd_validate(args) -> int:
         return cmd_validate_fwmav(args)
     if isinstance(raw, dict) and "controllers" in raw and "base" in raw and not args.sets:
         from twin.config.compare_spec import load_compare  # a compare file (aero2-twin compare)
+        from twin.config.fwmav_compare_spec import is_fwmav_compare, load_fwmav_compare
 
-        spec = load_compare(args.scenario)
+        spec = (load_fwmav_compare if is_fwmav_compare(args.scenario) else load_compare)(args.scenario)
         print(f"{args.scenario}: valid compare file ({len(spec.scenarios)} controllers x {spec.trials} trials)")
         return 0
     if isinstance(raw, dict) and ("base" in raw or "scenario" in raw) and \
@@ -386,6 +387,13 @@ def _cmd_linearize(args) -> int:
 def _cmd_compare(args) -> int:
     from twin.pipeline.compare import run_compare
     from twin.config.compare_spec import load_compare
+    from twin.config.fwmav_compare_spec import is_fwmav_compare
+
+    if is_fwmav_compare(args.file):  # a plant.vehicle: fwmav base (twin/apps/cli_fwmav.py)
+        from twin.apps.cli_fwmav import cmd_compare_fwmav
+
+        failed = cmd_compare_fwmav(args)
+        return _fail(f"{args.file}: {failed} run(s) failed (see comparison.json)", EXIT_RUN_FAILED) if failed else 0
 
     spec = load_compare(args.file, trials=args.trials, backend=args.backend)
     if spec.trials * len(spec.scenarios) > MAX_COMPARE_RUNS:
@@ -554,7 +562,8 @@ def _add_sink_parsers(sub) -> None:
     ren.add_argument("--fps", type=float, default=30.0, help="frames per second of the video (default 30)")
     ren.add_argument("--width", type=int, default=1280, help="frame width, px (even; default 1280)")
     ren.add_argument("--height", type=int, default=720, help="frame height, px (even; default 720)")
-    ren.add_argument("--camera", default="iso", help="scene camera: front, side, iso (default), top")
+    ren.add_argument("--camera", default=None, help="scene camera: front, side, iso (default), top; "
+                     "a MAV flight: chase (default), side, room")
     ren.add_argument("--speed", type=float, default=1.0, help="simulated seconds per video second (default 1)")
     ren.add_argument("--no-overlay", action="store_true", help="no text overlay")
 
@@ -593,8 +602,16 @@ def _cmd_view(args) -> int:
         _prepare_policies([load_scenario(args.paths[0], sets=args.sets)], args.paths[0])
         serve_live(args.paths[0], sets=args.sets, host=args.host, port=args.port, foxglove_port=args.foxglove_port)
         return 0
-    from twin.apps.viewer import serve_logs
+    from twin.io.fwmav_replay import is_fwmav_log
 
+    mav = [is_fwmav_log(p) for p in args.paths]
+    if any(mav):  # four-wing MAV flights (twin/apps/viewer_fwmav.py)
+        if not all(mav):
+            other = args.paths[mav.index(False)]
+            return _fail(f"{other}: expected a MAV flight log like {args.paths[mav.index(True)]} (one vehicle per page)")
+        from twin.apps.viewer_fwmav import serve_fwmav_logs as serve_logs
+    else:
+        from twin.apps.viewer import serve_logs
     serve_logs(args.paths, host=args.host, port=args.port)
     return 0
 
@@ -604,9 +621,10 @@ def _cmd_render(args) -> int:
 
     os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco's GL modules load
     from twin.apps.render import RenderError, render_video
+    from twin.io.fwmav_replay import is_fwmav_log, load_fwmav_replay
     from twin.io.replay import load_replay
 
-    replay = load_replay(args.path)
+    replay = load_fwmav_replay(args.path) if is_fwmav_log(args.path) else load_replay(args.path)
     start = time.perf_counter()
 
     def progress(done: int, total: int) -> None:
@@ -629,9 +647,15 @@ def _cmd_render(args) -> int:
 
 
 def _plot_run(path, out_dir, fmt: str) -> int:
-    from twin.analysis.plots import write_figures
-    from twin.io.replay import load_replay, resolve_log
+    from twin.io.fwmav_replay import is_fwmav_log
+    from twin.io.replay import resolve_log
 
+    if is_fwmav_log(path):  # a four-wing MAV flight (twin/analysis/fwmav_plots.py)
+        from twin.analysis.fwmav_plots import write_fwmav_figures as write_figures
+        from twin.io.fwmav_replay import load_fwmav_replay as load_replay
+    else:
+        from twin.analysis.plots import write_figures
+        from twin.io.replay import load_replay
     replay = load_replay(path)
     out = Path(out_dir) if out_dir else resolve_log(path).parent / "plots"
     try:
