@@ -12,6 +12,8 @@ dummy mass (its swing is not logged) hangs straight beneath the body.
 from __future__ import annotations
 
 import json
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +36,8 @@ STATE_TOPIC = "/fwmav/state"
 
 
 def _channels(file: Path) -> set[str]:
+    if not stat.S_ISREG(os.stat(file).st_mode):  # a FIFO or a device would block or never end
+        raise OSError(f"{file}: not a regular file")
     with open(file, "rb") as stream:
         summary = make_reader(stream).get_summary()
     return set() if summary is None else {c.topic for c in summary.channels.values()}
