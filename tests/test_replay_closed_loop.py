@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -125,7 +124,7 @@ def test_held_waypoints_hold_each_value_with_zero_rate():
 
 def test_a_policy_controller_runs_only_with_allow_code(record, tmp_path):
     _folder, csv, _scenario, _params = record
-    assert TRUST_ENV not in ENV and TRUST_ENV not in os.environ
+    assert TRUST_ENV not in ENV  # the commands below run with ENV only
     (tmp_path / "probe_policy.py").write_text('from pathlib import Path\nPath("IMPORTED").write_text("ran")\n'
                                               "def act(obs):\n    return [0.0, 0.0]\n")
     policy = tmp_path / "policy.yaml"

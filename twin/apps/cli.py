@@ -31,6 +31,7 @@ from pathlib import Path
 
 from twin.apps.cli_analyze import add_analyze_parser, cmd_analyze
 from twin.apps import cli_rig
+from twin.apps.policy_trust import prepare_policies
 from twin.apps.terminal import StdoutError, open_standard_streams, silence_stdout
 from twin.core import files
 from twin.core.errors import OutputError, ScenarioError, one_line
@@ -120,24 +121,6 @@ def _add_allow_code_flag(parser) -> None:
 def _add_trust_flags(parser) -> None:
     _add_force_flag(parser)
     _add_allow_code_flag(parser)
-
-
-def _prepare_policies(scenarios, source: str) -> None:
-    """Load (and probe) each scenario's policy before anything is made: a one-line
-    ScenarioError unless the user trusts code (``--allow-code``) or when it cannot act."""
-    from controllers.policy import code_trusted, untrusted_message
-
-    for scenario in scenarios:
-        config = scenario.controller
-        if not getattr(config, "runs_code", False):
-            continue
-        if not code_trusted():
-            raise ScenarioError(source, "controller.policy", untrusted_message(config.policy))
-        params = scenario.plant.resolved_params()
-        try:
-            config.build(params.linear_model(), scenario.control_period, params.v_max)
-        except ValueError as err:
-            raise ScenarioError(source, "controller", str(err)) from None
 
 
 _OPEN_LINE = [False]  # a progress line (``\r...``) is on stderr without its newline yet
@@ -241,7 +224,7 @@ def _cmd_run(args) -> int:
         return _fail(f"{args.scenario}: controller.backend: compiled runs in the control callback only "
                      "(drop --driver loop or use backend: python)")
     out_dir = Path(args.out) if args.out else Path("runs") / scenario.name
-    _prepare_policies([scenario], args.scenario)
+    prepare_policies([scenario], args.scenario)
     show, close = _progress_printer(scenario.duration)
     loaded: list[float] = []
     live = _LiveOption(args) if args.live else None
@@ -402,7 +385,7 @@ def _cmd_compare(args) -> int:
     if (problem := _workers_problem(args.workers)) is not None:
         return _fail(problem)
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
-    _prepare_policies(spec.scenarios.values(), args.file)
+    prepare_policies(spec.scenarios.values(), args.file)
     total = spec.trials * len(spec.scenarios)
     done = [0]
 
@@ -465,7 +448,7 @@ def _cmd_sweep(args) -> int:
         return _fail(problem)
     if args.address:
         _check_ray_address(args.address)  # before anything is made
-    _prepare_policies([r.scenario for r in loaded[1] if r.scenario is not None], args.file)
+    prepare_policies([r.scenario for r in loaded[1] if r.scenario is not None], args.file)
     with resumed_folder(out_dir) if args.resume else staged_folder(out_dir) as stage:
         # replaced whole at the end (also when interrupted: the finished runs, for --resume)
         summary = run_sweep(args.file, out_dir if args.resume else stage.path, executor=args.executor,
@@ -599,7 +582,7 @@ def _cmd_view(args) -> int:
 
         if len(args.paths) != 1:
             return _fail("view --live: expected one scenario YAML file")
-        _prepare_policies([load_scenario(args.paths[0], sets=args.sets)], args.paths[0])
+        prepare_policies([load_scenario(args.paths[0], sets=args.sets)], args.paths[0])
         serve_live(args.paths[0], sets=args.sets, host=args.host, port=args.port, foxglove_port=args.foxglove_port)
         return 0
     from twin.io.fwmav_replay import is_fwmav_log

@@ -115,10 +115,10 @@ def _closed_loop(measurement, args):
     if args.closed_loop is None:
         return None
     from twin.analysis.replay_closed_loop import closed_loop_scenario, run_closed_loop
-    from twin.apps.cli import _prepare_policies
+    from twin.apps.policy_trust import prepare_policies
 
     scenario, source = closed_loop_scenario(measurement, args.closed_loop, args.params)
-    _prepare_policies([scenario], args.closed_loop)
+    prepare_policies([scenario], args.closed_loop)
     return run_closed_loop(measurement, scenario, args.closed_loop, source)
 
 
