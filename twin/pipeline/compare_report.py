@@ -22,7 +22,7 @@ from twin.pipeline.compare_trials import METRIC_KEYS
 from twin.config.compare_spec import CompareSpec
 from twin.core.files import write_atomic
 
-__all__ = ["summary_of", "write_report", "mean_std"]
+__all__ = ["summary_of", "write_report", "mean_std", "comparison_csv"]
 
 _TRIAL_KEYS = ("trial", "seed", "status", "error", "values", "uncertainty", "dummy_mass_azimuth_deg")
 
@@ -53,18 +53,24 @@ def summary_of(spec: CompareSpec, results: list[dict]) -> dict[str, Any]:
     return summary
 
 
+def comparison_csv(summary: dict, metric_keys, *, kind: str) -> str:
+    """comparison.csv of a study's ``summary``: a row per controller (its label, its ``kind``
+    field, trial counts, then mean and std of each of ``metric_keys``; empty where undefined)."""
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["controller", kind, "n_ok", "n_failed"] + [f"{k}_{s}" for k in metric_keys for s in ("mean", "std")])
+    for label, c in summary["controllers"].items():
+        w.writerow([label, c[kind], c["n_ok"], c["n_failed"]] +
+                   ["" if c["metrics"][k][s] is None else f"{c['metrics'][k][s]:.6g}"
+                    for k in metric_keys for s in ("mean", "std")])
+    return buf.getvalue()
+
+
 def write_report(summary: dict, results: list[dict], out: Path) -> None:
     """Write comparison.json, comparison.csv, boxplots.png and errors.png into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "comparison.json", json.dumps(summary, indent=2).encode())
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["controller", "type", "n_ok", "n_failed"] + [f"{k}_{s}" for k in METRIC_KEYS for s in ("mean", "std")])
-    for label, c in summary["controllers"].items():
-        w.writerow([label, c["type"], c["n_ok"], c["n_failed"]] +
-                   ["" if c["metrics"][k][s] is None else f"{c['metrics'][k][s]:.6g}"
-                    for k in METRIC_KEYS for s in ("mean", "std")])
-    write_atomic(out / "comparison.csv", buf.getvalue().encode())
+    write_atomic(out / "comparison.csv", comparison_csv(summary, METRIC_KEYS, kind="type").encode())
     _plots(results, list(summary["controllers"]), out)
 
 

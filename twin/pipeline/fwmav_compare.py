@@ -18,8 +18,6 @@ after the other in this process.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -30,7 +28,7 @@ import yaml
 from twin.config.fwmav_compare_spec import FwmavCompareSpec
 from twin.core.files import write_atomic
 from twin.io.fwmav_log import write_fwmav_log
-from twin.pipeline.compare_report import mean_std
+from twin.pipeline.compare_report import comparison_csv, mean_std
 from twin.sim.fwmav_run import design_model, fly
 
 __all__ = ["METRIC_KEYS", "METRICS_SKIP_S", "run_fwmav_compare"]
@@ -77,12 +75,5 @@ def run_fwmav_compare(spec: FwmavCompareSpec, out_dir: str | Path, *,
             "metrics": {k: mean_std([r["values"][k] for r in ok]) for k in METRIC_KEYS},
             "trials": [{k: r[k] for k in ("trial", "status", "error", "factors", "values")} for r in results]}
     write_atomic(out / "comparison.json", json.dumps(summary, indent=2))
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["controller", "law", "n_ok", "n_failed"] + [f"{k}_{s}" for k in METRIC_KEYS for s in ("mean", "std")])
-    for label, c in summary["controllers"].items():
-        w.writerow([label, c["law"], c["n_ok"], c["n_failed"]] +
-                   ["" if c["metrics"][k][s] is None else f"{c['metrics'][k][s]:.6g}"
-                    for k in METRIC_KEYS for s in ("mean", "std")])
-    write_atomic(out / "comparison.csv", buf.getvalue())
+    write_atomic(out / "comparison.csv", comparison_csv(summary, METRIC_KEYS, kind="law"))
     return summary
