@@ -1,4 +1,4 @@
-"""Run metrics (metrics.json) computed from the recorded arrays.
+"""Run metrics (metrics.json), computed online from the recorded rows as the run goes.
 
 All errors in degrees at the edges (``*_deg``); volts for inputs.
 
@@ -18,91 +18,192 @@ All errors in degrees at the edges (``*_deg``); volts for inputs.
   after the change (s after it), and the time from which it then stays below epsilon
   until the next change (``settled_time_s``; see :func:`reaching_times`).
 * ``estimation_rmse``: observer error per state (deg, deg/s), when the law has ``xhat``.
+
+:class:`OnlineMetrics` keeps running sums, counts, maxima and the sliding-variable band
+crossings of each reference interval, fed block by block (:meth:`OnlineMetrics.update`,
+consecutive recording rows), so a run of any length needs no more than one block in
+memory; :func:`compute_metrics` feeds it a whole recording at once. Blocked or not, the
+figures agree to rounding (the sums are added block by block: within 1e-12 relative,
+tests/test_metrics_online.py); maxima, counts and times are exact.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from twin.sim.recording import Recording
 
-__all__ = ["compute_metrics", "reaching_times"]
+__all__ = ["compute_metrics", "reaching_times", "OnlineMetrics"]
 
 R2D = 180.0 / math.pi
 AXES = ("pitch", "yaw")
 MOTORS = ("front", "back")
+ESTIMATES = (("pitch", "deg"), ("yaw", "deg"), ("pitch_rate", "deg_s"), ("yaw_rate", "deg_s"))
+
+
+@dataclass
+class _Band:
+    """The sliding variable against its band |phi| < eps over one reference interval [c, nxt)."""
+
+    c: float
+    nxt: float
+    seen: bool = False
+    first: float | None = None      # first tick inside the band, s after c
+    outside: bool = False           # some tick was outside the band
+    pending: bool = False           # the last tick seen was outside the band
+    settled: float | None = None    # the tick after the last one outside, s after c
+
+    def update(self, t: np.ndarray, phi: np.ndarray, eps: float) -> None:
+        a, b = np.searchsorted(t, self.c, "left"), np.searchsorted(t, self.nxt, "left")
+        if a >= b:
+            return
+        tt, inside = t[a:b], np.abs(phi[a:b]) < eps
+        self.seen = True
+        if self.first is None and inside.any():
+            self.first = float(tt[int(np.argmax(inside))] - self.c)
+        out = np.flatnonzero(~inside)
+        if out.size:
+            self.outside = True
+            self.pending = out[-1] == inside.size - 1
+            if not self.pending:
+                self.settled = float(tt[out[-1] + 1] - self.c)
+        elif self.pending:
+            self.pending, self.settled = False, float(tt[0] - self.c)
+
+    def result(self) -> dict:
+        settled = 0.0 if not self.outside else (None if self.pending else self.settled)
+        return {"change_s": float(self.c), "reaching_time_s": self.first, "settled_time_s": settled,
+                "stays": settled is not None}
+
+
+def _bands(changes: Sequence[float], end: float) -> list[_Band]:
+    bounds = list(changes) + [end]
+    return [_Band(float(c), float(min(nxt, end))) for c, nxt in zip(bounds, bounds[1:])]
 
 
 def reaching_times(t: np.ndarray, phi: np.ndarray, eps: float, changes: list[float],
                    end: float) -> list[dict]:
-    """Per reference change c (until the next change n):
+    """Per reference change c (until the next change n; ``t`` increasing):
 
     * ``reaching_time_s``: first time after c with |phi| < eps (s after c), null if never;
     * ``settled_time_s``: time after c from which |phi| < eps holds until n (finite-time
       convergence to the band and staying there), null if |phi| >= eps at the end;
     * ``stays``: whether ``settled_time_s`` exists.
     """
-    out = []
-    bounds = list(changes) + [end]
-    for c, nxt in zip(bounds, bounds[1:]):
-        m = (t >= c) & (t < nxt)
-        if not m.any():
-            continue
-        inside = np.abs(phi[m]) < eps
-        tt = t[m]
-        first = float(tt[int(np.argmax(inside))] - c) if inside.any() else None
-        outside = np.nonzero(~inside)[0]
-        if not outside.size:
-            reach = 0.0
-        elif outside[-1] == inside.size - 1:
-            reach = None
-        else:
-            reach = float(tt[outside[-1] + 1] - c)
-        out.append({"change_s": float(c), "reaching_time_s": first, "settled_time_s": reach,
-                    "stays": reach is not None})
-    return out
+    bands = _bands(changes, end)
+    for band in bands:
+        band.update(t, phi, eps)
+    return [band.result() for band in bands if band.seen]
+
+
+class OnlineMetrics:
+    """The metrics of a run fed its recording rows in consecutive blocks (module docstring).
+
+    Args:
+        columns: the recording's column names.
+        v_max: amplifier limit, V.
+        settle_window: tracking errors count from this time on, s.
+        sliding_names: the law's sliding variables per axis (``ctrl.<name>`` columns).
+        sliding_epsilon: their bands, per axis.
+        change_times: the reference change times per axis, s.
+        duration: the scenario's duration, s.
+    """
+
+    def __init__(self, columns: Sequence[str], *, v_max: float, settle_window: float,
+                 sliding_names: Sequence[str], sliding_epsilon: Sequence[float],
+                 change_times: dict[str, list[float]], duration: float) -> None:
+        index = {c: i for i, c in enumerate(columns)}
+        col = index.__getitem__
+        self.v_max, self.settle_window, self.duration = v_max, settle_window, duration
+        self.sliding_epsilon = list(sliding_epsilon)
+        self._t = col("t")
+        self._err = [(col(f"state.{ax}"), col(f"ref.{ax}")) for ax in AXES]
+        self._u = [col(f"u_applied.{m}") for m in MOTORS]
+        self._cmd = [col(f"u_cmd.{m}") for m in MOTORS]
+        self._dist = [col("dist.voltage_pitch"), col("dist.voltage_yaw")]
+        self._phi = [(ax, index[f"ctrl.{name}"], eps) for ax, name, eps in zip(AXES, sliding_names, sliding_epsilon)
+                     if f"ctrl.{name}" in index]
+        self._changes = change_times
+        # per axis: the bands of the reference intervals, and [0, duration) for a run that ends before its
+        # first change
+        self._bands = {ax: (_bands(change_times[ax], duration), _bands([0.0], duration)) for ax, _c, _e in self._phi}
+        self._xhat = [(f"{name}_{unit}", col(f"ctrl.xhat.{name}"), col(f"state.{name}")) for name, unit in ESTIMATES] \
+            if "ctrl.xhat.pitch" in index else []
+        self.n = 0
+        self._t01: list[float] = []
+        self._t_last = 0.0
+        self._err_sq, self._err_n, self._err_max = [0.0, 0.0], [0, 0], [-math.inf, -math.inf]
+        self._effort_sq, self._u_max, self._saturated = [0.0, 0.0], [0.0, 0.0], [0, 0]
+        self._variation, self._u_last = [0.0, 0.0], None
+        self._est_sq = [0.0] * len(self._xhat)
+
+    def update(self, rows: np.ndarray) -> None:
+        """Add the next consecutive rows (n, len(columns)) of the recording."""
+        if not len(rows):
+            return
+        t = rows[:, self._t]
+        self.n += len(t)
+        self._t01 = (self._t01 + t[:2].tolist())[:2]
+        self._t_last = float(t[-1])
+        after = t >= self.settle_window
+        for i, (s, r) in enumerate(self._err):
+            e = (rows[:, s] - rows[:, r])[after] * R2D
+            if e.size:
+                self._err_sq[i] += float(np.sum(e**2))
+                self._err_n[i] += e.size
+                self._err_max[i] = max(self._err_max[i], float(np.max(np.abs(e))))
+        for i in range(2):
+            u = rows[:, self._u[i]]
+            commanded = np.clip(rows[:, self._cmd[i]], -self.v_max, self.v_max)
+            self._effort_sq[i] += float(np.sum(commanded**2))
+            self._u_max[i] = max(self._u_max[i], float(np.max(np.abs(u))))
+            self._saturated[i] += int(np.count_nonzero(np.abs(rows[:, self._cmd[i]] + rows[:, self._dist[i]])
+                                                       > self.v_max))
+            joined = u if self._u_last is None else np.concatenate([[self._u_last[i]], u])
+            self._variation[i] += float(np.sum(np.abs(np.diff(joined))))
+        self._u_last = rows[-1, self._u].tolist()
+        for ax, c, eps in self._phi:
+            for band in (*self._bands[ax][0], *self._bands[ax][1]):
+                band.update(t, rows[:, c], eps)
+        for i, (_name, xh, x) in enumerate(self._xhat):
+            self._est_sq[i] += float(np.sum(((rows[:, xh] - rows[:, x]) * R2D) ** 2))
+
+    def result(self) -> dict:
+        """The metrics dictionary of the rows fed so far."""
+        n = self.n
+        dt = self._t01[1] - self._t01[0] if n > 1 else 0.0
+        metrics: dict = {"settle_window_s": self.settle_window, "ticks": n}
+        metrics["rmse_deg"] = {ax: math.sqrt(self._err_sq[i] / self._err_n[i]) if self._err_n[i] else None
+                               for i, ax in enumerate(AXES)}
+        metrics["max_abs_error_deg"] = {ax: self._err_max[i] if self._err_n[i] else None for i, ax in enumerate(AXES)}
+        metrics["control_effort"] = {m: math.sqrt(self._effort_sq[i]) for i, m in enumerate(MOTORS)}
+        metrics["control_effort_pooled"] = math.sqrt(self._effort_sq[0] + self._effort_sq[1])
+        metrics["max_abs_voltage"] = {m: self._u_max[i] for i, m in enumerate(MOTORS)}
+        metrics["saturation_fraction"] = {m: self._saturated[i] / n if n else 0.0 for i, m in enumerate(MOTORS)}
+        span = n * dt if n else 1.0
+        metrics["chattering"] = {m: self._variation[i] / span if n > 1 else 0.0 for i, m in enumerate(MOTORS)}
+        metrics["sliding_epsilon"] = dict(zip(AXES, self.sliding_epsilon))
+        metrics["reaching_time_s"] = {}
+        end = self._t_last + dt if n else 0.0
+        if n:
+            for ax, _c, _eps in self._phi:
+                changes, fallback = self._bands[ax]
+                bands = [b for b in changes if b.c < end] or fallback
+                metrics["reaching_time_s"][ax] = [b.result() for b in bands if b.seen]
+        if self._xhat and n:
+            metrics["estimation_rmse"] = {name: math.sqrt(self._est_sq[i] / n) for i, (name, _xh, _x) in enumerate(self._xhat)}
+        return metrics
 
 
 def compute_metrics(rec: Recording, *, v_max: float, settle_window: float, sliding_names: tuple[str, ...],
                     sliding_epsilon: list[float], change_times: dict[str, list[float]],
                     duration: float) -> dict:
-    """The metrics dictionary of one run (see the module docstring)."""
-    t = rec["t"]
-    n = len(t)
-    dt = float(t[1] - t[0]) if n > 1 else 0.0
-    after = t >= settle_window
-    metrics: dict = {"settle_window_s": settle_window, "ticks": n}
-    metrics["rmse_deg"], metrics["max_abs_error_deg"] = {}, {}
-    for ax in AXES:
-        e = (rec[f"state.{ax}"] - rec[f"ref.{ax}"])[after] * R2D
-        metrics["rmse_deg"][ax] = float(np.sqrt(np.mean(e**2))) if e.size else None
-        metrics["max_abs_error_deg"][ax] = float(np.max(np.abs(e))) if e.size else None
-    u = np.column_stack([rec[f"u_applied.{m}"] for m in MOTORS])
-    commanded = np.clip(np.column_stack([rec[f"u_cmd.{m}"] for m in MOTORS]), -v_max, v_max)
-    metrics["control_effort"] = {m: float(np.sqrt(np.sum(commanded[:, i]**2))) for i, m in enumerate(MOTORS)}
-    metrics["control_effort_pooled"] = float(np.sqrt(np.sum(commanded**2)))
-    metrics["max_abs_voltage"] = {m: float(np.max(np.abs(u[:, i]))) if n else 0.0 for i, m in enumerate(MOTORS)}
-    wanted = np.column_stack([rec["u_cmd.front"] + rec["dist.voltage_pitch"],
-                              rec["u_cmd.back"] + rec["dist.voltage_yaw"]])
-    metrics["saturation_fraction"] = {m: float(np.mean(np.abs(wanted[:, i]) > v_max)) if n else 0.0
-                                      for i, m in enumerate(MOTORS)}
-    span = n * dt if n else 1.0
-    metrics["chattering"] = {m: float(np.sum(np.abs(np.diff(u[:, i]))) / span) if n > 1 else 0.0
-                             for i, m in enumerate(MOTORS)}
-    metrics["sliding_epsilon"] = dict(zip(AXES, sliding_epsilon))
-    metrics["reaching_time_s"] = {}
-    end = float(t[-1]) + dt if n else 0.0
-    for ax, name, eps in zip(AXES, sliding_names, sliding_epsilon):
-        col = f"ctrl.{name}"
-        if col in rec and n:
-            changes = [c for c in change_times[ax] if c < end] or [0.0]
-            metrics["reaching_time_s"][ax] = reaching_times(t, rec[col], eps, changes, min(end, duration))
-    if "ctrl.xhat.pitch" in rec and n:
-        est = {}
-        for name, unit in (("pitch", "deg"), ("yaw", "deg"), ("pitch_rate", "deg_s"), ("yaw_rate", "deg_s")):
-            err = (rec[f"ctrl.xhat.{name}"] - rec[f"state.{name}"]) * R2D
-            est[f"{name}_{unit}"] = float(np.sqrt(np.mean(err**2)))
-        metrics["estimation_rmse"] = est
-    return metrics
+    """The metrics dictionary of one whole recording (see the module docstring)."""
+    online = OnlineMetrics(rec.columns, v_max=v_max, settle_window=settle_window, sliding_names=sliding_names,
+                           sliding_epsilon=sliding_epsilon, change_times=change_times, duration=duration)
+    online.update(rec.data)
+    return online.result()

@@ -11,13 +11,14 @@ from twin.sim.runtime import Simulation
 __all__ = ["make_simulation", "load_tick"]
 
 
-def make_simulation(scenario: Scenario):
-    """The Simulation of ``controller.backend``: Python (twin.sim.runtime) or compiled (twin.sim.compiled)."""
+def make_simulation(scenario: Scenario, *, block_s: float | None = None):
+    """The Simulation of ``controller.backend``: Python (twin.sim.runtime) or compiled (twin.sim.compiled);
+    ``block_s``: record in blocks of about that many simulated seconds (twin.sim.recording)."""
     if getattr(scenario.controller, "backend", "python") == "compiled":
         from twin.sim.compiled import CompiledSimulation
 
-        return CompiledSimulation(scenario)
-    return Simulation(scenario)
+        return CompiledSimulation(scenario, block_s=block_s)
+    return Simulation(scenario, block_s=block_s)
 
 
 def load_tick(scenario: Scenario) -> float:

@@ -14,7 +14,8 @@ The callback reads ``mjData``'s time and array pointers at the offsets the bindi
 struct declarations give (:mod:`twin.core.mjdata_layout`, checked once per process);
 the host writes the addresses of its own buffers (the run's recording rows, the
 encoder and rate noise) into userdata once per run, and the kernel writes each tick's
-row straight into the :class:`~twin.sim.recording.Recording`. The host steps about
+row straight into the :class:`~twin.sim.recording.Recording` (the whole run, or a block of
+``block_s`` that the host hands on and reuses: :class:`~twin.sim.recording.RowFeed`). The host steps about
 :data:`CHUNK_S` of simulation at a time and checks the status the kernel flags
 (non-finite state or command, callback out of sequence); if MuJoCo resets a diverging
 simulation (which zeroes userdata) the lost configuration is detected the same way.
@@ -40,8 +41,8 @@ from twin.sim.instance import PlantInstance
 from twin.sim.kernels import layout as L
 from twin.sim.kernels.pointer import callback_pointer, compile_info
 from twin.sim.kernels.pack import LawPack, law_pack, pack_run, write_addresses
-from twin.sim.recording import Recording
-from twin.sim.runtime import RunResult, check_warnings, failure_of, ticks_done
+from twin.sim.recording import Recording, RowFeed, RowSink
+from twin.sim.runtime import RunResult, block_rows, check_warnings, failure_of, ticks_done
 
 __all__ = ["COMPILED_LAWS", "CHUNK_S", "CompiledSimulation", "RunPlan", "callback_pointer", "check_compilable",
            "compile_info"]
@@ -59,10 +60,14 @@ class RunPlan:
     """
 
     def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
-                 source: str = "<scenario>", model_cache: dict | None = None, chunk_s: float = CHUNK_S) -> None:
+                 source: str = "<scenario>", model_cache: dict | None = None, chunk_s: float = CHUNK_S,
+                 block_s: float | None = None) -> None:
         check_compilable(scenario, source)
         self.scenario = scenario
-        self.instance = PlantInstance.from_scenario(scenario, modifiers=modifiers, model_cache=model_cache)
+        self.K = max(1, int(round(chunk_s / scenario.control_period)))
+        self.rows = block_rows(scenario.n_ticks, self.K, block_s, scenario.control_period)
+        self.instance = PlantInstance.from_scenario(scenario, modifiers=modifiers, model_cache=model_cache,
+                                                    noise_rows=self.rows)
         self.model = self.instance.model
         self.params, self.plant_params = self.instance.nominal, self.instance.params
         # runs with the same law and nominal plant share one law pack
@@ -77,8 +82,8 @@ class RunPlan:
         self.packed = pack_run(self.instance, law)
         self.columns = self.packed.columns
         self.n_ticks = scenario.n_ticks
-        self.K = max(1, int(round(chunk_s / scenario.control_period)))
         self.recording: Recording | None = None  # allocated by load(), or handed in there
+        self.feed: RowFeed | None = None
         self.done = 0
 
     @property
@@ -92,20 +97,22 @@ class RunPlan:
              buffer: np.ndarray | None = None) -> None:
         """Initial state (after a reset) and userdata of the run.
 
-        ``buffer``: an (n_ticks, ncols) float array to record into (reused between runs
+        ``buffer``: an (rows, ncols) float array to record into (reused between runs
         by twin.sim.batch); by default the recording gets its own on the first load.
         """
         if buffer is not None:
             self.recording = Recording.from_arrays(self.columns, buffer)
         elif self.recording is None:
             # rows past recording.n are never read: no need to fill them (np.full costs a pass)
-            self.recording = Recording.from_arrays(self.columns, np.empty((self.n_ticks, len(self.columns))))
+            self.recording = Recording.block(self.columns, self.rows)
+        if self.feed is None or self.feed.recording is not self.recording:
+            self.feed = RowFeed(self.recording, self.instance.noise, self.n_ticks)
         self.instance.set_initial(qpos, qvel)
         self.recording.buffer[0, L.R_T] = np.nan  # see twin.sim.runtime.ticks_done
         userdata[:] = self.packed.userdata
         write_addresses(userdata, recording=self.recording.buffer, noise=self.instance.encoder_noise,
                         rate_noise=self.instance.rate_noise)
-        self.recording.n = 0
+        self.feed.begin(userdata)
         self.done = 0
 
     def next_chunk(self) -> int:
@@ -113,16 +120,16 @@ class RunPlan:
         return min(self.K, self.n_ticks - self.done)
 
     def after_chunk(self, userdata: np.ndarray, n: int) -> None:
-        """Count the chunk's rows; raise on a failure the callback flagged."""
+        """Count the chunk's rows and hand them on (:class:`~twin.sim.recording.RowFeed`); raise on a
+        failure the callback flagged."""
         got = ticks_done(userdata, self.recording) - self.done
+        self.done += got
+        self.recording.n = self.done
+        self.feed.after(userdata)
         if userdata[L.MAGIC] != L.MAGIC_VALUE:
-            self.done += got
-            self.recording.n = self.done
             raise NonFiniteStateError(
                 f"MuJoCo reset the simulation at t = {self.done * self.scenario.control_period:.4f} s "
                 "(bad acceleration: non-finite state)")
-        self.done += got
-        self.recording.n = self.done
         failure = failure_of(userdata)
         if failure is not None:
             raise failure
@@ -140,8 +147,8 @@ class CompiledSimulation:
     :class:`twin.sim.runtime.Simulation` (``driver`` must be ``callback``)."""
 
     def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
-                 source: str = "<scenario>", model_cache: dict | None = None) -> None:
-        self.plan = RunPlan(scenario, modifiers=modifiers, source=source, model_cache=model_cache)
+                 source: str = "<scenario>", model_cache: dict | None = None, block_s: float | None = None) -> None:
+        self.plan = RunPlan(scenario, modifiers=modifiers, source=source, model_cache=model_cache, block_s=block_s)
         self.scenario = scenario
         self.instance = self.plan.instance
         self.model = self.plan.model
@@ -162,10 +169,13 @@ class CompiledSimulation:
         mujoco.mj_resetData(self.model, self.data)
         self.plan.load(self.data.qpos, self.data.qvel, self.data.userdata)
 
-    def run(self, *, driver: str = "callback", progress: Callable[[float], None] | None = None) -> RunResult:
+    def run(self, *, driver: str = "callback", progress: Callable[[float], None] | None = None,
+            on_rows: RowSink | None = None) -> RunResult:
+        """As :meth:`twin.sim.runtime.Simulation.run` (``on_rows`` after each chunk of :data:`CHUNK_S`)."""
         if driver != "callback":
             raise ScenarioError("<run>", "driver", "the compiled backend runs in the control callback only")
         self.reset()
+        self.plan.feed.sink = on_rows
         m, d, plan = self.model, self.data, self.plan
         spt, ud = self.scenario.steps_per_tick, d.userdata
         status, error = "ok", None
@@ -188,4 +198,5 @@ class CompiledSimulation:
             status, error = "interrupted", "interrupted by the user"
         finally:
             warns.uninstall()
+            self.plan.feed.sink = None
         return warns.settle(plan.result(status, error, time.perf_counter() - t0))

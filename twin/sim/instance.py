@@ -27,10 +27,10 @@ from twin.plant.model import SpecModifier, build_model
 from twin.plant.naming import JointIndices, joint_indices
 from twin.plant.params import PlantParams
 from twin.plant.references import Profile
-from twin.plant.sensors import encoder_noise
-from twin.plant.uncertainty import STREAM_RATE_NOISE, perturbed_params, stream
+from twin.plant.uncertainty import perturbed_params
 from twin.sim.kernels.layout import TAIL
 from twin.sim.kernels.pack import law_tail_size, tail_size
+from twin.sim.noise_blocks import NoiseBlocks
 
 __all__ = ["PlantInstance", "InitialState"]
 
@@ -65,13 +65,17 @@ class PlantInstance:
     reference_yaw: Profile
     disturbances: DisturbanceSet
     initial: InitialState
+    noise: NoiseBlocks | None = field(repr=False, default=None)
+    """The noise streams; ``encoder_noise`` and ``rate_noise`` are its buffers."""
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
-                      model_cache: dict | None = None, params: PlantParams | None = None) -> "PlantInstance":
+                      model_cache: dict | None = None, params: PlantParams | None = None,
+                      noise_rows: int | None = None) -> "PlantInstance":
         """Build the plant of ``scenario``; ``model_cache`` shares one MjModel between runs
         whose plants are equal (no extra ``modifiers``); ``params``: simulate these instead of
-        the ``plant.uncertainty`` draw (an environment's per-episode draw, twin/envs)."""
+        the ``plant.uncertainty`` draw (an environment's per-episode draw, twin/envs);
+        ``noise_rows``: ticks of noise drawn at a time (default: the whole run at once)."""
         plant = scenario.plant
         nominal = plant.resolved_params()
         params, factors = (params, {}) if params is not None else perturbed_params(nominal, plant.uncertainty,
@@ -93,17 +97,13 @@ class PlantInstance:
                                 integrator=scenario.physics.integrator, nuserdata=nuserdata, modifiers=modifiers)
             if cacheable:
                 model_cache[key] = model
-        n = scenario.n_ticks
-        noise = encoder_noise(plant.sensors.spec(), n, np.random.default_rng(scenario.seed))
-        rate_std = plant.sensors.rate_noise_std_deg_s * D2R
-        rate_noise = stream(scenario.seed, STREAM_RATE_NOISE).standard_normal((n, 2)) * rate_std \
-            if rate_std > 0 else None
+        noise = NoiseBlocks(scenario, scenario.n_ticks if noise_rows is None else noise_rows)
         dummy = DummyMass(plant.dummy_mass, model, scenario.seed) if plant.dummy_mass is not None else None
         ini = plant.initial
         initial = InitialState(ini.pitch_deg * D2R, ini.yaw_deg * D2R, ini.pitch_rate_deg_s * D2R,
                                ini.yaw_rate_deg_s * D2R)
-        return cls(scenario, nominal, params, factors, model, joint_indices(model), nuserdata, noise, rate_noise,
-                   dummy, ref_p, ref_y, disturbances, initial)
+        return cls(scenario, nominal, params, factors, model, joint_indices(model), nuserdata, noise.encoder,
+                   noise.rate, dummy, ref_p, ref_y, disturbances, initial, noise)
 
     @property
     def linear_model(self) -> LinearModel:

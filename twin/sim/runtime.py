@@ -56,9 +56,9 @@ from twin.sim.instance import PlantInstance
 from twin.sim.interrupts import Interrupted
 from twin.sim.kernels import layout as L
 from twin.sim.kernels.pack import host_law_pack, law_pack, pack_run, write_addresses
-from twin.sim.recording import Recording
+from twin.sim.recording import Recording, RowFeed, RowSink
 
-__all__ = ["Simulation", "RunResult", "Driver", "failure_of", "check_warnings", "ticks_done"]
+__all__ = ["Simulation", "RunResult", "Driver", "failure_of", "check_warnings", "ticks_done", "block_rows"]
 
 Driver = Literal["callback", "loop"]
 
@@ -89,18 +89,31 @@ def failure_of(ud: np.ndarray) -> Exception | None:
         return CallbackSequenceError(
             f"control callback out of sequence: mjData.time {t:.6f} s "
             "(was mj_forward called on this data during the run?)")
+    if status == L.STATUS_BLOCK_FULL:
+        return CallbackSequenceError(f"the recording block was full at mjData.time {t:.6f} s "
+                                     "(the host stepped past the block's end)")
     return None
 
 
 def ticks_done(ud: np.ndarray, recording: Recording) -> int:
-    """Rows the kernel has written: its tick count, or, if MuJoCo reset the simulation after a
-    bad acceleration (which zeroes userdata), the rows before the first one whose time is
-    NaN (the host marks the first row so when it packs a run, the kernel the next row after
-    each row it writes; rows further on may hold anything)."""
+    """Ticks the kernel has done: its tick count, or, if MuJoCo reset the simulation after a
+    bad acceleration (which zeroes userdata), the ticks before the first row of the block
+    whose time is NaN (the host marks the block's first row so when it packs a run or moves
+    on to the next block, the kernel the next row after each row it writes; rows further on
+    may hold anything)."""
     if ud[L.MAGIC] == L.MAGIC_VALUE:
         return int(ud[L.TICK])
     unset = np.flatnonzero(np.isnan(recording.buffer[:, L.R_T]))
-    return int(unset[0]) if unset.size else recording.buffer.shape[0]
+    return recording.start + (int(unset[0]) if unset.size else recording.buffer.shape[0])
+
+
+def block_rows(n_ticks: int, chunk_ticks: int, block_s: float | None, period: float) -> int:
+    """Rows of a run's recording: all ``n_ticks`` (``block_s`` None), or the whole chunks of
+    ``chunk_ticks`` ticks nearest to ``block_s`` simulated seconds (at least one), at most ``n_ticks``."""
+    if block_s is None:
+        return n_ticks
+    chunks = max(1, int(round(block_s / (chunk_ticks * period))))
+    return min(n_ticks, chunks * chunk_ticks)
 
 
 def check_warnings(data: mujoco.MjData) -> None:
@@ -119,14 +132,20 @@ class Simulation:
         modifiers: extra MjSpec modifiers (applied after the parameter set).
         controller: a Python :class:`~controllers.base.Controller` to run instead of the
             scenario's built-in law (its kernel).
+        block_s: record in blocks of about this many simulated seconds (whole seconds), handed
+            to ``run``'s ``on_rows`` as the run goes (flat memory, :mod:`twin.sim.recording`);
+            None: the whole run stays in ``recording``.
     """
 
     def __init__(self, scenario: Scenario, *, modifiers: Sequence[SpecModifier] = (),
-                 controller: Controller | None = None) -> None:
+                 controller: Controller | None = None, block_s: float | None = None) -> None:
         from twin.sim.kernels.select import compiled_entries
 
         self.scenario = scenario
-        self.instance = PlantInstance.from_scenario(scenario, modifiers=modifiers)
+        spt = scenario.steps_per_tick
+        self._chunk_steps = max(spt, int(round(1.0 / scenario.physics.timestep / spt)) * spt)  # ~1 s of simulation
+        rows = block_rows(scenario.n_ticks, self._chunk_steps // spt, block_s, scenario.control_period)
+        self.instance = PlantInstance.from_scenario(scenario, modifiers=modifiers, noise_rows=rows)
         self.params = self.instance.nominal          # what the controller knows
         self.plant_params = self.instance.params     # what the twin simulates
         self.uncertainty_factors = self.instance.uncertainty_factors
@@ -149,7 +168,8 @@ class Simulation:
         columns, _ = L.row_columns(self.law.signal_names, rate_input=self.rate_input,
                                    actuator=scenario.plant.actuator.active, dummy=self.dummy_mass is not None,
                                    rotor=bool(rotor_dofs(self.model)))
-        self.recording = Recording.from_arrays(columns, np.full((self.n_ticks, len(columns)), np.nan))
+        self.recording = Recording.from_arrays(columns, np.full((rows, len(columns)), np.nan))
+        self.feed = RowFeed(self.recording, self.instance.noise, self.n_ticks)
         self._compiled = compiled_entries()
         self.tick_backend = "compiled" if self._compiled is not None else "plain"  # the same results either way
         self._entries: dict = {}
@@ -179,7 +199,7 @@ class Simulation:
             self.host_controller.reset()
         self._host = self.host_controller is not None or any(host_ref) or host_dist
         self._host_ref, self._host_dist = host_ref, host_dist
-        self.recording.n = 0
+        self.feed.begin(d.userdata)
 
     # -- the tick ---------------------------------------------------------------------
 
@@ -254,19 +274,23 @@ class Simulation:
 
     # -- drivers ----------------------------------------------------------------------
 
-    def run(self, *, driver: Driver = "callback",
-            progress: Callable[[float], None] | None = None) -> RunResult:
+    def run(self, *, driver: Driver = "callback", progress: Callable[[float], None] | None = None,
+            on_rows: RowSink | None = None) -> RunResult:
         """Run the whole scenario from its initial state.
 
         Args:
             driver: ``callback`` (the tick inside mjcb_control) or ``loop`` (explicit).
             progress: called with the fraction done after each simulated second.
+            on_rows: receives the new recording rows after each simulated second (and the
+                last ones when the run ends, however it ends); with ``block_s`` the only
+                way to see every row.
         """
         self.reset()
+        self.feed.sink = on_rows
         m, d, rec, ud = self.model, self.data, self.recording, self.data.userdata
         spt = self.scenario.steps_per_tick
         total_steps = self.n_ticks * spt
-        chunk = max(spt, int(round(1.0 / m.opt.timestep / spt)) * spt)  # ~1 s of simulation
+        chunk = self._chunk_steps
         status, error = "ok", None
         t0 = time.perf_counter()
         warns = WarningCapture().install()
@@ -286,6 +310,7 @@ class Simulation:
                             raise CallbackSequenceError(
                                 f"{rec.n} control ticks after {done} steps, expected "
                                 f"{-(-done // spt)} (was mj_forward called on this data during the run?)")
+                        self.feed.after(ud)
                         if progress:
                             progress(done / total_steps)
             elif driver == "loop":
@@ -303,6 +328,8 @@ class Simulation:
         finally:
             rec.n = ticks_done(ud, rec)
             warns.uninstall()
+            self.feed.after(ud)
+            self.feed.sink = None
         wall = time.perf_counter() - t0
         return warns.settle(RunResult(self.scenario, rec, status, error, wall, self.law.signal_names,
                                       self.law.sliding_names, self.model))
@@ -318,8 +345,9 @@ class Simulation:
             warns.uninstall()
 
     def _advance(self, n: int) -> int:
+        """Up to ``n`` ticks, no further than the end of the recording's block."""
         rec, ud = self.recording, self.data.userdata
-        n = max(0, min(n, self.n_ticks - rec.n))
+        n = max(0, min(n, self.n_ticks - rec.n, self.feed.room))
         m, d, spt = self.model, self.data, self.scenario.steps_per_tick
         tick, host, dummy = self._entries["tick_at"], self._host, self.dummy_mass is not None
         try:
@@ -333,5 +361,6 @@ class Simulation:
                 mujoco.mj_step(m, d, nstep=spt)
         finally:
             rec.n = ticks_done(ud, rec)
+            self.feed.after(ud)
         check_warnings(d)
         return n

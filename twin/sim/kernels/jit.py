@@ -42,8 +42,8 @@ from numba.core import config as numba_config
 from numba.core import types as nbtypes
 
 from twin.sim.kernels import tick as _tick
-from twin.sim.kernels.layout import (HAS_NOISE, HAS_RATE_NOISE, HEADER_SIZE, MAGIC, MAGIC_VALUE, N_COLUMNS,
-                                     N_TICKS, PTR_DATA, PTR_NOISE, PTR_RATE_NOISE, PTR_REC, SIZE, SIZES)
+from twin.sim.kernels.layout import (BLOCK_ROWS, HAS_NOISE, HAS_RATE_NOISE, HEADER_SIZE, MAGIC, MAGIC_VALUE, N_COLUMNS,
+                                     PTR_DATA, PTR_NOISE, PTR_RATE_NOISE, PTR_REC, SIZE, SIZES)
 from twin.core.pointers import f64_at, i64_at
 
 __all__ = ["jitted", "entries", "cached_entries", "ENTRY_SIGNATURES", "c_callback", "cache_dir", "buffers",
@@ -89,8 +89,8 @@ def source_digest() -> str:
 
 @njit(**OPTIONS)
 def buffers(ud):
-    """Views of the host's recording rows and noise samples at the addresses in ``ud``."""
-    n = int(ud[N_TICKS])
+    """Views of the host's recording and noise blocks at the addresses in ``ud``."""
+    n = int(ud[BLOCK_ROWS])
     return (f64_at(int(ud[PTR_REC]), n * int(ud[N_COLUMNS])),
             f64_at(int(ud[PTR_NOISE]), 2 * n if ud[HAS_NOISE] != 0.0 else 0),
             f64_at(int(ud[PTR_RATE_NOISE]), 2 * n if ud[HAS_RATE_NOISE] != 0.0 else 0))

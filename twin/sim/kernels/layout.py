@@ -13,6 +13,10 @@ parameters and state, the two packed references, the disturbances, the actuator
 stage's parameters and states, the rate differentiator, then a variable tail (waypoint tables, delay lines)
 whose positions the header holds.
 
+The recording and noise buffers hold one block of consecutive ticks (all of them, or a
+fixed number that the host hands on and refills, :mod:`twin.sim.recording`): tick ``k`` is
+row ``k - block_start``.
+
 Recording row: the plant columns of :data:`ROW` (fixed), then the law's signals
 (``ctrl.*``), then the optional groups (measured rates, actuator outputs, dummy mass, rotor speeds)
 at the columns the header holds.
@@ -31,13 +35,13 @@ from twin.plant.rotor import SPEED_COLUMNS
 from twin.plant.sensors import RATE_DIFF_SIZE
 
 __all__ = ["UD", "ROW", "PLANT_COLUMNS", "MAGIC_VALUE", "row_columns",
-           "STATUS_OK", "STATUS_NONFINITE_STATE", "STATUS_NONFINITE_OUTPUT", "STATUS_SEQUENCE",
+           "STATUS_OK", "STATUS_NONFINITE_STATE", "STATUS_NONFINITE_OUTPUT", "STATUS_SEQUENCE", "STATUS_BLOCK_FULL",
            "LAW_HOST", "LAW_STA3", "LAW_AXIS_FRAME", "LAW_OPEN_LOOP", "DUMMY_COLUMNS"]
 
 
 MAGIC_VALUE = 20261214.0
 """Marks a packed userdata (MuJoCo zeroes userdata when it resets a diverging simulation)."""
-STATUS_OK, STATUS_NONFINITE_STATE, STATUS_NONFINITE_OUTPUT, STATUS_SEQUENCE = 0, 1, 2, 3
+STATUS_OK, STATUS_NONFINITE_STATE, STATUS_NONFINITE_OUTPUT, STATUS_SEQUENCE, STATUS_BLOCK_FULL = 0, 1, 2, 3, 4
 LAW_HOST, LAW_STA3, LAW_AXIS_FRAME, LAW_OPEN_LOOP = 0.0, 1.0, 2.0, 3.0
 """Law slot: a Python controller of the host, the 3-STA, the per-axis frame (pd, sta, ...),
 open-loop voltage programs (controllers/open_loop.py)."""
@@ -80,9 +84,11 @@ COL_RATE = UD.add("col_rate")
 COL_ACTUATOR = UD.add("col_actuator")
 COL_DUMMY = UD.add("col_dummy")
 COL_ROTOR = UD.add("col_rotor")
-PTR_REC = UD.add("ptr_recording")      # (n_ticks, n_columns) rows
-PTR_NOISE = UD.add("ptr_noise")        # (n_ticks, 2) encoder noise, rad
-PTR_RATE_NOISE = UD.add("ptr_rate_noise")  # (n_ticks, 2) rate noise, rad/s
+BLOCK_START = UD.add("block_start")    # tick of the first row of the buffers below
+BLOCK_ROWS = UD.add("block_rows")      # rows of the buffers below (n_ticks: the whole run in one block)
+PTR_REC = UD.add("ptr_recording")      # (block_rows, n_columns) rows, ticks block_start, block_start + 1, ...
+PTR_NOISE = UD.add("ptr_noise")        # (block_rows, 2) encoder noise of the same ticks, rad
+PTR_RATE_NOISE = UD.add("ptr_rate_noise")  # (block_rows, 2) rate noise of the same ticks, rad/s
 PTR_DATA = UD.add("ptr_data", 7)       # qpos qvel act ctrl qfrc_applied xpos site_xpos (Python backend)
 HEADER_SIZE = UD.size
 IO = UD.add("io", laws.IO_SIZE)        # y, r, u, signals (controllers.kernels)

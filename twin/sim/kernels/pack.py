@@ -5,7 +5,8 @@ The law's numbers come from the validated controller config: the law object it b
 ``kernel_state``, ``voltage_map.packed``). The plant's numbers come from the
 :class:`~twin.sim.instance.PlantInstance`. Addresses (recording, noise, and for the
 Python backend the arrays of mjData) are written by :func:`write_addresses` once a run's
-buffers exist.
+buffers exist; the tick of the buffers' first row (``BLOCK_START``) by the host as it moves a
+block recording on (:class:`twin.sim.recording.RowFeed`).
 """
 
 from __future__ import annotations
@@ -192,8 +193,14 @@ def _address(a: np.ndarray | None) -> float:
 
 def write_addresses(ud: np.ndarray, *, recording: np.ndarray, noise: np.ndarray | None,
                     rate_noise: np.ndarray | None, data=None) -> None:
-    """Write the addresses (numpy's ``.ctypes.data``) of a run's buffers into its userdata; with
-    ``data`` (an MjData) also those of its qpos, qvel, act, ctrl, qfrc_applied, xpos and site_xpos."""
+    """Write the addresses (numpy's ``.ctypes.data``) of a run's buffers into its userdata, and their
+    rows (``BLOCK_ROWS``: the recording's; the noise buffers hold the same ticks); with ``data`` (an
+    MjData) also those of its qpos, qvel, act, ctrl, qfrc_applied, xpos and site_xpos."""
+    rows = recording.shape[0]
+    for a in (noise, rate_noise):
+        if a is not None and a.shape != (rows, 2):
+            raise ValueError(f"noise buffers must be ({rows}, 2) like the recording's rows, got {a.shape}")
+    ud[L.BLOCK_ROWS] = rows
     ud[L.PTR_REC] = _address(recording)
     ud[L.PTR_NOISE] = _address(noise)
     ud[L.PTR_RATE_NOISE] = _address(rate_noise)

@@ -7,7 +7,7 @@ Per control tick (period T = steps_per_tick x timestep), in this order::
     the law: u_cmd (V)                       (controllers.kernels, or the host's Controller)
     u_applied = clip(u_cmd + d_voltage, -v_max, v_max) -> actuator stage -> mjData.ctrl (held)
     d_torque -> mjData.qfrc_applied (held until the next tick)
-    one recording row (twin.sim.kernels.layout.ROW), tick count + 1
+    one recording row (twin.sim.kernels.layout.ROW, in the host's block), tick count + 1
 
 :func:`control` is what runs on every call of ``mjcb_control``: it counts the calls
 (MuJoCo calls the callback once per ``mj_step``, 4 times under RK4) and acts on the
@@ -34,14 +34,14 @@ from twin.plant.disturbances import disturbance_sum
 from twin.plant.dummy_mass import swing_angle
 from twin.plant.references import REF_HOST, sample
 from twin.plant.sensors import differentiate, quantize
-from twin.sim.kernels.layout import (ACT_PAR, ACT_STATE, CALLS, CALLS_PER_STEP, COL_ACTUATOR, COL_CTRL, COL_DUMMY,
+from twin.sim.kernels.layout import (ACT_PAR, ACT_STATE, BLOCK_ROWS, BLOCK_START, CALLS, CALLS_PER_STEP, COL_ACTUATOR, COL_CTRL, COL_DUMMY,
                                      COL_RATE, COL_ROTOR, DIST_AT, DUMMY, FAIL_T, HAS_NOISE, HAS_RATE_DIFF, HAS_RATE_NOISE,
                                      HAS_STAGE, HAS_TORQUE, HOST_DIST, HOST_DIST_IO, IO, JOINTS, LAW,
                                      LAW_AT, LAW_AXIS_FRAME, LAW_OPEN_LOOP, LAW_PAR, LAW_STA3, LAW_STATE, MAGIC, MAGIC_VALUE, MOTORS,
                                      N_COLUMNS, N_DIST, N_SIGNALS, N_TICKS, PERIOD, QUANTA, R_ACT, R_DIST, R_MEAS,
                                      R_REF, R_STATE, R_T, R_U_APPLIED, R_U_CMD, RATE_DIFF, RATE_INPUT, REF_PITCH,
                                      REF_YAW, ROTOR, ROTOR_IO, STATUS, STATUS_NONFINITE_OUTPUT, STATUS_NONFINITE_STATE, STATUS_OK,
-                                     STATUS_SEQUENCE, STEPS_PER_TICK, TICK, TICK_IO, TIMESTEP, V_MAX, VMAP)
+                                     STATUS_BLOCK_FULL, STATUS_SEQUENCE, STEPS_PER_TICK, TICK, TICK_IO, TIMESTEP, V_MAX, VMAP)
 
 __all__ = ["TICK_DUE", "control", "due", "begin", "law", "end", "tick"]
 
@@ -69,6 +69,10 @@ def due(ud, time):
         ud[STATUS] = STATUS_SEQUENCE
         ud[FAIL_T] = time
         return STATUS_SEQUENCE
+    if ud[TICK] - ud[BLOCK_START] >= ud[BLOCK_ROWS]:  # the host has not handed on the full block
+        ud[STATUS] = STATUS_BLOCK_FULL
+        ud[FAIL_T] = time
+        return STATUS_BLOCK_FULL
     return TICK_DUE
 
 
@@ -76,6 +80,7 @@ def begin(ud, qpos, qvel, noise, rate_noise):
     """Measurements and references of the tick ``ud[TICK]`` into the IO block; 0 or the failure status."""
     k = int(ud[TICK])
     t = k * ud[PERIOD]
+    j = k - int(ud[BLOCK_START])  # the tick's row in the noise blocks
     th, ps = qpos[int(ud[JOINTS])], qpos[int(ud[JOINTS + 1])]
     thd, psd = qvel[int(ud[JOINTS + 2])], qvel[int(ud[JOINTS + 3])]
     if not math.isfinite(th + ps + thd + psd):
@@ -89,14 +94,14 @@ def begin(ud, qpos, qvel, noise, rate_noise):
     y0 = quantize(th, ud[QUANTA])
     y1 = quantize(ps, ud[QUANTA + 1])
     if ud[HAS_NOISE] != 0.0:
-        y0 = y0 + noise[2 * k]
-        y1 = y1 + noise[2 * k + 1]
+        y0 = y0 + noise[2 * j]
+        y1 = y1 + noise[2 * j + 1]
     ud[y], ud[y + 1] = y0, y1
     if ud[RATE_INPUT] != 0.0:  # rates, for laws without an observer
         if ud[HAS_RATE_DIFF] != 0.0:  # differentiated from the encoder angles (plant.sensors.rate)
             ud[y + 2], ud[y + 3] = differentiate(ud, RATE_DIFF, y0, y1)
         elif ud[HAS_RATE_NOISE] != 0.0:  # measured: the true rate plus seeded noise
-            ud[y + 2], ud[y + 3] = thd + rate_noise[2 * k], psd + rate_noise[2 * k + 1]
+            ud[y + 2], ud[y + 3] = thd + rate_noise[2 * j], psd + rate_noise[2 * j + 1]
         else:
             ud[y + 2], ud[y + 3] = thd, psd
     r = IO + IO_R
@@ -149,7 +154,8 @@ def end(ud, qpos, act, ctrl, qfrc, xpos, site_xpos, rec):
         s0, s1 = act[int(ud[MOTORS + 2])], act[int(ud[MOTORS + 3])]
     else:
         s0, s1 = a0, a1
-    row = k * int(ud[N_COLUMNS])
+    j = k - int(ud[BLOCK_START])  # the tick's row in the recording block
+    row = j * int(ud[N_COLUMNS])
     rec[row + R_T] = t
     for i in range(4):
         rec[row + R_STATE + i] = ud[TICK_IO + 1 + i]
@@ -180,7 +186,7 @@ def end(ud, qpos, act, ctrl, qfrc, xpos, site_xpos, rec):
     if ud[COL_ROTOR] >= 0.0:
         col = row + int(ud[COL_ROTOR])
         rec[col], rec[col + 1] = ud[ROTOR_IO], ud[ROTOR_IO + 1]
-    if k + 1 < ud[N_TICKS]:
+    if k + 1 < ud[N_TICKS] and j + 1 < ud[BLOCK_ROWS]:
         rec[row + int(ud[N_COLUMNS]) + R_T] = math.nan  # the next row: not written yet (see runtime.ticks_done)
     ud[TICK] = k + 1
     return STATUS_OK
