@@ -24,7 +24,6 @@ map (metadata ``aero2.columns``) are written when the writer opens; the run's st
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Callable, Sequence
 from typing import BinaryIO
 
@@ -36,7 +35,7 @@ from twin.io.foxglove_schemas import json_schema
 from twin.io.log_schema import OPTIONAL_TOPICS, schema_name, signal_schema, topic_columns
 from twin.io.mcap_bulk import ChannelMessages, ChannelSpec, McapStream
 
-__all__ = ["LogEncoder", "LogWriter", "LogFeed", "Sink", "TF_TOPIC", "SCENE_TOPIC", "LIBRARY", "channel_specs"]
+__all__ = ["LogEncoder", "LogWriter", "Sink", "TF_TOPIC", "SCENE_TOPIC", "LIBRARY", "channel_specs"]
 
 TF_TOPIC = "/aero2/tf"
 SCENE_TOPIC = "/aero2/scene"
@@ -162,33 +161,3 @@ class LogWriter:
         """Finish again with another status (a signal came while the outputs were written)."""
         self._mcap.reopen()
         self.finish(status, error)
-
-
-class LogFeed:
-    """Hands a running simulation's new recording rows to a :class:`LogWriter`.
-
-    ``sim.recording.n`` grows as the run goes; :meth:`flush` writes the rows since the last
-    call. :meth:`progress` wraps a progress callback (called by the backends after each
-    simulated second) so that each second is logged as it is simulated. ``seconds`` is the
-    wall time spent writing."""
-
-    def __init__(self, sim, writer: LogWriter) -> None:
-        self.sim, self.writer = sim, writer
-        self.sent = 0
-        self.seconds = 0.0
-
-    def flush(self) -> None:
-        rec = self.sim.recording
-        if rec.n > self.sent:
-            t0 = time.perf_counter()
-            self.writer.write(rec.buffer[self.sent:rec.n])
-            self.sent = rec.n
-            self.seconds += time.perf_counter() - t0
-
-    def progress(self, then: Callable[[float], None] | None) -> Callable[[float], None]:
-        def on_progress(fraction: float) -> None:
-            self.flush()
-            if then is not None:
-                then(fraction)
-
-        return on_progress

@@ -12,6 +12,13 @@ The Python API behind ``aero2-twin run``.
   simulated second as it is done, twin/io/log_stream.py) and fsynced at the end: a run killed
   outright (SIGKILL, power loss) leaves ``.DIR.partial-PID/log.mcap``, which
   :func:`twin.io.log.read` opens up to its last complete second (status ``incomplete``).
+* **Flat memory.** A run with an output folder records in blocks of :data:`BLOCK_S`
+  simulated seconds (twin/sim/recording.py): each second's rows go to the log and to the
+  online metrics (:class:`twin.analysis.metrics.OnlineMetrics`) as they are simulated, and
+  the block's memory is reused, so memory does not grow with the run's length. The
+  result's recording then holds the last block only (the whole run when it is no longer
+  than a block); ``whole_recording=True`` keeps every tick in memory, and the log holds
+  the run at the log rate (:func:`twin.io.log.read`).
 * **Signals keep what ran.** A run interrupted by SIGINT, SIGTERM, SIGHUP, ... (see
   twin/sim/interrupts.py) or that failed (non-finite state) still writes what it
   recorded, with its status (``interrupted`` / ``failed``). A signal arriving while the
@@ -31,17 +38,20 @@ from pathlib import Path
 
 from twin.core.files import Earlier, staged_folder, write_atomic
 from twin.io.log import write_log
-from twin.io.log_stream import LogFeed, LogWriter, Sink, channel_specs
+from twin.io.log_stream import LogWriter, Sink, channel_specs
 from twin.io.mcap_bulk import ChannelSpec
-from twin.analysis.metrics import compute_metrics
+from twin.analysis.metrics import OnlineMetrics, compute_metrics
 from twin.sim import interrupts
 from twin.sim.backends import make_simulation
 from twin.sim.runtime import Driver, RunResult
 from twin.config.sizing import log_bytes
 from twin.config.scenario import Scenario, scenario_to_yaml
 
-__all__ = ["RunOutput", "run_scenario", "write_outputs", "metrics_of",
-           "finite_json"]
+__all__ = ["RunOutput", "run_scenario", "write_outputs", "metrics_of", "online_metrics",
+           "finite_json", "BLOCK_S"]
+
+BLOCK_S = 10.0
+"""Simulated seconds per recording block of a run with an output folder (about 3 MB at 1 kHz)."""
 
 
 @dataclass
@@ -64,17 +74,26 @@ def finite_json(value):
     return value
 
 
-def metrics_of(result: RunResult, log_write_s: float | None = None) -> dict:
+def _metric_settings(sc: Scenario, sliding_names: tuple[str, ...]) -> dict:
+    return dict(v_max=sc.plant.resolved_params().v_max, settle_window=sc.metrics.settle_window,
+                sliding_names=sliding_names, sliding_epsilon=list(sc.controller.sliding_epsilon),
+                change_times={"pitch": sc.reference.pitch.profile().change_times(sc.duration),
+                              "yaw": sc.reference.yaw.profile().change_times(sc.duration)},
+                duration=sc.duration)
+
+
+def online_metrics(scenario: Scenario, sim) -> OnlineMetrics:
+    """The online metrics of a run of ``sim`` (a Simulation of ``scenario``), to be fed its rows."""
+    return OnlineMetrics(sim.recording.columns, **_metric_settings(scenario, sim.law.sliding_names))
+
+
+def metrics_of(result: RunResult, log_write_s: float | None = None, online: OnlineMetrics | None = None) -> dict:
     """metrics.json content of a run (plus status, timing, MuJoCo's warnings); non-finite
-    values are null."""
+    values are null. ``online``: the metrics fed the run's rows as it went (else they are
+    computed from the whole recording)."""
     sc = result.scenario
-    metrics = compute_metrics(
-        result.recording, v_max=sc.plant.resolved_params().v_max,
-        settle_window=sc.metrics.settle_window, sliding_names=result.sliding_names,
-        sliding_epsilon=list(sc.controller.sliding_epsilon),
-        change_times={"pitch": sc.reference.pitch.profile().change_times(sc.duration),
-                      "yaw": sc.reference.yaw.profile().change_times(sc.duration)},
-        duration=sc.duration)
+    metrics = online.result() if online is not None else compute_metrics(
+        result.recording, **_metric_settings(sc, result.sliding_names))
     simulated = result.recording.n * sc.control_period
     metrics.update({
         "scenario": sc.name, "status": result.status, "error": result.error,
@@ -107,7 +126,8 @@ def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
 
 
 def _write_outputs(result: RunResult, out: Path, finish_log: Callable[[str], None],
-                   refinish_log: Callable[[str], None], log_s: float = 0.0) -> dict:
+                   refinish_log: Callable[[str], None], log_s: float = 0.0,
+                   online: OnlineMetrics | None = None) -> dict:
     """scenario.yaml, the end of the log (``finish_log(scenario_yaml)``) and metrics.json, with
     SIGINT/SIGTERM held: a signal marks the run ``interrupted``, the log's status is then
     written again (``refinish_log``), and the signal is raised again afterwards."""
@@ -130,7 +150,7 @@ def _write_outputs(result: RunResult, out: Path, finish_log: Callable[[str], Non
         log_s += time.perf_counter() - t0
         if signalled():  # during the log write: written again with the status
             refinish_log(text)
-        metrics = metrics_of(result, log_s)
+        metrics = metrics_of(result, log_s, online)
         write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False))
     return metrics
 
@@ -147,14 +167,16 @@ def _name_interrupt(result: RunResult) -> None:
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, driver: Driver = "callback",
                  progress: Callable[[float], None] | None = None,
                  before_run: Callable[[], None] | None = None,
-                 open_sinks: Callable[[Sequence[ChannelSpec]], Sequence[Sink]] | None = None) -> RunOutput:
+                 open_sinks: Callable[[Sequence[ChannelSpec]], Sequence[Sink]] | None = None,
+                 whole_recording: bool = False) -> RunOutput:
     """Simulate ``scenario``; write the outputs when ``out_dir`` is given (the folder is
     checked first and replaced whole at the end, see the module docstring). ``before_run`` is
     called after the folder check, right before the simulation (the CLI loads the tick there).
     The log is written as the run goes, each simulated second as it is done (and handed to
     the sinks that ``open_sinks(channel specs)`` returns: the live stream): a run killed
     outright leaves it in the staging folder (``.DIR.partial-PID/log.mcap``), readable up to
-    its last second."""
+    its last second. With ``out_dir`` the run records in blocks of :data:`BLOCK_S` (flat
+    memory: ``result.recording`` holds the last block) unless ``whole_recording``."""
     if out_dir is None:
         if before_run:
             before_run()
@@ -164,19 +186,27 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, drive
     with staged_folder(out_dir, needed_bytes=log_bytes(scenario)) as stage:  # checked before the run
         if before_run:
             before_run()
-        sim = make_simulation(scenario)
+        sim = make_simulation(scenario, block_s=None if whole_recording else BLOCK_S)
         sinks = open_sinks(channel_specs(sim.recording.columns, scene=True)) if open_sinks else ()
+        online = online_metrics(scenario, sim)
         with open(stage.path / "log.mcap", "wb") as stream:  # written as the run goes
             writer = LogWriter(stream, sim.recording.columns, every=scenario.ticks_per_log,
                                period=scenario.control_period, scenario_yaml=scenario_to_yaml(scenario),
                                model=sim.model, log_rate_hz=scenario.log.rate, sinks=sinks)
-            feed = LogFeed(sim, writer)
-            result = sim.run(driver=driver, progress=feed.progress(progress))
-            feed.flush()
+            logging_s = [0.0]
+
+            def on_rows(rows) -> None:
+                t0 = time.perf_counter()
+                writer.write(rows)
+                logging_s[0] += time.perf_counter() - t0
+                online.update(rows)
+
+            result = sim.run(driver=driver, progress=progress, on_rows=on_rows)
             _name_interrupt(result)
             with interrupts.held(redeliver=False):  # a signal now: outputs completed, "interrupted"
                 metrics = _write_outputs(result, stage.path, lambda _text: writer.finish(result.status, result.error),
-                                         lambda _text: writer.refinish(result.status, result.error), feed.seconds)
+                                         lambda _text: writer.refinish(result.status, result.error), logging_s[0],
+                                         online)
                 os.fsync(stream.fileno())
             stage.commit()
     return RunOutput(result, metrics, Path(out_dir), stage.earlier)

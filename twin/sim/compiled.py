@@ -158,6 +158,11 @@ class CompiledSimulation:
         self.recording = self.plan.recording
 
     @property
+    def law(self) -> LawPack:
+        """The law as the kernel runs it (its signal and sliding-variable names)."""
+        return self.plan.law
+
+    @property
     def uncertainty_factors(self) -> dict[str, float]:
         return self.instance.uncertainty_factors
 
