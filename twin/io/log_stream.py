@@ -81,8 +81,11 @@ class LogEncoder:
         self.mapping = _mapping(self.columns)
         index = {c: i for i, c in enumerate(self.columns)}
         self._t = index["t"]
+        # every column the signal topics log, formatted once per block; each topic's positions in it
+        self._logged = sorted({self._t} | {index[c] for fields in self.mapping.values() for c in fields.values()})
+        at = {c: i for i, c in enumerate(self._logged)}
         self._templates = [(topic, ("{" + ",".join(f'"{n}":%s' for n in ["t", *fields]) + "}").encode(),
-                            [self._t] + [index[c] for c in fields.values()])
+                            [at[self._t]] + [at[index[c]] for c in fields.values()])
                            for topic, fields in self.mapping.items()]
         self._model = model
         self._scene = scene_update_json(model) if model is not None else b""
@@ -108,7 +111,8 @@ class LogEncoder:
             return []
         kept = rows[picked]
         log_ns = np.round(kept[:, self._t] * 1e9).astype(np.int64)
-        blocks = [(topic, log_ns, json_rows(template, number_columns(kept[:, cols])))
+        numbers = number_columns(kept[:, self._logged])
+        blocks = [(topic, log_ns, json_rows(template, [numbers[c] for c in cols]))
                   for topic, template, cols in self._templates]
         if self._tree is not None:
             blocks += self._foxglove(qpos_all[picked], log_ns)

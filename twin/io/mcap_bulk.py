@@ -32,10 +32,13 @@ from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkInde
                           Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
 from mcap.writer import MCAP0_MAGIC
 
-__all__ = ["ChannelSpec", "ChannelMessages", "McapStream", "CHUNK_BYTES"]
+__all__ = ["ChannelSpec", "ChannelMessages", "McapStream", "CHUNK_BYTES", "ZSTD_PARAMS", "zstd_compressor"]
 
 CHUNK_BYTES = 1 << 20  # uncompressed records per chunk at most, as mcap.writer.Writer's default
-ZSTD_LEVEL = 1  # zstd's fastest standard level; smaller files than level 3 on these logs
+ZSTD_PARAMS = dict(window_log=18, hash_log=12, chain_log=10, search_log=1, min_match=7, target_length=0)
+"""zstd's ``fast`` strategy with tables sized for chunks of at most :data:`CHUNK_BYTES`: on a log's
+JSON chunks about 25 % faster than level 1 (its default tables), and slightly smaller
+(benchmarks/bench_log.py, ``compression``)."""
 _HEADER = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
                     ("log_time", "<u8"), ("publish_time", "<u8")])  # a Message record before its data
 _HEADER_BYTES = _HEADER.itemsize  # 31
@@ -75,7 +78,7 @@ class McapStream:
                  attachments: Sequence[tuple[str, str, bytes]] = (), chunk_bytes: int = CHUNK_BYTES) -> None:
         self._stream, self._chunk_bytes = stream, chunk_bytes
         self._rb = RecordBuilder()
-        self._cctx = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
+        self._cctx = zstd_compressor()
         self._schemas = [Schema(id=i, name=c.schema_name, encoding=c.schema_encoding, data=c.schema)
                          for i, c in enumerate(channels, start=1)]
         self._channels = [Channel(id=i, topic=c.topic, message_encoding=c.message_encoding, schema_id=i, metadata={})
@@ -218,6 +221,12 @@ class McapStream:
         self._stream.truncate()
         self._pos = pos
         del self._meta_index[n_meta:]
+
+
+def zstd_compressor() -> zstandard.ZstdCompressor:
+    """The chunks' compressor (:data:`ZSTD_PARAMS`)."""
+    return zstandard.ZstdCompressor(compression_params=zstandard.ZstdCompressionParameters(
+        strategy=zstandard.STRATEGY_FAST, **ZSTD_PARAMS))
 
 
 def _message_records(ids: np.ndarray, seqs: np.ndarray, times: np.ndarray, data: list[bytes],
