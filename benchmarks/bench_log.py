@@ -15,6 +15,9 @@
      tick (the SDK's protobuf path), for the transforms only.
    The files are read back with the mcap reader and must hold the same messages (checked
    before timing).
+3. **Compression** of the same one-second chunks (every message of a simulated second):
+   zstd level 1 (its default tables) against the writer's ``fast`` strategy with
+   chunk-sized tables (twin/io/mcap_bulk.py ``ZSTD_PARAMS``), and lz4; time and size.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from mcap.writer import Writer
 
 from twin.config.scenario import load_scenario
 from twin.io.log_stream import TF_TOPIC, LogEncoder, LogWriter
+from twin.io.mcap_bulk import zstd_compressor
 from twin.pipeline.run import run_scenario
 from twin.sim.backends import make_simulation
 
@@ -163,6 +167,27 @@ def main() -> None:
                   f"{s / writers['bulk (twin)']:.1f}x the bulk writer")
         n_tf, s_tf = write_sdk_typed_transforms(tmp / "typed.mcap", blocks)
         print(f"    foxglove-sdk typed FrameTransforms: {s_tf / n_tf * 1e6:.2f} us/message ({n_tf} messages)")
+        compression(rec, sc, model, args.repeats)
+
+
+def compression(rec, sc, model, repeats: int) -> None:
+    import lz4.frame
+    import zstandard
+
+    enc = LogEncoder(rec.columns, every=sc.ticks_per_log, period=sc.control_period, model=model,
+                     log_rate_hz=sc.log.rate)
+    second = 100 * sc.ticks_per_log
+    chunks = [b"".join(m for _topic, _ns, msgs in enc.encode(rec.data[a:a + second]) for m in msgs)
+              for a in range(0, rec.n, second)]
+    raw = sum(map(len, chunks))
+    coders = {"zstd level 1": zstandard.ZstdCompressor(level=1).compress, "zstd fast (twin)": zstd_compressor().compress,
+              "lz4": lz4.frame.compress}
+    times = best_of(repeats, {name: (lambda f=f: [f(c) for c in chunks]) for name, f in coders.items()})
+    print(f"  compression of {len(chunks)} one-second chunks, {raw / 1e6:.1f} MB of messages:")
+    for name, f in coders.items():
+        size = sum(len(f(c)) for c in chunks)
+        print(f"    {name:<17} {times[name]:.4f} s  {size / 1e6:5.2f} MB  ({times[name] / times['zstd level 1']:.2f}x the "
+              f"time of level 1)")
 
 
 if __name__ == "__main__":

@@ -120,82 +120,81 @@ class OnlineMetrics:
         col = index.__getitem__
         self.v_max, self.settle_window, self.duration = v_max, settle_window, duration
         self.sliding_epsilon = list(sliding_epsilon)
-        self._t = col("t")
-        self._err = [(col(f"state.{ax}"), col(f"ref.{ax}")) for ax in AXES]
-        self._u = [col(f"u_applied.{m}") for m in MOTORS]
-        self._cmd = [col(f"u_cmd.{m}") for m in MOTORS]
-        self._dist = [col("dist.voltage_pitch"), col("dist.voltage_yaw")]
-        self._phi = [(ax, index[f"ctrl.{name}"], eps) for ax, name, eps in zip(AXES, sliding_names, sliding_epsilon)
-                     if f"ctrl.{name}" in index]
-        self._changes = change_times
+        phi = [(ax, f"ctrl.{name}", eps) for ax, name, eps in zip(AXES, sliding_names, sliding_epsilon)
+               if f"ctrl.{name}" in index]
+        xhat = [(f"{name}_{unit}", f"ctrl.xhat.{name}", f"state.{name}") for name, unit in ESTIMATES] \
+            if "ctrl.xhat.pitch" in index else []
+        # the columns read, gathered once per block into contiguous rows of this order
+        names = ["t", "state.pitch", "state.yaw", "ref.pitch", "ref.yaw", "u_applied.front", "u_applied.back",
+                 "u_cmd.front", "u_cmd.back", "dist.voltage_pitch", "dist.voltage_yaw"]
+        names += [c for _ax, c, _eps in phi] + [xh for _n, xh, _x in xhat] + [x for _n, _xh, x in xhat]
+        self._gather = [col(c) for c in names]
+        self._phi = [(ax, 11 + i, eps) for i, (ax, _c, eps) in enumerate(phi)]
+        self._xhat_names = [n for n, _xh, _x in xhat]
         # per axis: the bands of the reference intervals, and [0, duration) for a run that ends before its
         # first change
-        self._bands = {ax: (_bands(change_times[ax], duration), _bands([0.0], duration)) for ax, _c, _e in self._phi}
-        self._xhat = [(f"{name}_{unit}", col(f"ctrl.xhat.{name}"), col(f"state.{name}")) for name, unit in ESTIMATES] \
-            if "ctrl.xhat.pitch" in index else []
+        self._bands = {ax: (_bands(change_times[ax], duration), _bands([0.0], duration)) for ax, _i, _e in self._phi}
         self.n = 0
         self._t01: list[float] = []
         self._t_last = 0.0
-        self._err_sq, self._err_n, self._err_max = [0.0, 0.0], [0, 0], [-math.inf, -math.inf]
-        self._effort_sq, self._u_max, self._saturated = [0.0, 0.0], [0.0, 0.0], [0, 0]
-        self._variation, self._u_last = [0.0, 0.0], None
-        self._est_sq = [0.0] * len(self._xhat)
+        self._err_sq, self._err_n, self._err_max = np.zeros(2), 0, np.full(2, -math.inf)
+        self._effort_sq, self._u_max, self._saturated = np.zeros(2), np.zeros(2), np.zeros(2, np.int64)
+        self._variation, self._u_last = np.zeros(2), None
+        self._est_sq = np.zeros(len(xhat))
 
     def update(self, rows: np.ndarray) -> None:
         """Add the next consecutive rows (n, len(columns)) of the recording."""
         if not len(rows):
             return
-        t = rows[:, self._t]
+        x = np.ascontiguousarray(rows[:, self._gather].T)  # one contiguous row per signal
+        t = x[0]
         self.n += len(t)
         self._t01 = (self._t01 + t[:2].tolist())[:2]
         self._t_last = float(t[-1])
-        after = t >= self.settle_window
-        for i, (s, r) in enumerate(self._err):
-            e = (rows[:, s] - rows[:, r])[after] * R2D
-            if e.size:
-                self._err_sq[i] += float(np.sum(e**2))
-                self._err_n[i] += e.size
-                self._err_max[i] = max(self._err_max[i], float(np.max(np.abs(e))))
-        for i in range(2):
-            u = rows[:, self._u[i]]
-            commanded = np.clip(rows[:, self._cmd[i]], -self.v_max, self.v_max)
-            self._effort_sq[i] += float(np.sum(commanded**2))
-            self._u_max[i] = max(self._u_max[i], float(np.max(np.abs(u))))
-            self._saturated[i] += int(np.count_nonzero(np.abs(rows[:, self._cmd[i]] + rows[:, self._dist[i]])
-                                                       > self.v_max))
-            joined = u if self._u_last is None else np.concatenate([[self._u_last[i]], u])
-            self._variation[i] += float(np.sum(np.abs(np.diff(joined))))
-        self._u_last = rows[-1, self._u].tolist()
-        for ax, c, eps in self._phi:
+        e = (x[1:3] - x[3:5])[:, t >= self.settle_window] * R2D
+        if e.shape[1]:
+            self._err_sq += np.sum(e**2, axis=1)
+            self._err_n += e.shape[1]
+            self._err_max = np.maximum(self._err_max, np.max(np.abs(e), axis=1))
+        u, cmd = x[5:7], x[7:9]
+        self._effort_sq += np.sum(np.clip(cmd, -self.v_max, self.v_max) ** 2, axis=1)
+        self._u_max = np.maximum(self._u_max, np.max(np.abs(u), axis=1))
+        self._saturated += np.count_nonzero(np.abs(cmd + x[9:11]) > self.v_max, axis=1)
+        joined = u if self._u_last is None else np.concatenate([self._u_last, u], axis=1)
+        self._variation += np.sum(np.abs(np.diff(joined, axis=1)), axis=1)
+        self._u_last = u[:, -1:].copy()
+        for ax, i, eps in self._phi:
             for band in (*self._bands[ax][0], *self._bands[ax][1]):
-                band.update(t, rows[:, c], eps)
-        for i, (_name, xh, x) in enumerate(self._xhat):
-            self._est_sq[i] += float(np.sum(((rows[:, xh] - rows[:, x]) * R2D) ** 2))
+                band.update(t, x[i], eps)
+        if len(self._est_sq):
+            k, m = 11 + len(self._phi), len(self._est_sq)
+            self._est_sq += np.sum(((x[k:k + m] - x[k + m:k + 2 * m]) * R2D) ** 2, axis=1)
 
     def result(self) -> dict:
         """The metrics dictionary of the rows fed so far."""
-        n = self.n
+        n, counted = self.n, self._err_n
         dt = self._t01[1] - self._t01[0] if n > 1 else 0.0
         metrics: dict = {"settle_window_s": self.settle_window, "ticks": n}
-        metrics["rmse_deg"] = {ax: math.sqrt(self._err_sq[i] / self._err_n[i]) if self._err_n[i] else None
+        metrics["rmse_deg"] = {ax: math.sqrt(float(self._err_sq[i]) / counted) if counted else None
                                for i, ax in enumerate(AXES)}
-        metrics["max_abs_error_deg"] = {ax: self._err_max[i] if self._err_n[i] else None for i, ax in enumerate(AXES)}
-        metrics["control_effort"] = {m: math.sqrt(self._effort_sq[i]) for i, m in enumerate(MOTORS)}
-        metrics["control_effort_pooled"] = math.sqrt(self._effort_sq[0] + self._effort_sq[1])
-        metrics["max_abs_voltage"] = {m: self._u_max[i] for i, m in enumerate(MOTORS)}
-        metrics["saturation_fraction"] = {m: self._saturated[i] / n if n else 0.0 for i, m in enumerate(MOTORS)}
+        metrics["max_abs_error_deg"] = {ax: float(self._err_max[i]) if counted else None for i, ax in enumerate(AXES)}
+        metrics["control_effort"] = {m: math.sqrt(float(self._effort_sq[i])) for i, m in enumerate(MOTORS)}
+        metrics["control_effort_pooled"] = math.sqrt(float(self._effort_sq[0]) + float(self._effort_sq[1]))
+        metrics["max_abs_voltage"] = {m: float(self._u_max[i]) for i, m in enumerate(MOTORS)}
+        metrics["saturation_fraction"] = {m: int(self._saturated[i]) / n if n else 0.0 for i, m in enumerate(MOTORS)}
         span = n * dt if n else 1.0
-        metrics["chattering"] = {m: self._variation[i] / span if n > 1 else 0.0 for i, m in enumerate(MOTORS)}
+        metrics["chattering"] = {m: float(self._variation[i]) / span if n > 1 else 0.0 for i, m in enumerate(MOTORS)}
         metrics["sliding_epsilon"] = dict(zip(AXES, self.sliding_epsilon))
         metrics["reaching_time_s"] = {}
         end = self._t_last + dt if n else 0.0
         if n:
-            for ax, _c, _eps in self._phi:
+            for ax, _i, _eps in self._phi:
                 changes, fallback = self._bands[ax]
                 bands = [b for b in changes if b.c < end] or fallback
                 metrics["reaching_time_s"][ax] = [b.result() for b in bands if b.seen]
-        if self._xhat and n:
-            metrics["estimation_rmse"] = {name: math.sqrt(self._est_sq[i] / n) for i, (name, _xh, _x) in enumerate(self._xhat)}
+        if self._xhat_names and n:
+            metrics["estimation_rmse"] = {name: math.sqrt(float(self._est_sq[i]) / n)
+                                          for i, name in enumerate(self._xhat_names)}
         return metrics
 
 
