@@ -1,7 +1,8 @@
 """Peak memory of a logged run against its simulated length: each run in a fresh process
 (``aero2-twin run``'s Python API, log written as the run goes), peak RSS from
-``getrusage``; beside it the peak RSS of a process that only imports the twin and builds
-the same simulation (what does not grow with the run). Prints figures, no verdict.
+``getrusage``; beside it the peak RSS of a process that only imports what a run imports and
+builds its law, and of one that also builds the same simulation and runs one tick (what
+does not grow with the run). Prints figures, no verdict.
 
     python benchmarks/bench_log_memory.py [--durations 60 600 3600] [--scenario scenarios/sta3_tracking.yaml]
 """
@@ -25,8 +26,11 @@ from twin.sim.backends import make_simulation
 sc = load_scenario(sys.argv[1], sets=[f"duration={sys.argv[2]}"])
 out = sys.argv[3]
 t0 = time.perf_counter()
-if out == "-":
-    make_simulation(sc.model_copy(update={"duration": sc.control_period}))
+if out == "imports":  # the modules a run imports (scipy.signal for the observer's pole placement too)
+    sc.controller.build(sc.plant.resolved_params().linear_model(), sc.control_period, 24.0)
+    ticks = 0
+elif out == "-":  # plus the model, the law and the compiled tick loaded from numba's cache
+    make_simulation(sc.model_copy(update={"duration": sc.control_period})).run()
     ticks = 0
 else:
     ticks = run_scenario(sc, out).result.recording.n
@@ -48,8 +52,11 @@ def main() -> None:
     ap.add_argument("--durations", type=float, nargs="+", default=[60.0, 600.0, 3600.0])
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "sta3_tracking.yaml"))
     args = ap.parse_args()
+    imports = measure(args.scenario, 10.0, "imports")
     base = measure(args.scenario, 10.0, "-")
-    print(f"{Path(args.scenario).name}: a process that builds the simulation only: {base['peak_rss_mb']:.0f} MB peak RSS")
+    print(f"{Path(args.scenario).name}: a process that imports what a run imports and builds the law: "
+          f"{imports['peak_rss_mb']:.0f} MB peak RSS; one that also builds the simulation and runs one tick: "
+          f"{base['peak_rss_mb']:.0f} MB")
     print(f"  {'simulated':>10}  {'ticks':>9}  {'peak RSS':>9}  {'above that':>10}  {'wall':>7}  log size")
     for duration in args.durations:
         with tempfile.TemporaryDirectory() as tmp:

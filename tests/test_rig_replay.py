@@ -70,7 +70,7 @@ def test_excite_exports_the_program_that_the_twin_plays(tmp_path):
 @pytest.mark.parametrize("name", ["rig_two_step", "rig_excitation_rich"])
 def test_replaying_a_twin_log_reproduces_it_exactly(tmp_path, name):
     sc = load_scenario(ROOT / "scenarios" / f"{name}.yaml", sets=["duration=12.0"])
-    rec = run_scenario(sc, tmp_path / "run").result.recording
+    rec = run_scenario(sc, tmp_path / "run", whole_recording=True).result.recording
     result = replay(read_measurement(tmp_path / "run"), "quanser_aero_rig", tmp_path / "replay", figure=False)
     pred = result.prediction.channels
     for axis in ("pitch", "yaw"):

@@ -58,6 +58,8 @@ class _Band:
     settled: float | None = None    # the tick after the last one outside, s after c
 
     def update(self, t: np.ndarray, phi: np.ndarray, eps: float) -> None:
+        if not len(t) or t[0] >= self.nxt or t[-1] < self.c:
+            return
         a, b = np.searchsorted(t, self.c, "left"), np.searchsorted(t, self.nxt, "left")
         if a >= b:
             return
