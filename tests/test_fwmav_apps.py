@@ -158,10 +158,10 @@ def _compare_file(tmp_path, **extra) -> str:
     return str(path)
 
 
-def test_compare_flies_seeded_trials_per_law_and_writes_the_tables(tmp_path, capsys):
+def test_compare_flies_seeded_trials_per_law_on_workers_and_writes_the_tables_and_plots(tmp_path, capsys):
     out = tmp_path / "study"
     path = _compare_file(tmp_path)
-    assert main(["compare", path, "--out", str(out)]) == 0
+    assert main(["compare", path, "--out", str(out), "--workers", "2"]) == 0
     assert "wrote" in capsys.readouterr().out
     summary = json.loads((out / "comparison.json").read_text())
     assert summary["vehicle"] == "fwmav" and list(summary["controllers"]) == ["pd", "proposed"]
@@ -184,6 +184,8 @@ def test_compare_flies_seeded_trials_per_law_and_writes_the_tables(tmp_path, cap
     assert [r["controller"] for r in rows] == ["pd", "proposed"]
     assert float(rows[1]["rmse_roll_deg_mean"]) == pytest.approx(
         summary["controllers"]["proposed"]["metrics"]["rmse_roll_deg"]["mean"], rel=1e-5)
+    for png in ("boxplots.png", "errors.png"):  # Figs. 9 and 8
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_a_bad_mav_controller_in_a_compare_file_is_one_line_and_writes_nothing(tmp_path, capsys):

@@ -372,6 +372,8 @@ def _cmd_compare(args) -> int:
     from twin.config.compare_spec import load_compare
     from twin.config.fwmav_compare_spec import is_fwmav_compare
 
+    if (problem := _workers_problem(args.workers)) is not None:
+        return _fail(problem)
     if is_fwmav_compare(args.file):  # a plant.vehicle: fwmav base (twin/apps/cli_fwmav.py)
         from twin.apps.cli_fwmav import cmd_compare_fwmav
 
@@ -382,8 +384,6 @@ def _cmd_compare(args) -> int:
     if spec.trials * len(spec.scenarios) > MAX_COMPARE_RUNS:
         return _fail(f"{args.file}: {spec.trials} trials x {len(spec.scenarios)} controllers = "
                      f"{spec.trials * len(spec.scenarios)} runs; expected at most {MAX_COMPARE_RUNS}")
-    if (problem := _workers_problem(args.workers)) is not None:
-        return _fail(problem)
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
     prepare_policies(spec.scenarios.values(), args.file)
     total = spec.trials * len(spec.scenarios)

@@ -5,7 +5,7 @@
 others), ``metrics.json`` (per trial: RMSE, effort, largest angles, real-time factor) and
 ``scenario.yaml`` (the metrics from t = 2 s, after the take-off). ``validate`` prints the
 resolved scenario. ``compare FILE`` with a MAV base scenario flies every listed law's
-trials (twin/pipeline/fwmav_compare.py) into a staged folder. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
+trials on ``--workers`` processes (twin/pipeline/fwmav_compare.py) into a staged folder. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
 as JSON (twin/analysis/fwmav_figures.py).
 """
 
@@ -86,7 +86,7 @@ def cmd_compare_fwmav(args) -> int:
               end="", file=sys.stderr, flush=True)
 
     with staged_folder(out_dir) as stage:  # replaced whole when complete
-        summary = run_fwmav_compare(spec, stage.path, progress=show)
+        summary = run_fwmav_compare(spec, stage.path, workers=args.workers, progress=show)
     print(file=sys.stderr)
     keys = (("rmse_roll_deg", "RMSE roll deg"), ("rmse_pitch_deg", "RMSE pitch deg"), ("effort_roll", "effort roll"),
             ("effort_pitch", "effort pitch"))
@@ -97,7 +97,7 @@ def cmd_compare_fwmav(args) -> int:
         cells = ["-" if c["metrics"][k]["mean"] is None else f"{c['metrics'][k]['mean']:.3f} +- {c['metrics'][k]['std']:.3f}"
                  for k, _ in keys]
         print(f"{label:<{width}}" + "".join(f"{x:>20}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
-    print(f"wrote {out_dir}/comparison.json, comparison.csv, runs/")
+    print(f"wrote {out_dir}/comparison.json, comparison.csv, boxplots.png, errors.png, runs/")
     return sum(c["n_failed"] for c in summary["controllers"].values())
 
 

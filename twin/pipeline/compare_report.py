@@ -22,7 +22,11 @@ from twin.pipeline.compare_trials import METRIC_KEYS
 from twin.config.compare_spec import CompareSpec
 from twin.core.files import write_atomic
 
-__all__ = ["summary_of", "write_report", "mean_std", "comparison_csv"]
+__all__ = ["summary_of", "write_report", "mean_std", "comparison_csv", "write_plots", "AERO2_BOXES"]
+
+AERO2_BOXES = (("rmse_deg.pitch", "pitch RMSE (deg)"), ("rmse_deg.yaw", "yaw RMSE (deg)"),
+               ("control_effort_pooled", "control effort (V)"))
+"""The Aero 2 study's box plots: (metric key, title) per panel."""
 
 _TRIAL_KEYS = ("trial", "seed", "status", "error", "values", "uncertainty", "dummy_mass_azimuth_deg")
 
@@ -71,7 +75,7 @@ def write_report(summary: dict, results: list[dict], out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "comparison.json", json.dumps(summary, indent=2).encode())
     write_atomic(out / "comparison.csv", comparison_csv(summary, METRIC_KEYS, kind="type").encode())
-    _plots(results, list(summary["controllers"]), out)
+    write_plots(results, list(summary["controllers"]), out, boxes=AERO2_BOXES, axes=("pitch", "yaw"))
 
 
 def _png(fig) -> bytes:
@@ -83,15 +87,18 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def _plots(results: list[dict], labels: list[str], out: Path) -> None:
+def write_plots(results: list[dict], labels: list[str], out: Path, *, boxes: tuple[tuple[str, str], ...],
+                axes: tuple[str, ...]) -> None:
+    """boxplots.png (one panel per (metric key, title) of ``boxes``, a box per controller, over
+    its finished trials' ``values``) and errors.png (per name of ``axes``, the mean +- 1 std
+    over trials of each controller's ``series[axis]``, deg, against ``series["t"]``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
-    for ax, key, title in zip(axes, ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort_pooled"),
-                              ("pitch RMSE (deg)", "yaw RMSE (deg)", "control effort (V)")):
+    fig, panels = plt.subplots(1, len(boxes), figsize=(4.3 * len(boxes), 4.2), squeeze=False)
+    for ax, (key, title) in zip(panels[0], boxes):
         data = [[r["values"][key] for r in results if r["label"] == lb and r["status"] == "ok"
                  and r["values"][key] is not None] for lb in labels]
         ax.boxplot([d if d else [np.nan] for d in data])
@@ -101,8 +108,8 @@ def _plots(results: list[dict], labels: list[str], out: Path) -> None:
     fig.tight_layout()
     write_atomic(out / "boxplots.png", _png(fig))
 
-    fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
-    for ax, axis in zip(axes, ("pitch", "yaw")):
+    fig, rows = plt.subplots(len(axes), 1, figsize=(11, 3.25 * len(axes)), sharex=True, squeeze=False)
+    for ax, axis in zip(rows[:, 0], axes):
         for lb in labels:
             runs = [r["series"] for r in results if r["label"] == lb and r["status"] == "ok"]
             if not runs:
@@ -115,8 +122,8 @@ def _plots(results: list[dict], labels: list[str], out: Path) -> None:
             ax.fill_between(t, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
         ax.set_ylabel(f"{axis} error (deg)")
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
-    axes[-1].set_xlabel("t (s)")
+    rows[0, 0].legend(loc="upper right", fontsize=8, ncol=3)
+    rows[-1, 0].set_xlabel("t (s)")
     fig.suptitle("tracking error: mean +- 1 std over trials")
     fig.tight_layout()
     write_atomic(out / "errors.png", _png(fig))
