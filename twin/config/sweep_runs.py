@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -65,9 +65,13 @@ def _product(lists: list[list[Any]]) -> list[tuple]:
 
 def expand_runs(name: str, base: dict, *, grid: Mapping[str, list[Any]], random_seed: int,
                 random_axes: Mapping[str, Distribution], trials: int, set_keys: Sequence[str], source: str,
-                base_source: str, base_prefix: str) -> list[SweepRun]:
-    """Every run of the sweep, its scenario parsed; a value the scenario refuses is one
-    line naming the axis (``set``/``grid``: raised; a random draw: that run is invalid)."""
+                base_source: str, base_prefix: str,
+                parse: Callable[[dict, str], Any] | None = None) -> list[SweepRun]:
+    """Every run of the sweep, its scenario parsed by ``parse`` (raw mapping, source -> scenario;
+    default: the Aero 2's :func:`~twin.config.scenario.parse_scenario`);
+    a value the scenario refuses is one line naming the axis (``set``/``grid``: raised; a random
+    draw: that run is invalid)."""
+    parse = parse or parse_scenario
     grid_keys = list(grid)
     base_seed = base.get("seed", 0)
     runs: list[SweepRun] = []
@@ -91,7 +95,7 @@ def expand_runs(name: str, base: dict, *, grid: Mapping[str, list[Any]], random_
     for run in runs:
         try:
             parsed.append(SweepRun(run.index, run.trial, run.seed, run.params, run.raw,
-                                   parse_scenario(run.raw, f"run {run.id}")))
+                                   parse(run.raw, f"run {run.id}")))
         except ScenarioError as err:
             named = _axis_error(err, axes, run, source, base_source, base_prefix)
             if not named.key.startswith("random.axes."):

@@ -15,6 +15,8 @@ Sweep file (YAML; unknown keys are errors)::
         plant.overrides.Jp: {normal: [0.0232, 0.0010]}     # mean, standard deviation
     trials: 2                       # runs per grid point; trial t uses scenario seed + t
 
+A base scenario with ``plant.vehicle: fwmav`` is the four-wing MAV's
+(:mod:`twin.config.fwmav_scenario`; its runs fly through :mod:`twin.pipeline.fwmav_sweep`).
 Key paths are those of ``aero2-twin run --set`` (list items by index:
 ``disturbances.0.amplitude``). :func:`load_sweep` validates the file, then expands it into
 its run list (:mod:`twin.config.sweep_runs`), validating every run's scenario: a key path
@@ -35,6 +37,7 @@ import numpy as np
 from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 
 from twin.core.errors import KeyedError, ScenarioError
+from twin.config.fwmav_scenario import is_fwmav, parse_fwmav_scenario
 from twin.config.scenario import load_yaml, validation_error
 from twin.core.strict import StrictModel
 from twin.config.sweep_runs import SweepRun, assign, expand_runs
@@ -147,5 +150,6 @@ def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
                                             f"most {MAX_RUNS} (validating each takes about a millisecond)")
     runs = expand_runs(spec.name, base, grid=spec.grid, random_seed=spec.random.seed if spec.random else 0,
                        random_axes=dict(spec.random.axes) if spec.random else {}, trials=spec.trials,
-                       set_keys=list(sets), source=source, base_source=base_source, base_prefix=base_prefix)
+                       set_keys=list(sets), source=source, base_source=base_source, base_prefix=base_prefix,
+                       parse=parse_fwmav_scenario if is_fwmav(base) else None)
     return spec, runs

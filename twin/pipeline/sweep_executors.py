@@ -6,7 +6,7 @@
   shard with one thread and writes its records, so metrics and files are spread too);
   with one, in this process.
 * ``local``: the worker pool of :mod:`twin.sim.pool`, N processes, one run per task with
-  the run's own ``controller.backend``.
+  the run's own ``controller.backend`` (a four-wing MAV run: :mod:`twin.pipeline.fwmav_sweep`).
 * ``ray``: the same tasks as Ray remote functions; ``address`` joins a cluster, none
   starts a local one with N CPUs (shut down when the sweep ends, on errors and Ctrl-C
   too). Optional extra: ``pip install 'aero2-twin[cluster]'``.
@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Literal
 
 from twin.pipeline.batchable import batchable
+from twin.pipeline.fwmav_sweep import execute_fwmav_run, is_fwmav_run
 from twin.pipeline.sweep_records import failed, finish
 from twin.core.errors import ScenarioError
 from twin.config.sweep_runs import SweepRun
@@ -43,6 +44,8 @@ _MODEL_CACHE: dict = {}
 
 def compilable(runs: Sequence[SweepRun]) -> bool:
     """Whether the valid runs can go to the batch executor (:func:`twin.pipeline.batchable.batchable`)."""
+    if any(is_fwmav_run(r) for r in runs):
+        return False
     return batchable(r.scenario for r in runs if r.scenario is not None)
 
 
@@ -53,6 +56,8 @@ def execute_run(run: SweepRun, out_dir: str | None, logs: bool = False) -> dict:
     out = Path(out_dir) if out_dir is not None else None
     if run.scenario is None:
         return failed(run, run.invalid or "invalid scenario", out)
+    if is_fwmav_run(run):  # the four-wing MAV (twin/pipeline/fwmav_sweep.py)
+        return execute_fwmav_run(run, out_dir, logs)
     try:
         scenario = run.scenario
         if scenario.controller.backend == "compiled":

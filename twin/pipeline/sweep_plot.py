@@ -38,7 +38,8 @@ def axis_values(cells: Sequence[str]) -> tuple[list[str], list[str]]:
 
 def plot_rmse_map(results_csv: str | Path, out_png: str | Path, *, x: str | None = None,
                   y: str | None = None) -> Path:
-    """Heat maps of the pitch and yaw RMSE (deg) over two parameter columns.
+    """Heat maps of the RMSE (deg) of each axis the table has (``rmse_deg.<axis>``: the Aero 2's
+    pitch and yaw, the MAV's roll and pitch) over two parameter columns.
 
     x, y default to the first two parameter columns of the table; runs that differ in the
     other columns (and trials) are averaged; failed runs are left out (grey cells).
@@ -64,8 +65,9 @@ def plot_rmse_map(results_csv: str | Path, out_png: str | Path, *, x: str | None
     xs, xlabels = axis_values([r[x] for r in rows])
     ys, ylabels = axis_values([r[y] for r in rows]) if y else ([""], [""])
     xi, yi = {v: j for j, v in enumerate(xs)}, {v: i for i, v in enumerate(ys)}
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
-    for ax, axis in zip(axes, ("pitch", "yaw")):
+    names = [a for a in ("roll", "pitch", "yaw") if f"rmse_deg.{a}" in columns] or ["pitch", "yaw"]
+    fig, axes = plt.subplots(1, len(names), figsize=(5.5 * len(names), 4.2), constrained_layout=True, squeeze=False)
+    for ax, axis in zip(axes[0], names):
         grid = np.full((len(ys), len(xs)), np.nan)
         sums: dict[tuple[int, int], list[float]] = {}
         for r in rows:
