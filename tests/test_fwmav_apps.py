@@ -140,6 +140,33 @@ def test_view_serves_the_mav_and_poses_it_from_the_log(flight):
                                                                                                 "pitch angle"]
 
 
+def test_the_viewer_flaps_the_wings_at_the_logged_phase(flight):
+    from twin.apps.viewer_fwmav import FwmavLogViewer
+
+    replay = load_fwmav_replay(flight)
+    reference = load_fwmav_replay(flight)        # posed by hand here: where each wing must be
+    data = mujoco.MjData(reference.model)
+    with FwmavLogViewer([replay], port=_free_port()) as viewer:
+        # the body's mjviser mesh leaves the wings out: each is its own node
+        assert all(replay.model.geom_rgba[replay.model.geom(n).id, 3] == 0 for n in WINGS)
+        tips = []
+        for t in (0.40, 0.42, 0.44):   # a quarter of a 12.5 Hz stroke apart
+            viewer.timeline.value = t
+            reference.pose(data, t)
+            for name in WINGS:
+                pos, quat = viewer.scene.wing_pose(name)
+                gid = reference.model.geom(name).id
+                q = np.zeros(4)
+                mujoco.mju_mat2Quat(q, data.geom_xmat[gid])
+                np.testing.assert_allclose(pos, data.geom_xpos[gid], atol=1e-6)
+                assert min(np.abs(quat - q).max(), np.abs(quat + q).max()) < 1e-6
+            body = data.xpos[reference.model.body(BODY).id]
+            tips.append(viewer.scene.wing_pose(WINGS[0])[0] - body)   # the wing's centre about the body
+        moved = max(float(np.linalg.norm(tips[i] - tips[j])) for i in range(3) for j in range(i))
+        assert moved > 0.01    # the wing's centre swings by centimetres: it flaps
+
+
+
 def test_view_of_a_mav_flight_beside_an_aero2_log_is_one_line(flight, tmp_path, capsys):
     other = tmp_path / "log.mcap"
     other.write_text("not a MAV log")

@@ -56,7 +56,7 @@ class LogViewer(ServedPage):
         try:
             self.server.gui.configure_theme(control_width="large", show_share_button=False, dark_mode=False)
             set_default_camera(self.server)
-            self.scene = Aero2Scene(self.server, self.replays)
+            self.scene = self._make_scene()
             self._lock = threading.RLock()
             self.playing = False
             self._panels_dirty = True
@@ -116,6 +116,10 @@ class LogViewer(ServedPage):
         vf, vb = r.value_at("u_applied.front", t), r.value_at("u_applied.back", t)
         return (f"**t = {t:.2f} s** · pitch {pitch * R2D:+.2f}° · yaw {yaw * R2D:+.2f}° · "
                 f"Vp {vf:+.2f} V · Vy {vb:+.2f} V")
+
+    def _make_scene(self) -> Aero2Scene:
+        """The 3D scene of the runs (a vehicle's viewer draws its own)."""
+        return Aero2Scene(self.server, self.replays)
 
     def _panel_specs(self, primary: Replay, ghost_labels: list[str]) -> list[PanelSpec]:
         """The panels of the selected run, with the ghosts' series labelled ``ghost_labels``."""
