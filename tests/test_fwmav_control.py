@@ -123,3 +123,16 @@ def test_fig5_the_twin_oscillates_below_the_critical_bandwidth_and_settles_above
     assert low.final_amplitude_rad > 0.02            # a sustained oscillation of the sliding motion
     assert high.growth_rate_1_s is not None and high.growth_rate_1_s < 0 and high.final_amplitude_rad < 1e-3
     assert crossing is not None and 24.0 < crossing < 35.0
+
+
+def test_fig7_the_very_fast_set_runs_a_saturated_relay_cycle_and_the_fast_set_stays_off_the_limit():
+    from twin.analysis.fwmav_figures import fig7_poles, relay_cycle
+
+    out = fig7_poles(load_fwmav_scenario(SCEN.format("fig7_poles")))
+    vf, fast = out["very_fast"], out["fast"]
+    assert fast["saturated_fraction"] == 0.0 and vf["saturated_fraction"] > 0.1
+    assert vf["rate_amp_deg_s"] > 5.0 * fast["rate_amp_deg_s"]
+    # a square wave of acceleration: the angle amplitude follows from the rate amplitude and the frequency
+    relay = relay_cycle(math.radians(vf["rate_amp_deg_s"]), vf["frequency_hz"])
+    assert relay["angle_amp_deg"] == pytest.approx(vf["angle_amp_deg"], rel=0.3)
+    assert out["paper_relay"]["angle_amp_deg"] == pytest.approx(10.0)

@@ -15,7 +15,11 @@
   (:func:`twin.analysis.stability_check.zero_crossing`).
 * Fig. 6: the barrier SMC with no observer, a P observer and the PI observer, the notch on.
 * Fig. 7: the proposed law with the three pole sets: the oscillation of pitch and pitch
-  rate and the mean distance |s| to the manifold after the take-off transient.
+  rate, its frequency and the mean distance |s| to the manifold after the take-off
+  transient, and how much of the time the wing-root deflection sits at its limit. A cycle
+  that saturates the input is a square wave of angular acceleration (a relay cycle): its
+  rate is a triangle of amplitude a/(4f) and its angle a/(32 f^2), so the amplitude falls
+  with the square of the frequency (:func:`relay_cycle`).
 * Figs. 8-9: the four laws over the trials of a flight scenario: RMSE and effort.
 """
 
@@ -26,6 +30,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from scipy.linalg import eigvals
+from scipy.signal import periodogram
 
 from controllers.pi_observer_mimo import observer_gains, set_poles
 from twin.analysis.stability import actuator_ss, critical_bandwidth
@@ -34,8 +39,13 @@ from twin.config.fwmav_scenario import FwmavScenario, derive
 from twin.plant.fwmav.control import LAWS, AxisDesign
 from twin.sim.fwmav_run import FlightResult, design_model, fly, fly_trials
 
-__all__ = ["sliding_zeros", "fig5_prediction", "fig5_twin_sweep", "oscillation", "fig6_observers", "fig7_poles",
-           "fig89_comparison"]
+__all__ = ["sliding_zeros", "fig5_prediction", "fig5_twin_sweep", "oscillation", "relay_cycle", "fig6_observers",
+           "fig7_poles", "fig89_comparison", "PAPER_FIG7_ANGLE_DEG", "PAPER_FIG7_RATE_DEG_S"]
+
+PAPER_FIG7_ANGLE_DEG = 10.0
+"""Fig. 7: the very fast set's pitch angle oscillates within +-10 deg ..."""
+PAPER_FIG7_RATE_DEG_S = 150.0
+"""... and its pitch rate within +-150 deg/s."""
 
 
 def sliding_zeros(design: AxisDesign, *, lam: float, poles: str | Sequence[float], bandwidth_rad_s: float,
@@ -102,14 +112,26 @@ def fig5_twin_sweep(sc: FwmavScenario, bandwidths: Sequence[float], *, offset_de
 
 
 def oscillation(r: FlightResult, axis: str = "pitch", *, skip_s: float = 2.0) -> dict[str, float]:
-    """Half peak-to-peak of the angle (deg) and rate (deg/s) about their means, and the mean |s| (rad/s),
-    over ``t >= skip_s``."""
+    """Half peak-to-peak of the angle (deg) and rate (deg/s) about their means, the mean |s| (rad/s)
+    and the angle's dominant frequency (Hz: the periodogram's peak within 0.5-20 Hz, linear trend
+    removed), over ``t >= skip_s``."""
     keep = r["t"] >= skip_s
     rate = {"pitch": "rate.q", "roll": "rate.p"}[axis]
     a = np.degrees(r[f"att.{axis}"][keep])
     w = np.degrees(r[rate][keep])
+    f, power = periodogram(a, fs=r.scenario.controller.rate_hz, detrend="linear")
+    band = (f >= 0.5) & (f <= 20.0)
     return {"angle_amp_deg": float((a.max() - a.min()) / 2), "rate_amp_deg_s": float((w.max() - w.min()) / 2),
-            "mean_abs_s": float(np.mean(np.abs(r[f"s.{axis}"][keep])))}
+            "mean_abs_s": float(np.mean(np.abs(r[f"s.{axis}"][keep]))),
+            "frequency_hz": float(f[band][np.argmax(power[band])]) if band.any() else math.nan}
+
+
+def relay_cycle(rate_amp_rad_s: float, frequency_hz: float) -> dict[str, float]:
+    """The square-wave (bang-bang) limit cycle of a double integrator with that rate amplitude and
+    frequency: the angular acceleration it switches between (``4 f w``, rad/s^2: the rate is a
+    triangle of amplitude a T / 4) and the angle amplitude it gives (``a / (32 f^2)``, deg)."""
+    accel = 4.0 * frequency_hz * rate_amp_rad_s
+    return {"accel_rad_s2": accel, "angle_amp_deg": math.degrees(accel / (32.0 * frequency_hz ** 2))}
 
 
 def fig6_observers(sc: FwmavScenario) -> dict[str, dict[str, float]]:
@@ -123,9 +145,23 @@ def fig6_observers(sc: FwmavScenario) -> dict[str, dict[str, float]]:
 
 
 def fig7_poles(sc: FwmavScenario) -> dict[str, dict[str, float]]:
-    """The proposed law with each pole set: oscillation and distance to the manifold."""
-    return {name: oscillation(fly(derive(sc, {"controller.poles": name})), "pitch")
-            for name in ("nominal", "fast", "very_fast")}
+    """The proposed law with each pole set: oscillation and distance to the manifold (:func:`oscillation`),
+    the fraction of ticks with the wing-root deflection at its limit (``saturated_fraction``: |act.e| >= 0.99)
+    and, for a cycle that saturates, the acceleration of the relay cycle of that rate amplitude and
+    frequency (``relay_accel_rad_s2``), and the paper's amplitudes read as a square-wave cycle (``paper_relay``: :func:`relay_cycle` at
+    +-150 deg/s and the frequency that gives +-10 deg with it)."""
+    out: dict[str, dict[str, float]] = {}
+    for name in ("nominal", "fast", "very_fast"):
+        r = fly(derive(sc, {"controller.poles": name}))
+        keep = r["t"] >= 2.0
+        osc = oscillation(r, "pitch")
+        saturated = float(np.mean(np.abs(r["act.e"][keep]) >= 0.99))
+        relay = relay_cycle(math.radians(osc["rate_amp_deg_s"]), osc["frequency_hz"]) if saturated > 0 else None
+        out[name] = {**osc, "saturated_fraction": saturated,
+                     "relay_accel_rad_s2": relay["accel_rad_s2"] if relay else None}
+    rate, angle = math.radians(PAPER_FIG7_RATE_DEG_S), math.radians(PAPER_FIG7_ANGLE_DEG)
+    out["paper_relay"] = {"frequency_hz": rate / (8.0 * angle), **relay_cycle(rate, rate / (8.0 * angle))}
+    return out
 
 
 def fig89_comparison(sc: FwmavScenario, laws: Sequence[str] = LAWS) -> dict[str, dict[str, list[float]]]:
