@@ -215,6 +215,28 @@ def test_compare_flies_seeded_trials_per_law_on_workers_and_writes_the_tables_an
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_a_mav_trial_that_raises_in_its_worker_is_recorded_failed_and_the_study_goes_on(tmp_path, monkeypatch,
+                                                                                         capsys):
+    import twin.pipeline.fwmav_compare as fc
+
+    real = fc.fly
+
+    def fly_or_fail(sc, *, trial=0, designs=None):
+        if sc.controller.law == "pd" and trial == 1:
+            raise FloatingPointError("the state became non-finite")
+        return real(sc, trial=trial, designs=designs)
+
+    monkeypatch.setattr(fc, "fly", fly_or_fail)       # the forked workers inherit it
+    out = tmp_path / "study"
+    assert main(["compare", _compare_file(tmp_path), "--out", str(out), "--workers", "2"]) == 3
+    assert "1 run(s) failed" in capsys.readouterr().err
+    pd = json.loads((out / "comparison.json").read_text())["controllers"]["pd"]
+    assert (pd["n_ok"], pd["n_failed"]) == (1, 1)
+    assert pd["trials"][1]["error"] == "FloatingPointError: the state became non-finite"
+    assert json.loads((out / "runs" / "pd" / "trial_1" / "metrics.json").read_text())["status"] == "failed"
+    assert (out / "boxplots.png").is_file()
+
+
 def test_a_bad_mav_controller_in_a_compare_file_is_one_line_and_writes_nothing(tmp_path, capsys):
     path = _compare_file(tmp_path, controllers={"x": {"law": "lqr"}})
     out = tmp_path / "study"
