@@ -78,13 +78,14 @@ class McapStream:
                  attachments: Sequence[tuple[str, str, bytes]] = (), chunk_bytes: int = CHUNK_BYTES) -> None:
         self._stream, self._chunk_bytes = stream, chunk_bytes
         self._rb = RecordBuilder()
+        self._ib = RecordBuilder()  # the chunk index records, kept for the summary
         self._cctx = zstd_compressor()
         self._schemas = [Schema(id=i, name=c.schema_name, encoding=c.schema_encoding, data=c.schema)
                          for i, c in enumerate(channels, start=1)]
         self._channels = [Channel(id=i, topic=c.topic, message_encoding=c.message_encoding, schema_id=i, metadata={})
                           for i, c in enumerate(channels, start=1)]
         self._counts = np.zeros(len(channels) + 1, np.int64)
-        self._chunk_index: list[ChunkIndex] = []
+        self._chunk_index: list[bytes] = []  # serialised ChunkIndex records (~150 B per chunk, not ~1.5 kB objects)
         self._meta_index: list[MetadataIndex] = []
         self._att_index: list[AttachmentIndex] = []
         self._t_min: int | None = None
@@ -168,11 +169,12 @@ class McapStream:
             record = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)) + body
             self._stream.write(record)
             self._pos += len(record)
-        self._chunk_index.append(ChunkIndex(
+        ChunkIndex(
             message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
             chunk_start_offset=chunk_start, chunk_length=chunk_length, message_index_offsets=index_offsets,
             message_index_length=self._pos - index_start, compression="zstd", compressed_size=len(compressed),
-            uncompressed_size=len(records)))
+            uncompressed_size=len(records)).write(self._ib)
+        self._chunk_index.append(self._ib.end())
 
     def finish(self, metadata: Sequence[tuple[str, dict[str, str]]] = ()) -> None:
         """Write the last ``metadata`` records, DataEnd, the summary, the Footer (with the
@@ -198,7 +200,10 @@ class McapStream:
                                 (Opcode.METADATA_INDEX, self._meta_index)):
             start = sb.count
             for record in records:
-                record.write(sb)
+                if isinstance(record, bytes):  # already serialised (the chunk index)
+                    sb.write(record)
+                else:
+                    record.write(sb)
             groups.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
                                         group_length=sb.count - start))
         summary_offset_start = summary_start + sb.count
