@@ -127,7 +127,7 @@ def write_outputs(result: RunResult, out_dir: str | Path) -> dict:
 
 def _write_outputs(result: RunResult, out: Path, finish_log: Callable[[str], None],
                    refinish_log: Callable[[str], None], log_s: float = 0.0,
-                   online: OnlineMetrics | None = None) -> dict:
+                   online: OnlineMetrics | None = None, scenario_yaml: str | None = None) -> dict:
     """scenario.yaml, the end of the log (``finish_log(scenario_yaml)``) and metrics.json, with
     SIGINT/SIGTERM held: a signal marks the run ``interrupted``, the log's status is then
     written again (``refinish_log``), and the signal is raised again afterwards."""
@@ -142,7 +142,7 @@ def _write_outputs(result: RunResult, out: Path, finish_log: Callable[[str], Non
                             "(the simulation had finished)")
             return True
 
-        text = scenario_to_yaml(result.scenario)
+        text = scenario_to_yaml(result.scenario) if scenario_yaml is None else scenario_yaml
         write_atomic(out / "scenario.yaml", text)
         t0 = time.perf_counter()
         signalled()
@@ -189,9 +189,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, drive
         sim = make_simulation(scenario, block_s=None if whole_recording else BLOCK_S)
         sinks = open_sinks(channel_specs(sim.recording.columns, scene=True)) if open_sinks else ()
         online = online_metrics(scenario, sim)
+        text = scenario_to_yaml(scenario)
         with open(stage.path / "log.mcap", "wb") as stream:  # written as the run goes
             writer = LogWriter(stream, sim.recording.columns, every=scenario.ticks_per_log,
-                               period=scenario.control_period, scenario_yaml=scenario_to_yaml(scenario),
+                               period=scenario.control_period, scenario_yaml=text,
                                model=sim.model, log_rate_hz=scenario.log.rate, sinks=sinks)
             logging_s = [0.0]
 
@@ -206,7 +207,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, drive
             with interrupts.held(redeliver=False):  # a signal now: outputs completed, "interrupted"
                 metrics = _write_outputs(result, stage.path, lambda _text: writer.finish(result.status, result.error),
                                          lambda _text: writer.refinish(result.status, result.error), logging_s[0],
-                                         online)
+                                         online, text)
                 os.fsync(stream.fileno())
             stage.commit()
     return RunOutput(result, metrics, Path(out_dir), stage.earlier)
