@@ -28,6 +28,11 @@ controller=...)``) runs between the kernel's measurement and actuation halves; s
 references and disturbances the host replaces (``ref_pitch``, ``ref_yaw``,
 ``disturbances``, set before :meth:`Simulation.reset`: the live viewer's).
 
+With ``block_s`` the recording holds one block of ticks that the host hands to ``run``'s
+``on_rows`` after each simulated second and reuses when full (flat memory for long runs:
+:class:`~twin.sim.recording.RowFeed`); the rows handed on are the whole-run recording to
+the last bit.
+
 If the state or a command becomes non-finite the run stops with
 :class:`~twin.core.errors.NonFiniteStateError`; what was recorded up to then is kept in the
 result (``status = "failed"``), as it is on Ctrl-C (``status = "interrupted"``).
@@ -336,7 +341,8 @@ class Simulation:
 
     def step_ticks(self, n: int) -> int:
         """Advance up to ``n`` control ticks with the explicit loop (no callback installed),
-        stopping at the scenario's end; returns the ticks done. Raises
+        stopping at the scenario's end (and at the end of a block recording's block); returns
+        the ticks done. Raises
         :class:`NonFiniteStateError` like :meth:`run` (used by the live viewer)."""
         warns = WarningCapture().install()  # no MUJOCO_LOG.TXT, nothing printed
         try:
