@@ -92,3 +92,56 @@ def test_a_logged_run_in_blocks_writes_the_log_and_metrics_of_the_whole_recordin
     for timing in ("wall_s", "realtime_factor", "log_write_s"):
         a.pop(timing), b.pop(timing)
     assert a == b
+
+
+class _FailsAt:
+    """A host law (proportional on the measured angles) that raises at ``t_fail`` s."""
+
+    signal_names: tuple[str, ...] = ("e.pitch",)
+    sliding_names: tuple[str, ...] = ()
+
+    def __init__(self, t_fail: float) -> None:
+        self.t_fail, self._e = t_fail, 0.0
+
+    def reset(self) -> None:
+        self._e = 0.0
+
+    def update(self, t, y, r):
+        if t >= self.t_fail:
+            raise RuntimeError("law failed")
+        self._e = r[0] - y[0]
+        return (5.0 * self._e, 0.0)
+
+    def signals(self):
+        return (self._e,)
+
+
+def test_a_run_that_fails_after_its_first_blocks_hands_on_every_row_it_recorded():
+    sc = _scenario("python")
+    whole = Simulation(sc, controller=_FailsAt(2.5)).run()
+    result, rows = _blocked(Simulation(sc, controller=_FailsAt(2.5), block_s=1.0))
+    assert result.status == whole.status == "failed" and "law failed" in result.error
+    assert result.recording.n == whole.recording.n == 2500 and result.recording.start == 2000
+    assert np.array_equal(rows, whole.recording.data)
+
+
+@pytest.mark.parametrize("tick", ["compiled", "plain"])
+def test_the_tick_refuses_to_write_past_a_full_block(tick, monkeypatch):
+    import mujoco
+
+    from twin.sim.kernels import layout as L
+    from twin.sim.runtime import failure_of
+
+    monkeypatch.setenv("AERO2_TWIN_TICK", tick)
+    sim = Simulation(_scenario("python"), block_s=1.0)
+    sim.reset()
+    m, d, ud = sim.model, sim.data, sim.data.userdata
+
+    def call() -> int:  # one mjcb_control call as MuJoCo makes it (positions of this qpos first)
+        mujoco.mj_kinematics(m, d)
+        return sim._entries["control_at"](ud, d.time)
+
+    status = [call() or mujoco.mj_step(m, d) for _ in range(1000)]
+    assert not any(status) and ud[L.TICK] == 1000  # the block is full; the host did not move it on
+    assert call() == L.STATUS_BLOCK_FULL
+    assert ud[L.TICK] == 1000 and "the recording block was full" in str(failure_of(ud))
