@@ -3,9 +3,10 @@
 Claims: with the recording in blocks (the kernel writes tick k at row k - block_start of a
 reused block, the noise drawn block by block), the rows handed on as the run goes are the
 whole-run recording to the last bit, for the Python backend (compiled and plain tick, both
-drivers), the compiled backend and a Batch; a recording past its first block refuses to
-pose as the whole run; a logged run in blocks writes the same log and metrics as one with
-the whole recording in memory.
+drivers), the compiled backend and a Batch, and for a run that fails after its first blocks;
+a recording past its first block refuses to pose as the whole run; the tick refuses to write
+past a full block; a logged run in blocks writes the same log and metrics as one with the
+whole recording in memory.
 """
 
 from __future__ import annotations
