@@ -2,7 +2,7 @@
 
 Continuous law (6): ``xhat' = A xhat + B u + L (y - C xhat)``, error dynamics (7):
 ``e' = (A - L C) e``. L places the eigenvalues of ``A - L C`` at the given poles
-(``scipy.signal.place_poles`` on the dual pair (A^T, C^T)).
+(Tits & Yang's robust placement on the dual pair (A^T, C^T), :mod:`controllers.pole_placement`).
 
 Discretisation: the observer is run at the controller period T. Between ticks the
 input u and the measurement y are held constant (zero-order hold, as the sampled
@@ -21,6 +21,7 @@ from controllers import kernels
 from controllers.base import KernelBlock
 from controllers.discretize import zoh
 from controllers.linear_model import LinearModel
+from controllers.pole_placement import place_real_poles
 
 __all__ = ["LuenbergerObserver", "observer_gain", "discretize_observer"]
 
@@ -35,9 +36,7 @@ def observer_gain(model: LinearModel, poles: Sequence[float]) -> np.ndarray:
         raise ValueError(f"expected {model.A.shape[0]} observer poles, got {poles.shape[0]}")
     if np.any(poles >= 0):
         raise ValueError("observer poles must be negative (stable)")
-    from scipy.signal import place_poles  # here: only pole placement needs scipy.signal (a second to import)
-
-    return place_poles(model.A.T, model.C.T, poles).gain_matrix.T
+    return place_real_poles(model.A.T, model.C.T, poles).T
 
 
 def discretize_observer(model: LinearModel, L: np.ndarray, period: float):

@@ -42,6 +42,7 @@ from controllers import kernels
 from controllers.discretize import zoh
 from controllers.base import KernelBlock
 from controllers.linear_model import LinearModel
+from controllers.pole_placement import place_real_poles
 
 __all__ = ["POLE_SETS", "axis_poles", "AxisObserver", "AxisObserverPair"]
 
@@ -64,9 +65,7 @@ def observer_design(a0: float, a1: float, poles: Sequence[float], *, integral: b
     A = np.array([[0.0, 1.0, 0.0], [a0, a1, 1.0], [0.0, 0.0, 0.0]])[:n, :n]
     C = np.zeros((1, n))
     C[0, 0] = 1.0
-    from scipy.signal import place_poles  # here: only pole placement needs scipy.signal (a second to import)
-
-    L = place_poles(A.T, C.T, np.asarray(poles, dtype=float)).gain_matrix.T  # (n, 1)
+    L = place_real_poles(A.T, C.T, poles).T  # (n, 1)
     return A, C, L
 
 

@@ -28,8 +28,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import expm
-from scipy.signal import place_poles
+
+from controllers.pole_placement import place_real_poles
 
 __all__ = ["PAPER_POLE_SETS", "set_poles", "observer_gains", "observer_step", "MimoObserver"]
 
@@ -66,11 +66,11 @@ def observer_gains(A: np.ndarray, B: np.ndarray, C: np.ndarray, poles: Sequence[
         Cp = np.hstack([C, np.zeros((l, 1))])
         if p.size != n + 1:
             raise ValueError(f"expected {n + 1} poles for the PI observer, got {p.size}")
-        L = place_poles(Ap.T, Cp.T, p).gain_matrix.T
+        L = place_real_poles(Ap.T, Cp.T, p).T
         return L[:n], L[n:]
     if p.size != n:
         raise ValueError(f"expected {n} poles for the P observer, got {p.size}")
-    return place_poles(A.T, C.T, p).gain_matrix.T, np.zeros((1, l))
+    return place_real_poles(A.T, C.T, p).T, np.zeros((1, l))
 
 
 def observer_step(a, fd: int, gd: int, z: int, k: int, nu_cmd: float, y0: float, y1: float) -> None:
@@ -117,6 +117,8 @@ class MimoObserver:
         M[:k, :k], M[:k, k:] = F, G
         if l != 2:
             raise ValueError(f"the observer takes two outputs (rate, angle), got {l}")
+        from scipy.linalg import expm  # here: importing the module loads no scipy
+
         E = expm(M * period)
         self.Fd, self.Gd = E[:k, :k], E[:k, k:]
         self.k = k
