@@ -1,9 +1,10 @@
 """The first run on a machine and the warm start, in fresh processes (prints figures and ratios, no verdicts).
 
-    python benchmarks/bench_first_run.py [--repeats 3] [--scenario scenarios/sta3_tracking.yaml]
+    python benchmarks/bench_first_run.py [--repeats 3] [--scenario scenarios/sta3_tracking.yaml] [--warm-only]
 
 For ``aero2-twin run SCENARIO``, ``aero2-twin validate SCENARIO`` and ``aero2-twin --help``,
-each in a fresh process: wall time, time to the first line on stdout and peak RSS, with
+each in a fresh process: wall time, CPU time (user + system: on a shared machine the
+figure that moves least with the load), time to the first line on stdout and peak RSS, with
 an empty numba cache (``NUMBA_CACHE_DIR`` a new empty folder: a fresh machine) and with a
 warm one (the cache the first run's background build filled). Beside each figure: a bare
 process (Python, ``import mujoco``, the scenario's own model loaded from an MJB file, and
@@ -11,6 +12,8 @@ the same simulated time of ``mj_step`` with ctrl held) measured in the same sess
 Also the background build itself (wall, CPU, peak RSS, from its log) and, for
 comparison, a run that compiles the tick in its own process (``AERO2_TWIN_TICK=compiled``
 on an empty cache). Warm figures are the best of ``--repeats`` (the machine is shared).
+``--warm-only`` measures the warm rows alone, on the numba cache this checkout already uses
+(fill it first with one ``aero2-twin run``), in seconds.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ print("done")
 @dataclass
 class Figure:
     wall_s: float
+    cpu_s: float
     first_line_s: float
     peak_rss_mb: float
 
@@ -65,7 +69,7 @@ def measure(args: list[str], env: dict[str, str]) -> Figure:
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise SystemExit(f"bench_first_run: {' '.join(args[1:4])} exited with {proc.returncode}")
-    return Figure(wall, first or wall, usage.ru_maxrss / 1024)
+    return Figure(wall, usage.ru_utime + usage.ru_stime, first or wall, usage.ru_maxrss / 1024)
 
 
 def best(figures: list[Figure]) -> Figure:
@@ -92,6 +96,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "sta3_tracking.yaml"))
     ap.add_argument("--skip-compile-here", action="store_true", help="skip the in-process compile figure")
+    ap.add_argument("--warm-only", action="store_true",
+                    help="only the warm rows, on the numba cache this checkout uses (no empty-cache run, no build)")
     args = ap.parse_args()
 
     # this process stays small (no numpy, no MuJoCo): a child's peak RSS counts its parent's size at the fork
@@ -109,27 +115,31 @@ def main() -> None:
 
     bare = best([measure([sys.executable, "-c", BARE, str(mjb), str(steps)], base_env) for _ in range(args.repeats)])
     rows: list[tuple[str, str, Figure]] = []
-    cold_cache = str(tmp / "cache")
-    env_cold = {**base_env, "NUMBA_CACHE_DIR": cold_cache}
-    for name in ("--help", "validate"):
-        rows.append((name, "empty", measure(commands[name], {**env_cold, "NUMBA_CACHE_DIR": str(tmp / f"c_{name}")})))
-    rows.append(("run", "empty", measure(commands["run"], env_cold)))  # starts the background build
-    build_line = wait_for_build(cold_cache)
+    if args.warm_only:
+        env_warm, build_line = {**base_env, "AERO2_TWIN_BUILD": "off"}, "(not measured: --warm-only)"
+    else:
+        cold_cache = str(tmp / "cache")
+        env_warm = {**base_env, "NUMBA_CACHE_DIR": cold_cache}
+        for name in ("--help", "validate"):
+            rows.append((name, "empty", measure(commands[name], {**env_warm, "NUMBA_CACHE_DIR": str(tmp / f"c_{name}")})))
+        rows.append(("run", "empty", measure(commands["run"], env_warm)))  # starts the background build
+        build_line = wait_for_build(cold_cache)
     for name in ("run", "validate", "--help"):
-        rows.append((name, "warm", best([measure(commands[name], env_cold) for _ in range(args.repeats)])))
-    if not args.skip_compile_here:
+        rows.append((name, "warm", best([measure(commands[name], env_warm) for _ in range(args.repeats)])))
+    if not args.skip_compile_here and not args.warm_only:
         here = {**base_env, "NUMBA_CACHE_DIR": str(tmp / "cache_here"), "AERO2_TWIN_TICK": "compiled"}
         rows.append(("run", "empty, compiled in-process", measure(commands["run"], here)))
 
     print(f"{Path(args.scenario).name}: {duration:g} s simulated ({steps} steps); "
           f"warm rows best of {args.repeats}; {os.cpu_count()} CPUs")
     print(f"  bare process (python, import mujoco, {steps} x mj_step): {bare.wall_s:.2f} s wall, "
-          f"{bare.peak_rss_mb:.0f} MB peak RSS")
-    print(f"  {'command':<10} {'cache':<28} {'wall s':>7} {'x bare':>7} {'1st line s':>10} {'peak RSS MB':>12} "
-          f"{'x bare':>7}")
+          f"{bare.cpu_s:.2f} s CPU, {bare.peak_rss_mb:.0f} MB peak RSS")
+    print(f"  {'command':<10} {'cache':<28} {'wall s':>7} {'x bare':>7} {'CPU s':>6} {'x bare':>7} {'1st line s':>10} "
+          f"{'peak RSS MB':>12} {'x bare':>7}")
     for name, cache, f in rows:
-        print(f"  {name:<10} {cache:<28} {f.wall_s:7.2f} {f.wall_s / bare.wall_s:7.2f} {f.first_line_s:10.2f} "
-              f"{f.peak_rss_mb:12.0f} {f.peak_rss_mb / bare.peak_rss_mb:7.2f}")
+        print(f"  {name:<10} {cache:<28} {f.wall_s:7.2f} {f.wall_s / bare.wall_s:7.2f} {f.cpu_s:6.2f} "
+              f"{f.cpu_s / bare.cpu_s:7.2f} {f.first_line_s:10.2f} {f.peak_rss_mb:12.0f} "
+              f"{f.peak_rss_mb / bare.peak_rss_mb:7.2f}")
     print(f"  background build (after the empty-cache run): {build_line}")
     print(f"goals: empty-cache run <= 15 s and <= 600 MB; warm run <= 1.5 s; validate, --help <= 0.5 s "
           f"(scratch files in {tmp})")
