@@ -54,6 +54,24 @@ def test_commands_that_do_not_simulate_load_no_numba(args):
     assert not {m for m in loaded if m.split(".")[0] in ("numba", "llvmlite")}
     if args == ["--help"]:
         assert not loaded  # nor scipy nor mujoco
+    if args[0] == "validate":
+        assert not {m for m in loaded if m.split(".")[0] == "scipy"}  # pole placement and ZOH in numpy
+
+
+def test_loading_the_tick_builds_no_model_nor_controller(monkeypatch):
+    """Before a timed run only the tick is loaded: the scenario's model and controller are built once, by the run."""
+    from twin.config.scenario import load_scenario
+    from twin.sim.backends import load_tick
+    from twin.sim.instance import PlantInstance
+
+    monkeypatch.setenv("AERO2_TWIN_BUILD", "off")
+    monkeypatch.setenv("AERO2_TWIN_TICK", "plain")
+    built = []
+    monkeypatch.setattr(PlantInstance, "from_scenario", lambda *a, **k: built.append(a))
+    scenario = load_scenario(SCENARIO)
+    monkeypatch.setattr(type(scenario.controller), "build", lambda *a, **k: built.append(a))
+    assert load_tick(scenario) >= 0.0
+    assert built == []
 
 
 def _table(out: str) -> list[str]:

@@ -21,13 +21,26 @@ def make_simulation(scenario: Scenario):
 
 
 def load_tick(scenario: Scenario) -> float:
-    """Run one control tick of ``scenario`` and throw it away, so that what a first tick compiles
-    or loads (its backend's numba tick: from the disk cache, or compiled for this machine on
-    the first run, about a minute on 2 cores) is ready before a timed run; the seconds it
-    took. A scenario that fails in that tick is left to its run to report."""
+    """Load what the first tick of ``scenario`` runs, so that it is ready before a timed run
+    (its backend's numba tick: from the disk cache, or compiled for this machine on a first
+    run, about a minute on 2 cores); the seconds it took.
+
+    The compiled backend: its C callback (compiled here if the cache lacks it). The Python
+    backend: the compiled entry points and the C callback when numba's cache holds them
+    (:func:`twin.sim.kernels.select.compiled_entries`, which starts the background build on a
+    miss: the run then steps the plain tick, nothing to load). Nothing of the scenario's
+    model or controller is built here. A failure is left to the run to report."""
     t0 = time.perf_counter()
     try:
-        make_simulation(scenario.model_copy(update={"duration": scenario.control_period})).run()
+        from twin.sim.kernels.pointer import callback_pointer
+
+        if getattr(scenario.controller, "backend", "python") == "compiled":
+            callback_pointer()
+        else:
+            from twin.sim.kernels.select import compiled_entries
+
+            if compiled_entries() is not None:
+                callback_pointer(cached_only=True)
     except Exception:  # noqa: BLE001 - the run itself reports what is wrong
         pass
     return time.perf_counter() - t0
