@@ -45,8 +45,9 @@ def test_compare_with_two_trials_of_two_controllers_writes_every_file(tmp_path):
     for label in CONTROLLERS:
         for i in range(2):
             run = out / "runs" / label / f"trial_{i}"
-            for name in ("log.mcap", "metrics.json", "scenario.yaml"):
+            for name in ("metrics.json", "scenario.yaml"):
                 assert (run / name).stat().st_size > 0
+            assert not (run / "log.mcap").exists()  # only with --logs
             assert yaml.safe_load((run / "scenario.yaml").read_text())["seed"] == 3 + i
     summary = json.loads((out / "comparison.json").read_text())
     assert summary["trials"] == 2 and list(summary["controllers"]) == list(CONTROLLERS)
@@ -186,7 +187,8 @@ def test_compare_goes_to_the_batch_when_every_law_compiles_and_matches_the_pytho
     runs = {}
     for backend in ("python", "compiled"):
         out = tmp_path / backend
-        assert main(["compare", str(path), "--out", str(out), "--workers", "2", "--backend", backend]) == 0
+        assert main(["compare", str(path), "--out", str(out), "--workers", "2", "--backend", backend,
+                     "--logs"]) == 0
         runs[backend] = json.loads((out / "comparison.json").read_text())
         for label in ("a", "b"):
             for i in range(3):
@@ -211,3 +213,45 @@ def test_backend_flag_of_run_sets_the_controller_backend(tmp_path, capsys):
     assert main(["run", str(path), "--out", str(tmp_path / "r2"), "--backend", "python"]) == 0
     assert yaml.safe_load((tmp_path / "r2" / "scenario.yaml").read_text())["controller"]["backend"] == "python"
     assert "compiled callback" not in capsys.readouterr().out
+
+
+# ---- what a trial writes, and what is not stepping ----
+
+def test_with_logs_every_trial_also_writes_a_log_with_the_same_metrics(tmp_path):
+    from twin.io.log import read
+
+    path = _write(tmp_path, {"name": "logs", "base": BASE, "trials": 1, "controllers": CONTROLLERS})
+    for flag, out in (([], tmp_path / "plain"), (["--logs"], tmp_path / "logged")):
+        assert main(["compare", str(path), "--out", str(out), "--workers", "1", *flag]) == 0
+    for label in CONTROLLERS:
+        plain, logged = (tmp_path / o / "runs" / label / "trial_0" for o in ("plain", "logged"))
+        assert not (plain / "log.mcap").exists()
+        assert read(logged / "log.mcap").status == "ok"
+        a, b = (json.loads((d / "metrics.json").read_text()) for d in (plain, logged))
+        for key in ("rmse_deg", "control_effort", "chattering", "estimation_rmse"):
+            assert a[key] == b[key], key
+        assert (plain / "scenario.yaml").read_text() == (logged / "scenario.yaml").read_text()
+
+
+def test_the_linear_detrend_is_scipys():
+    from scipy.signal import detrend
+
+    from twin.pipeline.compare_trials import detrend_linear
+
+    rng = np.random.default_rng(5)
+    for n in (16, 101, 35001):
+        e = np.cumsum(rng.normal(size=n)) + 0.01 * np.arange(n)
+        np.testing.assert_allclose(detrend_linear(e), detrend(e), rtol=0, atol=1e-12 * np.abs(e).max())
+
+
+def test_a_trial_loads_no_scipy_signal(tmp_path):
+    """The dominant frequency's detrend is numpy's: a worker does not import scipy.signal (about a second)."""
+    path = _write(tmp_path, {"name": "ns", "base": BASE, "trials": 1, "controllers": {"pd": {"type": "pd"}}})
+    code = ("import sys\nfrom twin.config.compare_spec import load_compare\n"
+            "from twin.pipeline.compare import trials_of\nfrom twin.pipeline.compare_trials import run_trial\n"
+            f"spec = load_compare({str(path)!r})\n"
+            f"res = run_trial(trials_of(spec, __import__('pathlib').Path({str(tmp_path / 'o')!r}))[0])\n"
+            "print(res['status'], 'scipy.signal' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         env={**__import__("os").environ, "AERO2_TWIN_BUILD": "off"})
+    assert out.stdout.split() == ["ok", "False"], out.stderr

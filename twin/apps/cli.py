@@ -88,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--trials", type=int, default=None, help="trials per controller (default: the file's, 8)")
     cmp_.add_argument("--out", default=None, help="output folder (default: runs/<compare name>)")
     cmp_.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    cmp_.add_argument("--logs", action="store_true", help="also write each trial's log.mcap")
     _add_backend_flag(cmp_)
     _add_trust_flags(cmp_)
 
@@ -394,7 +395,7 @@ def _cmd_compare(args) -> int:
         _progress_write(f"\r  {done[0]}/{total} runs ({res['label']} trial {res['trial']}: {res['status']})   ")
 
     with staged_folder(out_dir) as stage:  # replaced whole when complete
-        summary = run_compare(spec, stage.path, workers=args.workers, progress=show)
+        summary = run_compare(spec, stage.path, workers=args.workers, progress=show, logs=args.logs)
     _end_progress_line()
     cols = [("rmse_deg.pitch", "RMSE pitch", 3), ("rmse_deg.yaw", "RMSE yaw", 3), ("control_effort_pooled", "effort V", 0),
             ("max_abs_voltage.front", "max|V| f", 1), ("saturation_fraction.front", "sat f", 3),
@@ -409,7 +410,8 @@ def _cmd_compare(args) -> int:
             m = c["metrics"][key]
             cells.append(f"{'-':>18}" if m["mean"] is None else f"{m['mean']:>10.{nd}f} +- {m['std']:<4.{nd}f}")
         print(f"{label:<{width}}" + "".join(f"{x:>18}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
-    print(f"wrote {out_dir}/comparison.json, comparison.csv, boxplots.png, errors.png, runs/")
+    print(f"wrote {out_dir}/comparison.json, comparison.csv, boxplots.png, errors.png, runs/"
+          + (" (with every trial's log.mcap)" if args.logs else ""))
     if stage.earlier is not None:
         print(stage.earlier.note())
     failed = sum(c["n_failed"] for c in summary["controllers"].values())

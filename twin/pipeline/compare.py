@@ -6,8 +6,9 @@ summarising the trials (:mod:`twin.pipeline.compare_trials`), the tables and fig
 
 Outputs in DIR (each written atomically):
 
-* ``runs/<label>/trial_<i>/``: log.mcap, metrics.json, scenario.yaml of every run (a trial
-  that raised: metrics.json with its status and error only);
+* ``runs/<label>/trial_<i>/``: metrics.json and scenario.yaml of every run, and its
+  log.mcap with ``logs`` (``--logs``) (a trial that raised: metrics.json with its status
+  and error only);
 * ``comparison.json`` (also ``executor``: ``batch`` when every controller compiled, else
   ``pool``), ``comparison.csv``, ``boxplots.png``, ``errors.png``
   (:mod:`twin.pipeline.compare_report`): statistics over the trials that finished of
@@ -35,19 +36,21 @@ from twin.sim.pool import default_workers
 __all__ = ["run_compare", "trials_of"]
 
 
-def trials_of(spec: CompareSpec, out: Path) -> list[Trial]:
-    """Every run of the study: trial i of each controller with seed = base seed + i."""
+def trials_of(spec: CompareSpec, out: Path, *, logs: bool = False) -> list[Trial]:
+    """Every run of the study: trial i of each controller with seed = base seed + i (its
+    log.mcap written with ``logs``)."""
     return [Trial(label, i, sc.model_copy(update={"seed": sc.seed + i}), str(out / "runs" / label / f"trial_{i}"),
-                  spec.spectrum.min_hz, spec.spectrum.max_hz)
+                  spec.spectrum.min_hz, spec.spectrum.max_hz, logs)
             for label, sc in spec.scenarios.items() for i in range(spec.trials)]
 
 
 def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None = None,
-                progress: Callable[[dict], None] | None = None) -> dict:
+                progress: Callable[[dict], None] | None = None, logs: bool = False) -> dict:
     """Run every controller's trials in worker processes and write the outputs (module
-    docstring); on mujoco.batch when :func:`~twin.pipeline.batchable.batchable`. Returns comparison.json's content."""
+    docstring; every trial's log.mcap too with ``logs``); on mujoco.batch when
+    :func:`~twin.pipeline.batchable.batchable`. Returns comparison.json's content."""
     out = Path(out_dir)
-    trials = trials_of(spec, out)
+    trials = trials_of(spec, out, logs=logs)
     for trial in trials:
         Path(trial.out_dir).mkdir(parents=True, exist_ok=True)
     results: list[dict] = []

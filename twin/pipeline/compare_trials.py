@@ -11,6 +11,10 @@ Execution (:func:`run_trials`), on the worker pool of :mod:`twin.sim.pool`:
   each worker writing its trials' logs, so stepping and log writing are both spread;
 * otherwise one trial per task, each on its controller's ``backend`` Simulation.
 
+Each trial's folder gets metrics.json and scenario.yaml, and its log.mcap only when the
+trial's ``logs`` is set (``aero2-twin compare --logs``): the log is about a third of a
+trial's work, and the study's outputs (comparison.json/.csv, the figures) need none.
+
 A trial that fails (a law that cannot be built, non-finite state, a worker that dies)
 is a summary with status ``failed`` and its error (its folder gets a metrics.json with
 both); the others go on.
@@ -28,13 +32,15 @@ import numpy as np
 
 from twin.config.scenario import Scenario
 from twin.core.files import write_atomic
+from twin.sim import interrupts
 from twin.plant.dummy_mass import DummyMass
 from twin.plant.uncertainty import draw_factors
-from twin.pipeline.run import write_outputs  # imported before the workers fork
+from twin.config.scenario import scenario_to_yaml
+from twin.pipeline.run import metrics_of, write_outputs  # imported before the workers fork
 from twin.sim.backends import make_simulation
 from twin.sim.pool import error_line, run_batch_shards, run_pool, warm_up
 
-__all__ = ["Trial", "METRIC_KEYS", "dominant_frequency", "run_trial", "run_trials", "summarise"]
+__all__ = ["Trial", "METRIC_KEYS", "detrend_linear", "dominant_frequency", "write_trial_files", "run_trial", "run_trials", "summarise"]
 
 R2D = 180.0 / math.pi
 METRIC_KEYS = ("rmse_deg.pitch", "rmse_deg.yaw", "control_effort.front", "control_effort.back",
@@ -48,7 +54,8 @@ OnSummary = Callable[[dict], None]
 
 @dataclass(frozen=True)
 class Trial:
-    """One run of the study: controller label, trial index, its scenario (seed set), output folder."""
+    """One run of the study: controller label, trial index, its scenario (seed set), output
+    folder, the spectrum band (Hz) of its dominant frequency, and whether its log.mcap is written."""
 
     label: str
     trial: int
@@ -56,16 +63,25 @@ class Trial:
     out_dir: str
     min_hz: float
     max_hz: float
+    logs: bool = True
+
+
+def detrend_linear(e: np.ndarray) -> np.ndarray:
+    """``e`` less its least-squares line (``scipy.signal.detrend(e)``'s fit: the columns
+    ``k / n`` (k = 1 ... n) and ones), without importing scipy.signal (a second per worker)."""
+    n = len(e)
+    A = np.ones((n, 2))
+    A[:, 0] = np.arange(1, n + 1, dtype=float) / n
+    coef = np.linalg.lstsq(A, e, rcond=None)[0]
+    return e - A @ coef
 
 
 def dominant_frequency(t: np.ndarray, e: np.ndarray, min_hz: float, max_hz: float) -> float | None:
     """Frequency (Hz) of the largest peak of e's detrended, Hann-windowed amplitude spectrum in the band."""
-    from scipy.signal import detrend
-
     if len(e) < 16 or not np.all(np.isfinite(e)):
         return None
     dt = float(t[1] - t[0])
-    x = detrend(e) * np.hanning(len(e))
+    x = detrend_linear(e) * np.hanning(len(e))
     spec = np.abs(np.fft.rfft(x))
     f = np.fft.rfftfreq(len(e), dt)
     band = (f >= min_hz) & (f <= max_hz)
@@ -88,12 +104,27 @@ def failed_summary(trial: Trial, error: str) -> dict:
             "dummy_mass_azimuth_deg": None, "series": None}
 
 
+def write_trial_files(trial: Trial, result) -> dict:
+    """metrics.json and scenario.yaml of a finished run in its folder, and log.mcap with
+    ``trial.logs`` (:func:`twin.pipeline.run.write_outputs`); the metrics. Without the log,
+    a SIGINT/SIGTERM arriving meanwhile waits until both files are complete."""
+    if trial.logs:
+        return write_outputs(result, trial.out_dir)
+    out = Path(trial.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with interrupts.held():
+        write_atomic(out / "scenario.yaml", scenario_to_yaml(result.scenario))
+        metrics = metrics_of(result)
+        write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False))
+    return metrics
+
+
 def summarise(trial: Trial, result) -> dict:
-    """Write the run's outputs (log.mcap, metrics.json, scenario.yaml) and summarise it:
-    the METRIC_KEYS values, the uncertainty draw, the dummy mass's azimuth and the
-    tracking error at the log rate (for the error plot)."""
+    """Write the run's files (:func:`write_trial_files`) and summarise it: the METRIC_KEYS
+    values, the uncertainty draw, the dummy mass's azimuth and the tracking error at the
+    log rate (for the error plot)."""
     scenario = trial.scenario
-    metrics = write_outputs(result, trial.out_dir)
+    metrics = write_trial_files(trial, result)
     rec = result.recording
     t = rec["t"]
     after = t >= scenario.metrics.settle_window
