@@ -255,3 +255,16 @@ def test_a_trial_loads_no_scipy_signal(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
                          env={**__import__("os").environ, "AERO2_TWIN_BUILD": "off"})
     assert out.stdout.split() == ["ok", "False"], out.stderr
+
+
+def test_a_resolved_scenario_is_written_as_pyyamls_safe_dump_writes_it():
+    from pathlib import Path
+
+    from twin.config.scenario import load_scenario, scenario_to_yaml
+
+    root = Path(__file__).resolve().parent.parent
+    scenarios = [load_scenario(root / "scenarios" / name) for name in
+                 ("sta3_tracking.yaml", "fellag2024_paper.yaml", "sta3_smoothed.yaml")]
+    scenarios += list(load_compare(root / "scenarios" / "compare_seed001.yaml").scenarios.values())
+    for sc in scenarios:
+        assert scenario_to_yaml(sc) == yaml.safe_dump(sc.model_dump(mode="json"), sort_keys=False)

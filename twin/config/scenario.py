@@ -508,6 +508,11 @@ def load_scenario(path: str | Path, *, sets: list[str] = (), seed: int | None = 
     return parse_scenario(raw, source)
 
 
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+"""libyaml's emitter where PyYAML has it (the same text as ``yaml.safe_dump``, about 4x faster: a
+study writes one scenario.yaml per trial), else PyYAML's own."""
+
+
 def scenario_to_yaml(scenario: Scenario) -> str:
     """The resolved scenario (every default filled in) as YAML text."""
-    return yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False)
+    return yaml.dump(scenario.model_dump(mode="json"), Dumper=_DUMPER, sort_keys=False)
