@@ -88,7 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--trials", type=int, default=None, help="trials per controller (default: the file's, 8)")
     cmp_.add_argument("--out", default=None, help="output folder (default: runs/<compare name>)")
     cmp_.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
-    cmp_.add_argument("--logs", action="store_true", help="also write each trial's log.mcap")
+    cmp_.add_argument("--logs", action="store_true",
+                      help="also write each trial's log.mcap (a MAV study writes them always)")
     _add_backend_flag(cmp_)
     _add_trust_flags(cmp_)
 
