@@ -12,7 +12,7 @@ import pytest
 from scipy.signal import place_poles
 
 from controllers.pi_observer import POLE_SETS
-from controllers.pi_observer_mimo import PAPER_POLE_SETS
+from controllers.pi_observer_mimo import PAPER_POLE_SETS, set_poles
 from controllers.pole_placement import place_real_poles
 from twin.plant.params import PARAMETER_SETS, get_params
 
@@ -22,8 +22,9 @@ LUENBERGER_POLES = ([-20.0, -21.0, -22.0, -23.0], [-5.0, -6.0, -7.0, -8.0], [-10
 
 def _twin_designs():
     """(A, B, poles) of every observer design the twin makes: the Luenberger observer of each
-    parameter set (dual pair, 2 outputs), the per-axis PI and P observers, and an order-4 PI
-    observer with two outputs (the paper's sets, one pole repeated)."""
+    parameter set (dual pair, 2 outputs), the per-axis PI and P observers, an order-4 PI
+    observer with two outputs (the paper's sets, one pole repeated), and the MAV's pitch and
+    roll observers of its hover linearisation."""
     for name in PARAMETER_SETS:
         model = get_params(name).linear_model()
         for poles in LUENBERGER_POLES:
@@ -42,6 +43,15 @@ def _twin_designs():
     Cp = np.hstack([C, np.zeros((2, 1))])
     for poles in PAPER_POLE_SETS.values():
         yield Ap.T, Cp.T, poles
+    from twin.sim.fwmav_run import design_model
+
+    for axis in design_model():
+        n, outputs = axis.A.shape[0], axis.C.shape[0]
+        Ap = np.block([[axis.A, axis.B], [np.zeros((1, n + 1))]])
+        Cp = np.hstack([axis.C, np.zeros((outputs, 1))])
+        for name in PAPER_POLE_SETS:
+            yield Ap.T, Cp.T, set_poles(name, n, integral=True)
+            yield axis.A.T, axis.C.T, set_poles(name, n, integral=False)
 
 
 def _random_pairs(seed: int, inputs: int, count: int):
@@ -53,7 +63,7 @@ def _random_pairs(seed: int, inputs: int, count: int):
 
 def test_the_gains_of_the_twins_observers_equal_scipys_to_the_last_bit():
     designs = list(_twin_designs())
-    assert len(designs) > 40
+    assert len(designs) > 50
     for A, B, poles in designs:
         np.testing.assert_array_equal(place_real_poles(A, B, poles), place_poles(A, B, poles).gain_matrix)
 
