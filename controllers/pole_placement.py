@@ -77,7 +77,7 @@ def place_real_poles(A: np.ndarray, B: np.ndarray, poles: Sequence[float], *,
         columns.append(x / np.linalg.norm(x))
     X = np.hstack(columns)
     if rank > 1:
-        _tits_yang_sweeps(kernels, X, B, maxiter, rtol)
+        _tits_yang_sweeps(kernels, X, maxiter, rtol)
     X = X.astype(complex)  # scipy solves in complex arithmetic (its complex pairs): the same rounding
     try:
         M = np.linalg.solve(X.T, np.dot(np.diag(poles), X.T)).T
@@ -126,8 +126,7 @@ def _update_order(n: int) -> np.ndarray:
     return np.array([first, second]).T - 1
 
 
-def _tits_yang_sweeps(kernels: list[np.ndarray], X: np.ndarray, B: np.ndarray, maxiter: int,
-                      rtol: float) -> None:
+def _tits_yang_sweeps(kernels: list[np.ndarray], X: np.ndarray, maxiter: int, rtol: float) -> None:
     """Tits & Yang's sweeps on the eigenvector guesses X (columns, in place)."""
     order = _update_order(X.shape[1])
     floor = np.sqrt(np.spacing(1))
