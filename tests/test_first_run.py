@@ -55,7 +55,8 @@ def test_commands_that_do_not_simulate_load_no_numba(args):
     if args == ["--help"]:
         assert not loaded  # nor scipy nor mujoco
     if args[0] == "validate":
-        assert not {m for m in loaded if m.split(".")[0] == "scipy"}  # pole placement and ZOH in numpy
+        # pole placement is numpy's; the zero-order hold keeps scipy.linalg.expm (the recordings' last bits)
+        assert not {m for m in loaded if m.startswith("scipy.signal")}
 
 
 def test_loading_the_tick_builds_no_model_nor_controller(monkeypatch):
