@@ -38,11 +38,11 @@ import math
 
 import numpy as np
 
-from controllers.linear_model import LinearModel
+from controllers.kernels import luenberger_step
 from controllers.luenberger import LuenbergerObserver
 
 __all__ = ["OBSERVATION_NAMES", "ESTIMATE_NAMES", "OBSERVATION_BOUNDS", "ANGLE_BOUND_RAD", "RATE_BOUND_RAD_S",
-           "observation", "observer_matrices", "observer_step"]
+           "observation", "Estimates"]
 
 OBSERVATION_NAMES = ("pitch", "yaw", "pitch_rate", "yaw_rate", "ref_pitch", "ref_yaw", "ref_pitch_rate",
                      "ref_yaw_rate", "last_front", "last_back")
@@ -54,16 +54,34 @@ OBSERVATION_BOUNDS = np.array([ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2 + [
 _LOWER = -OBSERVATION_BOUNDS
 
 
-def observer_matrices(model: LinearModel, poles, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Ad^T, Bd^T, Ld^T) of the sampled Luenberger observer on the (nominal) linear model."""
-    obs = LuenbergerObserver(model, poles, period)
-    return obs.Ad.T.copy(), obs.Bd.T.copy(), obs.Ld.T.copy()
+class Estimates:
+    """The Luenberger estimates of N environments (or of one policy in a scenario run), eqs. (5)-(7)
+    of Fellag & Belhocine, exact at the control period: one copy of ``observer``'s block per row,
+    each advanced by :func:`controllers.kernels.luenberger_step` (the 3-STA's observer step).
 
+    Args:
+        observer: the observer of the nominal linear model at the control period.
+        n: rows.
+    """
 
-def observer_step(xhat: np.ndarray, u: np.ndarray, y: np.ndarray, mats) -> np.ndarray:
-    """xhat[k+1] = Ad xhat[k] + Bd u[k] + Ld y[k], rows of (N, 4), (N, 2), (N, 2)."""
-    adt, bdt, ldt = mats
-    return xhat @ adt + u @ bdt + y @ ldt
+    def __init__(self, observer: LuenbergerObserver, n: int) -> None:
+        self._p, self._x = observer.par_at, observer.state_at
+        self.blocks = np.tile(observer.a, (n, 1))
+        self._rows = [memoryview(row) for row in self.blocks]  # a Python float per element read
+
+    @property
+    def xhat(self) -> np.ndarray:
+        """(N, 4) estimates [theta, psi, theta', psi'] (rad, rad/s): a view."""
+        return self.blocks[:, self._x:self._x + 4]
+
+    def start(self, i: int, y0: float, y1: float) -> None:
+        """Row i's estimate at the first tick: the measured angles, zero rates."""
+        self.blocks[i, self._x:self._x + 4] = (y0, y1, 0.0, 0.0)
+
+    def step(self, i: int, u0: float, u1: float, y0: float, y1: float) -> None:
+        """Row i's estimate of the next tick from the applied command (V, within +-v_max) and angles (rad)."""
+        p = self._p
+        luenberger_step(self._rows[i], p, p + 16, p + 24, self._x, u0, u1, y0, y1)
 
 
 def observation(y: np.ndarray, y_prev: np.ndarray, ref: np.ndarray, last_action: np.ndarray,

@@ -34,7 +34,8 @@ import numpy as np
 
 from controllers.base import Reference
 from controllers.linear_model import LinearModel
-from controllers.observation import observation, observer_matrices, observer_step
+from controllers.luenberger import LuenbergerObserver
+from controllers.observation import Estimates, observation
 
 __all__ = ["PolicyController", "load_policy", "checked_policy", "observation_size", "SB3_ALGORITHMS",
            "TRUST_ENV", "code_trusted", "allow_code", "UntrustedCode", "reference_problem", "untrusted_message"]
@@ -187,7 +188,7 @@ class PolicyController:
                  observer: bool = False, observer_poles: Sequence[float] = (-20.0, -21.0, -22.0, -23.0),
                  checked: bool = False) -> None:
         self.policy, self.period, self.v_max = policy, period, v_max
-        self.obs_mats = observer_matrices(model, observer_poles, period) if observer else None
+        self.observer = LuenbergerObserver(model, observer_poles, period) if observer else None
         self.signal_names = ("xhat.pitch", "xhat.yaw", "xhat.pitch_rate", "xhat.yaw_rate") if observer else ()
         self.n_obs = observation_size(observer)
         if not checked:
@@ -197,25 +198,27 @@ class PolicyController:
     def reset(self) -> None:
         self.y_prev: np.ndarray | None = None
         self.last_action = np.zeros((1, 2))
-        self.xhat = np.zeros((1, 4)) if self.obs_mats is not None else None
-        self._x_used = self.xhat
+        self.estimates = Estimates(self.observer, 1) if self.observer is not None else None
+        self._x_used: tuple[float, ...] = (0.0,) * 4 if self.observer is not None else ()
 
     def update(self, t: float, y: tuple[float, float], r: Reference) -> tuple[float, float]:
         ym = np.array([[y[0], y[1]]])
+        est = self.estimates
         if self.y_prev is None:  # the first tick, as an environment's reset
             self.y_prev = ym
-            if self.xhat is not None:
-                self.xhat = np.array([[y[0], y[1], 0.0, 0.0]])
-        self._x_used = self.xhat  # the estimate this tick's observation carries
-        obs = observation(ym, self.y_prev, np.array([r[:4]]), self.last_action, self.xhat, self.period)
+            if est is not None:
+                est.start(0, y[0], y[1])
+        xhat = est.xhat.copy() if est is not None else None  # the estimate this tick's observation carries
+        self._x_used = tuple(xhat[0].tolist()) if xhat is not None else ()
+        obs = observation(ym, self.y_prev, np.array([r[:4]]), self.last_action, xhat, self.period)
         action = np.asarray(self.policy(obs[0].astype(np.float32)), dtype=float).reshape(2)
         a = np.clip(action, -1.0, 1.0)
-        u = a * self.v_max
-        if self.xhat is not None:
-            self.xhat = observer_step(self.xhat, np.clip(u, -self.v_max, self.v_max)[None], ym, self.obs_mats)
+        u = a * self.v_max  # within +-v_max
+        if est is not None:
+            est.step(0, float(u[0]), float(u[1]), y[0], y[1])
         self.last_action = a[None]
         self.y_prev = ym
         return float(u[0]), float(u[1])
 
     def signals(self) -> tuple[float, ...]:
-        return tuple(self._x_used[0].tolist()) if self.xhat is not None else ()
+        return self._x_used

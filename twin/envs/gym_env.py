@@ -80,8 +80,7 @@ class Aero2Env(gym.Env):
         self.data = mujoco.MjData(model)
 
     def _bind(self) -> None:
-        d = self.data
-        self.io.bind(d.qpos[None], d.qvel[None], d.ctrl[None], d.qfrc_applied[None])
+        self.io.bind([self.data])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

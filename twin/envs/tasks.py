@@ -52,10 +52,9 @@ class Aero2Task(control.Task):
         return Aero2Physics.from_mjmodel(self.plant.model)
 
     def _bind(self, physics: Aero2Physics) -> None:
-        d = physics.data.ptr
         if self.io is None:
             self.io = PlantIO(self.spec, 1, self.plant)
-        self.io.bind(d.qpos[None], d.qvel[None], d.ctrl[None], d.qfrc_applied[None])
+        self.io.bind([physics.data.ptr])
 
     def initialize_episode(self, physics: Aero2Physics) -> None:
         if self.io is None:

@@ -36,6 +36,7 @@ from gymnasium.vector.utils import batch_space
 from twin.config.scenario import Scenario
 from twin.envs.core import PlantIO, checked_actions, plant_instance
 from twin.envs.gym_env import make_spaces
+from twin.envs.tick_rows import batch_rows
 from twin.envs.spec import EnvSpec, scenario_spec, task_spec
 
 __all__ = ["Aero2VectorEnv"]
@@ -70,9 +71,8 @@ class Aero2VectorEnv(VectorEnv):
         self._models: list[mujoco.MjModel] | None = None
         self.batch = mujoco.batch.Batch(self.model, nsim=num_envs, nthread=nthread)
         b = self.batch
-        self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
         self.io = PlantIO(spec, num_envs, plant)
-        self.io.bind(self._qpos, self._qvel, b.bind("ctrl"), b.bind("qfrc_applied"))
+        self.io.bind(batch_rows(b, self.model))
         self._nsub = spec.n_substeps
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(num_envs)]
         self._autoreset = np.zeros(num_envs, dtype=bool)

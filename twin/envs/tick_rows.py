@@ -1,0 +1,117 @@
+"""The control tick's two halves for N environments, each on a userdata row of its own.
+
+An environment step is a scenario run's control tick cut where the law runs, with the
+policy's command in the law's place::
+
+    end    (tick k):     u_applied = clip(u + d_voltage(t_k), -v_max, v_max) -> actuator stage
+                         -> mjData.ctrl;  d_torque(t_k) -> mjData.qfrc_applied
+    physics:             n_substeps mj_step (the caller's)
+    begin  (tick k + 1): true state -> encoders (quantization + noise), references at t_{k+1}
+
+``begin`` and ``end`` are the tick's own entry points (:mod:`twin.sim.kernels.tick`): the
+compiled ones when numba's disk cache holds them, else the same functions as plain
+Python (:mod:`twin.sim.kernels.select`; bit-identical). Each environment's userdata row
+is packed by :func:`twin.sim.kernels.pack.pack_run` as for a run whose law is the host's
+(``controller.type: policy``), with one more tick than the episode has steps (the
+observation after the last step); its recording rows and its encoder noise live here.
+
+Memory: each environment keeps the recording rows of its episode, ``(n_steps + 1) x
+n_columns`` float64 (1.1 MB for the 60 s ``track`` task at 100 Hz).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from types import SimpleNamespace
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from twin.core.errors import NonFiniteStateError
+from twin.sim.instance import PlantInstance
+from twin.sim.kernels import layout as L
+from twin.sim.kernels.pack import LawPack, pack_run, write_addresses
+
+__all__ = ["TickRows", "HOST_LAW", "batch_rows"]
+
+HOST_LAW = LawPack(L.LAW_HOST, (), (), (), (), False)
+"""The law slot of an environment's userdata: the host's (the policy), no signals, no rate input."""
+
+
+class TickRows:
+    """Userdata rows, recording rows and noise of ``n`` environments of one plant, and their ticks.
+
+    Args:
+        instance: the plant (its scenario at the environment's control period).
+        n: environments.
+        n_ticks: ticks per episode (the episode's steps + 1).
+        noise: the encoders add noise (the rows of :attr:`noise`, written per episode).
+    """
+
+    def __init__(self, instance: PlantInstance, n: int, n_ticks: int, *, noise: bool) -> None:
+        packed = pack_run(instance, HOST_LAW)
+        template = packed.userdata[:int(packed.userdata[L.SIZE])]
+        template[L.N_TICKS] = n_ticks
+        template[L.HAS_NOISE] = float(noise)
+        template[L.DUMMY] = 0.0  # no dummy-mass columns: nothing computes its position between the physics steps
+        self.columns = packed.columns
+        self.ud = np.tile(template, (n, 1))
+        """(n, size) userdata rows (:mod:`twin.sim.kernels.layout`)."""
+        self.recording = np.zeros((n, n_ticks, len(packed.columns)))
+        """(n, n_ticks, n_columns) rows the tick writes (:data:`columns`)."""
+        self.noise = np.zeros((n, n_ticks, 2)) if noise else None
+        """(n, n_ticks, 2) encoder noise of each environment's episode, rad."""
+        self._rows = list(self.ud)
+        self._packed = [template] * n
+        self._begin: list[Callable] = [_unbound] * n
+        self._end: list[Callable] = [_unbound] * n
+
+    def bind(self, i: int, data) -> None:
+        """Run environment ``i`` on ``data``'s arrays (an MjData, or any object with its qpos, qvel,
+        act, ctrl, qfrc_applied, xpos and site_xpos as C-contiguous float64 arrays that stay put)."""
+        from twin.sim.kernels.select import compiled_entries
+
+        ud = self._rows[i]
+        ud[:] = self._packed[i]
+        noise = self.noise[i] if self.noise is not None else None
+        write_addresses(ud, recording=self.recording[i], noise=noise, rate_noise=None, data=data)
+        self._packed[i] = ud.copy()
+        entries = compiled_entries()
+        if entries is None:
+            from twin.sim.kernels.plain import plain_entries
+
+            entries = plain_entries(ud, data, self.recording[i], noise, None)
+        self._begin[i], self._end[i] = entries["begin_at"], entries["end_at"]
+
+    def restart(self, i: int) -> None:
+        """Environment ``i`` back at tick 0 (its actuator stage emptied, its addresses kept)."""
+        self._rows[i][:] = self._packed[i]
+
+    def begin(self, ids: Sequence[int]) -> None:
+        """Measurements and references of the current tick of the environments ``ids`` (into their IO blocks)."""
+        rows, begin = self._rows, self._begin
+        for i in ids:
+            if begin[i](rows[i]):
+                raise NonFiniteStateError(f"non-finite state at step {int(rows[i][L.TICK])}")
+
+    def end(self, ids: Sequence[int]) -> None:
+        """Apply the commands in the IO blocks of the environments ``ids`` (ctrl, qfrc_applied); tick + 1."""
+        rows, end = self._rows, self._end
+        for i in ids:
+            if end[i](rows[i]):
+                raise NonFiniteStateError(f"non-finite command at step {int(rows[i][L.TICK])}")
+
+
+def batch_rows(batch: mujoco.batch.Batch, model: mujoco.MjModel) -> list[SimpleNamespace]:
+    """Each simulation of ``batch`` as the arrays :meth:`TickRows.bind` takes: its rows of the bound
+    state fields (qpos, qvel, act, ctrl, qfrc_applied: views of the Batch's state rows) and zeros
+    for the body and site positions (only a run's dummy-mass columns read them, which an environment
+    does not record)."""
+    fields = {name: batch.bind(name) for name in ("qpos", "qvel", "act", "ctrl", "qfrc_applied")}
+    return [SimpleNamespace(**{name: rows[i] for name, rows in fields.items()}, xpos=np.zeros((model.nbody, 3)),
+                            site_xpos=np.zeros((model.nsite, 3))) for i in range(batch.nsim)]
+
+
+def _unbound(ud: np.ndarray) -> int:
+    raise RuntimeError("TickRows.bind() first")
