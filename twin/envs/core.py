@@ -172,36 +172,36 @@ class PlantIO:
     # -- steps ----------------------------------------------------------------------
 
     def apply(self, action: np.ndarray, rows=slice(None)) -> None:
-        """Tick k's commands from (n, 2) actions of the environments ``rows`` (the tick's ``end``)."""
+        """Tick k's commands from (n, 2) actions of the environments ``rows`` (a slice or indices;
+        the tick's ``end``)."""
         ids = self._all[rows]
         a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
         u = a * self.v_max  # within +-v_max
         ticks = self.ticks
-        k = ticks.ud[ids, L.TICK].astype(np.int64)
-        ticks.ud[ids, _U:_U + 2] = u
-        ticks.end(ids)
+        k = ticks.ud[rows, L.TICK].astype(np.int64)
+        ticks.ud[rows, _U:_U + 2] = u
+        ticks.end(ids.tolist())
         est = self.estimates
         if est is not None:  # the estimate of tick k + 1, from the command and angles of tick k
             y = self.y
             for i, (u0, u1) in zip(ids.tolist(), u.tolist()):
                 est.step(i, u0, u1, y[i, 0], y[i, 1])
-        self.applied[ids] = ticks.recording[ids, k, self._applied_cols]
-        self.last_action[ids] = a
+        self.applied[rows] = ticks.recording[ids, k, self._applied_cols]
+        self.last_action[rows] = a
 
     def advance(self, rows=slice(None)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """After the physics step of ``rows``: (observations, rewards, truncated) at tick k + 1
         (the tick's ``begin``)."""
-        ids = self._all[rows]
         ticks = self.ticks
-        ticks.begin(ids)
-        ud = ticks.ud[ids]
+        ticks.begin(self._all[rows].tolist())
+        ud = ticks.ud[rows]
         y, ref, angles = ud[:, _Y:_Y + 2], ud[:, _R:_R + 4], ud[:, _ANGLES:_ANGLES + 2]
-        y_prev = self.y[ids]
-        self.y[ids] = y
-        a = self.last_action[ids]
-        obs = observation(y, y_prev, ref, a, None if self.estimates is None else self.estimates.xhat[ids],
+        y_prev = self.y[rows].copy()
+        self.y[rows] = y
+        a = self.last_action[rows]
+        obs = observation(y, y_prev, ref, a, None if self.estimates is None else self.estimates.xhat[rows],
                           self.period)
-        self.obs[ids] = obs
+        self.obs[rows] = obs
         e = angles - ref[:, :2]
         reward = -(self.w_angle * (2.0 * (1.0 - np.cos(e))).sum(axis=1) + self.w_effort * (a * a).sum(axis=1))
         return obs, reward, ud[:, L.TICK] >= self.n_steps

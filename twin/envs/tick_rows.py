@@ -66,23 +66,23 @@ class TickRows:
         self._packed = [template] * n
         self._begin: list[Callable] = [_unbound] * n
         self._end: list[Callable] = [_unbound] * n
+        self._compiled = _compiled_halves()
 
     def bind(self, i: int, data) -> None:
         """Run environment ``i`` on ``data``'s arrays (an MjData, or any object with its qpos, qvel,
         act, ctrl, qfrc_applied, xpos and site_xpos as C-contiguous float64 arrays that stay put)."""
-        from twin.sim.kernels.select import compiled_entries
-
         ud = self._rows[i]
         ud[:] = self._packed[i]
         noise = self.noise[i] if self.noise is not None else None
         write_addresses(ud, recording=self.recording[i], noise=noise, rate_noise=None, data=data)
         self._packed[i] = ud.copy()
-        entries = compiled_entries()
-        if entries is None:
+        if self._compiled is None:
             from twin.sim.kernels.plain import plain_entries
 
             entries = plain_entries(ud, data, self.recording[i], noise, None)
-        self._begin[i], self._end[i] = entries["begin_at"], entries["end_at"]
+            self._begin[i], self._end[i] = entries["begin_at"], entries["end_at"]
+        else:
+            self._begin[i], self._end[i] = self._compiled
 
     def restart(self, i: int) -> None:
         """Environment ``i`` back at tick 0 (its actuator stage emptied, its addresses kept)."""
@@ -111,6 +111,20 @@ def batch_rows(batch: mujoco.batch.Batch, model: mujoco.MjModel) -> list[SimpleN
     fields = {name: batch.bind(name) for name in ("qpos", "qvel", "act", "ctrl", "qfrc_applied")}
     return [SimpleNamespace(**{name: rows[i] for name, rows in fields.items()}, xpos=np.zeros((model.nbody, 3)),
                             site_xpos=np.zeros((model.nsite, 3))) for i in range(batch.nsim)]
+
+
+def _compiled_halves() -> tuple[Callable, Callable] | None:
+    """The compiled ``begin_at`` and ``end_at`` (:func:`twin.sim.kernels.select.compiled_entries`) as
+    their compiled functions for a userdata row (what a call of the numba dispatcher resolves to, without
+    its per-call typing: a third of a microsecond less per call), or None for the plain tick."""
+    from twin.sim.kernels.select import compiled_entries
+
+    entries = compiled_entries()
+    if entries is None:
+        return None
+    from twin.sim.kernels.jit import ENTRY_SIGNATURES
+
+    return entries["begin_at"].compile(ENTRY_SIGNATURES["begin_at"]), entries["end_at"].compile(ENTRY_SIGNATURES["end_at"])
 
 
 def _unbound(ud: np.ndarray) -> int:
