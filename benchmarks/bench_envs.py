@@ -9,7 +9,11 @@ of the single Gymnasium env and of the mujoco.batch vector env, against the bare
   2-core limit (goal >= 0.5); the bare ``Batch.step`` of the same N simulations with no
   environment around it against the same limit, and the vector env against that bare
   Batch (what the environment itself costs), are printed beside it, with the load average
-  (the cores may be shared: a loaded machine cannot reach the 2-core limit at all).
+  (the cores may be shared: a loaded machine cannot reach the 2-core limit at all);
+* the same ratios in CPU time (``time.process_time``, all threads of this process): the
+  bare ``mj_step``'s CPU seconds per simulated second over the environment's, which the
+  machine's other load does not change (1.0: nothing but stepping; on two idle cores a
+  Batch that scales perfectly makes the wall ratio equal this one).
 
 Actions are drawn up front (uniform in [-1, 1]); episodes reset as they end. Best of
 ``--repeat`` timings each.
@@ -37,13 +41,15 @@ from twin.envs import Aero2Env, Aero2VectorEnv, task_spec  # noqa: E402
 from twin.envs.core import plant_instance  # noqa: E402
 
 
-def best(fn, repeat: int) -> float:
-    times = []
+def best(fn, repeat: int) -> tuple[float, float]:
+    """(wall s, CPU s) of ``fn``: the best of ``repeat`` calls each."""
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return min(wall), min(cpu)
 
 
 def main() -> None:
@@ -66,8 +72,8 @@ def main() -> None:
         data = mujoco.MjData(model)
         data.ctrl[:] = 5.0
         nbare = steps * nsub
-        t_bare = best(lambda: mujoco.mj_step(model, data, nstep=nbare), args.repeat)
-        bare_rate = nbare * dt / t_bare  # simulated s per wall s, one core
+        t_bare, c_bare = best(lambda: mujoco.mj_step(model, data, nstep=nbare), args.repeat)
+        bare_rate, bare_cpu = nbare * dt / t_bare, nbare * dt / c_bare  # simulated s per wall s, per CPU s
 
         env = Aero2Env(spec=spec)
         env.reset(seed=0)
@@ -78,7 +84,8 @@ def main() -> None:
                 if env.step(a)[3]:
                     env.reset()
 
-        single_rate = steps * T / best(run_single, args.repeat)
+        t_single, c_single = best(run_single, args.repeat)
+        single_rate, single_cpu = steps * T / t_single, steps * T / c_single
 
         n = args.num_envs
         steps = int(round(args.vector_seconds / T))
@@ -90,27 +97,32 @@ def main() -> None:
             for a in vacts:
                 venv.step(a)
 
-        vector_rate = steps * n * T / best(run_vector, args.repeat)
+        t_vector, c_vector = best(run_vector, args.repeat)
+        vector_rate, vector_cpu = steps * n * T / t_vector, steps * n * T / c_vector
         batch = venv.batch
 
         def run_batch() -> None:
             for _ in range(steps):
                 batch.step(nstep=nsub)
 
-        batch_rate = steps * n * T / best(run_batch, args.repeat)
+        t_batch, c_batch = best(run_batch, args.repeat)
+        batch_rate, batch_cpu = steps * n * T / t_batch, steps * n * T / c_batch
         limit2 = args.threads * bare_rate
         rows.append((task, t_bare / nbare * 1e6, bare_rate, single_rate, single_rate / bare_rate, vector_rate,
-                     vector_rate / limit2, batch_rate / limit2, vector_rate / batch_rate))
+                     vector_rate / limit2, batch_rate / limit2, vector_rate / batch_rate,
+                     single_cpu / bare_cpu, vector_cpu / bare_cpu, batch_cpu / bare_cpu))
     load = os.getloadavg()[0]
     print(f"control period {args.control_timestep * 1e3:g} ms; vector env of {args.num_envs} on "
           f"{args.threads} Batch threads; simulated s per wall s (best of {args.repeat}); "
           f"load average {load:.1f} on {os.cpu_count()} CPUs")
     print(f"{'task':8} {'bare us/step':>12} {'bare 1-core':>11} {'single env':>10} {'single/1core':>12} "
-          f"{'vector env':>10} {'vector/2core':>12} {'bare Batch/2core':>16} {'vector/Batch':>12}")
-    for task, us, bare, single, r1, vec, r2, rb, rv in rows:
+          f"{'vector env':>10} {'vector/2core':>12} {'bare Batch/2core':>16} {'vector/Batch':>12} "
+          f"{'CPU: single':>11} {'vector':>6} {'Batch':>6}")
+    for task, us, bare, single, r1, vec, r2, rb, rv, cs, cv, cb in rows:
         print(f"{task:8} {us:12.2f} {bare:11.0f} {single:10.0f} {r1:12.2f} {vec:10.0f} {r2:12.2f} {rb:16.2f} "
-              f"{rv:12.2f}")
-    print("goals: single/1core >= 0.3, vector/2core >= 0.5")
+              f"{rv:12.2f} {cs:11.2f} {cv:6.2f} {cb:6.2f}")
+    print("goals: single/1core >= 0.3, vector/2core >= 0.8 (CPU columns: bare mj_step CPU s over the env's, "
+          "per simulated s)")
 
 
 if __name__ == "__main__":

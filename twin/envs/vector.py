@@ -1,15 +1,15 @@
 """A Gymnasium VectorEnv of N Aero 2 twins stepped in one :class:`mujoco.batch.Batch` call.
 
 ``gym.make_vec("Aero2Track-v0", num_envs=N)`` builds it (the ``vector_entry_point`` of every
-Aero 2 id). Each step writes the N actions into the Batch's bound ``ctrl`` (and
-``qfrc_applied``) rows with :class:`~twin.envs.core.PlantIO`, then
-``Batch.step(nstep=n_substeps)`` advances all N simulations on the Batch's thread pool
-(GIL released; bit-identical to stepping N MjData one after another), then reads the
-bound ``qpos``/``qvel`` rows back. No physics callback is installed: the environment's
-control period is a whole number of physics steps and the controls are held over it, so
-the policy's action is simply the state the Batch starts from, which is what the scenario
-runs do between their control ticks. (The Batch needs C callbacks, which would buy nothing
-here: the policy runs in Python between Batch calls anyway.)
+Aero 2 id). Each step runs the command half of the control tick of each of the N
+environments (:class:`~twin.envs.core.PlantIO`: the tick's ``end``, writing the Batch's
+``ctrl`` and ``qfrc_applied`` rows), then ``Batch.step(nstep=n_substeps)`` advances all N
+simulations on the Batch's thread pool (GIL released; bit-identical to stepping N MjData one
+after another), then the measurement half (the tick's ``begin``, reading the ``qpos`` and
+``qvel`` rows). No physics callback is installed: the environment's control period is a
+whole number of physics steps and the controls are held over it, so the policy's action is
+simply the state the Batch starts from, which is what the scenario runs do between their
+control ticks.
 
 Sub-environment i is the single :class:`~twin.envs.gym_env.Aero2Env` seeded with
 ``seed + i`` (``reset(seed=s)``; a list gives one seed each): the same draws in the same
