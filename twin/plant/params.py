@@ -15,7 +15,6 @@ XML, or loads a whole set from a YAML file (``plant.params: path.yaml``, as writ
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -23,6 +22,7 @@ from pathlib import Path
 import yaml
 
 from controllers.linear_model import LinearModel, aero2_linear_model
+from twin.core.number_fields import check_number_fields
 
 __all__ = ["PlantParams", "PARAMETER_SETS", "SET_ROTOR", "RIG_FIELDS", "get_params", "load_params_file",
            "params_to_yaml", "resolve_params", "GRAVITY", "RIG_PRIOR_SIGMA"]
@@ -78,6 +78,7 @@ class PlantParams:
             multiples of the front rotor's (both spin directions).
     """
 
+    # Table 1: the linear model of eq. (4)
     Jp: float = 0.0232
     Jy: float = 0.0238
     Dp: float = 0.0020
@@ -88,13 +89,16 @@ class PlantParams:
     Kyp: float = -0.0032
     Kyy: float = 0.0061
     Dt: float = 0.1674
+    # the body, the motors' lag and the amplifier
     mass: float = 1.07
     tau_m: float = 0.155
     v_max: float = 24.0
+    # rig physics (plant.rotor: rig): the joints' friction and range
     Cp: float = 0.0
     Cy: float = 0.0
     pitch_limit: float = 0.0
     J_roll: float = 0.0
+    # rig physics: each rotor, its motor and the amplifier's current limit
     Jr: float = 3.84e-5
     rotor_mass: float = 0.01
     Km: float = 0.0356
@@ -104,6 +108,7 @@ class PlantParams:
     Cr_slide: float = 0.00635
     w_stribeck: float = 40.0
     I_max: float = 0.0
+    # rig physics: thrust and drag torque in w|w| of each rotor
     kT_fwd: float = 2.96e-6
     kT_rev: float = 2.96e-6
     kQ_fwd: float = 2.75e-7
@@ -112,20 +117,10 @@ class PlantParams:
     back_kQ_ratio: float = 1.0
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not math.isfinite(value):
-                raise ValueError(f"{f.name}: expected a finite number, got {value!r}")
-        for name in ("Jp", "Jy", "mass", "Dt", "v_max"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name}: expected a positive number, got {getattr(self, name)!r}")
-        for name in ("Jr", "rotor_mass", "Km", "Rm", "w_stribeck"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name}: expected a positive number, got {getattr(self, name)!r}")
-        for name in ("Dp", "Dy", "Ksp", "tau_m", "Cp", "Cy", "pitch_limit", "J_roll", "Dr", "Cr",
-                     "kT_fwd", "kT_rev", "kQ_fwd", "kQ_rev"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name}: expected a number >= 0, got {getattr(self, name)!r}")
+        check_number_fields(self, positive=("Jp", "Jy", "mass", "Dt", "v_max", "Jr", "rotor_mass", "Km", "Rm",
+                                            "w_stribeck"),
+                            nonnegative=("Dp", "Dy", "Ksp", "tau_m", "Cp", "Cy", "pitch_limit", "J_roll", "Dr", "Cr",
+                                         "kT_fwd", "kT_rev", "kQ_fwd", "kQ_rev"))
         if self.Cr_slide > self.Cr:
             raise ValueError(f"Cr_slide: expected at most the breakaway friction Cr = {self.Cr!r}, "
                              f"got {self.Cr_slide!r}")
