@@ -54,6 +54,7 @@ __all__ = ["PlantIO", "Episode", "plant_instance", "checked_actions"]
 D2R = math.pi / 180.0
 _Y, _R, _U = L.IO + IO_Y, L.IO + IO_R, L.IO + IO_U
 _ANGLES = L.TICK_IO + 1  # the true pitch, yaw the tick read
+_ALL = slice(None)
 
 
 def plant_instance(spec: EnvSpec, params: PlantParams | None = None) -> PlantInstance:
@@ -110,7 +111,7 @@ class PlantIO:
         self.applied = np.zeros((n, 2))
         self.obs = np.zeros((n, len(OBSERVATION_NAMES) + (4 if spec.observer else 0)))
         self._data: list = [None] * n
-        self._all = np.arange(n)
+        self._all = np.arange(n, dtype=np.int64)
         self._applied_cols = slice(L.R_U_APPLIED, L.R_U_APPLIED + 2)
 
     @property
@@ -159,7 +160,7 @@ class PlantIO:
         if ticks.noise is not None:
             ticks.noise[i] = episode.noise
         ticks.restart(i)
-        ticks.begin((i,))
+        ticks.begin(self._all[i:i + 1])
         self.last_action[i] = 0.0
         self.applied[i] = 0.0
         self.y[i] = ticks.ud[i, _Y:_Y + 2]
@@ -171,16 +172,18 @@ class PlantIO:
 
     # -- steps ----------------------------------------------------------------------
 
-    def apply(self, action: np.ndarray, rows=slice(None)) -> None:
+    def apply(self, action: np.ndarray, rows=_ALL) -> None:
         """Tick k's commands from (n, 2) actions of the environments ``rows`` (a slice or indices;
         the tick's ``end``)."""
         ids = self._all[rows]
-        a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
-        u = a * self.v_max  # within +-v_max
         ticks = self.ticks
         k = ticks.ud[rows, L.TICK].astype(np.int64)
+        if k.size and k.max() >= self.n_steps:
+            raise RuntimeError(f"a step after the episode's last ({self.n_steps}): start a new episode first")
+        a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
+        u = a * self.v_max  # within +-v_max
         ticks.ud[rows, _U:_U + 2] = u
-        ticks.end(ids.tolist())
+        ticks.end(None if rows is _ALL else ids)
         est = self.estimates
         if est is not None:  # the estimate of tick k + 1, from the command and angles of tick k
             y = self.y
@@ -189,22 +192,22 @@ class PlantIO:
         self.applied[rows] = ticks.recording[ids, k, self._applied_cols]
         self.last_action[rows] = a
 
-    def advance(self, rows=slice(None)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def advance(self, rows=_ALL) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """After the physics step of ``rows``: (observations, rewards, truncated) at tick k + 1
         (the tick's ``begin``)."""
         ticks = self.ticks
-        ticks.begin(self._all[rows].tolist())
-        ud = ticks.ud[rows]
-        y, ref, angles = ud[:, _Y:_Y + 2], ud[:, _R:_R + 4], ud[:, _ANGLES:_ANGLES + 2]
+        ticks.begin(None if rows is _ALL else self._all[rows])
+        ud = ticks.ud
+        y, ref = ud[rows, _Y:_Y + 2], ud[rows, _R:_R + 4]
         y_prev = self.y[rows].copy()
         self.y[rows] = y
         a = self.last_action[rows]
         obs = observation(y, y_prev, ref, a, None if self.estimates is None else self.estimates.xhat[rows],
                           self.period)
         self.obs[rows] = obs
-        e = angles - ref[:, :2]
+        e = ud[rows, _ANGLES:_ANGLES + 2] - ref[:, :2]
         reward = -(self.w_angle * (2.0 * (1.0 - np.cos(e))).sum(axis=1) + self.w_effort * (a * a).sum(axis=1))
-        return obs, reward, ud[:, L.TICK] >= self.n_steps
+        return obs, reward, ud[rows, L.TICK] >= self.n_steps
 
 
 def checked_actions(action, n: int) -> np.ndarray:

@@ -8,9 +8,10 @@ policy's command in the law's place::
     physics:             n_substeps mj_step (the caller's)
     begin  (tick k + 1): true state -> encoders (quantization + noise), references at t_{k+1}
 
-``begin`` and ``end`` are the tick's own entry points (:mod:`twin.sim.kernels.tick`): the
-compiled ones when numba's disk cache holds them, else the same functions as plain
-Python (:mod:`twin.sim.kernels.select`; bit-identical). Each environment's userdata row
+``begin`` and ``end`` are the tick's own functions (:mod:`twin.sim.kernels.tick`): compiled,
+all environments in one call (``begin_rows`` / ``end_rows`` of :mod:`twin.sim.kernels.jit`),
+when numba's disk cache holds them, else the same functions as plain Python, one
+environment at a time (:mod:`twin.sim.kernels.select`; bit-identical). Each environment's userdata row
 is packed by :func:`twin.sim.kernels.pack.pack_run` as for a run whose law is the host's
 (``controller.type: policy``), with one more tick than the episode has steps (the
 observation after the last step); its recording rows and its encoder noise live here.
@@ -21,7 +22,7 @@ n_columns`` float64 (1.1 MB for the 60 s ``track`` task at 100 Hz).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from types import SimpleNamespace
 
 import mujoco
@@ -64,9 +65,9 @@ class TickRows:
         """(n, n_ticks, 2) encoder noise of each environment's episode, rad."""
         self._rows = list(self.ud)
         self._packed = [template] * n
-        self._begin: list[Callable] = [_unbound] * n
-        self._end: list[Callable] = [_unbound] * n
+        self._all = np.arange(n, dtype=np.int64)
         self._compiled = _compiled_halves()
+        self._plain: list[dict[str, Callable] | None] = [None] * n
 
     def bind(self, i: int, data) -> None:
         """Run environment ``i`` on ``data``'s arrays (an MjData, or any object with its qpos, qvel,
@@ -79,28 +80,31 @@ class TickRows:
         if self._compiled is None:
             from twin.sim.kernels.plain import plain_entries
 
-            entries = plain_entries(ud, data, self.recording[i], noise, None)
-            self._begin[i], self._end[i] = entries["begin_at"], entries["end_at"]
-        else:
-            self._begin[i], self._end[i] = self._compiled
+            self._plain[i] = plain_entries(ud, data, self.recording[i], noise, None)
 
     def restart(self, i: int) -> None:
         """Environment ``i`` back at tick 0 (its actuator stage emptied, its addresses kept)."""
         self._rows[i][:] = self._packed[i]
 
-    def begin(self, ids: Sequence[int]) -> None:
-        """Measurements and references of the current tick of the environments ``ids`` (into their IO blocks)."""
-        rows, begin = self._rows, self._begin
-        for i in ids:
-            if begin[i](rows[i]):
-                raise NonFiniteStateError(f"non-finite state at step {int(rows[i][L.TICK])}")
+    def begin(self, ids: np.ndarray | None = None) -> None:
+        """Measurements and references of the current tick of the environments ``ids`` (int64 indices;
+        all: None) into their IO blocks."""
+        self._run(0, "begin_at", ids, "state")
 
-    def end(self, ids: Sequence[int]) -> None:
-        """Apply the commands in the IO blocks of the environments ``ids`` (ctrl, qfrc_applied); tick + 1."""
-        rows, end = self._rows, self._end
-        for i in ids:
-            if end[i](rows[i]):
-                raise NonFiniteStateError(f"non-finite command at step {int(rows[i][L.TICK])}")
+    def end(self, ids: np.ndarray | None = None) -> None:
+        """Apply the commands in the IO blocks of the environments ``ids`` (int64 indices; all: None):
+        ctrl, qfrc_applied; their ticks + 1."""
+        self._run(1, "end_at", ids, "command")
+
+    def _run(self, half: int, plain_name: str, ids: np.ndarray | None, what: str) -> None:
+        ids = self._all if ids is None else ids
+        if self._compiled is not None:
+            failed = self._compiled[half](self.ud, ids)
+        else:
+            failed = next((1 for i in ids.tolist() if self._plain[i][plain_name](self._rows[i])), 0)
+        if failed:
+            ud = self.ud[ids[np.flatnonzero(self.ud[ids, L.STATUS])[0]]]
+            raise NonFiniteStateError(f"non-finite {what} at step {int(ud[L.TICK])}")
 
 
 def batch_rows(batch: mujoco.batch.Batch, model: mujoco.MjModel) -> list[SimpleNamespace]:
@@ -114,9 +118,9 @@ def batch_rows(batch: mujoco.batch.Batch, model: mujoco.MjModel) -> list[SimpleN
 
 
 def _compiled_halves() -> tuple[Callable, Callable] | None:
-    """The compiled ``begin_at`` and ``end_at`` (:func:`twin.sim.kernels.select.compiled_entries`) as
-    their compiled functions for a userdata row (what a call of the numba dispatcher resolves to, without
-    its per-call typing: a third of a microsecond less per call), or None for the plain tick."""
+    """The compiled ``begin_rows`` and ``end_rows`` (:func:`twin.sim.kernels.select.compiled_entries`)
+    as their compiled functions (what a call of the numba dispatcher resolves to, without its
+    per-call typing), or None for the plain tick."""
     from twin.sim.kernels.select import compiled_entries
 
     entries = compiled_entries()
@@ -124,8 +128,4 @@ def _compiled_halves() -> tuple[Callable, Callable] | None:
         return None
     from twin.sim.kernels.jit import ENTRY_SIGNATURES
 
-    return entries["begin_at"].compile(ENTRY_SIGNATURES["begin_at"]), entries["end_at"].compile(ENTRY_SIGNATURES["end_at"])
-
-
-def _unbound(ud: np.ndarray) -> int:
-    raise RuntimeError("TickRows.bind() first")
+    return tuple(entries[name].compile(ENTRY_SIGNATURES[name]) for name in ("begin_rows", "end_rows"))

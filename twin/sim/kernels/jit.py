@@ -27,7 +27,11 @@ Entry points (``ud``: the run's userdata; addresses of the arrays in its header)
   to dispatch);
 * ``tick_at(ud)``: one whole tick now, without call counting (the explicit loop driver);
 * ``due_at(ud, time)``, ``begin_at(ud)``, ``law_at(ud)``, ``end_at(ud)``: the pieces,
-  for a host that runs its own Controller or feeds references or disturbances.
+  for a host that runs its own Controller or feeds references or disturbances;
+* ``begin_rows(uds, ids)``, ``end_rows(uds, ids)``: ``begin_at`` / ``end_at`` on the rows
+  ``ids`` of an (N, size) array of userdata rows, each with the addresses of its own arrays, in
+  one call (the vector environment's N policy-driven ticks, :mod:`twin.envs.tick_rows`); 0,
+  or the status of the first row that failed (flagged in that row).
 """
 
 from __future__ import annotations
@@ -120,6 +124,22 @@ def tick_views(ud):
     return tick(ud, qpos, qvel, act, ctrl, qfrc, xpos, site_xpos, rec, noise, rate_noise)
 
 
+@njit(**OPTIONS)
+def begin_views(ud):
+    """The measurement half of a tick on the arrays at the addresses in ``ud``."""
+    qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
+    rec, noise, rate_noise = buffers(ud)
+    return begin(ud, qpos, qvel, noise, rate_noise)
+
+
+@njit(**OPTIONS)
+def end_views(ud):
+    """The command half of a tick on the arrays at the addresses in ``ud``."""
+    qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
+    rec, noise, rate_noise = buffers(ud)
+    return end(ud, qpos, act, ctrl, qfrc, xpos, site_xpos, rec)
+
+
 def _make_entries(digest: str) -> dict:
     """The entry points as closures over ``digest`` alone (each names it: numba's cache key follows the sources)."""
 
@@ -140,9 +160,7 @@ def _make_entries(digest: str) -> dict:
 
     def begin_at(ud):
         _ = digest
-        qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
-        rec, noise, rate_noise = buffers(ud)
-        return begin(ud, qpos, qvel, noise, rate_noise)
+        return begin_views(ud)
 
     def law_at(ud):
         _ = digest
@@ -150,12 +168,26 @@ def _make_entries(digest: str) -> dict:
 
     def end_at(ud):
         _ = digest
-        qpos, qvel, act, ctrl, qfrc, xpos, site_xpos = data_views(ud)
-        rec, noise, rate_noise = buffers(ud)
-        return end(ud, qpos, act, ctrl, qfrc, xpos, site_xpos, rec)
+        return end_views(ud)
+
+    def begin_rows(uds, ids):
+        _ = digest
+        for j in range(ids.size):
+            status = begin_views(uds[ids[j]])
+            if status != _tick.STATUS_OK:
+                return status
+        return _tick.STATUS_OK
+
+    def end_rows(uds, ids):
+        _ = digest
+        for j in range(ids.size):
+            status = end_views(uds[ids[j]])
+            if status != _tick.STATUS_OK:
+                return status
+        return _tick.STATUS_OK
 
     return {"control_at": control_at, "tick_at": tick_at, "due_at": due_at,
-            "begin_at": begin_at, "law_at": law_at, "end_at": end_at}
+            "begin_at": begin_at, "law_at": law_at, "end_at": end_at, "begin_rows": begin_rows, "end_rows": end_rows}
 
 
 def _make_c_callback(digest: str, offsets: tuple[int, ...]):
@@ -207,9 +239,11 @@ _C_ARGS = (nbtypes.intp, nbtypes.intp)
 _ENTRIES: dict | None = None
 
 _UD = nbtypes.float64[::1]
+_ROWS = (nbtypes.float64[:, ::1], nbtypes.int64[::1])
 ENTRY_SIGNATURES = {"control_at": (_UD, nbtypes.float64), "tick_at": (_UD,), "due_at": (_UD, nbtypes.float64),
-                    "begin_at": (_UD,), "law_at": (_UD,), "end_at": (_UD,)}
-"""The argument types each entry point is called with (``ud`` a C-contiguous float64 array, ``time`` a float)."""
+                    "begin_at": (_UD,), "law_at": (_UD,), "end_at": (_UD,), "begin_rows": _ROWS, "end_rows": _ROWS}
+"""The argument types each entry point is called with (``ud`` a C-contiguous float64 array, ``time`` a float;
+``uds`` a C-contiguous (N, size) float64 array, ``ids`` int64 row numbers)."""
 
 
 def entries() -> dict:
