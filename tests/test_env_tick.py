@@ -87,3 +87,13 @@ def test_the_compiled_and_the_plain_tick_give_the_same_episode(monkeypatch):
         rows += [env.step(a)[0] for a in actions]
         out[mode] = np.array(rows)
     assert np.array_equal(out["compiled"], out["plain"])
+
+
+def test_no_tick_runs_past_the_episode_end():
+    """The tick writes one recording row per step: a step after the last is refused before it writes."""
+    env = Aero2Env("recover", control_timestep=0.5)
+    env.reset(seed=0)
+    for _ in range(env.env_spec.n_steps):
+        env.step(np.zeros(2))
+    with pytest.raises(RuntimeError, match="a step after the episode's last"):
+        env.io.apply(np.zeros((1, 2)))

@@ -108,11 +108,9 @@ class PlantIO:
         self.w_angle, self.w_effort = w.angle, w.effort
         self.y = np.zeros((n, 2))
         self.last_action = np.zeros((n, 2))
-        self.applied = np.zeros((n, 2))
         self.obs = np.zeros((n, len(OBSERVATION_NAMES) + (4 if spec.observer else 0)))
         self._data: list = [None] * n
         self._all = np.arange(n, dtype=np.int64)
-        self._applied_cols = slice(L.R_U_APPLIED, L.R_U_APPLIED + 2)
 
     @property
     def observation_names(self) -> tuple[str, ...]:
@@ -122,6 +120,12 @@ class PlantIO:
     def k(self) -> np.ndarray:
         """(N,) the tick each environment is at (steps done in its episode)."""
         return self.ticks.ud[:, L.TICK].astype(np.int64)
+
+    def applied(self, i: int) -> np.ndarray:
+        """Environment i's motor voltages of its last step after the disturbance and the limit
+        (``u_applied`` of a run's recording), V; zeros before its first step."""
+        k = int(self.ticks.ud[i, L.TICK])
+        return self.ticks.recording[i, k - 1, L.R_U_APPLIED:L.R_U_APPLIED + 2].copy() if k else np.zeros(2)
 
     def bind(self, data: Sequence) -> None:
         """Each environment's MuJoCo arrays: an MjData, or an object with the same array attributes
@@ -162,7 +166,6 @@ class PlantIO:
         ticks.restart(i)
         ticks.begin(self._all[i:i + 1])
         self.last_action[i] = 0.0
-        self.applied[i] = 0.0
         self.y[i] = ticks.ud[i, _Y:_Y + 2]
         if self.estimates is not None:
             self.estimates.start(i, self.y[i, 0], self.y[i, 1])
@@ -177,7 +180,7 @@ class PlantIO:
         the tick's ``end``)."""
         ids = self._all[rows]
         ticks = self.ticks
-        k = ticks.ud[rows, L.TICK].astype(np.int64)
+        k = ticks.ud[rows, L.TICK]
         if k.size and k.max() >= self.n_steps:
             raise RuntimeError(f"a step after the episode's last ({self.n_steps}): start a new episode first")
         a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
@@ -189,7 +192,6 @@ class PlantIO:
             y = self.y
             for i, (u0, u1) in zip(ids.tolist(), u.tolist()):
                 est.step(i, u0, u1, y[i, 0], y[i, 1])
-        self.applied[rows] = ticks.recording[ids, k, self._applied_cols]
         self.last_action[rows] = a
 
     def advance(self, rows=_ALL) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

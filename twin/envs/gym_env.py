@@ -116,7 +116,7 @@ class Aero2Env(gym.Env):
         return {"t": float(io.k[0] * io.period),
                 "state": np.array([d.qpos[idx.pitch_qpos], d.qpos[idx.yaw_qpos], d.qvel[idx.pitch_dof],
                                    d.qvel[idx.yaw_dof]]),
-                "u_applied": io.applied[0].copy()}
+                "u_applied": io.applied(0)}
 
     def render(self):
         if self.render_mode != "rgb_array":
