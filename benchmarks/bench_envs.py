@@ -6,7 +6,7 @@ of the single Gymnasium env and of the mujoco.batch vector env, against the bare
 
 * single env / bare 1-core rate (goal >= 0.3);
 * vector env of N (default 64) on 2 Batch threads / (2 x the bare 1-core rate), the
-  2-core limit (goal >= 0.5); the bare ``Batch.step`` of the same N simulations with no
+  2-core limit (goal >= 0.8); the bare ``Batch.step`` of the same N simulations with no
   environment around it against the same limit, and the vector env against that bare
   Batch (what the environment itself costs), are printed beside it, with the load average
   (the cores may be shared: a loaded machine cannot reach the 2-core limit at all);

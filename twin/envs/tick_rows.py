@@ -9,7 +9,7 @@ policy's command in the law's place::
     begin  (tick k + 1): true state -> encoders (quantization + noise), references at t_{k+1}
 
 ``begin`` and ``end`` are the tick's own functions (:mod:`twin.sim.kernels.tick`): compiled,
-all environments in one call (``begin_rows`` / ``end_rows`` of :mod:`twin.sim.kernels.jit`),
+all environments in one call (``rows_at`` of :mod:`twin.sim.kernels.jit`),
 when numba's disk cache holds them, else the same functions as plain Python, one
 environment at a time (:mod:`twin.sim.kernels.select`; bit-identical). Each environment's userdata row
 is packed by :func:`twin.sim.kernels.pack.pack_run` as for a run whose law is the host's
@@ -32,6 +32,7 @@ import numpy as np
 from twin.core.errors import NonFiniteStateError
 from twin.sim.instance import PlantInstance
 from twin.sim.kernels import layout as L
+from twin.sim.kernels.layout import HALF_BEGIN, HALF_END
 from twin.sim.kernels.pack import LawPack, pack_run, write_addresses
 
 __all__ = ["TickRows", "HOST_LAW", "batch_rows"]
@@ -66,7 +67,7 @@ class TickRows:
         self._rows = list(self.ud)
         self._packed = [template] * n
         self._all = np.arange(n, dtype=np.int64)
-        self._compiled = _compiled_halves()
+        self._compiled = _compiled_rows()
         self._plain: list[dict[str, Callable] | None] = [None] * n
 
     def bind(self, i: int, data) -> None:
@@ -89,17 +90,17 @@ class TickRows:
     def begin(self, ids: np.ndarray | None = None) -> None:
         """Measurements and references of the current tick of the environments ``ids`` (int64 indices;
         all: None) into their IO blocks."""
-        self._run(0, "begin_at", ids, "state")
+        self._run(HALF_BEGIN, "begin_at", ids, "state")
 
     def end(self, ids: np.ndarray | None = None) -> None:
         """Apply the commands in the IO blocks of the environments ``ids`` (int64 indices; all: None):
         ctrl, qfrc_applied; their ticks + 1."""
-        self._run(1, "end_at", ids, "command")
+        self._run(HALF_END, "end_at", ids, "command")
 
     def _run(self, half: int, plain_name: str, ids: np.ndarray | None, what: str) -> None:
         ids = self._all if ids is None else ids
         if self._compiled is not None:
-            failed = self._compiled[half](self.ud, ids)
+            failed = self._compiled(self.ud, ids, half)
         else:
             failed = next((1 for i in ids.tolist() if self._plain[i][plain_name](self._rows[i])), 0)
         if failed:
@@ -117,10 +118,10 @@ def batch_rows(batch: mujoco.batch.Batch, model: mujoco.MjModel) -> list[SimpleN
                             site_xpos=np.zeros((model.nsite, 3))) for i in range(batch.nsim)]
 
 
-def _compiled_halves() -> tuple[Callable, Callable] | None:
-    """The compiled ``begin_rows`` and ``end_rows`` (:func:`twin.sim.kernels.select.compiled_entries`)
-    as their compiled functions (what a call of the numba dispatcher resolves to, without its
-    per-call typing), or None for the plain tick."""
+def _compiled_rows() -> Callable | None:
+    """The compiled ``rows_at`` (:func:`twin.sim.kernels.select.compiled_entries`) as its compiled
+    function (what a call of the numba dispatcher resolves to, without its per-call typing), or
+    None for the plain tick."""
     from twin.sim.kernels.select import compiled_entries
 
     entries = compiled_entries()
@@ -128,4 +129,4 @@ def _compiled_halves() -> tuple[Callable, Callable] | None:
         return None
     from twin.sim.kernels.jit import ENTRY_SIGNATURES
 
-    return tuple(entries[name].compile(ENTRY_SIGNATURES[name]) for name in ("begin_rows", "end_rows"))
+    return entries["rows_at"].compile(ENTRY_SIGNATURES["rows_at"])

@@ -28,10 +28,11 @@ Entry points (``ud``: the run's userdata; addresses of the arrays in its header)
 * ``tick_at(ud)``: one whole tick now, without call counting (the explicit loop driver);
 * ``due_at(ud, time)``, ``begin_at(ud)``, ``law_at(ud)``, ``end_at(ud)``: the pieces,
   for a host that runs its own Controller or feeds references or disturbances;
-* ``begin_rows(uds, ids)``, ``end_rows(uds, ids)``: ``begin_at`` / ``end_at`` on the rows
-  ``ids`` of an (N, size) array of userdata rows, each with the addresses of its own arrays, in
-  one call (the vector environment's N policy-driven ticks, :mod:`twin.envs.tick_rows`); 0,
-  or the status of the first row that failed (flagged in that row).
+* ``rows_at(uds, ids, half)``: ``begin_at`` (``half`` ``layout.HALF_BEGIN``) or ``end_at``
+  (``layout.HALF_END``) on the rows ``ids`` of an (N, size) array of userdata rows, each with
+  the addresses of its own arrays, in one call (the vector environment's N policy-driven
+  ticks, :mod:`twin.envs.tick_rows`); 0, or the status of the first row that failed (flagged
+  in that row).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ from numba.core import config as numba_config
 from numba.core import types as nbtypes
 
 from twin.sim.kernels import tick as _tick
-from twin.sim.kernels.layout import (HAS_NOISE, HAS_RATE_NOISE, HEADER_SIZE, MAGIC, MAGIC_VALUE, N_COLUMNS,
+from twin.sim.kernels.layout import (HALF_BEGIN, HAS_NOISE, HAS_RATE_NOISE, HEADER_SIZE, MAGIC, MAGIC_VALUE, N_COLUMNS,
                                      N_TICKS, PTR_DATA, PTR_NOISE, PTR_RATE_NOISE, PTR_REC, SIZE, SIZES)
 from twin.core.pointers import f64_at, i64_at
 
@@ -170,24 +171,17 @@ def _make_entries(digest: str) -> dict:
         _ = digest
         return end_views(ud)
 
-    def begin_rows(uds, ids):
+    def rows_at(uds, ids, half):
         _ = digest
         for j in range(ids.size):
-            status = begin_views(uds[ids[j]])
-            if status != _tick.STATUS_OK:
-                return status
-        return _tick.STATUS_OK
-
-    def end_rows(uds, ids):
-        _ = digest
-        for j in range(ids.size):
-            status = end_views(uds[ids[j]])
+            ud = uds[ids[j]]
+            status = begin_views(ud) if half == HALF_BEGIN else end_views(ud)
             if status != _tick.STATUS_OK:
                 return status
         return _tick.STATUS_OK
 
     return {"control_at": control_at, "tick_at": tick_at, "due_at": due_at,
-            "begin_at": begin_at, "law_at": law_at, "end_at": end_at, "begin_rows": begin_rows, "end_rows": end_rows}
+            "begin_at": begin_at, "law_at": law_at, "end_at": end_at, "rows_at": rows_at}
 
 
 def _make_c_callback(digest: str, offsets: tuple[int, ...]):
@@ -239,11 +233,11 @@ _C_ARGS = (nbtypes.intp, nbtypes.intp)
 _ENTRIES: dict | None = None
 
 _UD = nbtypes.float64[::1]
-_ROWS = (nbtypes.float64[:, ::1], nbtypes.int64[::1])
 ENTRY_SIGNATURES = {"control_at": (_UD, nbtypes.float64), "tick_at": (_UD,), "due_at": (_UD, nbtypes.float64),
-                    "begin_at": (_UD,), "law_at": (_UD,), "end_at": (_UD,), "begin_rows": _ROWS, "end_rows": _ROWS}
+                    "begin_at": (_UD,), "law_at": (_UD,), "end_at": (_UD,),
+                    "rows_at": (nbtypes.float64[:, ::1], nbtypes.int64[::1], nbtypes.int64)}
 """The argument types each entry point is called with (``ud`` a C-contiguous float64 array, ``time`` a float;
-``uds`` a C-contiguous (N, size) float64 array, ``ids`` int64 row numbers)."""
+``uds`` a C-contiguous (N, size) float64 array, ``ids`` int64 row numbers, ``half`` an integer)."""
 
 
 def entries() -> dict:

@@ -32,7 +32,7 @@ from twin.plant.sensors import RATE_DIFF_SIZE
 
 __all__ = ["UD", "ROW", "PLANT_COLUMNS", "MAGIC_VALUE", "row_columns",
            "STATUS_OK", "STATUS_NONFINITE_STATE", "STATUS_NONFINITE_OUTPUT", "STATUS_SEQUENCE",
-           "LAW_HOST", "LAW_STA3", "LAW_AXIS_FRAME", "LAW_OPEN_LOOP", "DUMMY_COLUMNS"]
+           "LAW_HOST", "LAW_STA3", "LAW_AXIS_FRAME", "LAW_OPEN_LOOP", "DUMMY_COLUMNS", "HALF_BEGIN", "HALF_END"]
 
 
 MAGIC_VALUE = 20261214.0
@@ -41,6 +41,9 @@ STATUS_OK, STATUS_NONFINITE_STATE, STATUS_NONFINITE_OUTPUT, STATUS_SEQUENCE = 0,
 LAW_HOST, LAW_STA3, LAW_AXIS_FRAME, LAW_OPEN_LOOP = 0.0, 1.0, 2.0, 3.0
 """Law slot: a Python controller of the host, the 3-STA, the per-axis frame (pd, sta, ...),
 open-loop voltage programs (controllers/open_loop.py)."""
+HALF_BEGIN, HALF_END = 0, 1
+"""The halves of a tick a host runs on many userdata rows at once (``rows_at`` of
+twin.sim.kernels.jit): the measurements and references, or the commands."""
 
 # ---- userdata ---------------------------------------------------------------------------
 UD = Layout()
