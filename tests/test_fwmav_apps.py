@@ -140,6 +140,33 @@ def test_view_serves_the_mav_and_poses_it_from_the_log(flight):
                                                                                                 "pitch angle"]
 
 
+def test_the_viewer_flaps_the_wings_at_the_logged_phase(flight):
+    from twin.apps.viewer_fwmav import FwmavLogViewer
+
+    replay = load_fwmav_replay(flight)
+    reference = load_fwmav_replay(flight)        # posed by hand here: where each wing must be
+    data = mujoco.MjData(reference.model)
+    with FwmavLogViewer([replay], port=_free_port()) as viewer:
+        # the body's mjviser mesh leaves the wings out: each is its own node
+        assert all(replay.model.geom_rgba[replay.model.geom(n).id, 3] == 0 for n in WINGS)
+        tips = []
+        for t in (0.40, 0.42, 0.44):   # a quarter of a 12.5 Hz stroke apart
+            viewer.timeline.value = t
+            reference.pose(data, t)
+            for name in WINGS:
+                pos, quat = viewer.scene.wing_pose(name)
+                gid = reference.model.geom(name).id
+                q = np.zeros(4)
+                mujoco.mju_mat2Quat(q, data.geom_xmat[gid])
+                np.testing.assert_allclose(pos, data.geom_xpos[gid], atol=1e-6)
+                assert min(np.abs(quat - q).max(), np.abs(quat + q).max()) < 1e-6
+            body = data.xpos[reference.model.body(BODY).id]
+            tips.append(viewer.scene.wing_pose(WINGS[0])[0] - body)   # the wing's centre about the body
+        moved = max(float(np.linalg.norm(tips[i] - tips[j])) for i in range(3) for j in range(i))
+        assert moved > 0.01    # the wing's centre swings by centimetres: it flaps
+
+
+
 def test_view_of_a_mav_flight_beside_an_aero2_log_is_one_line(flight, tmp_path, capsys):
     other = tmp_path / "log.mcap"
     other.write_text("not a MAV log")
@@ -158,10 +185,10 @@ def _compare_file(tmp_path, **extra) -> str:
     return str(path)
 
 
-def test_compare_flies_seeded_trials_per_law_and_writes_the_tables(tmp_path, capsys):
+def test_compare_flies_seeded_trials_per_law_on_workers_and_writes_the_tables_and_plots(tmp_path, capsys):
     out = tmp_path / "study"
     path = _compare_file(tmp_path)
-    assert main(["compare", path, "--out", str(out)]) == 0
+    assert main(["compare", path, "--out", str(out), "--workers", "2"]) == 0
     assert "wrote" in capsys.readouterr().out
     summary = json.loads((out / "comparison.json").read_text())
     assert summary["vehicle"] == "fwmav" and list(summary["controllers"]) == ["pd", "proposed"]
@@ -184,6 +211,30 @@ def test_compare_flies_seeded_trials_per_law_and_writes_the_tables(tmp_path, cap
     assert [r["controller"] for r in rows] == ["pd", "proposed"]
     assert float(rows[1]["rmse_roll_deg_mean"]) == pytest.approx(
         summary["controllers"]["proposed"]["metrics"]["rmse_roll_deg"]["mean"], rel=1e-5)
+    for png in ("boxplots.png", "errors.png"):  # Figs. 9 and 8
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_mav_trial_that_raises_in_its_worker_is_recorded_failed_and_the_study_goes_on(tmp_path, monkeypatch,
+                                                                                         capsys):
+    import twin.pipeline.fwmav_compare as fc
+
+    real = fc.fly
+
+    def fly_or_fail(sc, *, trial=0, designs=None):
+        if sc.controller.law == "pd" and trial == 1:
+            raise FloatingPointError("the state became non-finite")
+        return real(sc, trial=trial, designs=designs)
+
+    monkeypatch.setattr(fc, "fly", fly_or_fail)       # the forked workers inherit it
+    out = tmp_path / "study"
+    assert main(["compare", _compare_file(tmp_path), "--out", str(out), "--workers", "2"]) == 3
+    assert "1 run(s) failed" in capsys.readouterr().err
+    pd = json.loads((out / "comparison.json").read_text())["controllers"]["pd"]
+    assert (pd["n_ok"], pd["n_failed"]) == (1, 1)
+    assert pd["trials"][1]["error"] == "FloatingPointError: the state became non-finite"
+    assert json.loads((out / "runs" / "pd" / "trial_1" / "metrics.json").read_text())["status"] == "failed"
+    assert (out / "boxplots.png").is_file()
 
 
 def test_a_bad_mav_controller_in_a_compare_file_is_one_line_and_writes_nothing(tmp_path, capsys):
