@@ -22,7 +22,7 @@ from gymnasium.utils.env_checker import check_env
 import twin.envs
 from twin.core.errors import ScenarioError
 from twin.config.scenario import load_scenario
-from twin.envs import Aero2Env, from_identified, from_uncertainty, task_spec
+from twin.envs import Aero2Env, Aero2VectorEnv, from_identified, from_uncertainty, task_spec
 from twin.envs.evaluate import evaluate, evaluate_policy, policy_controller, summarize, trial_scenarios
 from twin.envs.spec import scenario_spec
 from twin.plant.params import get_params
@@ -266,6 +266,14 @@ def test_a_policy_in_a_scenario_run_sees_the_environment_plant(pd_policy, task, 
     expected = np.column_stack([rec[c] for c in ("state.pitch", "state.yaw", "state.pitch_rate", "state.yaw_rate")])
     assert np.array_equal(np.array(states), expected)
     assert np.array_equal(np.array(volts), np.column_stack([rec["u_applied.front"], rec["u_applied.back"]]))
+    vec = Aero2VectorEnv(2, spec=env.env_spec)  # the same ticks, on the rows of a mujoco.batch.Batch
+    obs, _ = vec.reset(seed=3)
+    idx, qpos, qvel = env.io.idx, vec.batch.bind("qpos"), vec.batch.bind("qvel")
+    for k in range(spec.n_steps):
+        state = np.column_stack([qpos[:, idx.pitch_qpos], qpos[:, idx.yaw_qpos], qvel[:, idx.pitch_dof],
+                                 qvel[:, idx.yaw_dof]])
+        assert np.array_equal(state, [expected[k]] * 2)
+        obs, *_ = vec.step(np.array([pd_policy(o) for o in obs]))
     if spec.initial.active:
         assert abs(expected[0, 0]) > 0 and abs(expected[0, 1]) > 0  # a drawn attitude, not level
 
