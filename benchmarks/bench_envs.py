@@ -13,7 +13,9 @@ of the single Gymnasium env and of the mujoco.batch vector env, against the bare
 * the same ratios in CPU time (``time.process_time``, all threads of this process): the
   bare ``mj_step``'s CPU seconds per simulated second over the environment's, which the
   machine's other load does not change (1.0: nothing but stepping; on two idle cores a
-  Batch that scales perfectly makes the wall ratio equal this one).
+  Batch that scales perfectly makes the wall ratio equal this one), and the CPU microseconds
+  per vector step of the environment around the Batch (the vector env's less the bare
+  Batch's) beside the Batch's own.
 
 Actions are drawn up front (uniform in [-1, 1]); episodes reset as they end. Best of
 ``--repeat`` timings each.
@@ -110,17 +112,18 @@ def main() -> None:
         limit2 = args.threads * bare_rate
         rows.append((task, t_bare / nbare * 1e6, bare_rate, single_rate, single_rate / bare_rate, vector_rate,
                      vector_rate / limit2, batch_rate / limit2, vector_rate / batch_rate,
-                     single_cpu / bare_cpu, vector_cpu / bare_cpu, batch_cpu / bare_cpu))
+                     single_cpu / bare_cpu, vector_cpu / bare_cpu, batch_cpu / bare_cpu,
+                     (c_vector - c_batch) / steps * 1e6, c_batch / steps * 1e6))
     load = os.getloadavg()[0]
     print(f"control period {args.control_timestep * 1e3:g} ms; vector env of {args.num_envs} on "
           f"{args.threads} Batch threads; simulated s per wall s (best of {args.repeat}); "
           f"load average {load:.1f} on {os.cpu_count()} CPUs")
     print(f"{'task':8} {'bare us/step':>12} {'bare 1-core':>11} {'single env':>10} {'single/1core':>12} "
           f"{'vector env':>10} {'vector/2core':>12} {'bare Batch/2core':>16} {'vector/Batch':>12} "
-          f"{'CPU: single':>11} {'vector':>6} {'Batch':>6}")
-    for task, us, bare, single, r1, vec, r2, rb, rv, cs, cv, cb in rows:
+          f"{'CPU: single':>11} {'vector':>6} {'Batch':>6} {'env us/step':>11} {'Batch us/step':>13}")
+    for task, us, bare, single, r1, vec, r2, rb, rv, cs, cv, cb, env_us, batch_us in rows:
         print(f"{task:8} {us:12.2f} {bare:11.0f} {single:10.0f} {r1:12.2f} {vec:10.0f} {r2:12.2f} {rb:16.2f} "
-              f"{rv:12.2f} {cs:11.2f} {cv:6.2f} {cb:6.2f}")
+              f"{rv:12.2f} {cs:11.2f} {cv:6.2f} {cb:6.2f} {env_us:11.0f} {batch_us:13.0f}")
     print("goals: single/1core >= 0.3, vector/2core >= 0.8 (CPU columns: bare mj_step CPU s over the env's, "
           "per simulated s)")
 
