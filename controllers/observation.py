@@ -1,8 +1,9 @@
 """The observation of every Aero 2 environment, and of a policy run in a scenario.
 
 Built from the encoder angles, the references, the previous action and (optionally) the
-Luenberger estimate by :func:`observation`, the one function both the environments
-(:mod:`twin.envs.core`) and :class:`controllers.policy.PolicyController` call.
+Luenberger estimate (:class:`Estimates`) by :func:`observation`; :func:`command` turns an
+action into volts. The environments (:mod:`twin.envs.core`) and
+:class:`controllers.policy.PolicyController` call these same functions.
 
 Entries (float, in this order; :data:`OBSERVATION_NAMES`), each clipped to its bound
 (:data:`OBSERVATION_BOUNDS`; the Box of the Gymnasium spaces):
@@ -42,7 +43,7 @@ from controllers.kernels import luenberger_step
 from controllers.luenberger import LuenbergerObserver
 
 __all__ = ["OBSERVATION_NAMES", "ESTIMATE_NAMES", "OBSERVATION_BOUNDS", "ANGLE_BOUND_RAD", "RATE_BOUND_RAD_S",
-           "observation", "Estimates"]
+           "observation", "Estimates", "command"]
 
 OBSERVATION_NAMES = ("pitch", "yaw", "pitch_rate", "yaw_rate", "ref_pitch", "ref_yaw", "ref_pitch_rate",
                      "ref_yaw_rate", "last_front", "last_back")
@@ -52,6 +53,13 @@ OBSERVATION_BOUNDS = np.array([ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2 + [
                               + [RATE_BOUND_RAD_S] * 2 + [1.0] * 2 + [ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2)
 """|entry| of the 14 observation entries (module docstring; the first 10 without the observer)."""
 _LOWER = -OBSERVATION_BOUNDS
+
+
+def command(action: np.ndarray, v_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """(a, u): the action clipped to [-1, 1] and the motor voltages it asks for, ``u = v_max a`` (V,
+    within +-v_max; the disturbance volts are added and the sum limited by the tick)."""
+    a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
+    return a, a * v_max
 
 
 class Estimates:

@@ -35,7 +35,7 @@ import numpy as np
 from controllers.base import Reference
 from controllers.linear_model import LinearModel
 from controllers.luenberger import LuenbergerObserver
-from controllers.observation import Estimates, observation
+from controllers.observation import Estimates, command, observation
 
 __all__ = ["PolicyController", "load_policy", "checked_policy", "observation_size", "SB3_ALGORITHMS",
            "TRUST_ENV", "code_trusted", "allow_code", "UntrustedCode", "reference_problem", "untrusted_message"]
@@ -211,9 +211,7 @@ class PolicyController:
         xhat = est.xhat.copy() if est is not None else None  # the estimate this tick's observation carries
         self._x_used = tuple(xhat[0].tolist()) if xhat is not None else ()
         obs = observation(ym, self.y_prev, np.array([r[:4]]), self.last_action, xhat, self.period)
-        action = np.asarray(self.policy(obs[0].astype(np.float32)), dtype=float).reshape(2)
-        a = np.clip(action, -1.0, 1.0)
-        u = a * self.v_max  # within +-v_max
+        a, u = command(np.asarray(self.policy(obs[0].astype(np.float32)), dtype=float).reshape(2), self.v_max)
         if est is not None:
             est.step(0, float(u[0]), float(u[1]), y[0], y[1])
         self.last_action = a[None]

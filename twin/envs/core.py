@@ -39,7 +39,7 @@ import numpy as np
 
 from controllers.kernels import IO_R, IO_U, IO_Y
 from controllers.luenberger import LuenbergerObserver
-from controllers.observation import ESTIMATE_NAMES, OBSERVATION_NAMES, Estimates, observation
+from controllers.observation import ESTIMATE_NAMES, OBSERVATION_NAMES, Estimates, command, observation
 from twin.envs.randomization import ParameterRandomizer, from_uncertainty
 from twin.envs.spec import EnvSpec
 from twin.envs.tick_rows import TickRows
@@ -183,8 +183,7 @@ class PlantIO:
         k = ticks.ud[rows, L.TICK]
         if k.size and k.max() >= self.n_steps:
             raise RuntimeError(f"a step after the episode's last ({self.n_steps}): start a new episode first")
-        a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
-        u = a * self.v_max  # within +-v_max
+        a, u = command(action, self.v_max)
         ticks.ud[rows, _U:_U + 2] = u
         ticks.end(None if rows is _ALL else ids)
         est = self.estimates
