@@ -97,3 +97,21 @@ def test_no_tick_runs_past_the_episode_end():
         env.step(np.zeros(2))
     with pytest.raises(RuntimeError, match="a step after the episode's last"):
         env.io.apply(np.zeros((1, 2)))
+
+
+@pytest.mark.parametrize("mode", ["plain", "auto"])
+def test_a_diverging_state_ends_the_episode_with_one_line(monkeypatch, mode):
+    import gymnasium as gym
+
+    from twin.core.errors import NonFiniteStateError
+
+    monkeypatch.setenv("AERO2_TWIN_TICK", mode)
+    env = Aero2Env("track")
+    env.reset(seed=0)
+    env.data.qvel[env.io.idx.pitch_dof] = np.inf  # MuJoCo resets the state and warns
+    with pytest.raises(NonFiniteStateError, match=r"^MuJoCo warning mjWARN_BADQVEL at t = 0.0100 s \(non-finite state\)$"):
+        env.step(np.zeros(2))
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(np.zeros(2))
+    obs, _ = env.reset(seed=0)
+    assert np.isfinite(obs).all()

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from twin.envs.core import PlantIO, checked_actions, plant_instance
+from twin.sim.runtime import check_warnings
 from controllers.observation import OBSERVATION_BOUNDS
 from twin.envs.spec import EnvSpec, scenario_spec, task_spec
 from twin.config.scenario import Scenario
@@ -106,6 +107,7 @@ class Aero2Env(gym.Env):
         self._ended = "a step that failed"  # until this one completes
         io.apply(a)
         mujoco.mj_step(self.model, self.data, nstep=self.env_spec.n_substeps)
+        check_warnings(self.data)  # MuJoCo resets a diverging state: the episode ends there, as a run does
         obs, reward, truncated = io.advance()
         self._ended = f"the episode was truncated at step {int(io.k[0])}" if truncated[0] else None
         return obs[0].astype(np.float32), float(reward[0]), False, bool(truncated[0]), self._info()
