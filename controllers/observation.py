@@ -91,6 +91,15 @@ class Estimates:
         p = self._p
         luenberger_step(self._rows[i], p, p + 16, p + 24, self._x, u0, u1, y0, y1)
 
+    def step_rows(self, rows, u: np.ndarray, y: np.ndarray) -> None:
+        """:meth:`step` of the rows ``rows`` (a slice or indices) at once, from (n, 2) commands and angles:
+        the same function on one numpy array per block slot (each slot's n values), so every
+        estimate gets the IEEE operations of :meth:`step` in the same order, to the last bit."""
+        slots = list(self.blocks[rows].T)  # a list: the function rebinds a slot, it never writes into one
+        p = self._p
+        luenberger_step(slots, p, p + 16, p + 24, self._x, u[:, 0], u[:, 1], y[:, 0], y[:, 1])
+        self.blocks[rows, self._x:self._x + 4] = np.array(slots[self._x:self._x + 4]).T
+
 
 def observation(y: np.ndarray, y_prev: np.ndarray, ref: np.ndarray, last_action: np.ndarray,
                 xhat: np.ndarray | None, period: float) -> np.ndarray:

@@ -188,9 +188,7 @@ class PlantIO:
         ticks.end(None if rows is _ALL else ids)
         est = self.estimates
         if est is not None:  # the estimate of tick k + 1, from the command and angles of tick k
-            y = self.y
-            for i, (u0, u1) in zip(ids.tolist(), u.tolist()):
-                est.step(i, u0, u1, y[i, 0], y[i, 1])
+            est.step_rows(rows, u, self.y[rows])
         self.last_action[rows] = a
 
     def advance(self, rows=_ALL) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
