@@ -1,15 +1,15 @@
 """A Gymnasium VectorEnv of N Aero 2 twins stepped in one :class:`mujoco.batch.Batch` call.
 
 ``gym.make_vec("Aero2Track-v0", num_envs=N)`` builds it (the ``vector_entry_point`` of every
-Aero 2 id). Each step writes the N actions into the Batch's bound ``ctrl`` (and
-``qfrc_applied``) rows with :class:`~twin.envs.core.PlantIO`, then
-``Batch.step(nstep=n_substeps)`` advances all N simulations on the Batch's thread pool
-(GIL released; bit-identical to stepping N MjData one after another), then reads the
-bound ``qpos``/``qvel`` rows back. No physics callback is installed: the environment's
-control period is a whole number of physics steps and the controls are held over it, so
-the policy's action is simply the state the Batch starts from, which is what the scenario
-runs do between their control ticks. (The Batch needs C callbacks, which would buy nothing
-here: the policy runs in Python between Batch calls anyway.)
+Aero 2 id). Each step runs the command half of the control tick of each of the N
+environments (:class:`~twin.envs.core.PlantIO`: the tick's ``end``, writing the Batch's
+``ctrl`` and ``qfrc_applied`` rows), then ``Batch.step(nstep=n_substeps)`` advances all N
+simulations on the Batch's thread pool (GIL released; bit-identical to stepping N MjData one
+after another), then the measurement half (the tick's ``begin``, reading the ``qpos`` and
+``qvel`` rows). No physics callback is installed: the environment's control period is a
+whole number of physics steps and the controls are held over it, so the policy's action is
+simply the state the Batch starts from, which is what the scenario runs do between their
+control ticks.
 
 Sub-environment i is the single :class:`~twin.envs.gym_env.Aero2Env` seeded with
 ``seed + i`` (``reset(seed=s)``; a list gives one seed each): the same draws in the same
@@ -36,6 +36,7 @@ from gymnasium.vector.utils import batch_space
 from twin.config.scenario import Scenario
 from twin.envs.core import PlantIO, checked_actions, plant_instance
 from twin.envs.gym_env import make_spaces
+from twin.envs.tick_rows import batch_rows
 from twin.envs.spec import EnvSpec, scenario_spec, task_spec
 
 __all__ = ["Aero2VectorEnv"]
@@ -70,9 +71,8 @@ class Aero2VectorEnv(VectorEnv):
         self._models: list[mujoco.MjModel] | None = None
         self.batch = mujoco.batch.Batch(self.model, nsim=num_envs, nthread=nthread)
         b = self.batch
-        self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
         self.io = PlantIO(spec, num_envs, plant)
-        self.io.bind(self._qpos, self._qvel, b.bind("ctrl"), b.bind("qfrc_applied"))
+        self.io.bind(batch_rows(b, self.model))
         self._nsub = spec.n_substeps
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(num_envs)]
         self._autoreset = np.zeros(num_envs, dtype=bool)
