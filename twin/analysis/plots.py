@@ -28,13 +28,14 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-
+from twin.core.files import SIGNATURE, check_output_file
 from twin.io.replay import Replay
 
 __all__ = ["FIGURES", "make_figures", "write_figures", "save_figures", "FORMATS", "third_state", "agg_pyplot"]
 
 R2D = 180.0 / math.pi
 FORMATS = ("png", "pdf")
+_SIGNED = {"png": {"Comment": SIGNATURE}, "pdf": {"Creator": SIGNATURE}}  # the twin may replace its own figures
 FIGURES = ("fig4_pitch", "fig5_yaw", "fig6_voltages", "fig7_angle_estimates", "fig8_velocity_estimates")
 ZOOM = (11.0, 12.0)  # s, the zoomed section of the paper's Fig. 6
 
@@ -176,18 +177,25 @@ def write_figures(replay: Replay, out_dir: str | Path, *, fmt: str = "png", dpi:
 
 def save_figures(make, run, out_dir: str | Path, *, fmt: str = "png", dpi: int = 130) -> list[Path]:
     """Write the figures ``make(run)`` returns (name -> Figure) to ``out_dir/<name>.<fmt>``,
-    closing each; returns the paths. Raises as :func:`write_figures`."""
+    closing each; returns the paths. Each file carries :data:`twin.core.files.SIGNATURE` in
+    its metadata; an existing file without it is refused before any is written (unless
+    ``--force``). Raises as :func:`write_figures`, and
+    :class:`~twin.core.errors.OutputError` for such a file."""
     if fmt not in FORMATS:
         raise ValueError(f"format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     plt = agg_pyplot()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, fig in make(run).items():
-        path = out / f"{name}.{fmt}"
-        try:
-            fig.savefig(path, dpi=dpi)
-        finally:
+    figures = make(run)
+    try:
+        for name in figures:
+            check_output_file(out / f"{name}.{fmt}")
+        out.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for name, fig in figures.items():
+            path = out / f"{name}.{fmt}"
+            fig.savefig(path, dpi=dpi, metadata=_SIGNED[fmt])
+            paths.append(path)
+    finally:
+        for fig in figures.values():
             plt.close(fig)
-        paths.append(path)
     return paths

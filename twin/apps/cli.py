@@ -95,7 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sink_parsers(sub)  # view, render, plot: defined below, with their commands
     add_analyze_parser(sub)  # analyze stability|poles|limit-cycle: twin/apps/cli_analyze.py
     cli_rig.add_parsers(sub)  # replay, identify, excite: twin/apps/cli_rig.py
-    for name in ("replay", "identify"):
+    for name in ("replay", "identify", "excite", "render", "plot"):
         _add_force_flag(sub.choices[name])
     _add_allow_code_flag(sub.choices["view"])
     return p
@@ -108,8 +108,8 @@ def _add_backend_flag(parser) -> None:
 
 def _add_force_flag(parser) -> None:
     parser.add_argument("--force", action="store_true",
-                        help="replace an --out folder that aero2-twin did not mark as its own (never the "
-                             "working directory or a folder holding an input)")
+                        help="replace an --out folder or file that aero2-twin did not mark as its own "
+                             "(never the working directory or a folder holding an input)")
 
 
 def _add_allow_code_flag(parser) -> None:
@@ -643,6 +643,8 @@ def _plot_run(path, out_dir, fmt: str) -> int:
     out = Path(out_dir) if out_dir else resolve_log(path).parent / "plots"
     try:
         paths = write_figures(replay, out, fmt=fmt)
+    except OutputError:  # an existing figure the twin did not write: its own line
+        raise
     except OSError as err:
         return _fail(f"--out {out}: cannot write the figures ({err.strerror or err})")
     files.add_to_run(out)  # a run's plots/: part of that run from now on

@@ -246,7 +246,7 @@ def _cmd_excite(args) -> int:
     import numpy as np
 
     from twin.config.scenario import load_scenario
-    from twin.core.files import write_atomic
+    from twin.core.files import add_to_run, check_output_file, write_atomic
 
     scenario = load_scenario(args.scenario, sets=args.sets)
     if scenario.controller.type != "open_loop":
@@ -256,10 +256,12 @@ def _cmd_excite(args) -> int:
         return _fail(f"--out {out}: expected a .csv file")
     if out.parent and not out.parent.exists():
         return _fail(f"--out {out}: the folder {out.parent} does not exist")
+    check_output_file(out)  # an existing CSV is replaced only when a run's marker lists it, or with --force
     times = np.arange(scenario.n_ticks) * scenario.control_period
     front, back = (p.sample(times) for p in scenario.controller.programs())
     lines = ["t,front_V,back_V"] + [f"{t:.6f},{f:.6f},{b:.6f}" for t, f, b in zip(times, front, back)]
     write_atomic(out, "\n".join(lines) + "\n")
+    add_to_run(out)  # a program inside a run folder: part of that run, replaceable without --force
     print(f"wrote {out}: {len(times)} samples at {1 / scenario.control_period:g} Hz, "
           f"|V| <= {max(np.abs(front).max(), np.abs(back).max()):.2f} V")
     return 0

@@ -29,6 +29,7 @@ from functools import partial
 from pathlib import Path
 
 from twin.apps.offscreen import OffscreenFrames
+from twin.core.files import SIGNATURE, add_to_run, check_output_file
 from twin.io.fwmav_replay import FwmavReplay
 from twin.io.replay import Replay, measured_ghost
 
@@ -182,14 +183,15 @@ def _encoder(path: Path, width: int, height: int, fps: float):
     """An imageio-ffmpeg frame writer (a generator: ``send`` each frame) of H.264 at ``fps``.
 
     Frames are RGB bottom row first (OpenGL's order, :class:`OffscreenFrames`); ffmpeg flips
-    them (``vflip``). Each one goes to ffmpeg's stdin as it is, with no copy in Python.
+    them (``vflip``). Each one goes to ffmpeg's stdin as it is, with no copy in Python. The
+    file's comment is :data:`twin.core.files.SIGNATURE` (the twin may replace it later).
     """
     import imageio_ffmpeg
 
     return imageio_ffmpeg.write_frames(
         str(path), (width, height), fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
         quality=7, macro_block_size=2, ffmpeg_log_level="error",
-        output_params=["-vf", "vflip", "-preset", ENCODER_PRESET])
+        output_params=["-vf", "vflip", "-preset", ENCODER_PRESET, "-metadata", f"comment={SIGNATURE}"])
 
 
 GHOST_RGBA = (0.95, 0.55, 0.1, 0.35)
@@ -217,6 +219,8 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
         replay: the run (an Aero 2 run or a four-wing MAV flight).
         out: the .mp4 path (its folder must exist); written beside and renamed when complete
             (the partial file is removed on any failure, Ctrl-C included, and the error re-raised).
+            An existing file is replaced only when the twin wrote it, or under ``--force``
+            (:func:`twin.core.files.check_output_file`).
         fps: frames per second of the video (> 0).
         width, height: frame size in pixels (even, at least 16: H.264 with 4:2:0 chroma).
         camera: a camera name of the scene (Aero 2: ``front``, ``side``, ``iso``, ``top``; MAV:
@@ -229,6 +233,7 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
 
     Raises:
         RenderError: bad arguments, no OpenGL, or the encoder fails.
+        OutputError: ``out`` is a file that the twin did not write.
     """
     import mujoco
 
@@ -263,6 +268,7 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
         raise RenderError(f"--out {out}: is a folder (expected a .mp4 file name)")
     if not os.access(out.parent, os.W_OK):
         raise RenderError(f"--out {out}: folder {out.parent} is not writable")
+    check_output_file(out)  # an existing file is replaced only when the twin wrote it, or with --force
     backend = select_gl_backend(warn=warn)
 
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
@@ -301,4 +307,5 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
         if isinstance(err, (OSError, RuntimeError, mujoco.FatalError)):
             raise RenderError(f"rendering {out} failed: {' '.join(str(err).split())}") from None
         raise
+    add_to_run(out)  # a video inside a run folder: part of that run from now on
     return RenderStats(out, n, width, height, fps, time.perf_counter() - t0, backend)

@@ -21,6 +21,11 @@ What may be replaced (:func:`check_output_folder`, before any work; each refusal
 Never, not even with ``force``: the working directory or a folder above it, a home folder
 or ``/``, a folder holding an input of the command (:func:`note_input`), a symbolic link.
 A file, a read-only folder and a disk too full for the expected outputs are refused too.
+
+Single output files (a video, a figure, a CSV) are checked by :func:`check_output_file`: an
+existing file is replaced only when the twin wrote it (:func:`written_by_twin`: it is listed
+in the marker of a run folder above it, or it carries :data:`SIGNATURE`, which the twin's
+videos and figures hold in their metadata) or with ``force``.
 """
 
 from __future__ import annotations
@@ -45,11 +50,15 @@ from twin.core.errors import OutputError
 
 __all__ = ["write_atomic", "atomic_stream", "not_regular", "staged_folder", "Stage", "check_output_folder",
            "Earlier", "MARKER", "PROGRAM", "note_input", "set_invocation", "add_to_run", "read_marker",
-           "mark_folder", "no_space", "resumed_folder"]
+           "mark_folder", "no_space", "resumed_folder", "SIGNATURE", "written_by_twin", "check_output_file"]
 
 MARKER = ".aero2-twin.json"
 """The marker file at the top of every output folder the twin made."""
 PROGRAM = "aero2-twin"
+SIGNATURE = "written by aero2-twin"
+"""The text the twin's single output files carry in their metadata (MP4 comment, PNG text
+chunk, PDF creator): the proof that the twin wrote them."""
+_SIGNATURE_SPAN = 1 << 16  # bytes read at each end of a file to look for SIGNATURE
 _PROBE_BYTES = 4096
 _INSIDE_STAGE = ".aero2-twin.partial-"
 
@@ -292,6 +301,60 @@ def _existing_parent(out: Path) -> Path:
     while not parent.exists():
         parent = parent.parent
     return parent
+
+
+# ---- single output files -------------------------------------------------------------------
+
+def _listed_in_run(path: Path) -> bool:
+    """``path`` is a file or below a folder that the marker of a folder above it lists."""
+    for folder in path.parents:
+        marker = read_marker(folder)
+        if marker is not None:
+            rel = path.relative_to(folder).as_posix()
+            listed = [f for f in (*marker["files"], *marker.get("derived", [])) if isinstance(f, str)]
+            return any(rel == f or rel.startswith(f.rstrip("/") + "/") for f in listed)
+    return False
+
+
+def _signed(path: Path) -> bool:
+    """The first or last :data:`_SIGNATURE_SPAN` bytes of the file hold :data:`SIGNATURE`."""
+    sig = SIGNATURE.encode()
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(_SIGNATURE_SPAN)
+            if sig in head:
+                return True
+            size = os.fstat(stream.fileno()).st_size
+            stream.seek(max(0, size - _SIGNATURE_SPAN - len(sig)))
+            return sig in stream.read()
+    except OSError:
+        return False
+
+
+def written_by_twin(path: str | Path) -> bool:
+    """The regular file ``path`` is an output of the twin: listed in the marker of a run
+    folder above it (:func:`add_to_run`), or carrying :data:`SIGNATURE` near its start or end."""
+    path = Path(path).absolute()
+    return path.is_file() and not path.is_symlink() and (_listed_in_run(path) or _signed(path))
+
+
+def check_output_file(out: str | Path, *, flag: str = "--out", force: bool | None = None) -> None:
+    """Refuse (:class:`OutputError`, one line) to replace ``out`` when it exists and is not a
+    file the twin wrote (:func:`written_by_twin`), unless ``force`` (default: the invocation's
+    ``--force``); a symbolic link, a folder or another non-regular file is refused even so."""
+    out = Path(out)
+    force = _INVOCATION.force if force is None else force
+    if out.is_symlink():
+        raise _refuse(flag, out, "is a symbolic link; expected a file name of its own")
+    if not out.exists():
+        return
+    kind = not_regular(out.stat())
+    if kind is not None:
+        raise _refuse(flag, out, f"is {kind}; expected a file name")
+    if not force and not written_by_twin(out):
+        raise _refuse(flag, out, "the file exists and is no output of aero2-twin (no aero2-twin signature, "
+                                 f"not listed in a run's {MARKER}); expected a new file name or an earlier "
+                                 "output; --force replaces it anyway")
 
 
 # ---- staging and the swap ------------------------------------------------------------------
