@@ -109,3 +109,30 @@ def test_gl_fallback_says_so_and_failure_names_the_packages(monkeypatch):
     monkeypatch.setattr(render, "_chosen", None)
     with pytest.raises(RenderError, match="libosmesa6"):
         select_gl_backend(preferred="egl", probe=lambda b: "missing")
+
+
+def test_render_replaces_its_own_video_and_refuses_a_file_it_did_not_write(run_dir, tmp_path, capsys):
+    size = ["--width", "64", "--height", "48", "--fps", "2", "--camera", "front"]
+    ours, theirs = tmp_path / "ours.mp4", tmp_path / "theirs.mp4"
+    assert main(["render", str(run_dir), "--out", str(ours), *size]) == 0
+    assert main(["render", str(run_dir), "--out", str(ours), *size]) == 0  # its own earlier video
+    theirs.write_bytes(b"a user's file")
+    capsys.readouterr()
+    assert main(["render", str(run_dir), "--out", str(theirs), *size]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"aero2-twin: error: --out {theirs}: the file exists and is no "
+                                               "output of aero2-twin") and "--force" in err[0]
+    assert theirs.read_bytes() == b"a user's file" and not list(tmp_path.glob("*.partial.mp4"))
+    assert main(["render", str(run_dir), "--out", str(theirs), *size, "--force"]) == 0
+    assert imageio_ffmpeg.count_frames_and_secs(str(theirs))[0] == frame_count(load_replay(run_dir).duration,
+                                                                              fps=2, speed=1)
+
+
+def test_a_video_rendered_into_a_run_folder_becomes_part_of_the_run(tmp_path):
+    from twin.core.files import read_marker
+
+    run = tmp_path / "run"
+    run_scenario(parse_scenario(small_scenario(duration=1.0)), run)
+    assert main(["render", str(run), "--out", str(run / "video.mp4"), "--width", "64", "--height", "48",
+                 "--fps", "4"]) == 0
+    assert "video.mp4" in read_marker(run)["derived"]

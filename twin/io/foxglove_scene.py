@@ -15,6 +15,14 @@ Joint positions come from the recording (:func:`joint_sources`): ``pitch`` and `
 is recorded (the rig's rotor spin, ``rotor.*_speed``) from that speed integrated over the
 control ticks. Any other joint stays at ``qpos0``.
 
+Propellers (:func:`propeller_sources`, as :mod:`twin.plant.propellers` poses them for the
+video and the viewer): in rig mode they turn with the rotor hinge above; in Table-1 mode the
+propeller body (``front_prop``, ``back_prop``) has no joint, and its frame turns about its z
+axis by the integral of the rotor speed that the motor-lag state ``act.*`` (V) gives through
+the measured speed-voltage curve. Above 30 rad/s the blades fade and the translucent blur
+disc appears (:func:`twin.plant.propellers.blur_fraction`): :class:`SceneMessages` sends the
+propeller entities again whenever the blur, in steps of 1/:data:`BLUR_LEVELS`, changes.
+
 Geoms (groups 0-2, MuJoCo's visible default, alpha > 0): box -> cube, sphere -> sphere,
 ellipsoid -> sphere scaled per axis, cylinder -> cylinder, capsule -> cylinder and two
 spheres, plane -> a thin cube, mesh -> triangle list (its compiled vertices); height fields
@@ -33,12 +41,15 @@ import orjson
 
 from twin.plant.dummy_mass import JOINT as DUMMY_JOINT
 from twin.plant.dummy_mass import QUAT_COLUMNS
+from twin.plant.propellers import ROTORS, SPIN_SIGN, blur_alphas, blur_fraction, speed_of_voltage
 from twin.plant.rotor import SPEED_COLUMNS, SPIN_JOINTS
 
-__all__ = ["FRAME_WORLD", "FrameTree", "JointSource", "joint_sources", "scene_update_json", "json_rows",
-           "number_column", "number_columns"]
+__all__ = ["FRAME_WORLD", "FrameTree", "JointSource", "joint_sources", "PropellerSource", "propeller_sources",
+           "SceneMessages", "BLUR_LEVELS", "scene_update_json", "json_rows", "number_column", "number_columns"]
 
 FRAME_WORLD = "world"
+BLUR_LEVELS = 10
+"""Steps of the blur fraction (0 to 1) at which the propellers are sent again."""
 _DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], dtype=np.float32)
 _VISIBLE_GROUPS = 3
 
@@ -62,6 +73,53 @@ def joint_sources(model: mujoco.MjModel, columns: Sequence[str]) -> list[JointSo
     wanted += [(SPIN_JOINTS[c.split(".")[1].removesuffix("_speed")], (c,), True) for c in SPEED_COLUMNS]
     return [JointSource(names[j], cols, integ) for j, cols, integ in wanted
             if j in names and set(cols) <= have]
+
+
+@dataclass(frozen=True)
+class PropellerSource:
+    """A propeller of the model and the recording column of its rotor's speed.
+
+    ``column`` is ``rotor.<rotor>_speed`` (rad/s, rig mode) or, with ``from_voltage``, the
+    motor-lag state ``act.<rotor>`` (V, Table-1 mode); ``turned``: the propeller body has no
+    hinge above it, so its frame turns about its z axis (direction ``sign``)."""
+
+    rotor: str
+    body: int
+    blades: tuple[int, ...]
+    disc: int
+    column: str
+    from_voltage: bool
+    turned: bool
+    sign: float
+
+    def speed(self, values: np.ndarray) -> np.ndarray:
+        """Rotor speed, rad/s, from the values of :attr:`column`."""
+        values = np.nan_to_num(np.asarray(values, dtype=float))
+        return speed_of_voltage(values) if self.from_voltage else values
+
+
+def propeller_sources(model: mujoco.MjModel, columns: Sequence[str]) -> list[PropellerSource]:
+    """The propellers (``*_prop`` bodies with ``*_blade*`` and ``*_blur`` geoms) whose rotor
+    speed the recording ``columns`` give: [] when the model or the log has none."""
+    have = set(columns)
+    found = []
+    for rotor in ROTORS:
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{rotor}_prop")
+        disc = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{rotor}_blur")
+        if body < 0 or disc < 0:
+            return []
+        hinge = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, SPIN_JOINTS[rotor])
+        speed_col, lag_col = f"rotor.{rotor}_speed", f"act.{rotor}"
+        if hinge >= 0 and speed_col in have:
+            column, from_voltage = speed_col, False
+        elif hinge < 0 and lag_col in have:
+            column, from_voltage = lag_col, True
+        else:
+            return []
+        blades = tuple(g for g in range(model.ngeom)
+                       if model.geom_bodyid[g] == body and model.geom(g).name.startswith(f"{rotor}_blade"))
+        found.append(PropellerSource(rotor, body, blades, disc, column, from_voltage, hinge < 0, SPIN_SIGN[rotor]))
+    return found
 
 
 def _name(model: mujoco.MjModel, body: int) -> str:
@@ -95,34 +153,50 @@ _TRANSFORM = ('{"timestamp":{"sec":%s,"nsec":%s},"parent_frame_id":PARENT,"child
 class FrameTree:
     """The body frames of ``model`` and their transforms from recorded rows.
 
-    ``moving`` are the bodies with at least one joint (their transform changes), ``fixed``
-    the others (one transform for the whole run)."""
+    ``moving`` are the bodies with at least one joint or a turned propeller (their transform
+    changes), ``fixed`` the others (one transform for the whole run). ``propellers`` are the
+    model's propellers with a recorded rotor speed (:func:`propeller_sources`)."""
 
     def __init__(self, model: mujoco.MjModel, columns: Sequence[str]) -> None:
         self.model = model
         self.names = [_name(model, b) for b in range(model.nbody)]
         self.parents = [self.names[int(model.body_parentid[b])] for b in range(model.nbody)]
-        self.moving = [b for b in range(1, model.nbody) if model.body_jntnum[b] > 0]
-        self.fixed = [b for b in range(1, model.nbody) if model.body_jntnum[b] == 0]
+        self.propellers = propeller_sources(model, columns)
+        self.turned = {p.body: (model.nq + k, p.sign) for k, p in enumerate(q for q in self.propellers if q.turned)}
+        """Propeller body -> (its column in :meth:`qpos`, spin direction about its z axis)."""
+        self.moving = [b for b in range(1, model.nbody) if model.body_jntnum[b] > 0 or b in self.turned]
+        self.fixed = [b for b in range(1, model.nbody) if b not in self.moving]
         self.sources = joint_sources(model, columns)
         self._col = {c: i for i, c in enumerate(columns)}
-        self._angle = {s.joint: 0.0 for s in self.sources if s.integrate}  # running integral, rad
+        self._angle: dict[object, float] = {}  # running integrals of the speeds, rad
+
+    def _integral(self, key: object, speed: np.ndarray, period: float) -> np.ndarray:
+        """The angle, rad, at each row of ``speed`` (rad/s, rows ``period`` s apart): the sum of
+        the earlier rows' speed x period, continuing from the previous call for ``key``."""
+        start = self._angle.get(key, 0.0)
+        angle = start + np.concatenate([[0.0], np.cumsum(speed[:-1] * period)])
+        if len(speed):
+            self._angle[key] = float(angle[-1] + speed[-1] * period)
+        return np.mod(angle, 2 * np.pi)
 
     def qpos(self, rows: np.ndarray, period: float) -> np.ndarray:
-        """(n, nq) joint positions of ``rows`` (consecutive control ticks ``period`` s apart);
-        integrated joints continue from the previous call."""
+        """(n, nq + number of turned propellers) joint positions of ``rows`` (consecutive
+        control ticks ``period`` s apart), then the turned propellers' angles (rad);
+        integrated angles continue from the previous call."""
         q = np.tile(self.model.qpos0, (len(rows), 1))
         for s in self.sources:
             adr = int(self.model.jnt_qposadr[s.joint])
             values = rows[:, [self._col[c] for c in s.columns]]
             if s.integrate:
-                speed = np.nan_to_num(values[:, 0])
-                angle = self._angle[s.joint] + np.concatenate([[0.0], np.cumsum(speed[:-1] * period)])
-                if len(rows):
-                    self._angle[s.joint] = float(angle[-1] + speed[-1] * period)
-                values = np.mod(angle, 2 * np.pi)[:, None] + self.model.qpos0[adr]
+                values = self._integral(s.joint, np.nan_to_num(values[:, 0]), period)[:, None] + self.model.qpos0[adr]
             q[:, adr:adr + len(s.columns)] = values
-        return q
+        turned = [self._integral(p.body, self.rotor_speed(p, rows), period)
+                  for p in self.propellers if p.turned]
+        return np.column_stack([q, *turned]) if turned else q
+
+    def rotor_speed(self, prop: PropellerSource, rows: np.ndarray) -> np.ndarray:
+        """The rotor speed of ``prop`` at each of ``rows``, rad/s."""
+        return prop.speed(rows[:, self._col[prop.column]])
 
     def local(self, body: int, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Translation (n, 3) and rotation (n, 4, w x y z) of ``body`` in its parent's frame."""
@@ -145,6 +219,10 @@ class FrameTree:
                 continue
             quat = _qmul(quat, rot)
             pos = anchor - _qrot(quat, jpos)
+        if body in self.turned:  # a propeller without a hinge: it turns about its own z axis
+            col, sign = self.turned[body]
+            half = 0.5 * qpos[:, col]
+            quat = _qmul(quat, np.column_stack([np.cos(half), np.zeros((n, 2)), sign * np.sin(half)]))
         return np.broadcast_to(pos, (n, 3)), np.broadcast_to(quat, (n, 4))
 
     def _template(self, bodies: Sequence[int]) -> bytes:
@@ -216,18 +294,21 @@ def _pose(pos, quat) -> dict:
             "orientation": {"x": float(quat[1]), "y": float(quat[2]), "z": float(quat[3]), "w": float(quat[0])}}
 
 
-def _rgba(model: mujoco.MjModel, g: int) -> dict:
+def _rgba(model: mujoco.MjModel, g: int, alpha: float | None = None) -> dict:
     rgba = model.geom_rgba[g]
     mat = int(model.geom_matid[g])
     if mat >= 0 and np.array_equal(rgba, _DEFAULT_RGBA):
         rgba = model.mat_rgba[mat]
-    return dict(zip("rgba", map(float, rgba)))
+    color = dict(zip("rgba", map(float, rgba)))
+    if alpha is not None:
+        color["a"] = float(alpha)
+    return color
 
 
-def _primitives(model: mujoco.MjModel, g: int) -> dict[str, list[dict]]:
-    """Foxglove primitives of geom ``g`` in its body's frame."""
+def _primitives(model: mujoco.MjModel, g: int, alpha: float | None = None) -> dict[str, list[dict]]:
+    """Foxglove primitives of geom ``g`` in its body's frame (``alpha``: instead of the geom's)."""
     kind, size = int(model.geom_type[g]), model.geom_size[g]
-    pos, quat, color = model.geom_pos[g], model.geom_quat[g], _rgba(model, g)
+    pos, quat, color = model.geom_pos[g], model.geom_quat[g], _rgba(model, g, alpha)
     G = mujoco.mjtGeom
     if kind == G.mjGEOM_BOX:
         return {"cubes": [{"pose": _pose(pos, quat), "size": dict(zip("xyz", map(float, 2 * size))), "color": color}]}
@@ -258,20 +339,76 @@ def _primitives(model: mujoco.MjModel, g: int) -> dict[str, list[dict]]:
     return {}
 
 
+def _entity(model: mujoco.MjModel, body: int, alphas: dict[int, float], sec: int, nsec: int) -> dict | None:
+    """The entity of ``body``'s visible geoms (``alphas``: geom -> alpha instead of the model's)."""
+    prims: dict[str, list[dict]] = {}
+    for g in range(int(model.body_geomadr[body]), int(model.body_geomadr[body] + model.body_geomnum[body])):
+        alpha = alphas.get(g, float(model.geom_rgba[g][3]))
+        if model.geom_group[g] >= _VISIBLE_GROUPS or alpha == 0:
+            continue
+        for key, items in _primitives(model, g, alphas.get(g)).items():
+            prims.setdefault(key, []).extend(items)
+    if not prims:
+        return None
+    return {"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": _name(model, body), "id": _name(model, body),
+            "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": True, "metadata": [], **prims}
+
+
+def _update(entities: Sequence[dict | None]) -> bytes:
+    return orjson.dumps({"deletions": [], "entities": [e for e in entities if e is not None]})
+
+
 def scene_update_json(model: mujoco.MjModel, log_ns: int = 0) -> bytes:
     """A ``foxglove.SceneUpdate`` JSON message: one entity per body with visible geoms, in that
     body's frame (``frame_locked``: it follows the frame's transforms), lasting until replaced."""
     sec, nsec = divmod(int(log_ns), 1_000_000_000)
-    entities = []
-    for b in range(model.nbody):
-        prims: dict[str, list[dict]] = {}
-        for g in range(int(model.body_geomadr[b]), int(model.body_geomadr[b] + model.body_geomnum[b])):
-            if model.geom_group[g] >= _VISIBLE_GROUPS or model.geom_rgba[g][3] == 0:
-                continue
-            for key, items in _primitives(model, g).items():
-                prims.setdefault(key, []).extend(items)
-        if prims:
-            entities.append({"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": _name(model, b),
-                             "id": _name(model, b), "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": True,
-                             "metadata": [], **prims})
-    return orjson.dumps({"deletions": [], "entities": entities})
+    return _update([_entity(model, b, {}, sec, nsec) for b in range(model.nbody)])
+
+
+class SceneMessages:
+    """The ``foxglove.SceneUpdate`` messages of a run: the whole scene at chosen rows, and the
+    propellers alone whenever their blur level (:data:`BLUR_LEVELS` steps) changes, so that
+    the blades fade and the disc appears as in the video.
+
+    Args:
+        model: the run's model.
+        propellers: its propellers with a recorded speed (:attr:`FrameTree.propellers`).
+    """
+
+    def __init__(self, model: mujoco.MjModel, propellers: Sequence[PropellerSource]) -> None:
+        self.model, self.propellers = model, tuple(propellers)
+        spun = {p.body for p in self.propellers}
+        self._still = [e for b in range(model.nbody) if b not in spun and (e := _entity(model, b, {}, 0, 0))]
+        self._cache: dict[tuple[int, ...], list[dict | None]] = {}
+        self._levels: tuple[int, ...] | None = None  # the blur levels last sent
+
+    def _props(self, levels: tuple[int, ...]) -> list[dict | None]:
+        if levels not in self._cache:
+            entities = []
+            for p, level in zip(self.propellers, levels):
+                blades, disc = blur_alphas(level / BLUR_LEVELS, self.model.geom_rgba[list(p.blades), 3])
+                alphas = dict(zip(p.blades, map(float, blades))) | {p.disc: float(disc)}
+                entities.append(_entity(self.model, p.body, alphas, 0, 0))
+            self._cache[levels] = entities
+        return self._cache[levels]
+
+    def encode(self, speeds: Sequence[np.ndarray], full: np.ndarray) -> tuple[np.ndarray, list[bytes]]:
+        """(row indices, messages) for consecutive rows of rotor speeds ``speeds`` (one array,
+        rad/s, per propeller): the whole scene at the rows ``full``, the propellers alone at
+        the other rows where a blur level changes."""
+        if not self.propellers:
+            return full, [_update(self._still)] * len(full)
+        levels = np.round(BLUR_LEVELS * np.column_stack([blur_fraction(w) for w in speeds])).astype(int)
+        if not len(levels):
+            return full[:0], []
+        before = np.vstack([levels[:1] if self._levels is None else [self._levels], levels[:-1]])
+        changed = np.any(levels != before, axis=1)
+        if self._levels is None:
+            changed[0] = True
+        self._levels = tuple(levels[-1].tolist())
+        whole = np.zeros(len(levels), bool)
+        whole[full] = True
+        rows = np.flatnonzero(whole | changed)
+        messages = [_update([*self._still, *self._props(tuple(levels[i].tolist()))]) if whole[i]
+                    else _update(self._props(tuple(levels[i].tolist()))) for i in rows.tolist()]
+        return rows, messages

@@ -31,7 +31,7 @@ from typing import BinaryIO
 import mujoco
 import numpy as np
 
-from twin.io.foxglove_scene import FrameTree, json_rows, number_columns, scene_update_json
+from twin.io.foxglove_scene import FrameTree, SceneMessages, json_rows, number_columns
 from twin.io.foxglove_schemas import json_schema
 from twin.io.log_schema import OPTIONAL_TOPICS, schema_name, signal_schema, topic_columns
 from twin.io.mcap_bulk import ChannelMessages, ChannelSpec, McapStream
@@ -86,7 +86,6 @@ class LogEncoder:
                             [self._t] + [index[c] for c in fields.values()])
                            for topic, fields in self.mapping.items()]
         self._model = model
-        self._scene = scene_update_json(model) if model is not None else b""
         self._repeat = max(1, int(round(log_rate_hz)))
         self.specs = channel_specs(self.columns, scene=model is not None)
         self.reset()
@@ -94,6 +93,7 @@ class LogEncoder:
     def reset(self) -> None:
         """Start again at tick 0 (a new run on the same columns)."""
         self._tree = FrameTree(self._model, self.columns) if self._model is not None else None
+        self._scene = SceneMessages(self._model, self._tree.propellers) if self._tree is not None else None
         self.ticks = 0      # rows received
         self.logged = 0     # rows logged
 
@@ -112,15 +112,17 @@ class LogEncoder:
         blocks = [(topic, log_ns, json_rows(template, number_columns(kept[:, cols])))
                   for topic, template, cols in self._templates]
         if self._tree is not None:
-            blocks += self._foxglove(qpos_all[picked], log_ns)
+            blocks += self._foxglove(qpos_all[picked], log_ns, kept)
         self.logged += len(picked)
         return blocks
 
-    def _foxglove(self, qpos: np.ndarray, log_ns: np.ndarray) -> list:
-        """The ``/aero2/tf`` and ``/aero2/scene`` messages of the logged rows (their ``qpos``)."""
+    def _foxglove(self, qpos: np.ndarray, log_ns: np.ndarray, rows: np.ndarray) -> list:
+        """The ``/aero2/tf`` and ``/aero2/scene`` messages of the logged ``rows`` (their ``qpos``):
+        the whole scene once a second, the propellers again when their blur changes."""
         full = np.flatnonzero((self.logged + np.arange(len(qpos))) % self._repeat == 0)
         tf = self._tree.transforms_json(qpos, log_ns, full)
-        return [(TF_TOPIC, log_ns, tf), (SCENE_TOPIC, log_ns[full], [self._scene] * len(full))]
+        at, scene = self._scene.encode([self._tree.rotor_speed(p, rows) for p in self._scene.propellers], full)
+        return [(TF_TOPIC, log_ns, tf), (SCENE_TOPIC, log_ns[at], scene)]
 
 
 class LogWriter:

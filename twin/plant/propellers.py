@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 
 __all__ = ["PropellerMotion", "speed_of_voltage", "spin_angles", "blur_fraction", "SPEED_CURVE_V",
-           "SPEED_CURVE_RAD_S", "BLUR_START_RAD_S", "BLUR_FULL_RAD_S", "ROTORS"]
+           "SPEED_CURVE_RAD_S", "BLUR_START_RAD_S", "BLUR_FULL_RAD_S", "ROTORS", "SPIN_SIGN", "blur_alphas"]
 
 ROTORS = ("front", "back")
 SPEED_CURVE_V = (0.0, 1.0, 2.0, 5.0, 10.0, 18.0)
@@ -44,9 +44,9 @@ BLUR_FULL_RAD_S = 90.0
 """Rotor speed where only the disc and a shadow of the blades remain, rad/s."""
 _BLADE_ALPHA_BLURRED = 0.2
 _DISC_ALPHA = 0.45
-# Spin axis of each propeller in its rotor frame (z is the thrust axis): the back rotor spins
-# against its thrust axis, as in twin/plant/rotor.py (spin directions).
-_SPIN_SIGN = {"front": 1.0, "back": -1.0}
+SPIN_SIGN = {"front": 1.0, "back": -1.0}
+"""Spin direction of each propeller about its rotor's z (thrust) axis: the back rotor spins
+against its thrust axis, as in twin/plant/rotor.py (spin directions)."""
 
 
 def speed_of_voltage(volts: np.ndarray) -> np.ndarray:
@@ -67,10 +67,17 @@ def spin_angles(t: np.ndarray, speed: np.ndarray) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(steps)))
 
 
-def blur_fraction(speed: float) -> float:
-    """0 below :data:`BLUR_START_RAD_S`, 1 above :data:`BLUR_FULL_RAD_S`, linear between."""
-    a = (abs(speed) - BLUR_START_RAD_S) / (BLUR_FULL_RAD_S - BLUR_START_RAD_S)
-    return float(min(1.0, max(0.0, a)))
+def blur_fraction(speed: float | np.ndarray) -> float | np.ndarray:
+    """0 below :data:`BLUR_START_RAD_S`, 1 above :data:`BLUR_FULL_RAD_S`, linear between
+    (``speed`` in rad/s; a float for a number, an array for an array)."""
+    a = np.clip((np.abs(speed) - BLUR_START_RAD_S) / (BLUR_FULL_RAD_S - BLUR_START_RAD_S), 0.0, 1.0)
+    return float(a) if np.ndim(a) == 0 else a
+
+
+def blur_alphas(blur: float, blade_alpha: np.ndarray) -> tuple[np.ndarray, float]:
+    """Alpha of the blades (their alpha as built: ``blade_alpha``) and of the disc at the
+    blur fraction ``blur`` (:func:`blur_fraction`)."""
+    return blade_alpha + blur * (_BLADE_ALPHA_BLURRED - blade_alpha), blur * _DISC_ALPHA
 
 
 @dataclass(frozen=True)
@@ -128,10 +135,9 @@ class PropellerMotion:
             else:
                 turn = np.array([np.cos(0.5 * angle), 0.0, 0.0, prop.sign * np.sin(0.5 * angle)])
                 mujoco.mju_mulQuat(model.body_quat[prop.body], prop.rest_quat, turn)
-            blur = blur_fraction(self.speed_at(rotor, t))
-            rest = self._blade_alpha[rotor]
-            model.geom_rgba[list(prop.blades), 3] = rest + blur * (_BLADE_ALPHA_BLURRED - rest)
-            model.geom_rgba[prop.disc, 3] = blur * _DISC_ALPHA
+            blades, disc = blur_alphas(blur_fraction(self.speed_at(rotor, t)), self._blade_alpha[rotor])
+            model.geom_rgba[list(prop.blades), 3] = blades
+            model.geom_rgba[prop.disc, 3] = disc
 
 
 def _has_body(model: mujoco.MjModel, name: str) -> bool:
@@ -145,4 +151,4 @@ def _find(model: mujoco.MjModel, rotor: str) -> _Propeller:
                    if model.geom_bodyid[g] == body and model.geom(g).name.startswith(f"{rotor}_blade"))
     hinge = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{rotor}_spin")
     spin_qpos = int(model.jnt_qposadr[hinge]) if hinge >= 0 else None
-    return _Propeller(body, spin_qpos, model.body_quat[body].copy(), blades, disc, _SPIN_SIGN[rotor])
+    return _Propeller(body, spin_qpos, model.body_quat[body].copy(), blades, disc, SPIN_SIGN[rotor])
