@@ -77,8 +77,10 @@ def test_every_message_validates_against_the_schema_in_the_file_and_foxglove_s_d
             if channel.id in protos:  # Foxglove's own definition: unknown fields or wrong types raise
                 json_format.ParseDict(_timestamps_as_rfc3339(body), protos[channel.id]())
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == SCENE_TOPIC and {e["id"] for e in body["entities"]} >= {"base", "arm"}:
+                counts["whole scene"] = counts.get("whole scene", 0) + 1
     assert counts[TF_TOPIC] == counts["/aero2/state"] == 200  # one FrameTransforms per logged tick
-    assert counts[SCENE_TOPIC] == 2  # the scene once per logged second
+    assert counts["whole scene"] == 2  # the scene once per logged second (and the propellers as they blur)
 
 
 def test_a_message_off_its_schema_is_caught_by_the_same_checks(dummy_log):
@@ -105,11 +107,16 @@ def test_the_frames_reproduce_mujoco_kinematics_at_the_logged_ticks(dummy_log):
     assert {"base", "yaw_body", "arm", "front_rotor", "back_rotor", "dummy_mass"} <= set(tree.names)
     data = mujoco.MjData(model)
     qpos = tree.qpos(log.recording.data, sc.control_period)
+    rest = model.body_quat.copy()
+    assert {tree.names[b] for b in tree.turned} == {"front_prop", "back_prop"}  # Table-1 mode: no rotor hinge
     for k in (0, 57, 199):
         frames = {t["child_frame_id"]: t for t in tf[k]["transforms"]}
         if k == 0:  # every frame in the first message of each second
             assert set(frames) == set(tree.names[1:])
-        data.qpos[:] = qpos[k]
+        data.qpos[:] = qpos[k, :model.nq]
+        for b, (_col, sign) in tree.turned.items():  # a propeller at its logged angle, turned as the video turns it
+            angle = _spin_angles([(0, tf[k])], tree.names[b], rest[b], sign)[0]
+            mujoco.mju_mulQuat(model.body_quat[b], rest[b], np.array([np.cos(angle / 2), 0, 0, sign * np.sin(angle / 2)]))
         mujoco.mj_kinematics(model, data)
         world = {"world": (np.zeros(3), np.array([1.0, 0, 0, 0]))}
         for b in range(1, model.nbody):  # compose the logged (or first) transforms down the tree
@@ -127,6 +134,7 @@ def test_the_frames_reproduce_mujoco_kinematics_at_the_logged_ticks(dummy_log):
             assert abs(abs(np.dot(world[name][1], data.xquat[b])) - 1) < 1e-12, name
     pitch = log["state.pitch"]
     assert np.ptp(pitch) > 0.01  # the arm moved: the frames carry that motion
+    assert np.ptp(_spin_angles([(0, m) for m in tf], "front_prop", rest[tree.names.index("front_prop")], 1.0)) > 1.0
 
 
 def test_the_scene_is_read_from_the_model_s_geoms_and_follows_an_mjcf_change():
@@ -164,3 +172,113 @@ def test_the_shipped_layout_names_topics_that_the_log_has(dummy_log):
     three_d = [panel for key, panel in layout["configById"].items() if key.startswith("3D!")]
     assert len(three_d) == 1 and SCENE_TOPIC in three_d[0]["topics"] and TF_TOPIC in text
     assert three_d[0]["followTf"] in {"base", "world"}
+
+
+# ---- the propellers in Foxglove --------------------------------------------------------------
+
+def _frames_and_scenes(path: Path) -> tuple[list[tuple[int, dict]], list[tuple[int, dict]]]:
+    """(log time ns, message) of the /aero2/tf and /aero2/scene topics."""
+    out: dict[str, list] = {TF_TOPIC: [], SCENE_TOPIC: []}
+    with open(path, "rb") as f:
+        for _s, channel, message in make_reader(f).iter_messages(topics=list(out)):
+            out[channel.topic].append((message.log_time, json.loads(message.data)))
+    return out[TF_TOPIC], out[SCENE_TOPIC]
+
+
+def _spin_angles(tf: list[tuple[int, dict]], frame: str, rest: np.ndarray, sign: float) -> np.ndarray:
+    """The angle, rad, of ``frame`` about its z axis from its rest rotation, at each message."""
+    angles = []
+    for _t, msg in tf:
+        q = next(np.array([x["rotation"][a] for a in "wxyz"]) for x in msg["transforms"] if x["child_frame_id"] == frame)
+        turn = np.zeros(4)
+        mujoco.mju_mulQuat(turn, np.array([rest[0], -rest[1], -rest[2], -rest[3]]), q)  # rest^-1 q
+        assert abs(turn[1]) < 1e-9 and abs(turn[2]) < 1e-9  # a turn about z alone
+        angles.append(sign * 2.0 * np.arctan2(turn[3], turn[0]))
+    return np.array(angles)
+
+
+def _wrapped(x: np.ndarray) -> np.ndarray:
+    return (x + np.pi) % (2 * np.pi) - np.pi
+
+
+def _check_turn_rate(path: Path, frame: str, rest: np.ndarray, sign: float, speed: np.ndarray, t: np.ndarray):
+    """Between consecutive logged ticks the frame turns by the integral of ``speed`` (rad/s,
+    at the logged times ``t``) over the control ticks between them, modulo a turn: the
+    trapezoid of the logged speeds to within half the speed change times the interval (the
+    bound for a speed monotone between the ticks), 1 % and 2 mrad."""
+    tf, _ = _frames_and_scenes(path)
+    assert len(tf) == len(t)
+    step = np.diff(_spin_angles(tf, frame, rest, sign))
+    expected = 0.5 * (speed[1:] + speed[:-1]) * np.diff(t)
+    assert np.abs(expected).max() > 0.2  # the rotor turned: more than 0.2 rad in a logged tick
+    bound = 0.5 * np.abs(np.diff(speed)) * np.diff(t) + 0.01 * np.abs(expected) + 2e-3
+    np.testing.assert_array_less(np.abs(_wrapped(step - expected)), bound)
+
+
+def test_table_1_propellers_turn_at_the_speed_of_the_motor_lag_state(dummy_log):
+    from twin.plant.propellers import speed_of_voltage
+
+    log = read(dummy_log)
+    model = PlantInstance.from_scenario(parse_scenario(yaml.safe_load(log.scenario_yaml))).model
+    for rotor, sign in (("front", 1.0), ("back", -1.0)):
+        body = model.body(f"{rotor}_prop").id
+        assert model.body_jntnum[body] == 0 and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT,
+                                                                  f"{rotor}_spin") < 0
+        _check_turn_rate(dummy_log, f"{rotor}_prop", model.body_quat[body], sign,
+                         speed_of_voltage(log[f"act.{rotor}"]), log["t"])
+
+
+@pytest.fixture(scope="module")
+def rig_log(tmp_path_factory) -> Path:
+    """A 2 s rig-mode run (rotor hinges driven by the rig's motor law): 10 V pulses on both
+    motors, logged at 100 Hz."""
+    out = tmp_path_factory.mktemp("fox_rig")
+    raw = yaml.safe_load((ROOT / "scenarios" / "rig_two_step.yaml").read_text())
+    raw.update(duration=2.0, log={"rate": 100.0})
+    raw["controller"]["front"] = [{"type": "pulse", "start": 0.2, "width_s": 1.0, "value_V": 10.0}]
+    raw["controller"]["back"] = [{"type": "pulse", "start": 0.5, "width_s": 1.2, "value_V": 10.0}]
+    run_scenario(parse_scenario(raw), out)
+    return out / "log.mcap"
+
+
+def test_rig_rotors_turn_at_the_logged_rotor_speed(rig_log):
+    log = read(rig_log)
+    model = PlantInstance.from_scenario(parse_scenario(yaml.safe_load(log.scenario_yaml))).model
+    for rotor in ("front", "back"):
+        body = model.body(f"{rotor}_rotor").id
+        axis = model.jnt_axis[model.joint(f"{rotor}_spin").id]
+        assert np.allclose(np.abs(axis), [0, 0, 1])
+        _check_turn_rate(rig_log, f"{rotor}_rotor", model.body_quat[body], float(axis[2]),
+                         log[f"rotor.{rotor}_speed"], log["t"])
+
+
+def _disc_and_blades(entity: dict, disc_diameter: float) -> tuple[list[float], list[float]]:
+    """Alphas of the blur disc (a cylinder of the disc's diameter) and of the blades (cubes)."""
+    discs = [c["color"]["a"] for c in entity.get("cylinders", []) if c["size"]["x"] == pytest.approx(disc_diameter)]
+    return discs, [c["color"]["a"] for c in entity.get("cubes", [])]
+
+
+@pytest.mark.parametrize("which", ["dummy_log", "rig_log"])
+def test_the_blur_disc_shows_above_the_blur_speed_and_the_blades_fade(which, request):
+    from twin.plant.propellers import BLUR_FULL_RAD_S, BLUR_START_RAD_S, speed_of_voltage
+
+    path = request.getfixturevalue(which)
+    log = read(path)
+    model = PlantInstance.from_scenario(parse_scenario(yaml.safe_load(log.scenario_yaml))).model
+    disc = model.geom("front_blur")
+    speed = log["rotor.front_speed"] if which == "rig_log" else speed_of_voltage(log["act.front"])
+    _tf, scenes = _frames_and_scenes(path)
+    times, t = np.array([ns for ns, _ in scenes]), np.round(log["t"] * 1e9).astype(np.int64)
+    seen = {"slow": 0, "fast": 0}
+    for k in range(len(t)):  # the front propeller as Foxglove shows it at each logged tick
+        last = [msg for ns, msg in scenes[:int(np.searchsorted(times, t[k], side="right"))]
+                if any(e["id"] == "front_prop" for e in msg["entities"])][-1]
+        entity = next(e for e in last["entities"] if e["id"] == "front_prop")
+        discs, blades = _disc_and_blades(entity, 2 * float(disc.size[0]))
+        if abs(speed[k]) < BLUR_START_RAD_S - 1:
+            seen["slow"] += 1
+            assert discs == [] and min(blades) == 1.0, (k, speed[k])
+        elif abs(speed[k]) > BLUR_FULL_RAD_S + 1:
+            seen["fast"] += 1
+            assert discs == [pytest.approx(0.45)] and max(blades) == pytest.approx(0.2), (k, speed[k])
+    assert seen["slow"] and seen["fast"]

@@ -8,7 +8,8 @@
   tick, and every frame at the first tick of each logged second (a late viewer, or one that
   seeks, finds the fixed frames within a second);
 * ``/aero2/scene`` (``foxglove.SceneUpdate``): the rig's geoms (:mod:`twin.io.foxglove_scene`),
-  at the first tick of each logged second.
+  at the first tick of each logged second, and the propellers alone at the ticks where their
+  blur (blades fading into a translucent disc above 30 rad/s) changes.
 
 The Foxglove messages are JSON with the JSON schemas of :mod:`twin.io.foxglove_schemas`, so
 they are built in bulk like the signals (about 1 us per message, benchmarks/bench_log.py)
