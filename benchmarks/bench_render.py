@@ -5,7 +5,8 @@
 
 Runs the scenario once, then renders ``--frames`` frames of its log, each figure the best
 of ``--repeats`` interleaved rounds (the machine is shared), in frames per second, all at
-the video's anti-aliasing (``twin.apps.render.MSAA_SAMPLES``):
+the video's drawing quality (``twin.apps.render.video_quality``: anti-aliasing and
+tessellation):
 
 * ``mujoco.Renderer alone``: one reused ``mujoco.Renderer``, pose + ``update_scene`` +
   ``render()`` per frame, no overlay, no encoding (shadows and reflections off);
@@ -19,11 +20,22 @@ Beside each rate: the CPU time per frame (this process with its renderer threads
 ffmpeg), which a shared machine's load does not inflate as it does the wall time. The MP4s
 are read back (frame count and size) before any figure is printed. Prints the figures and
 their ratios, no verdict.
+
+Then, unless ``--no-breakdown``:
+
+* where a frame of ``render_video`` goes: the wall time of each step of its loop (pose from
+  the log, scene update, ``mjr_render``, overlay, ``mjr_readPixels``, which waits for the
+  software rasteriser's threads, and the write to ffmpeg's pipe), and ffmpeg's own CPU time;
+* what the scene's parts cost: the CPU time per frame of ``OffscreenFrames`` (with the
+  overlay) as the video draws it, with MuJoCo's default tessellation (28 slices, 16 stacks),
+  without the skybox, with an untextured floor, without the floor, and without the skybox
+  and the floor, best of ``--repeats`` interleaved rounds.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import resource
 import tempfile
 import time
@@ -32,7 +44,8 @@ from pathlib import Path
 import imageio_ffmpeg
 import numpy as np
 
-from twin.apps.render import MSAA_SAMPLES, overlay_text, render_video, select_gl_backend
+from twin.apps.render import (MSAA_SAMPLES, VIDEO_SLICES, VIDEO_STACKS, _encoder, overlay_text, render_video,
+                              select_gl_backend, video_quality)
 from twin.config.scenario import load_scenario
 from twin.io.replay import load_replay
 from twin.pipeline.run import run_scenario
@@ -111,6 +124,87 @@ def twin_mp4(replay, frames: int, width: int, height: int, camera: str, out: Pat
     return stats.frames_per_second
 
 
+def stage_times(replay, frames: int, width: int, height: int, camera: str, out: Path) -> dict[str, float]:
+    """Wall ms per frame of each step of :func:`render_video`'s loop, and ffmpeg's CPU ms per frame."""
+    import mujoco
+
+    from twin.apps.offscreen import OffscreenFrames
+
+    data = mujoco.MjData(replay.model)
+    ms = dict.fromkeys(("pose (log -> qpos, mj_kinematics)", "overlay text (Python)", "mjv_updateScene",
+                        "mjr_render", "mjr_overlay", "mjr_readPixels (waits for the rasteriser)",
+                        "write to ffmpeg's pipe"), 0.0)
+    steps = list(ms)
+    clock = time.perf_counter
+    c0 = _children_cpu_s()
+    encoder = _encoder(out, width, height, 30.0)
+    encoder.send(None)
+    with OffscreenFrames(replay.model, width=width, height=height, camera=camera) as f:
+        rect, con = mujoco.MjrRect(0, 0, width, height), f._con
+        for t in _times(replay, frames):
+            marks = [clock()]
+            replay.pose(data, t)
+            marks.append(clock())
+            text = overlay_text(replay, t)
+            marks.append(clock())
+            mujoco.mjv_updateScene(replay.model, data, f.option, f.perturb, f._camera, mujoco.mjtCatBit.mjCAT_ALL,
+                                   f.scene)
+            marks.append(clock())
+            mujoco.mjr_render(rect, f.scene, con)
+            marks.append(clock())
+            mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPLEFT, rect, text, "", con)
+            marks.append(clock())
+            mujoco.mjr_readPixels(f.pixels, None, rect, con)
+            marks.append(clock())
+            encoder.send(f.pixels)
+            marks.append(clock())
+            for name, a, b in zip(steps, marks, marks[1:]):
+                ms[name] += (b - a) * 1e3 / frames
+    encoder.close()
+    ms["ffmpeg CPU (vflip, RGB -> YUV 4:2:0, x264)"] = (_children_cpu_s() - c0) * 1e3 / frames
+    return ms
+
+
+def _children_cpu_s() -> float:
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return children.ru_utime + children.ru_stime
+
+
+SCENE_VARIANTS = ("as the video draws it", "28 slices, 16 stacks", "no skybox", "untextured floor", "no floor",
+                  "no skybox, no floor")
+
+
+def _variant_model(model, variant: str):
+    """A copy of ``model`` drawn as ``variant`` (:data:`SCENE_VARIANTS`), and whether to draw the skybox and floor."""
+    m = copy.deepcopy(model)
+    skybox = variant not in ("no skybox", "no skybox, no floor")
+    floor = variant not in ("no floor", "no skybox, no floor")
+    if variant == "untextured floor":
+        m.mat_texid[:] = -1
+    if variant == "28 slices, 16 stacks":
+        m.vis.quality.numslices, m.vis.quality.numstacks = 28, 16
+    return m, skybox, floor
+
+
+def scene_cost(replay, frames: int, width: int, height: int, camera: str, variant: str) -> float:
+    """CPU ms per frame (this process, renderer threads included) of ``OffscreenFrames`` with
+    the overlay, the scene drawn as ``variant``."""
+    import mujoco
+
+    from twin.apps.offscreen import OffscreenFrames
+
+    model, skybox, floor = _variant_model(replay.model, variant)
+    data = mujoco.MjData(model)
+    with OffscreenFrames(model, width=width, height=height, camera=camera) as source:
+        source.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = skybox
+        source.option.geomgroup[0] = floor  # the floor is the stage's only group-0 geom
+        c0 = time.process_time()
+        for t in _times(replay, frames):
+            replay.pose(data, t)
+            source.draw(data, overlay=overlay_text(replay, t))
+        return (time.process_time() - c0) * 1e3 / frames
+
+
 def _check(path: Path, frames: int, width: int, height: int) -> None:
     n, _ = imageio_ffmpeg.count_frames_and_secs(str(path))
     reader = imageio_ffmpeg.read_frames(str(path))
@@ -128,6 +222,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--camera", default="iso")
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "sta3_tracking.yaml"))
+    ap.add_argument("--no-breakdown", action="store_true", help="only the four rates")
     args = ap.parse_args()
 
     backend = select_gl_backend(warn=print)
@@ -135,7 +230,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         run_scenario(load_scenario(args.scenario), Path(tmp) / "run")
         replay = load_replay(Path(tmp) / "run")
-        replay.model.vis.quality.offsamples = MSAA_SAMPLES  # every case draws the same frames
+        video_quality(replay.model)  # every case draws the same frames
         cases = {
             "mujoco.Renderer alone": lambda: renderer_alone(replay, *size),
             "OffscreenFrames alone (+ overlay)": lambda: offscreen_alone(replay, *size),
@@ -152,12 +247,27 @@ def main() -> None:
                 cpu_ms[name] = min(cpu_ms[name], (_cpu_s() - c0) / args.frames * 1e3)
         for name in ("ref.mp4", "twin.mp4"):
             _check(Path(tmp) / name, args.frames, args.width, args.height)
+        stages, costs = {}, {}
+        if not args.no_breakdown:
+            stages = stage_times(replay, *size, Path(tmp) / "stages.mp4")
+            _check(Path(tmp) / "stages.mp4", args.frames, args.width, args.height)
+            costs = {v: float("inf") for v in SCENE_VARIANTS}
+            for _ in range(args.repeats):
+                for v in SCENE_VARIANTS:
+                    costs[v] = min(costs[v], scene_cost(replay, *size, v))
     print(f"{args.frames} frames at {args.width}x{args.height}, camera {args.camera}, MUJOCO_GL={backend}, "
-          f"{MSAA_SAMPLES} MSAA samples, best of {args.repeats}")
+          f"{MSAA_SAMPLES} MSAA samples, {VIDEO_SLICES} slices, {VIDEO_STACKS} stacks, best of {args.repeats}")
     base = best["mujoco.Renderer alone"]
     for name, fps in best.items():
         print(f"  {name:50s} {fps:7.1f} fps   ({fps / base:4.2f} x the renderer alone)   "
               f"{cpu_ms[name]:6.2f} ms CPU/frame")
+    if stages:
+        print("where a frame of render_video goes (wall ms per frame; ffmpeg: CPU ms per frame):")
+        for name, value in stages.items():
+            print(f"  {name:50s} {value:6.2f} ms")
+        print("what the scene costs (OffscreenFrames + overlay, CPU ms per frame, renderer threads included):")
+        for name, value in costs.items():
+            print(f"  {name:50s} {value:6.2f} ms   ({value / costs[SCENE_VARIANTS[0]]:4.2f} x the video's)")
 
 
 if __name__ == "__main__":

@@ -34,7 +34,7 @@ from twin.io.fwmav_replay import FwmavReplay
 from twin.io.replay import Replay, measured_ghost
 
 __all__ = ["RenderError", "RenderStats", "select_gl_backend", "render_video", "frame_count",
-           "overlay_text", "GL_BACKENDS"]
+           "overlay_text", "GL_BACKENDS", "video_quality"]
 
 GL_BACKENDS = ("egl", "osmesa")
 MAX_SIDE_PX = 8192       # widest/tallest frame (8K; also within llvmpipe's 16384 px buffers)
@@ -174,6 +174,21 @@ MSAA_SAMPLES = 0
 """Multisample anti-aliasing of video frames (the scene's default is 4): a software renderer
 draws a 640x360 frame 2.5-3x faster without it, at the cost of slightly stepped edges."""
 
+VIDEO_SLICES, VIDEO_STACKS = 12, 8
+"""Tessellation of MuJoCo's round primitives in video frames (its default: 28 slices, 16
+stacks): about 10 % less CPU per frame on a software renderer, with no difference to see at
+640x360 (benchmarks/bench_render.py)."""
+
+
+
+def video_quality(model, *, msaa_samples: int = MSAA_SAMPLES) -> None:
+    """Set ``model``'s drawing quality to that of video frames: ``msaa_samples``
+    (:data:`MSAA_SAMPLES`) and at most :data:`VIDEO_SLICES` / :data:`VIDEO_STACKS`."""
+    model.vis.quality.offsamples = msaa_samples
+    model.vis.quality.numslices = min(model.vis.quality.numslices, VIDEO_SLICES)
+    model.vis.quality.numstacks = min(model.vis.quality.numstacks, VIDEO_STACKS)
+
+
 ENCODER_PRESET = "veryfast"
 """x264 preset: at 640x360 it takes 4.3 ms of CPU per frame against 10.1 ms for the default
 (``medium``), for a 6 % larger file (``ultrafast``: 2.4 ms, 2.6x the file)."""
@@ -273,7 +288,7 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
 
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)
-    model.vis.quality.offsamples = msaa_samples
+    video_quality(model, msaa_samples=msaa_samples)
     n = frame_count(replay.duration, fps=fps, speed=speed)
     data = mujoco.MjData(model)
     # an `aero2-twin replay` log: the measured pose as a ghost
