@@ -44,7 +44,7 @@ from pathlib import Path
 import imageio_ffmpeg
 import numpy as np
 
-from twin.apps.render import (MSAA_SAMPLES, VIDEO_SLICES, VIDEO_STACKS, _encoder, overlay_text, render_video,
+from twin.apps.render import (MSAA_SAMPLES, VIDEO_SLICES, VIDEO_STACKS, h264_writer, overlay_text, render_video,
                               select_gl_backend, video_quality)
 from twin.config.scenario import load_scenario
 from twin.io.replay import load_replay
@@ -137,7 +137,7 @@ def stage_times(replay, frames: int, width: int, height: int, camera: str, out: 
     steps = list(ms)
     clock = time.perf_counter
     c0 = _children_cpu_s()
-    encoder = _encoder(out, width, height, 30.0)
+    encoder = h264_writer(out, width, height, 30.0)
     encoder.send(None)
     with OffscreenFrames(replay.model, width=width, height=height, camera=camera) as f:
         rect, con = mujoco.MjrRect(0, 0, width, height), f._con

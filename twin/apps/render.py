@@ -34,7 +34,7 @@ from twin.io.fwmav_replay import FwmavReplay
 from twin.io.replay import Replay, measured_ghost
 
 __all__ = ["RenderError", "RenderStats", "select_gl_backend", "render_video", "frame_count",
-           "overlay_text", "GL_BACKENDS", "video_quality"]
+           "overlay_text", "GL_BACKENDS", "video_quality", "h264_writer"]
 
 GL_BACKENDS = ("egl", "osmesa")
 MAX_SIDE_PX = 8192       # widest/tallest frame (8K; also within llvmpipe's 16384 px buffers)
@@ -194,7 +194,7 @@ ENCODER_PRESET = "veryfast"
 (``medium``), for a 6 % larger file (``ultrafast``: 2.4 ms, 2.6x the file)."""
 
 
-def _encoder(path: Path, width: int, height: int, fps: float):
+def h264_writer(path: Path, width: int, height: int, fps: float):
     """An imageio-ffmpeg frame writer (a generator: ``send`` each frame) of H.264 at ``fps``.
 
     Frames are RGB bottom row first (OpenGL's order, :class:`OffscreenFrames`); ffmpeg flips
@@ -298,7 +298,7 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
     t0 = time.perf_counter()
     encoder = None
     try:
-        encoder = _encoder(tmp, width, height, fps)
+        encoder = h264_writer(tmp, width, height, fps)
         encoder.send(None)  # start ffmpeg
         with OffscreenFrames(model, width=width, height=height, camera=camera) as frames:
             for k in range(n):
