@@ -282,3 +282,29 @@ def test_the_blur_disc_shows_above_the_blur_speed_and_the_blades_fade(which, req
             seen["fast"] += 1
             assert discs == [pytest.approx(0.45)] and max(blades) == pytest.approx(0.2), (k, speed[k])
     assert seen["slow"] and seen["fast"]
+
+
+def test_rows_given_in_blocks_give_the_same_messages_as_rows_given_at_once(dummy_log):
+    from twin.io.log_stream import LogEncoder
+
+    log = read(dummy_log)
+    sc = parse_scenario(yaml.safe_load(log.scenario_yaml))
+    model = PlantInstance.from_scenario(sc).model
+    rows = log.recording.data
+
+    def encoder():
+        return LogEncoder(log.recording.columns, every=1, period=sc.control_period, model=model, log_rate_hz=100.0)
+
+    at_once = encoder().encode(rows)
+    blocks, enc = [], encoder()
+    for a in range(0, len(rows), 37):
+        blocks += enc.encode(rows[a:a + 37])
+
+    def by_topic(parts):
+        out: dict[str, list] = {}
+        for topic, ns, msgs in parts:
+            out.setdefault(topic, []).extend(zip(ns.tolist(), msgs))
+        return out
+
+    assert by_topic(blocks) == by_topic(at_once)
+    assert len(by_topic(at_once)[SCENE_TOPIC]) > 2  # the propellers' blur changed between the whole scenes

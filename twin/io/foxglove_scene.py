@@ -172,11 +172,14 @@ class FrameTree:
 
     def _integral(self, key: object, speed: np.ndarray, period: float) -> np.ndarray:
         """The angle, rad, at each row of ``speed`` (rad/s, rows ``period`` s apart): the sum of
-        the earlier rows' speed x period, continuing from the previous call for ``key``."""
-        start = self._angle.get(key, 0.0)
-        angle = start + np.concatenate([[0.0], np.cumsum(speed[:-1] * period)])
-        if len(speed):
-            self._angle[key] = float(angle[-1] + speed[-1] * period)
+        the earlier rows' speed x period, continuing from the previous call for ``key``. The
+        sum runs left to right from the running total, so rows given in blocks give the same
+        angles, to the last bit, as rows given at once."""
+        if not len(speed):
+            return np.zeros(0)
+        steps = speed * period
+        angle = np.cumsum(np.concatenate([[self._angle.get(key, 0.0)], steps[:-1]]))
+        self._angle[key] = float(angle[-1] + steps[-1])
         return np.mod(angle, 2 * np.pi)
 
     def qpos(self, rows: np.ndarray, period: float) -> np.ndarray:
@@ -354,15 +357,21 @@ def _entity(model: mujoco.MjModel, body: int, alphas: dict[int, float], sec: int
             "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": True, "metadata": [], **prims}
 
 
-def _update(entities: Sequence[dict | None]) -> bytes:
-    return orjson.dumps({"deletions": [], "entities": [e for e in entities if e is not None]})
+def _entities_json(entities: Sequence[dict | None]) -> bytes:
+    """The JSON of ``entities`` (None left out), comma-separated, for :func:`_update`."""
+    return b",".join(orjson.dumps(e) for e in entities if e is not None)
+
+
+def _update(*entities_json: bytes) -> bytes:
+    """A SceneUpdate message of the entity JSON fragments (:func:`_entities_json`)."""
+    return b'{"deletions":[],"entities":[' + b",".join(j for j in entities_json if j) + b"]}"
 
 
 def scene_update_json(model: mujoco.MjModel, log_ns: int = 0) -> bytes:
     """A ``foxglove.SceneUpdate`` JSON message: one entity per body with visible geoms, in that
     body's frame (``frame_locked``: it follows the frame's transforms), lasting until replaced."""
     sec, nsec = divmod(int(log_ns), 1_000_000_000)
-    return _update([_entity(model, b, {}, sec, nsec) for b in range(model.nbody)])
+    return _update(_entities_json([_entity(model, b, {}, sec, nsec) for b in range(model.nbody)]))
 
 
 class SceneMessages:
@@ -378,19 +387,19 @@ class SceneMessages:
     def __init__(self, model: mujoco.MjModel, propellers: Sequence[PropellerSource]) -> None:
         self.model, self.propellers = model, tuple(propellers)
         spun = {p.body for p in self.propellers}
-        self._still = [e for b in range(model.nbody) if b not in spun and (e := _entity(model, b, {}, 0, 0))]
-        self._cache: dict[tuple[int, ...], list[dict | None]] = {}
+        self._still = _entities_json([_entity(model, b, {}, 0, 0) for b in range(model.nbody) if b not in spun])
+        self._prop_json: dict[tuple[int, int], bytes] = {}  # (propeller, blur level) -> its entity's JSON
         self._levels: tuple[int, ...] | None = None  # the blur levels last sent
 
-    def _props(self, levels: tuple[int, ...]) -> list[dict | None]:
-        if levels not in self._cache:
-            entities = []
-            for p, level in zip(self.propellers, levels):
+    def _props(self, levels: tuple[int, ...]) -> bytes:
+        """The JSON of the propellers' entities at blur ``levels`` (one per propeller)."""
+        for key in enumerate(levels):
+            if key not in self._prop_json:
+                p, level = self.propellers[key[0]], key[1]
                 blades, disc = blur_alphas(level / BLUR_LEVELS, self.model.geom_rgba[list(p.blades), 3])
                 alphas = dict(zip(p.blades, map(float, blades))) | {p.disc: float(disc)}
-                entities.append(_entity(self.model, p.body, alphas, 0, 0))
-            self._cache[levels] = entities
-        return self._cache[levels]
+                self._prop_json[key] = _entities_json([_entity(self.model, p.body, alphas, 0, 0)])
+        return b",".join(self._prop_json[key] for key in enumerate(levels))
 
     def encode(self, speeds: Sequence[np.ndarray], full: np.ndarray) -> tuple[np.ndarray, list[bytes]]:
         """(row indices, messages) for consecutive rows of rotor speeds ``speeds`` (one array,
@@ -409,6 +418,6 @@ class SceneMessages:
         whole = np.zeros(len(levels), bool)
         whole[full] = True
         rows = np.flatnonzero(whole | changed)
-        messages = [_update([*self._still, *self._props(tuple(levels[i].tolist()))]) if whole[i]
+        messages = [_update(self._still, self._props(tuple(levels[i].tolist()))) if whole[i]
                     else _update(self._props(tuple(levels[i].tolist()))) for i in rows.tolist()]
         return rows, messages
