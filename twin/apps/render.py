@@ -29,11 +29,12 @@ from functools import partial
 from pathlib import Path
 
 from twin.apps.offscreen import OffscreenFrames
+from twin.core.files import SIGNATURE, add_to_run, check_output_file
 from twin.io.fwmav_replay import FwmavReplay
 from twin.io.replay import Replay, measured_ghost
 
 __all__ = ["RenderError", "RenderStats", "select_gl_backend", "render_video", "frame_count",
-           "overlay_text", "GL_BACKENDS"]
+           "overlay_text", "GL_BACKENDS", "video_quality", "h264_writer"]
 
 GL_BACKENDS = ("egl", "osmesa")
 MAX_SIDE_PX = 8192       # widest/tallest frame (8K; also within llvmpipe's 16384 px buffers)
@@ -173,23 +174,39 @@ MSAA_SAMPLES = 0
 """Multisample anti-aliasing of video frames (the scene's default is 4): a software renderer
 draws a 640x360 frame 2.5-3x faster without it, at the cost of slightly stepped edges."""
 
+VIDEO_SLICES, VIDEO_STACKS = 12, 8
+"""Tessellation of MuJoCo's round primitives in video frames (its default: 28 slices, 16
+stacks): about 10 % less CPU per frame on a software renderer, with no difference to see at
+640x360 (benchmarks/bench_render.py)."""
+
+
+
+def video_quality(model, *, msaa_samples: int = MSAA_SAMPLES) -> None:
+    """Set ``model``'s drawing quality to that of video frames: ``msaa_samples``
+    (:data:`MSAA_SAMPLES`) and at most :data:`VIDEO_SLICES` / :data:`VIDEO_STACKS`."""
+    model.vis.quality.offsamples = msaa_samples
+    model.vis.quality.numslices = min(model.vis.quality.numslices, VIDEO_SLICES)
+    model.vis.quality.numstacks = min(model.vis.quality.numstacks, VIDEO_STACKS)
+
+
 ENCODER_PRESET = "veryfast"
 """x264 preset: at 640x360 it takes 4.3 ms of CPU per frame against 10.1 ms for the default
 (``medium``), for a 6 % larger file (``ultrafast``: 2.4 ms, 2.6x the file)."""
 
 
-def _encoder(path: Path, width: int, height: int, fps: float):
+def h264_writer(path: Path, width: int, height: int, fps: float):
     """An imageio-ffmpeg frame writer (a generator: ``send`` each frame) of H.264 at ``fps``.
 
     Frames are RGB bottom row first (OpenGL's order, :class:`OffscreenFrames`); ffmpeg flips
-    them (``vflip``). Each one goes to ffmpeg's stdin as it is, with no copy in Python.
+    them (``vflip``). Each one goes to ffmpeg's stdin as it is, with no copy in Python. The
+    file's comment is :data:`twin.core.files.SIGNATURE` (the twin may replace it later).
     """
     import imageio_ffmpeg
 
     return imageio_ffmpeg.write_frames(
         str(path), (width, height), fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
         quality=7, macro_block_size=2, ffmpeg_log_level="error",
-        output_params=["-vf", "vflip", "-preset", ENCODER_PRESET])
+        output_params=["-vf", "vflip", "-preset", ENCODER_PRESET, "-metadata", f"comment={SIGNATURE}"])
 
 
 GHOST_RGBA = (0.95, 0.55, 0.1, 0.35)
@@ -217,6 +234,8 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
         replay: the run (an Aero 2 run or a four-wing MAV flight).
         out: the .mp4 path (its folder must exist); written beside and renamed when complete
             (the partial file is removed on any failure, Ctrl-C included, and the error re-raised).
+            An existing file is replaced only when the twin wrote it, or under ``--force``
+            (:func:`twin.core.files.check_output_file`).
         fps: frames per second of the video (> 0).
         width, height: frame size in pixels (even, at least 16: H.264 with 4:2:0 chroma).
         camera: a camera name of the scene (Aero 2: ``front``, ``side``, ``iso``, ``top``; MAV:
@@ -229,6 +248,7 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
 
     Raises:
         RenderError: bad arguments, no OpenGL, or the encoder fails.
+        OutputError: ``out`` is a file that the twin did not write.
     """
     import mujoco
 
@@ -263,11 +283,12 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
         raise RenderError(f"--out {out}: is a folder (expected a .mp4 file name)")
     if not os.access(out.parent, os.W_OK):
         raise RenderError(f"--out {out}: folder {out.parent} is not writable")
+    check_output_file(out)  # an existing file is replaced only when the twin wrote it, or with --force
     backend = select_gl_backend(warn=warn)
 
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)
-    model.vis.quality.offsamples = msaa_samples
+    video_quality(model, msaa_samples=msaa_samples)
     n = frame_count(replay.duration, fps=fps, speed=speed)
     data = mujoco.MjData(model)
     # an `aero2-twin replay` log: the measured pose as a ghost
@@ -277,7 +298,7 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
     t0 = time.perf_counter()
     encoder = None
     try:
-        encoder = _encoder(tmp, width, height, fps)
+        encoder = h264_writer(tmp, width, height, fps)
         encoder.send(None)  # start ffmpeg
         with OffscreenFrames(model, width=width, height=height, camera=camera) as frames:
             for k in range(n):
@@ -301,4 +322,5 @@ def render_video(replay: Replay | FwmavReplay, out: str | Path, *, fps: float = 
         if isinstance(err, (OSError, RuntimeError, mujoco.FatalError)):
             raise RenderError(f"rendering {out} failed: {' '.join(str(err).split())}") from None
         raise
+    add_to_run(out)  # a video inside a run folder: part of that run from now on
     return RenderStats(out, n, width, height, fps, time.perf_counter() - t0, backend)
