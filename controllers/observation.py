@@ -1,8 +1,9 @@
 """The observation of every Aero 2 environment, and of a policy run in a scenario.
 
 Built from the encoder angles, the references, the previous action and (optionally) the
-Luenberger estimate by :func:`observation`, the one function both the environments
-(:mod:`twin.envs.core`) and :class:`controllers.policy.PolicyController` call.
+Luenberger estimate (:class:`Estimates`) by :func:`observation`; :func:`command` turns an
+action into volts. The environments (:mod:`twin.envs.core`) and
+:class:`controllers.policy.PolicyController` call these same functions.
 
 Entries (float, in this order; :data:`OBSERVATION_NAMES`), each clipped to its bound
 (:data:`OBSERVATION_BOUNDS`; the Box of the Gymnasium spaces):
@@ -38,11 +39,11 @@ import math
 
 import numpy as np
 
-from controllers.linear_model import LinearModel
+from controllers.kernels import luenberger_step
 from controllers.luenberger import LuenbergerObserver
 
 __all__ = ["OBSERVATION_NAMES", "ESTIMATE_NAMES", "OBSERVATION_BOUNDS", "ANGLE_BOUND_RAD", "RATE_BOUND_RAD_S",
-           "observation", "observer_matrices", "observer_step"]
+           "observation", "Estimates", "command"]
 
 OBSERVATION_NAMES = ("pitch", "yaw", "pitch_rate", "yaw_rate", "ref_pitch", "ref_yaw", "ref_pitch_rate",
                      "ref_yaw_rate", "last_front", "last_back")
@@ -54,16 +55,50 @@ OBSERVATION_BOUNDS = np.array([ANGLE_BOUND_RAD] * 2 + [RATE_BOUND_RAD_S] * 2 + [
 _LOWER = -OBSERVATION_BOUNDS
 
 
-def observer_matrices(model: LinearModel, poles, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Ad^T, Bd^T, Ld^T) of the sampled Luenberger observer on the (nominal) linear model."""
-    obs = LuenbergerObserver(model, poles, period)
-    return obs.Ad.T.copy(), obs.Bd.T.copy(), obs.Ld.T.copy()
+def command(action: np.ndarray, v_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """(a, u): the action clipped to [-1, 1] and the motor voltages it asks for, ``u = v_max a`` (V,
+    within +-v_max; the disturbance volts are added and the sum limited by the tick)."""
+    a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
+    return a, a * v_max
 
 
-def observer_step(xhat: np.ndarray, u: np.ndarray, y: np.ndarray, mats) -> np.ndarray:
-    """xhat[k+1] = Ad xhat[k] + Bd u[k] + Ld y[k], rows of (N, 4), (N, 2), (N, 2)."""
-    adt, bdt, ldt = mats
-    return xhat @ adt + u @ bdt + y @ ldt
+class Estimates:
+    """The Luenberger estimates of N environments (or of one policy in a scenario run), eqs. (5)-(7)
+    of Fellag & Belhocine, exact at the control period: one copy of ``observer``'s block per row,
+    each advanced by :func:`controllers.kernels.luenberger_step` (the 3-STA's observer step).
+
+    Args:
+        observer: the observer of the nominal linear model at the control period.
+        n: rows.
+    """
+
+    def __init__(self, observer: LuenbergerObserver, n: int) -> None:
+        self._p, self._x = observer.par_at, observer.state_at
+        self.blocks = np.tile(observer.a, (n, 1))
+        self._rows = [memoryview(row) for row in self.blocks]  # a Python float per element read
+
+    @property
+    def xhat(self) -> np.ndarray:
+        """(N, 4) estimates [theta, psi, theta', psi'] (rad, rad/s): a view."""
+        return self.blocks[:, self._x:self._x + 4]
+
+    def start(self, i: int, y0: float, y1: float) -> None:
+        """Row i's estimate at the first tick: the measured angles, zero rates."""
+        self.blocks[i, self._x:self._x + 4] = (y0, y1, 0.0, 0.0)
+
+    def step(self, i: int, u0: float, u1: float, y0: float, y1: float) -> None:
+        """Row i's estimate of the next tick from the applied command (V, within +-v_max) and angles (rad)."""
+        p = self._p
+        luenberger_step(self._rows[i], p, p + 16, p + 24, self._x, u0, u1, y0, y1)
+
+    def step_rows(self, rows, u: np.ndarray, y: np.ndarray) -> None:
+        """:meth:`step` of the rows ``rows`` (a slice or indices) at once, from (n, 2) commands and angles:
+        the same function on one numpy array per block slot (each slot's n values), so every
+        estimate gets the IEEE operations of :meth:`step` in the same order, to the last bit."""
+        slots = list(self.blocks[rows].T)  # a list: the function rebinds a slot, it never writes into one
+        p = self._p
+        luenberger_step(slots, p, p + 16, p + 24, self._x, u[:, 0], u[:, 1], y[:, 0], y[:, 1])
+        self.blocks[rows, self._x:self._x + 4] = np.array(slots[self._x:self._x + 4]).T
 
 
 def observation(y: np.ndarray, y_prev: np.ndarray, ref: np.ndarray, last_action: np.ndarray,
