@@ -44,6 +44,21 @@ def test_once_ray_is_loaded_the_workers_start_from_a_fork_server(monkeypatch):
     _check_pool("forkserver")
 
 
+def _seen(name: str) -> tuple[str | None, bool]:
+    return os.environ.get(name), "/aero2-twin-test-path" in sys.path
+
+
+def test_a_fork_servers_workers_see_the_environment_and_path_as_they_are_now(monkeypatch):
+    """The fork server starts at its first use; a switch set later (a policy's trust, its folder) still reaches a task."""
+    monkeypatch.setitem(sys.modules, "ray", sys.modules.get("ray") or types.ModuleType("ray"))
+    _check_pool("forkserver")  # the server is running from here on
+    monkeypatch.setenv("AERO2_TWIN_POOL_TEST", "set after the server started")
+    monkeypatch.syspath_prepend("/aero2-twin-test-path")
+    seen = []
+    pool.run_pool(_seen, ["AERO2_TWIN_POOL_TEST"], 1, on_result=seen.append, on_crash=lambda item, err: seen.append(err))
+    assert seen == [("set after the server started", True)]
+
+
 class _TwoArgError(Exception):
     def __init__(self, a, b):  # pickles, but does not unpickle (its args are one string)
         super().__init__(f"{a} {b}")

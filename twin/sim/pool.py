@@ -6,7 +6,9 @@ worker processes, one run per task:
 * start method: ``fork`` where the platform has it (the workers inherit the imported
   modules, and what :func:`warm_up` loaded: no per-worker import, numba cache load or
   callback build), else ``spawn``; but never ``fork`` once Ray is loaded in this process
-  (:func:`start_method`);
+  (:func:`start_method`). A fork server's workers descend from the process it started at
+  its first use, so each task carries this process's ``sys.path`` and environment
+  (the trust switch of policies, a policy module's folder), adopted by the worker;
 * Ctrl-C: the workers start with SIGINT ignored (the parent ignores it while it starts
   them, and the initializer again), so a terminal's Ctrl-C reaches only the parent,
   which stops them: no traceback from a worker. SIGTERM, which the CLI turns into an
@@ -166,7 +168,9 @@ def _worker_main(conn, parent: int | None) -> None:
             continue
         if task is None:
             return
-        fn, item = task
+        fn, item, context = task
+        if context is not None:
+            _adopt(context)
         try:
             answer = (True, run_clean(fn, item))
         except BaseException as err:  # noqa: BLE001 - the task's error (even an exit) goes back to the parent
@@ -175,6 +179,20 @@ def _worker_main(conn, parent: int | None) -> None:
             conn.send(answer)
         except Exception as err:  # noqa: BLE001 - an answer that does not pickle: its error instead
             conn.send((False, RuntimeError(f"the result could not be sent back: {error_line(err)}")))
+
+
+def _context() -> tuple[list[str], dict[str, str]]:
+    """What a task carries to a worker not forked from this process: ``sys.path`` and the environment."""
+    return list(sys.path), dict(os.environ)
+
+
+def _adopt(context: tuple[list[str], dict[str, str]]) -> None:
+    """Take the parent's ``sys.path`` and environment as they are now (see :func:`_context`)."""
+    path, environ = context
+    sys.path[:] = path
+    if environ != os.environ:
+        os.environ.clear()
+        os.environ.update(environ)
 
 
 def _exit_text(code: int | None) -> str:
@@ -327,6 +345,7 @@ def run_pool(fn: Callable[[T], R], items: Iterable[T], workers: int, *, on_resul
         return
     single_threaded_blas()  # before the fork: the workers inherit the limit
     pool = _Workers()
+    context = None if pool.ctx.get_start_method() == "fork" else _context()
     queue = deque(range(len(todo)))
     try:
         for _ in range(max(1, min(workers, len(todo)))):
@@ -335,7 +354,7 @@ def run_pool(fn: Callable[[T], R], items: Iterable[T], workers: int, *, on_resul
             while queue and pool.idle:
                 index = queue.popleft()
                 try:
-                    payload = bytes(ForkingPickler.dumps((fn, todo[index])))
+                    payload = bytes(ForkingPickler.dumps((fn, todo[index], context)))
                 except Exception as err:  # noqa: BLE001 - an item that cannot be sent fails alone
                     on_crash(todo[index], err)
                     continue
