@@ -446,6 +446,9 @@ def _cmd_sweep(args) -> int:
 
     loaded = load_sweep(args.file, backend=args.backend)
     spec = loaded[0]
+    if args.plot and not loaded[1][0].params:
+        return _fail(f"{args.file}: grid: --plot draws the RMSE over the grid and random axes; expected at "
+                     "least one axis (the file has none)")
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
     if (problem := _workers_problem(args.workers)) is not None:
         return _fail(problem)

@@ -26,7 +26,7 @@ from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_v
 
 from twin.core.errors import ScenarioError
 from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validation_error
-from twin.core.strict import StrictModel
+from twin.core.strict import NameField, StrictModel
 from twin.core.yaml_load import load_mapping
 
 __all__ = ["SpectrumConfig", "CompareSpec", "CompareBase", "load_compare", "read_compare_file"]
@@ -48,7 +48,7 @@ class SpectrumConfig(StrictModel):
 
 
 class _CompareFile(StrictModel):
-    name: str
+    name: NameField
     description: str = ""
     base: str | dict[str, Any]
     trials: PositiveInt = 8

@@ -23,9 +23,9 @@ from typing import Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat, ValidationError, model_validator
 
-from twin.core.errors import ScenarioError
+from twin.core.errors import KeyedError, ScenarioError
 from twin.config.scenario import validation_error
-from twin.core.strict import StrictModel
+from twin.core.strict import NameField, StrictModel
 from twin.core.yaml_load import load_yaml
 
 __all__ = ["FwmavScenario", "parse_fwmav_scenario", "load_fwmav_scenario", "is_fwmav", "derive"]
@@ -47,6 +47,14 @@ class PerturbationOptions(StrictModel):
     moment: float = Field(default=1.0, gt=0.0, le=3.0)
     random: bool = False
     spread: float = Field(default=0.2, ge=0.0, lt=1.0)
+
+    @model_validator(mode="after")
+    def _drawn_or_fixed(self) -> "PerturbationOptions":
+        fixed = [k for k in ("drag_x", "cop", "moment") if getattr(self, k) != 1.0]
+        if self.random and fixed:
+            raise KeyedError(fixed[0], "random: true draws drag_x, cop and moment for each trial; expected no "
+                                       "fixed factor beside it (or random: false)")
+        return self
 
 
 class EstimateOptions(StrictModel):
@@ -91,7 +99,7 @@ class Waypoint(StrictModel):
 
 
 class FwmavScenario(StrictModel):
-    name: str = "fwmav"
+    name: NameField = "fwmav"
     description: str = ""
     duration: PositiveFloat = Field(le=600.0)
     timestep: PositiveFloat = Field(default=0.002, le=0.01)

@@ -43,7 +43,7 @@ from pydantic import Field, ValidationError, model_validator
 
 from twin.plant import references as refs
 from twin.config.controller_configs import ControllerConfig, ControllerConfigBase
-from twin.core.strict import StrictModel
+from twin.core.strict import NameField, StrictModel
 from twin.plant.actuator import ActuatorConfig
 from twin.plant.disturbances import Sinusoid, StepDisturbance
 from twin.plant.dummy_mass import DummyMassConfig
@@ -277,7 +277,7 @@ class MetricsConfig(StrictModel):
 class Scenario(StrictModel):
     """A validated scenario (see the module docstring for the keys)."""
 
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=120)]  # also the default folder name
+    name: NameField  # also the default folder name
     description: str = ""
     duration: Annotated[float, Field(gt=0.0, le=MAX_DURATION_S)]  # s; runs are also sized (twin/config/sizing.py)
     seed: Annotated[int, Field(ge=0)] = 0

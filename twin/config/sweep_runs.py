@@ -20,7 +20,7 @@ import yaml
 from twin.core.errors import ScenarioError
 from twin.config.scenario import Scenario, apply_set, parse_scenario
 
-__all__ = ["SweepRun", "Distribution", "assign", "expand_runs", "fingerprint"]
+__all__ = ["SweepRun", "Distribution", "assign", "axis_paths", "expand_runs", "fingerprint"]
 
 
 class Distribution(Protocol):
@@ -56,6 +56,11 @@ def assign(raw: dict, key: str, value: Any, source: str) -> dict:
     return out
 
 
+def axis_paths(axis: str) -> list[str]:
+    """The key paths an axis of the sweep file (``grid.K1,K2``, ``random.axes.K``, ``set.K``) sets."""
+    return [p.strip() for p in axis.split(".", 2 if axis.startswith("random.") else 1)[-1].split(",")]
+
+
 def _product(lists: list[list[Any]]) -> list[tuple]:
     out: list[tuple] = [()]
     for values in lists:
@@ -85,7 +90,11 @@ def expand_runs(name: str, base: dict, *, grid: Mapping[str, list[Any]], random_
                     params[key] = dist.draw(rng)
             run_raw = base
             for key, value in params.items():
-                run_raw = assign(run_raw, key, value, source)
+                axis = f"random.axes.{key}" if key in random_axes else f"grid.{key}"
+                try:
+                    run_raw = assign(run_raw, key, value, source)
+                except ScenarioError as err:  # a key path the scenario cannot hold (an index out of range)
+                    raise ScenarioError(source, axis, f"{err.key}: {err.expected}") from None
             seed = base_seed + trial
             run_raw = {**run_raw, "seed": seed, "name": f"{base.get('name', name)}_{i:05d}"}
             runs.append(SweepRun(i, trial, seed, params, run_raw))
@@ -113,13 +122,9 @@ def _axis_error(err: ScenarioError, axes: list[str], run: SweepRun, source: str,
     """``err`` (of one run's scenario) as one line naming the sweep axis that set the key
     (last assignment first), else the run's values, else the base scenario."""
     key = err.key
-
-    def paths(axis: str) -> list[str]:
-        return [p.strip() for p in axis.split(".", 2 if axis.startswith("random.") else 1)[-1].split(",")]
-
     for below in (True, False):  # the key set by an axis (or below it), then a key above an axis
         for axis in axes:
-            for p in paths(axis):
+            for p in axis_paths(axis):
                 if (below and (key == p or key.startswith(p + "."))) or (not below and p.startswith(key + ".")):
                     return ScenarioError(source, axis, err.expected if key == p else f"{key}: {err.expected}")
     if run.params:

@@ -39,8 +39,8 @@ from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 from twin.core.errors import KeyedError, ScenarioError
 from twin.config.fwmav_scenario import is_fwmav, parse_fwmav_scenario
 from twin.config.scenario import load_yaml, validation_error
-from twin.core.strict import StrictModel
-from twin.config.sweep_runs import SweepRun, assign, expand_runs
+from twin.core.strict import NameField, StrictModel
+from twin.config.sweep_runs import SweepRun, assign, axis_paths, expand_runs
 from twin.core.yaml_load import load_mapping
 
 __all__ = ["SweepSpec", "load_sweep", "ControllerBackend", "MAX_RUNS"]
@@ -98,7 +98,7 @@ class _Random(StrictModel):
 class SweepSpec(StrictModel):
     """A validated sweep file (see the module docstring)."""
 
-    name: str
+    name: NameField
     description: str = ""
     base: str | None = None
     scenario: dict[str, Any] | None = None
@@ -106,6 +106,32 @@ class SweepSpec(StrictModel):
     grid: dict[str, list[Any]] = Field(default_factory=dict)
     random: _Random | None = None
     trials: int = Field(default=1, ge=1)
+
+
+_RUN_KEYS = {"seed": "each run's seed is the base seed + its trial (set the base's seed, or the sweep's trials)",
+             "name": "each run's name is the sweep's name + its index",
+             "trials": "each run flies one trial (the sweep file's own trials: repeats the runs)"}
+"""Scenario keys that the run expansion sets itself: no axis may set them."""
+
+
+def _check_axes(axes: list[str], source: str) -> None:
+    """Refuse (one line naming the axis) an empty key path, a key the run expansion sets
+    itself (:data:`_RUN_KEYS`), and a key path that two axes set (the same path, or one
+    below the other: the later one would overwrite the earlier one's values)."""
+    seen: dict[str, str] = {}
+    for axis in axes:
+        for path in axis_paths(axis):
+            if not path or any(not part for part in path.split(".")):
+                raise ScenarioError(source, axis, "expected key paths joined by commas (a.b,c.d), got an empty one")
+            if path.split(".")[0] in _RUN_KEYS:
+                raise ScenarioError(source, axis, f"the sweep sets {path.split('.')[0]} itself: "
+                                                  f"{_RUN_KEYS[path.split('.')[0]]}; expected another key")
+            for other, where in seen.items():
+                if path == other or path.startswith(other + ".") or other.startswith(path + "."):
+                    also = "" if path == other else f" (through {other})"
+                    raise ScenarioError(source, axis, f"{path} is set by {where} too{also}; expected each key "
+                                                      "in one axis only")
+            seen[path] = axis
 
 
 def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
@@ -141,6 +167,12 @@ def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
     for key, values in spec.grid.items():
         if not values:
             raise ScenarioError(source, f"grid.{key}", "expected a non-empty list of values")
+    _check_axes([f"grid.{k}" for k in spec.grid] + [f"random.axes.{k}" for k in (spec.random.axes if spec.random else {})],
+                source)
+    if is_fwmav(base) and base.get("trials", 1) != 1:
+        raise ScenarioError(base_source, f"{base_prefix}trials", f"a sweep run flies one trial, so the base's "
+                            f"trials: {base.get('trials')!r} would be ignored; expected 1 or no trials key "
+                            "(the sweep file's own trials: repeats each run; set: {trials: 1} overrides the base)")
     base_seed = base.get("seed", 0)
     if not isinstance(base_seed, int) or base_seed < 0:
         raise ScenarioError(source, "seed", "expected a non-negative integer seed in the base scenario")

@@ -50,7 +50,8 @@ from twin.core.errors import OutputError
 
 __all__ = ["write_atomic", "atomic_stream", "not_regular", "staged_folder", "Stage", "check_output_folder",
            "Earlier", "MARKER", "PROGRAM", "note_input", "set_invocation", "add_to_run", "read_marker",
-           "mark_folder", "no_space", "resumed_folder", "SIGNATURE", "written_by_twin", "check_output_file"]
+           "mark_folder", "marker_problem", "no_space", "resumed_folder", "drop_links", "SIGNATURE",
+           "written_by_twin", "check_output_file"]
 
 MARKER = ".aero2-twin.json"
 """The marker file at the top of every output folder the twin made."""
@@ -157,6 +158,23 @@ def _tree(folder: Path) -> list[str]:
     return sorted(found)
 
 
+def marker_problem(folder: str | Path) -> str | None:
+    """Why the marker file of ``folder`` is no readable marker of this program (None: it is
+    one, or there is no marker file at all)."""
+    path = Path(folder) / MARKER
+    if not path.exists() and not path.is_symlink():
+        return None
+    if read_marker(folder) is not None:
+        return None
+    if path.is_symlink() or not path.is_file():
+        return "is no regular file"
+    try:
+        json.loads(path.read_bytes()[:64 << 20])
+    except (OSError, ValueError):
+        return "is malformed (no JSON object)"
+    return f"is malformed (expected an object with program: {PROGRAM} and a list of files)"
+
+
 def read_marker(folder: str | Path) -> dict | None:
     """The marker of ``folder`` (None: no readable marker of this program)."""
     try:
@@ -256,9 +274,10 @@ def _earlier(out: Path, flag: str, force: bool) -> Earlier | None:
     if marker is None:
         if force:
             return Earlier(out, None, ())
-        raise _refuse(flag, out, "the folder holds files that are no output of aero2-twin (no "
-                                 f"{MARKER} marker) and would be replaced whole; expected a new, empty or "
-                                 f"earlier output folder{hint}")
+        problem = marker_problem(out)
+        what = f"its {MARKER} marker {problem}" if problem else f"no {MARKER} marker"
+        raise _refuse(flag, out, f"the folder holds files that are no output of aero2-twin ({what}) and would "
+                                 f"be replaced whole; expected a new, empty or earlier output folder{hint}")
     listed = {f for f in marker["files"] if isinstance(f, str)}
     derived = {d for d in marker.get("derived", []) if isinstance(d, str)}
     foreign = [p for p in _tree(out) if p not in listed and not any(p == d or p.startswith(d.rstrip("/") + "/")
@@ -286,6 +305,8 @@ def check_output_folder(out: str | Path, *, flag: str = "--out", needed_bytes: i
         if not os.access(out, os.W_OK | os.X_OK):
             raise _refuse(flag, out, "the folder is read-only")
     parent = _existing_parent(out)
+    if not parent.is_dir():
+        raise _refuse(flag, out, f"{parent} is a file, not a folder; expected a path below a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise _refuse(flag, out, f"cannot write in {parent} (read-only)")
     if needed_bytes:
@@ -418,10 +439,19 @@ def staged_folder(out: str | Path, *, flag: str = "--out", needed_bytes: int = 0
 @contextmanager
 def resumed_folder(out: str | Path, *, flag: str = "--out") -> Iterator[Path]:
     """An output folder that a command adds to in place (``sweep --resume``): checked as by
-    :func:`check_output_folder` (an earlier output of the twin, or new), made, and marked
-    again when the block ends, however it ends, with the earlier run id."""
+    :func:`check_output_folder` (an earlier output of the twin, or new) and refused when its
+    marker names another command (a ``run`` folder is no ``sweep``'s), made, its symbolic
+    links and special files removed (:func:`drop_links`: the command then writes only into
+    its own files and folders), and marked again when the block ends, however it ends, with
+    the earlier run id."""
     out = Path(out)
     earlier = check_output_folder(out, flag=flag)
+    if earlier is not None and earlier.marker is not None \
+            and earlier.marker.get("command") != _INVOCATION.command:
+        raise _refuse("--resume", out, f"holds the output of `{earlier.marker.get('command', '?')}`, not of "
+                                       f"`{_INVOCATION.command}`; expected a folder that `{_INVOCATION.command}` "
+                                       "made (or another --out)")
+    drop_links(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -433,6 +463,22 @@ def resumed_folder(out: str | Path, *, flag: str = "--out") -> Iterator[Path]:
         with _signals_blocked():
             mark_folder(out, derived=marker.get("derived", []) if marker else (),
                         run_id=marker.get("run_id") if marker else None)
+
+
+def drop_links(folder: str | Path) -> list[str]:
+    """Remove every symbolic link and every special file (FIFO, socket, device) below
+    ``folder``, the link itself and never its target, so that what a command writes or reads
+    there stays inside; the removed paths, relative to ``folder``."""
+    folder = Path(folder)
+    removed = []
+    for root, dirs, names in os.walk(folder):
+        for name in [*dirs, *names]:
+            entry = Path(root) / name
+            if entry.is_symlink() or not (entry.is_dir() or entry.is_file()):
+                entry.unlink()
+                removed.append(entry.relative_to(folder).as_posix())
+        dirs[:] = [d for d in dirs if (Path(root) / d).is_dir() and not (Path(root) / d).is_symlink()]
+    return removed
 
 
 @contextmanager

@@ -15,16 +15,21 @@ import math
 import typing
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from twin.core.errors import KeyedError
 
-__all__ = ["StrictModel", "FLOAT_LIMIT", "INT_LIMIT", "from_mapping"]
+__all__ = ["StrictModel", "FLOAT_LIMIT", "INT_LIMIT", "NAME_PATTERN", "NameField", "from_mapping"]
 
 FLOAT_LIMIT = 1e9
 """Largest magnitude of a float without its own bound (no quantity of the twin comes near)."""
 INT_LIMIT = 2**63 - 1
 """Largest magnitude of an integer without its own bound (int64: seeds, counts)."""
+NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$"
+"""What a ``name:`` (scenario, sweep file, compare file) may be: it names a folder under
+``runs/``, so no path separator, no leading dot or dash."""
+NameField = Annotated[str, Field(pattern=NAME_PATTERN, max_length=120)]
+"""The type of every ``name:`` key (:data:`NAME_PATTERN`, at most 120 characters)."""
 
 
 def _out_of_bounds(value: Any, key: str) -> tuple[str, str] | None:

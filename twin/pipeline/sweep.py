@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from twin.pipeline.fwmav_sweep import is_fwmav_run
 from twin.pipeline.sweep_executors import EXECUTORS, Executor, compilable, run_on
 from twin.pipeline.sweep_resume import open_folder, scan_records
 from twin.pipeline.sweep_table import write_table
@@ -121,6 +122,9 @@ def run_sweep(path: str | Path, out_dir: str | Path, *, executor: Executor | Non
         executor = default_executor(runs)
     if executor not in EXECUTORS:
         raise ScenarioError(source, "--executor", f"expected one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if executor == "batch" and any(is_fwmav_run(r) for r in runs):
+        raise ScenarioError(source, "--executor", "batch runs only the Aero 2 (mujoco.batch of its compiled "
+                            "callback); the four-wing MAV's runs go to --executor local or ray")
     if executor == "batch" and not compilable(runs):
         raise ScenarioError(source, "--executor", "batch runs the compiled callback only, and some run has no "
                             "compiled form or asks for backend python (use --executor local)")

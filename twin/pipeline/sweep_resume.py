@@ -21,13 +21,24 @@ def open_folder(out: Path, runs: Sequence[SweepRun], *, name: str, source: str, 
     """Check ``out`` against the run list, write ``sweep.json``, drop partial files.
 
     Raises ScenarioError (``--out``/``--resume``) for a file, a folder holding a sweep
-    without ``resume``, or one holding another run list."""
+    without ``resume``, one holding another run list, and a symbolic link or a non-folder
+    where the sweep writes its runs (nothing is ever written through a link)."""
     fp = fingerprint(runs)
     manifest = out / "sweep.json"
     if out.exists() and not out.is_dir():
         raise ScenarioError(source, "--out", f"{out} is a file, expected a folder")
+    folders = [out / "runs", *(out / "runs").glob("*")] if not (out / "runs").is_symlink() else [out / "runs"]
+    for entry, kind in [*((f, "folder") for f in folders), (manifest, "file")]:
+        if entry.is_symlink() or entry.exists() and not (entry.is_dir() if kind == "folder" else entry.is_file()):
+            raise ScenarioError(source, "--out", f"{entry} is a symbolic link or no {kind}; expected the sweep's "
+                                                 "own files and folders only")
     if manifest.exists():
-        old = json.loads(manifest.read_text())
+        try:
+            old = json.loads(manifest.read_text())
+        except (OSError, ValueError):
+            old = None
+        if not isinstance(old, dict):
+            raise ScenarioError(source, "--out", f"{manifest} is malformed (expected the JSON object a sweep writes)")
         if not resume:
             raise ScenarioError(source, "--out", f"{out} already holds a sweep; pass --resume or another --out")
         if old.get("fingerprint") != fp:
