@@ -305,7 +305,7 @@ def test_compare_and_sweep_replace_an_earlier_output_whole(tmp_path, capsys):
     assert (out / "stale.txt").exists()
     assert main(["compare", str(cmp), "--out", str(out), "--workers", "1", "--force"]) == 0
     assert not (out / "stale.txt").exists() and (out / "comparison.json").exists()
-    sweep, sout = _sweep(tmp_path, grid={"seed": [1, 2]}), tmp_path / "s"
+    sweep, sout = _sweep(tmp_path, grid={"plant.motor_lag": [0.1, 0.2]}), tmp_path / "s"
     args = ["sweep", str(sweep), "--out", str(sout), "--executor", "local", "--workers", "1", "--no-progress"]
     assert main(args) == 0
     assert main(args) == 0

@@ -168,7 +168,8 @@ def test_an_empty_folder_keeps_its_place_and_is_filled(tmp_path, capsys):
 
 def test_sweep_resume_adds_to_its_own_folder_only(tmp_path, capsys):
     sweep = tmp_path / "sw.yaml"
-    sweep.write_text(yaml.safe_dump({"name": "sw", "scenario": small_scenario(duration=1.0), "grid": {"seed": [1, 2]}}))
+    sweep.write_text(yaml.safe_dump({"name": "sw", "scenario": small_scenario(duration=1.0),
+                                     "grid": {"plant.motor_lag": [0.1, 0.2]}}))
     out = tmp_path / "swout"
     args = ["sweep", str(sweep), "--out", str(out), "--executor", "local", "--workers", "1", "--no-progress"]
     assert main(args) == 0
