@@ -157,3 +157,25 @@ def test_a_malformed_marker_and_an_out_below_a_file_are_named_as_such(tmp_path, 
     assert f"its {files.MARKER} marker is malformed" in _one_error_line(capsys)
     assert _sweep(path, tmp_path / "tiny.yaml" / "x") == 2
     assert "tiny.yaml is a file, not a folder" in _one_error_line(capsys)
+
+
+def test_rmse_map_of_list_and_mapping_values_numbers_long_labels_without_a_layout_warning(tmp_path):
+    import warnings
+
+    from twin.pipeline.sweep_plot import MAX_LABEL, axis_values, plot_rmse_map
+    from twin.pipeline.sweep_table import write_table
+
+    refs = [{"pitch": {"type": "step", "final_deg": 5.0 + i, "time": 0.5}, "yaw": {"type": "step"}} for i in range(6)]
+    dists = [[{"axis": "pitch", "amplitude": 0.2 * i, "bias": 0.5}, {"axis": "yaw", "bias": -1.0}] for i in range(5)]
+    records = [{"sweep": {"run": i, "trial": 0, "seed": 0, "params": {"reference": r, "disturbances": d}},
+                "status": "ok", "error": None, "wall_s": 0.1, "simulated_s": 1.0,
+                "metrics": {"rmse_deg": {"pitch": 1.0, "yaw": 2.0}}}
+               for i, (r, d) in enumerate((r, d) for r in refs for d in dists)]
+    table = write_table(tmp_path, records)
+    cells = [json.dumps(r) for r in refs]
+    values, labels = axis_values(cells)
+    assert values == cells and all(len(t) <= MAX_LABEL + 3 for t in labels)
+    assert [t.split(":")[0] for t in labels] == [str(k + 1) for k in range(6)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert plot_rmse_map(table, tmp_path / "map.png").stat().st_size > 0

@@ -1,7 +1,8 @@
 """The RMSE map of a sweep (``aero2-twin sweep --plot``): pitch and yaw RMSE over two parameter columns.
 
 Numeric axes get their ticks in increasing order, categorical ones
-(``plant.stiffness: [gravity, spring]``) one tick per value, in the order they first occur.
+(``plant.stiffness: [gravity, spring]``) one tick per value, in the order they first occur;
+a long value (a list or mapping) is cut to its start and numbered by that order.
 """
 
 from __future__ import annotations
@@ -14,7 +15,10 @@ import numpy as np
 
 from twin.pipeline.sweep_table import param_columns, read_table
 
-__all__ = ["axis_values", "plot_rmse_map"]
+__all__ = ["axis_values", "plot_rmse_map", "MAX_LABEL"]
+
+MAX_LABEL = 24
+"""Longest tick label (characters); longer values (lists, mappings) are cut and numbered."""
 
 
 def axis_values(cells: Sequence[str]) -> tuple[list[str], list[str]]:
@@ -33,6 +37,9 @@ def axis_values(cells: Sequence[str]) -> tuple[list[str], list[str]]:
     if values and all(n is not None for n in nums):
         order = sorted(range(len(values)), key=lambda i: nums[i])
         return [values[i] for i in order], [f"{nums[i]:g}" for i in order]
+    if any(len(v) > MAX_LABEL for v in values):  # lists and mappings: numbered, in the table's order
+        return values, [f"{k + 1}: {v[:MAX_LABEL - 4]}..." if len(v) > MAX_LABEL else f"{k + 1}: {v}"
+                        for k, v in enumerate(values)]
     return values, [v if v else "(none)" for v in values]
 
 
@@ -80,7 +87,8 @@ def plot_rmse_map(results_csv: str | Path, out_png: str | Path, *, x: str | None
             grid[i, j] = float(np.mean(vals))
         cmap = plt.get_cmap("viridis").with_extremes(bad="lightgrey")
         im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap)
-        ax.set_xticks(range(len(xs)), xlabels)
+        ax.set_xticks(range(len(xs)), xlabels, rotation=30 if any(len(t) > 8 for t in xlabels) else 0,
+                      ha="right" if any(len(t) > 8 for t in xlabels) else "center")
         ax.set_yticks(range(len(ys)), ylabels)
         ax.set_xlabel(x)
         ax.set_ylabel(y or "")
