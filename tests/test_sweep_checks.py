@@ -179,3 +179,14 @@ def test_rmse_map_of_list_and_mapping_values_numbers_long_labels_without_a_layou
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert plot_rmse_map(table, tmp_path / "map.png").stat().st_size > 0
+
+
+def test_an_error_of_the_base_names_the_base_and_a_sweep_file_as_base_is_named_as_such(tmp_path, capsys):
+    inline = small_scenario(duration=0.2, metrics={"settle_window": 5.0})  # longer than the run
+    path = _write(tmp_path / "s.yaml", {"name": "s", "scenario": inline, "grid": {"plant.motor_lag": [0.1]}})
+    assert main(["validate", path]) == 2
+    assert "s.yaml: scenario.metrics.settle_window:" in _one_error_line(capsys)
+    _aero2_sweep(tmp_path)
+    path = _write(tmp_path / "s.yaml", {"name": "s", "base": "tiny.yaml", "grid": {"plant.motor_lag": [0.1]}})
+    assert main(["validate", path]) == 2
+    assert "s.yaml: base: tiny.yaml is a sweep or compare file; expected a scenario file" in _one_error_line(capsys)

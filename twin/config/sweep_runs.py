@@ -120,17 +120,18 @@ def expand_runs(name: str, base: dict, *, grid: Mapping[str, list[Any]], random_
 def _axis_error(err: ScenarioError, axes: list[str], run: SweepRun, source: str, base_source: str,
                 base_prefix: str) -> ScenarioError:
     """``err`` (of one run's scenario) as one line naming the sweep axis that set the key
-    (last assignment first), else the run's values, else the base scenario."""
+    (last assignment first), else the base scenario's key (with the run's values, if any)."""
     key = err.key
     for below in (True, False):  # the key set by an axis (or below it), then a key above an axis
         for axis in axes:
             for p in axis_paths(axis):
                 if (below and (key == p or key.startswith(p + "."))) or (not below and p.startswith(key + ".")):
                     return ScenarioError(source, axis, err.expected if key == p else f"{key}: {err.expected}")
+    where = f"{base_prefix}{key}" if key else base_prefix.rstrip(".")
     if run.params:
         values = ", ".join(f"{k} = {v!r}" for k, v in run.params.items())
-        return ScenarioError(source, key, f"{err.expected} (run {run.id}: {values})")
-    return ScenarioError(base_source, f"{base_prefix}{key}" if key else base_prefix.rstrip("."), err.expected)
+        return ScenarioError(base_source, where, f"{err.expected} (run {run.id}: {values})")
+    return ScenarioError(base_source, where, err.expected)
 
 
 def fingerprint(runs: Sequence[SweepRun]) -> str:

@@ -155,6 +155,8 @@ def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
         base = load_yaml(path.parent / spec.base)
         if not isinstance(base, dict):
             raise ScenarioError(base_source, "", "expected a scenario mapping")
+        if not is_fwmav(base) and any(k in base for k in ("grid", "random", "base", "scenario", "controllers")):
+            raise ScenarioError(source, "base", f"{spec.base} is a sweep or compare file; expected a scenario file")
     else:
         base_source, base_prefix = source, "scenario."
         base = copy.deepcopy(spec.scenario)
