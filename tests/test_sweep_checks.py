@@ -77,11 +77,11 @@ def test_an_axis_the_expansion_would_overwrite_or_that_repeats_a_key_is_one_line
 
 def test_a_mav_base_with_several_trials_or_a_fixed_factor_beside_a_random_draw_is_refused(tmp_path, capsys):
     _write(tmp_path / "base.yaml", {**MAV_BASE, "trials": 8})
-    path = _write(tmp_path / "s.yaml", {"name": "s", "base": "base.yaml", "grid": {"plant.actuators.servo_omega": [50.0]}})
+    axis = {"plant.actuators.servo_omega": [50.0]}
+    path = _write(tmp_path / "s.yaml", {"name": "s", "base": "base.yaml", "grid": axis})
     assert main(["validate", path]) == 2
     assert "base.yaml: trials: a sweep run flies one trial" in _one_error_line(capsys)
-    _write(tmp_path / "s.yaml", {"name": "s", "base": "base.yaml", "set": {"trials": 1},
-                                 "grid": {"plant.actuators.servo_omega": [50.0]}})
+    _write(tmp_path / "s.yaml", {"name": "s", "base": "base.yaml", "set": {"trials": 1}, "grid": axis})
     assert main(["validate", path]) == 0  # set: overrides the base's trials
     capsys.readouterr()
     _write(tmp_path / "base.yaml", {**MAV_BASE, "plant": {"vehicle": "fwmav", "perturbation": {"random": True}}})
@@ -98,7 +98,8 @@ def test_plot_without_an_axis_and_batch_on_the_mav_are_refused_before_anything_r
     assert "tiny.yaml: grid: --plot draws the RMSE over the grid and random axes" in _one_error_line(capsys)
     assert not out.exists()
     _write(tmp_path / "base.yaml", MAV_BASE)
-    mav = _write(tmp_path / "m.yaml", {"name": "m", "base": "base.yaml", "grid": {"plant.actuators.servo_omega": [50.0]}})
+    mav = _write(tmp_path / "m.yaml", {"name": "m", "base": "base.yaml",
+                                       "grid": {"plant.actuators.servo_omega": [50.0]}})
     assert main(["sweep", mav, "--out", str(out), "--executor", "batch", "--no-progress"]) == 2
     assert "--executor: batch runs only the Aero 2" in _one_error_line(capsys)
     assert not out.exists()

@@ -123,9 +123,10 @@ def _check_axes(axes: list[str], source: str) -> None:
         for path in axis_paths(axis):
             if not path or any(not part for part in path.split(".")):
                 raise ScenarioError(source, axis, "expected key paths joined by commas (a.b,c.d), got an empty one")
-            if path.split(".")[0] in _RUN_KEYS:
-                raise ScenarioError(source, axis, f"the sweep sets {path.split('.')[0]} itself: "
-                                                  f"{_RUN_KEYS[path.split('.')[0]]}; expected another key")
+            top = path.split(".")[0]
+            if top in _RUN_KEYS:
+                raise ScenarioError(source, axis, f"the sweep sets {top} itself: {_RUN_KEYS[top]}; "
+                                                  "expected another key")
             for other, where in seen.items():
                 if path == other or path.startswith(other + ".") or other.startswith(path + "."):
                     also = "" if path == other else f" (through {other})"
@@ -169,8 +170,8 @@ def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
     for key, values in spec.grid.items():
         if not values:
             raise ScenarioError(source, f"grid.{key}", "expected a non-empty list of values")
-    _check_axes([f"grid.{k}" for k in spec.grid] + [f"random.axes.{k}" for k in (spec.random.axes if spec.random else {})],
-                source)
+    random_axes = dict(spec.random.axes) if spec.random else {}
+    _check_axes([f"grid.{k}" for k in spec.grid] + [f"random.axes.{k}" for k in random_axes], source)
     if is_fwmav(base) and base.get("trials", 1) != 1:
         raise ScenarioError(base_source, f"{base_prefix}trials", f"a sweep run flies one trial, so the base's "
                             f"trials: {base.get('trials')!r} would be ignored; expected 1 or no trials key "
@@ -183,7 +184,7 @@ def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
         raise ScenarioError(source, "grid", f"the sweep has {n_runs:.3g} runs (grid x trials); expected at "
                                             f"most {MAX_RUNS} (validating each takes about a millisecond)")
     runs = expand_runs(spec.name, base, grid=spec.grid, random_seed=spec.random.seed if spec.random else 0,
-                       random_axes=dict(spec.random.axes) if spec.random else {}, trials=spec.trials,
+                       random_axes=random_axes, trials=spec.trials,
                        set_keys=list(sets), source=source, base_source=base_source, base_prefix=base_prefix,
                        parse=parse_fwmav_scenario if is_fwmav(base) else None)
     return spec, runs

@@ -465,20 +465,16 @@ def resumed_folder(out: str | Path, *, flag: str = "--out") -> Iterator[Path]:
                         run_id=marker.get("run_id") if marker else None)
 
 
-def drop_links(folder: str | Path) -> list[str]:
+def drop_links(folder: str | Path) -> None:
     """Remove every symbolic link and every special file (FIFO, socket, device) below
     ``folder``, the link itself and never its target, so that what a command writes or reads
-    there stays inside; the removed paths, relative to ``folder``."""
-    folder = Path(folder)
-    removed = []
+    there stays inside."""
     for root, dirs, names in os.walk(folder):
         for name in [*dirs, *names]:
             entry = Path(root) / name
             if entry.is_symlink() or not (entry.is_dir() or entry.is_file()):
                 entry.unlink()
-                removed.append(entry.relative_to(folder).as_posix())
         dirs[:] = [d for d in dirs if (Path(root) / d).is_dir() and not (Path(root) / d).is_symlink()]
-    return removed
 
 
 @contextmanager
