@@ -17,7 +17,10 @@ from twin.config.compare_spec import read_compare_file
 from twin.config.fwmav_scenario import FwmavScenario, is_fwmav, parse_fwmav_scenario
 from twin.core.errors import ScenarioError
 
-__all__ = ["FwmavCompareSpec", "is_fwmav_compare", "load_fwmav_compare"]
+__all__ = ["FwmavCompareSpec", "is_fwmav_compare", "load_fwmav_compare", "MAX_TRIALS"]
+
+MAX_TRIALS = next(m.le for m in FwmavScenario.model_fields["trials"].metadata if hasattr(m, "le"))
+"""Most trials of one MAV flight (the scenario's own bound on ``trials``)."""
 
 
 @dataclass(frozen=True)
@@ -42,8 +45,8 @@ def load_fwmav_compare(path: str | Path, *, trials: int | None = None,
     ``backend`` sets every controller's ``backend``."""
     source = str(path)
     spec, base = read_compare_file(path)
-    if trials is not None and trials < 1:
-        raise ScenarioError(source, "--trials", f"expected a positive number of trials, got {trials}")
+    if trials is not None and not 1 <= trials <= MAX_TRIALS:
+        raise ScenarioError(source, "--trials", f"expected 1 to {MAX_TRIALS} trials, got {trials}")
     n = trials or spec.trials
     scenarios = {}
     for label, ctrl in spec.controllers.items():
