@@ -198,3 +198,18 @@ def test_mav_compare_trials_beyond_the_bound_name_the_trials_flag(tmp_path, caps
     assert main(["compare", path, "--trials", "100000000", "--out", str(tmp_path / "o")]) == 2
     assert "c.yaml: --trials: expected 1 to 100 trials, got 100000000" in _one_error_line(capsys)
     assert not (tmp_path / "o").exists()
+
+
+def test_the_summary_gives_a_slower_than_real_time_sweep_its_speed(tmp_path, capsys, monkeypatch):
+    from twin.pipeline import sweep as sw
+
+    real = sw.run_sweep
+
+    def slow(*args, **kwargs):
+        summary = real(*args, **kwargs)
+        summary.wall_s = summary.simulated_s * 25.0  # as a first run that compiles its callback
+        return summary
+
+    monkeypatch.setattr(sw, "run_sweep", slow)
+    assert _sweep(_aero2_sweep(tmp_path), tmp_path / "sw") == 0
+    assert "simulated 0.4 s in 10.00 s (0.04x real time)" in capsys.readouterr().out

@@ -465,8 +465,8 @@ def _cmd_sweep(args) -> int:
     print(f"{spec.name}: {summary.n_runs} runs on {summary.executor} ({summary.workers} workers): "
           f"{summary.ran} ran ({summary.ok} ok, {summary.failed} failed), {summary.skipped} already done")
     if summary.ran:
-        print(f"simulated {summary.simulated_s:.0f} s in {summary.wall_s:.2f} s "
-              f"({summary.throughput:.0f}x real time)")
+        print(f"simulated {summary.simulated_s:.4g} s in {summary.wall_s:.2f} s "
+              f"({summary.throughput:.3g}x real time)")
     print(f"wrote {summary.table}, {out_dir}/runs/<id>/metrics.json")
     if not args.resume and stage.earlier is not None:
         print(stage.earlier.note())
