@@ -218,7 +218,8 @@ def _cmd_run(args) -> int:
     if is_fwmav(load_yaml(args.scenario)):  # plant.vehicle: fwmav (twin/apps/cli_fwmav.py)
         from twin.apps.cli_fwmav import cmd_run_fwmav
 
-        return cmd_run_fwmav(args)
+        output = cmd_run_fwmav(args)
+        return _run_end(args, output.status, output.error, output.out_dir)
 
     backend = [f"controller.backend={args.backend}"] if args.backend else []
     scenario = load_scenario(args.scenario, sets=[*args.sets, *backend], seed=args.seed)
@@ -252,11 +253,16 @@ def _cmd_run(args) -> int:
     print(_summary(output.metrics, out_dir))
     if output.earlier is not None:
         print(output.earlier.note())
-    if output.result.status == "failed":
-        return _fail(f"{args.scenario}: run failed: {output.result.error} (log so far in {out_dir})",
-                     EXIT_RUN_FAILED)
-    if output.result.status == "interrupted":
-        return _fail(f"{output.result.error} (log so far in {out_dir})", interrupts.exit_status())
+    return _run_end(args, output.result.status, output.result.error, out_dir)
+
+
+def _run_end(args, status: str, error: str | None, out_dir: Path) -> int:
+    """The exit of ``run`` whose outputs are in ``out_dir``: a failed or interrupted run is one
+    error line (status 3, 128 + N), a complete one draws its figures with ``--plot``."""
+    if status == "failed":
+        return _fail(f"{args.scenario}: run failed: {error} (log so far in {out_dir})", EXIT_RUN_FAILED)
+    if status == "interrupted":
+        return _fail(f"{error} (log so far in {out_dir})", interrupts.exit_status())
     if (late := interrupts.last_signal()) is not None:  # came while the complete outputs were put in place
         return _fail(f"{signal.Signals(late).name} arrived once the run was complete (all of it is in {out_dir})",
                      interrupts.exit_status())

@@ -20,7 +20,7 @@ import yaml
 
 from twin.core.errors import ScenarioError
 from twin.core.yaml_load import load_yaml
-from twin.core.files import staged_folder, write_atomic
+from twin.core.files import staged_folder
 
 if TYPE_CHECKING:
     from twin.config.fwmav_scenario import FwmavScenario
@@ -44,30 +44,26 @@ def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenari
     return derive(sc, changes, source=path) if changes else sc
 
 
-def cmd_run_fwmav(args) -> int:
-    from twin.io.fwmav_log import write_fwmav_log
-    from twin.pipeline.fwmav_compare import METRICS_SKIP_S
-    from twin.sim.fwmav_run import fly_trials
+def cmd_run_fwmav(args):
+    """``run`` of a MAV scenario: flies and writes (:func:`twin.pipeline.fwmav_flights.run_fwmav_scenario`),
+    prints a line per trial; returns the :class:`~twin.pipeline.fwmav_flights.FwmavRunOutput`."""
+    from twin.pipeline.fwmav_flights import log_name, run_fwmav_scenario
 
     sc = load_with_sets(args.scenario, args.sets, args.seed)
     out_dir = Path(args.out) if args.out else Path("runs") / sc.name
-    text = yaml.safe_dump(sc.model_dump(), sort_keys=False)
-    with staged_folder(out_dir) as stage:
-        results = fly_trials(sc)
-        metrics = []
-        for r in results:
-            write_fwmav_log(stage.path / ("log.mcap" if r.trial == 0 else f"log_{r.trial}.mcap"), r.columns, r.data,
-                            scenario_yaml=text)
-            metrics.append({"trial": r.trial, "factors": list(r.factors),
-                            **r.metrics(skip_s=min(METRICS_SKIP_S, sc.duration / 2))})
-        write_atomic(stage.path / "metrics.json", json.dumps({"trials": metrics}, indent=2))
-        write_atomic(stage.path / "scenario.yaml", text)
-    for m in metrics:
-        print(f"{sc.name} trial {m['trial']}: rmse roll {m['rmse_roll_deg']:.3f} deg, pitch "
-              f"{m['rmse_pitch_deg']:.3f} deg; effort roll {m['effort_roll']:.3f}, pitch {m['effort_pitch']:.3f}; "
-              f"{m['real_time_factor']:.1f}x real time")
-    print(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
-    return 0
+    output = run_fwmav_scenario(sc, out_dir)
+    for m in output.metrics["trials"]:
+        line = f"{sc.name} trial {m['trial']}: {m['status']}, {m['simulated_s']:.3f} s flown"
+        if "rmse_roll_deg" in m:
+            line += (f"; rmse roll {m['rmse_roll_deg']:.3f} deg, pitch {m['rmse_pitch_deg']:.3f} deg; effort roll "
+                     f"{m['effort_roll']:.3f}, pitch {m['effort_pitch']:.3f}; {m['real_time_factor']:.1f}x real time")
+        print(line)
+    print(f"{sc.name}: {output.status}")
+    logs = ", ".join(log_name(m["trial"]) for m in output.metrics["trials"])
+    print(f"wrote {out_dir}/{logs}, metrics.json, scenario.yaml")
+    if output.earlier is not None:
+        print(output.earlier.note())
+    return output
 
 
 def cmd_compare_fwmav(args) -> int:

@@ -158,10 +158,8 @@ def _write_outputs(result: RunResult, out: Path, finish_log: Callable[[str], Non
 def _name_interrupt(result: RunResult) -> None:
     """The error of an interrupted run names the signal and the simulated time reached."""
     if result.status == "interrupted":
-        signum = interrupts.last_signal()
-        name = signal.Signals(signum).name if signum else "SIGINT"
-        reached = result.recording.n * result.scenario.control_period
-        result.error = f"interrupted by {name} at t = {reached:.3f} s of {result.scenario.duration:g} s"
+        result.error = interrupts.interrupted_at(result.recording.n * result.scenario.control_period,
+                                                 result.scenario.duration)
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, driver: Driver = "callback",

@@ -37,7 +37,7 @@ from twin.plant.fwmav.params import NOMINAL, FwmavParams, perturbed
 from twin.plant.fwmav.physics import AeroForces
 from twin.plant.fwmav.trim import hover_trim, trim_quat
 from twin.core.callback import control_callback
-from twin.sim import fwmav_compiled
+from twin.sim import fwmav_compiled, interrupts
 
 __all__ = ["BACKENDS", "COLUMNS", "FlightResult", "Flight", "fly", "fly_trials", "design_model"]
 
@@ -52,7 +52,8 @@ BACKENDS = ("python", "compiled")
 @dataclass
 class FlightResult:
     """One flight: ``data`` (ticks x columns), the plant's parameters, the trial's perturbation
-    factors and the wall time of the loop (s)."""
+    factors, the wall time of the loop (s), and its ``status``: ``ok`` (the whole duration),
+    ``interrupted`` or ``failed`` (``data`` then holds the ticks flown; ``error`` says why)."""
 
     scenario: FwmavScenario
     trial: int
@@ -61,17 +62,25 @@ class FlightResult:
     params: FwmavParams
     factors: tuple[float, float, float]
     wall_s: float
+    status: str = "ok"
+    error: str | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]
 
+    @property
+    def simulated_s(self) -> float:
+        """Seconds flown (the ticks recorded times the controller period)."""
+        return len(self.data) / self.scenario.controller.rate_hz
+
     def metrics(self, *, skip_s: float = 0.0) -> dict[str, float]:
         """RMSE of the roll and pitch tracking errors (deg), control effort (the root of the
         sum of the squared inputs nu times the tick, i.e. its L2 norm, normalised units s^0.5),
-        and the largest |angle| (deg), over ``t >= skip_s``."""
+        and the largest |angle| (deg), over ``t >= skip_s``; the real-time factor of the
+        seconds flown."""
         keep = self["t"] >= skip_s
         if not keep.any():
-            raise ValueError(f"metrics: no tick at t >= {skip_s} s in a {self.scenario.duration} s flight")
+            raise ValueError(f"metrics: no tick at t >= {skip_s} s in a {self.simulated_s:g} s flight")
         dt = 1.0 / self.scenario.controller.rate_hz
         out = {}
         for axis, nu in (("roll", "nu.f"), ("pitch", "nu.e")):
@@ -79,7 +88,7 @@ class FlightResult:
             out[f"rmse_{axis}_deg"] = float(np.degrees(np.sqrt(np.mean(e * e))))
             out[f"effort_{axis}"] = float(np.sqrt(np.sum(self[nu][keep] ** 2) * dt))
             out[f"max_{axis}_deg"] = float(np.degrees(np.max(np.abs(self[f"att.{axis}"][keep]))))
-        out["real_time_factor"] = self.scenario.duration / self.wall_s if self.wall_s > 0 else math.inf
+        out["real_time_factor"] = self.simulated_s / self.wall_s if self.wall_s > 0 else math.inf
         return out
 
 
@@ -237,19 +246,35 @@ class Flight:
         if not math.isfinite(data.qvel[self.vadr]):
             raise FloatingPointError(f"{self.sc.name}: the state became non-finite at t = {self.t:.3f} s")
 
-    def run(self) -> FlightResult:
-        """Fly the scenario's whole duration."""
+    def run(self, *, keep_partial: bool = False) -> FlightResult:
+        """Fly the scenario's whole duration. A signal (KeyboardInterrupt) and a non-finite state
+        (FloatingPointError) go on to the caller, unless ``keep_partial``: then the result holds
+        the ticks flown, with status ``interrupted`` (its error names the signal and the time
+        reached) or ``failed``."""
         wall0 = time.perf_counter()
-        with control_callback(self.callback):
-            if self.compiled:
-                self._run_compiled()
-            else:
-                for _ in range(len(self.buf) - self.n_ticks):
-                    self._tick(None)
-        wall = time.perf_counter() - wall0
-        return FlightResult(self.sc, self.trial, self.columns, self.buf[:self.n_ticks], self.params, self.factors,
-                            wall)
+        try:
+            with control_callback(self.callback):
+                if self.compiled:
+                    self._run_compiled()
+                else:
+                    for _ in range(len(self.buf) - self.n_ticks):
+                        self._tick(None)
+        except KeyboardInterrupt:
+            if not keep_partial:
+                raise
+            if self.compiled and fwmav_compiled.intact(self.data):  # the ticks of the chunk it stopped in
+                self.n_ticks = fwmav_compiled.ticks_done(self.data)
+            return self._result(time.perf_counter() - wall0, "interrupted",
+                                interrupts.interrupted_at(self.t, self.sc.duration))
+        except FloatingPointError as err:
+            if not keep_partial:
+                raise
+            return self._result(time.perf_counter() - wall0, "failed", str(err))
+        return self._result(time.perf_counter() - wall0)
 
+    def _result(self, wall_s: float, status: str = "ok", error: str | None = None) -> FlightResult:
+        return FlightResult(self.sc, self.trial, self.columns, self.buf[:self.n_ticks], self.params, self.factors,
+                            wall_s, status, error)
 
     def _run_compiled(self) -> None:
         """The remaining ticks in ``mj_step(nstep)`` chunks of about a second, checked after each."""

@@ -23,7 +23,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 __all__ = ["Interrupted", "install", "restore", "held", "Held", "last_signal", "exit_status", "SIGNALS",
-           "pipe_errors_handled", "worker_defaults"]
+           "pipe_errors_handled", "worker_defaults", "interrupted_at"]
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGUSR1, signal.SIGUSR2, signal.SIGALRM,
            signal.SIGPIPE, signal.SIGXCPU)
@@ -97,6 +97,13 @@ def pipe_errors_handled() -> Iterator[None]:
 def last_signal() -> int | None:
     """The last of :data:`SIGNALS` received in this process (``None``: none)."""
     return _last[-1] if _last else None
+
+
+def interrupted_at(reached_s: float, duration_s: float) -> str:
+    """The error of a run stopped by the last signal: ``interrupted by SIGINT at t = 12.345 s of 600 s``."""
+    signum = last_signal()
+    name = signal.Signals(signum).name if signum else "SIGINT"
+    return f"interrupted by {name} at t = {reached_s:.3f} s of {duration_s:g} s"
 
 
 def exit_status(default: int = signal.SIGINT) -> int:
