@@ -21,6 +21,10 @@
   rate is a triangle of amplitude a/(4f) and its angle a/(32 f^2), so the amplitude falls
   with the square of the frequency (:func:`relay_cycle`).
 * Figs. 8-9: the four laws over the trials of a flight scenario: RMSE and effort.
+
+Figs. 6-9 leave out the first :data:`TAKEOFF_S` of each flight and need :data:`WINDOW_S`
+after it; :func:`figure_problem` says, before anything flies, why a scenario cannot give a
+figure (too short, or Fig. 5 / Fig. 7 without the observer they study).
 """
 
 from __future__ import annotations
@@ -39,13 +43,43 @@ from twin.config.fwmav_scenario import FwmavScenario, derive
 from twin.plant.fwmav.control import LAWS, AxisDesign
 from twin.sim.fwmav_run import FlightResult, design_model, fly, fly_trials
 
-__all__ = ["sliding_zeros", "fig5_prediction", "fig5_twin_sweep", "oscillation", "relay_cycle", "fig6_observers",
+__all__ = ["TAKEOFF_S", "WINDOW_S", "figure_problem", "sliding_zeros", "fig5_prediction", "fig5_twin_sweep", "oscillation", "relay_cycle", "fig6_observers",
            "fig7_poles", "fig89_comparison", "PAPER_FIG7_ANGLE_DEG", "PAPER_FIG7_RATE_DEG_S"]
 
+TAKEOFF_S = 2.0
+"""Figs. 6-9: the first seconds of a flight (the take-off) are left out of the figures' numbers."""
+WINDOW_S = 2.0
+"""Figs. 6-9: the least flight after :data:`TAKEOFF_S` (s): one cycle of 0.5 Hz, the lowest
+frequency of the oscillation's band (:func:`oscillation`)."""
 PAPER_FIG7_ANGLE_DEG = 10.0
 """Fig. 7: the very fast set's pitch angle oscillates within +-10 deg ..."""
 PAPER_FIG7_RATE_DEG_S = 150.0
 """... and its pitch rate within +-150 deg/s."""
+
+
+def _observer(sc: FwmavScenario) -> str:
+    """The state source the scenario's law flies with (AttitudeController's default: pi for the proposed law)."""
+    return sc.controller.observer or ("pi" if sc.controller.law == "pi_observer_smc" else "none")
+
+
+def figure_problem(sc: FwmavScenario, figure: str) -> tuple[str, str] | None:
+    """Why ``sc`` cannot give ``figure`` (``5``, ``6``, ``7`` or ``89``): (scenario key, what is expected);
+    None when it can. Fig. 5 predicts the proposed law with its PI observer (its flights take
+    the scenario's law and are 6 s long whatever its duration); Fig. 7 flies the observer's three
+    pole sets; Figs. 6-9 need :data:`WINDOW_S` of flight after :data:`TAKEOFF_S`."""
+    law, observer = sc.controller.law, _observer(sc)
+    if figure == "5" and (law, observer) != ("pi_observer_smc", "pi"):
+        key = "controller.law" if law != "pi_observer_smc" else "controller.observer"
+        return key, (f"expected the proposed law pi_observer_smc with observer pi for figure 5 (eq. 39 predicts its "
+                     f"sliding motion), got law {law} with observer {observer}")
+    if figure == "7" and observer == "none":
+        return "controller.observer", (f"expected p or pi for figure 7 (it flies the observer's pole sets), got law {law} "
+                                       "with no observer")
+    least = TAKEOFF_S + WINDOW_S
+    if figure in ("6", "7", "89") and sc.duration < least:
+        return "duration", (f"expected at least {least:g} s for figure {figure} ({TAKEOFF_S:g} s of take-off left "
+                            f"out, then {WINDOW_S:g} s), got {sc.duration:g} s")
+    return None
 
 
 def sliding_zeros(design: AxisDesign, *, lam: float, poles: str | Sequence[float], bandwidth_rad_s: float,
@@ -111,7 +145,7 @@ def fig5_twin_sweep(sc: FwmavScenario, bandwidths: Sequence[float], *, offset_de
     return points, zero_crossing(points)
 
 
-def oscillation(r: FlightResult, axis: str = "pitch", *, skip_s: float = 2.0) -> dict[str, float]:
+def oscillation(r: FlightResult, axis: str = "pitch", *, skip_s: float = TAKEOFF_S) -> dict[str, float]:
     """Half peak-to-peak of the angle (deg) and rate (deg/s) about their means, the mean |s| (rad/s)
     and the angle's dominant frequency (Hz: the periodogram's peak within 0.5-20 Hz, linear trend
     removed), over ``t >= skip_s``."""
@@ -140,7 +174,7 @@ def fig6_observers(sc: FwmavScenario) -> dict[str, dict[str, float]]:
     for obs in ("none", "p", "pi"):
         r = fly(derive(sc, {"controller.law": "smc_barrier", "controller.observer": obs}))
         out[obs] = {**oscillation(r, "pitch"), **{f"roll_{k}": v for k, v in oscillation(r, "roll").items()},
-                    **r.metrics(skip_s=2.0)}
+                    **r.metrics(skip_s=TAKEOFF_S)}
     return out
 
 
@@ -153,7 +187,7 @@ def fig7_poles(sc: FwmavScenario) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for name in ("nominal", "fast", "very_fast"):
         r = fly(derive(sc, {"controller.poles": name}))
-        keep = r["t"] >= 2.0
+        keep = r["t"] >= TAKEOFF_S
         osc = oscillation(r, "pitch")
         saturated = float(np.mean(np.abs(r["act.e"][keep]) >= 0.99))
         relay = relay_cycle(math.radians(osc["rate_amp_deg_s"]), osc["frequency_hz"]) if saturated > 0 else None
@@ -168,7 +202,7 @@ def fig89_comparison(sc: FwmavScenario, laws: Sequence[str] = LAWS) -> dict[str,
     """Per law, the per-trial RMSE (deg) and effort of both axes over ``sc.trials`` trials."""
     out = {}
     for law in laws:
-        rows = [r.metrics(skip_s=2.0) for r in fly_trials(derive(sc, {"controller.law": law}))]
+        rows = [r.metrics(skip_s=TAKEOFF_S) for r in fly_trials(derive(sc, {"controller.law": law}))]
         out[law] = {k: [row[k] for row in rows] for k in ("rmse_roll_deg", "rmse_pitch_deg", "effort_roll",
                                                           "effort_pitch")}
     return out

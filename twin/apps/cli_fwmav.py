@@ -117,10 +117,12 @@ def cmd_analyze_fwmav(args) -> int:
     from twin.analysis import fwmav_figures as figs
 
     sc = load_with_sets(args.scenario, [], None)
+    if (problem := figs.figure_problem(sc, args.figure)) is not None:  # before anything flies
+        raise ScenarioError(args.scenario, *problem)
     if args.figure == "5":
         grid = [20.0, 24.0, 26.0, 28.0, 29.0, 30.0, 32.0, 35.0, 40.0, 50.54]
         points, crossing = figs.fig5_twin_sweep(sc, grid)
-        out = {"eq39_critical_rad_s": figs.fig5_prediction(), "twin_critical_rad_s": crossing,
+        out = {"eq39_critical_rad_s": figs.fig5_prediction(lam=sc.controller.lam[0]), "twin_critical_rad_s": crossing,
                "twin_points": [p.__dict__ for p in points]}
     elif args.figure == "6":
         out = figs.fig6_observers(sc)
