@@ -376,55 +376,97 @@ def _cmd_linearize(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from twin.pipeline.compare import run_compare
-    from twin.config.compare_spec import load_compare
+    """``compare``: the Aero 2's or the MAV's study (by its base scenario), written into a staged
+    folder. A signal keeps the trials that finished (comparison.json ``status: interrupted``);
+    one before any finished writes nothing. A dead compare's staging folder is removed first."""
     from twin.config.fwmav_compare_spec import is_fwmav_compare
 
     if (problem := _workers_problem(args.workers)) is not None:
         return _fail(problem)
     if is_fwmav_compare(args.file):  # a plant.vehicle: fwmav base (twin/apps/cli_fwmav.py)
-        from twin.apps.cli_fwmav import cmd_compare_fwmav
+        from twin.apps.cli_fwmav import fwmav_compare_table
+        from twin.config.fwmav_compare_spec import load_fwmav_compare
+        from twin.pipeline.fwmav_compare import run_fwmav_compare
 
-        failed = cmd_compare_fwmav(args)
-        return _fail(f"{args.file}: {failed} run(s) failed (see comparison.json)", EXIT_RUN_FAILED) if failed else 0
+        spec = load_fwmav_compare(args.file, trials=args.trials, backend=args.backend)
 
-    spec = load_compare(args.file, trials=args.trials, backend=args.backend)
-    if spec.trials * len(spec.scenarios) > MAX_COMPARE_RUNS:
-        return _fail(f"{args.file}: {spec.trials} trials x {len(spec.scenarios)} controllers = "
-                     f"{spec.trials * len(spec.scenarios)} runs; expected at most {MAX_COMPARE_RUNS}")
+        def run(path: Path, show) -> dict:
+            return run_fwmav_compare(spec, path, workers=args.workers, progress=show)
+
+        table, unit, logs = fwmav_compare_table, "flights", ""
+    else:
+        from twin.config.compare_spec import load_compare
+        from twin.pipeline.compare import run_compare
+
+        spec = load_compare(args.file, trials=args.trials, backend=args.backend)
+        if spec.trials * len(spec.scenarios) > MAX_COMPARE_RUNS:
+            key = "--trials" if args.trials is not None else args.file
+            return _fail(f"{key}: {spec.trials} trials x {len(spec.scenarios)} controllers = "
+                         f"{spec.trials * len(spec.scenarios)} runs; expected at most {MAX_COMPARE_RUNS}")
+        prepare_policies(spec.scenarios.values(), args.file)
+
+        def run(path: Path, show) -> dict:
+            return run_compare(spec, path, workers=args.workers, progress=show, logs=args.logs)
+
+        table, unit = _compare_table, "runs"
+        logs = " (with every trial's log.mcap)" if args.logs else ""
     out_dir = Path(args.out) if args.out else Path("runs") / spec.name
-    prepare_policies(spec.scenarios.values(), args.file)
+    for stale in files.remove_dead_stages(out_dir, command="compare"):
+        print(f"removed {stale}: the staging folder of a compare that was killed outright")
     total = spec.trials * len(spec.scenarios)
     done = [0]
 
     def show(res: dict) -> None:
         done[0] += 1
-        _progress_write(f"\r  {done[0]}/{total} runs ({res['label']} trial {res['trial']}: {res['status']})   ")
+        _progress_write(f"\r  {done[0]}/{total} {unit} ({res['label']} trial {res['trial']}: {res['status']})   ")
 
-    with staged_folder(out_dir) as stage:  # replaced whole when complete
-        summary = run_compare(spec, stage.path, workers=args.workers, progress=show, logs=args.logs)
+    try:
+        with staged_folder(out_dir) as stage:  # replaced whole when complete, or with the finished trials
+            files.mark_folder(stage.path)  # the twin's own, even if this process is killed outright
+            summary = run(stage.path, show)
+            with interrupts.held(redeliver=False):
+                stage.commit()
+    except KeyboardInterrupt:
+        if interrupts.last_signal() == signal.SIGPIPE:
+            raise
+        name = signal.Signals(interrupts.last_signal() or signal.SIGINT).name
+        return _fail(f"interrupted by {name} before any trial finished: nothing written"
+                     + (f" ({out_dir} left as it was)" if out_dir.exists() else ""), interrupts.exit_status())
     _end_progress_line()
+    print("\n".join(table(spec, summary)))
+    print(f"wrote {out_dir}/comparison.json, comparison.csv, boxplots.png, errors.png, runs/" + logs)
+    if stage.earlier is not None:
+        print(stage.earlier.note())
+    if summary["status"] == "interrupted":
+        return _fail(f"{summary['error']}; kept in {out_dir} (comparison.json: status interrupted)",
+                     interrupts.exit_status())
+    failed = sum(c["n_failed"] for c in summary["controllers"].values())
+    if failed:
+        return _fail(f"{args.file}: {failed} run(s) failed (see comparison.json)", EXIT_RUN_FAILED)
+    if (late := interrupts.last_signal()) is not None:  # came while the complete outputs were written
+        return _fail(f"{signal.Signals(late).name} arrived once the study was complete (all of it is in {out_dir})",
+                     interrupts.exit_status())
+    return 0
+
+
+def _compare_table(spec, summary: dict) -> list[str]:
+    """The lines ``compare`` prints for an Aero 2 study: per controller the mean +- std of its
+    metrics (``n/a`` for a deviation of one trial) and its finished trials."""
     cols = [("rmse_deg.pitch", "RMSE pitch", 3), ("rmse_deg.yaw", "RMSE yaw", 3), ("control_effort_pooled", "effort V", 0),
             ("max_abs_voltage.front", "max|V| f", 1), ("saturation_fraction.front", "sat f", 3),
             ("chattering.front", "chat f V/s", 0), ("dominant_frequency_hz.pitch", "f_dom p Hz", 2),
             ("dominant_frequency_hz.yaw", "f_dom y Hz", 2)]
     width = max(len(lb) for lb in summary["controllers"]) + 2
-    print(f"{spec.name}: {spec.trials} trials per controller, mean +- std")
-    print(" " * width + "".join(f"{c[1]:>18}" for c in cols) + "   ok")
+    lines = [f"{spec.name}: {spec.trials} trials per controller, mean +- std",
+             " " * width + "".join(f"{c[1]:>18}" for c in cols) + "   ok"]
     for label, c in summary["controllers"].items():
         cells = []
         for key, _, nd in cols:
             m = c["metrics"][key]
-            cells.append(f"{'-':>18}" if m["mean"] is None else f"{m['mean']:>10.{nd}f} +- {m['std']:<4.{nd}f}")
-        print(f"{label:<{width}}" + "".join(f"{x:>18}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
-    print(f"wrote {out_dir}/comparison.json, comparison.csv, boxplots.png, errors.png, runs/"
-          + (" (with every trial's log.mcap)" if args.logs else ""))
-    if stage.earlier is not None:
-        print(stage.earlier.note())
-    failed = sum(c["n_failed"] for c in summary["controllers"].values())
-    if failed:
-        return _fail(f"{args.file}: {failed} run(s) failed (see comparison.json)", EXIT_RUN_FAILED)
-    return 0
+            std = f"{'n/a':<4}" if m["std"] is None else f"{m['std']:<4.{nd}f}"
+            cells.append(f"{'-':>18}" if m["mean"] is None else f"{m['mean']:>10.{nd}f} +- {std}")
+        lines.append(f"{label:<{width}}" + "".join(f"{x:>18}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
+    return lines
 
 
 

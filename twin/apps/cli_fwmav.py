@@ -1,18 +1,19 @@
 """``aero2-twin run`` for a four-wing MAV scenario (``plant.vehicle: fwmav``) and ``analyze fwmav``.
 
-``run`` flies every trial of the scenario and writes, into a staged folder that replaces
-``--out`` whole when complete: ``log.mcap`` (the first trial; ``log_<i>.mcap`` for the
-others), ``metrics.json`` (per trial: RMSE, effort, largest angles, real-time factor) and
-``scenario.yaml`` (the metrics from t = 2 s, after the take-off). ``validate`` prints the
-resolved scenario. ``compare FILE`` with a MAV base scenario flies every listed law's
-trials on ``--workers`` processes (twin/pipeline/fwmav_compare.py) into a staged folder. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
-as JSON (twin/analysis/fwmav_figures.py).
+``run`` flies every trial of the scenario (twin/pipeline/fwmav_flights.py) and writes, into
+a staged folder that replaces ``--out`` whole when complete: ``log.mcap`` (the first trial;
+``log_<i>.mcap`` for the others), ``metrics.json`` (the status; per trial: RMSE, effort,
+largest angles, real-time factor, from t = 2 s, after the take-off) and ``scenario.yaml``;
+an interrupted run keeps what flew. ``validate`` prints the resolved scenario. ``compare
+FILE`` with a MAV base scenario flies every listed law's trials on ``--workers`` processes
+(twin/pipeline/fwmav_compare.py; twin/apps/cli.py runs it and prints
+:func:`fwmav_compare_table`). ``analyze fwmav --figure 5|6|7|89 SCENARIO`` checks the
+figure's preconditions, then prints its numbers as JSON (twin/analysis/fwmav_figures.py).
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -20,12 +21,12 @@ import yaml
 
 from twin.core.errors import ScenarioError
 from twin.core.yaml_load import load_yaml
-from twin.core.files import staged_folder
 
 if TYPE_CHECKING:
     from twin.config.fwmav_scenario import FwmavScenario
 
-__all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "cmd_compare_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]
+__all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "fwmav_compare_table", "add_analyze_parser",
+           "cmd_analyze_fwmav"]
 
 
 def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenario:
@@ -66,35 +67,22 @@ def cmd_run_fwmav(args):
     return output
 
 
-def cmd_compare_fwmav(args) -> int:
-    """``compare`` of a MAV compare file: writes the study, prints the table; returns the number of failed runs."""
-    from twin.config.fwmav_compare_spec import load_fwmav_compare
-    from twin.pipeline.fwmav_compare import run_fwmav_compare
-
-    spec = load_fwmav_compare(args.file, trials=args.trials, backend=args.backend)
-    out_dir = Path(args.out) if args.out else Path("runs") / spec.name
-    total = spec.trials * len(spec.scenarios)
-    done = [0]
-
-    def show(res: dict) -> None:
-        done[0] += 1
-        print(f"\r  {done[0]}/{total} flights ({res['label']} trial {res['trial']}: {res['status']})   ",
-              end="", file=sys.stderr, flush=True)
-
-    with staged_folder(out_dir) as stage:  # replaced whole when complete
-        summary = run_fwmav_compare(spec, stage.path, workers=args.workers, progress=show)
-    print(file=sys.stderr)
+def fwmav_compare_table(spec, summary: dict) -> list[str]:
+    """The lines ``compare`` prints for a MAV study: per controller the mean +- std of RMSE and
+    effort per axis (``n/a`` for a deviation of one trial) and its finished trials."""
     keys = (("rmse_roll_deg", "RMSE roll deg"), ("rmse_pitch_deg", "RMSE pitch deg"), ("effort_roll", "effort roll"),
             ("effort_pitch", "effort pitch"))
     width = max(len(lb) for lb in summary["controllers"]) + 2
-    print(f"{spec.name}: {spec.trials} trials per controller, mean +- std")
-    print(" " * width + "".join(f"{name:>20}" for _, name in keys) + "   ok")
+    lines = [f"{spec.name}: {spec.trials} trials per controller, mean +- std",
+             " " * width + "".join(f"{name:>20}" for _, name in keys) + "   ok"]
     for label, c in summary["controllers"].items():
-        cells = ["-" if c["metrics"][k]["mean"] is None else f"{c['metrics'][k]['mean']:.3f} +- {c['metrics'][k]['std']:.3f}"
-                 for k, _ in keys]
-        print(f"{label:<{width}}" + "".join(f"{x:>20}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
-    print(f"wrote {out_dir}/comparison.json, comparison.csv, boxplots.png, errors.png, runs/")
-    return sum(c["n_failed"] for c in summary["controllers"].values())
+        cells = []
+        for k, _ in keys:
+            m = c["metrics"][k]
+            std = "n/a" if m["std"] is None else f"{m['std']:.3f}"
+            cells.append("-" if m["mean"] is None else f"{m['mean']:.3f} +- {std}")
+        lines.append(f"{label:<{width}}" + "".join(f"{x:>20}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
+    return lines
 
 
 def cmd_validate_fwmav(args) -> int:

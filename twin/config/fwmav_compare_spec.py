@@ -36,15 +36,22 @@ def is_fwmav_compare(path: str | Path) -> bool:
     return is_fwmav(read_compare_file(path)[1].raw)
 
 
+def _trials_limit() -> int:
+    """The most ``trials`` a MAV scenario takes (its field's bound)."""
+    return next(m.le for m in FwmavScenario.model_fields["trials"].metadata if getattr(m, "le", None) is not None)
+
+
 def load_fwmav_compare(path: str | Path, *, trials: int | None = None,
                        backend: Literal["python", "compiled"] | None = None) -> FwmavCompareSpec:
     """Read and validate a MAV compare file (module docstring); ``trials`` replaces the file's,
     ``backend`` sets every controller's ``backend``."""
     source = str(path)
     spec, base = read_compare_file(path)
-    if trials is not None and trials < 1:
-        raise ScenarioError(source, "--trials", f"expected a positive number of trials, got {trials}")
     n = trials or spec.trials
+    most = _trials_limit()
+    if not 1 <= n <= most:
+        raise ScenarioError(source, "--trials" if trials is not None else "trials",
+                            f"expected 1 to {most} trials (a MAV scenario's limit), got {n}")
     scenarios = {}
     for label, ctrl in spec.controllers.items():
         if backend is not None:

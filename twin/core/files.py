@@ -31,6 +31,7 @@ videos and figures hold in their metadata) or with ``force``.
 from __future__ import annotations
 
 import errno
+import glob
 import json
 import os
 import shutil
@@ -50,7 +51,8 @@ from twin.core.errors import OutputError
 
 __all__ = ["write_atomic", "atomic_stream", "not_regular", "staged_folder", "Stage", "check_output_folder",
            "Earlier", "MARKER", "PROGRAM", "note_input", "set_invocation", "add_to_run", "read_marker",
-           "mark_folder", "no_space", "resumed_folder", "SIGNATURE", "written_by_twin", "check_output_file"]
+           "mark_folder", "no_space", "resumed_folder", "SIGNATURE", "written_by_twin", "check_output_file",
+           "remove_dead_stages"]
 
 MARKER = ".aero2-twin.json"
 """The marker file at the top of every output folder the twin made."""
@@ -413,6 +415,42 @@ def staged_folder(out: str | Path, *, flag: str = "--out", needed_bytes: int = 0
         if not stage.committed:
             shutil.rmtree(path, ignore_errors=True)
         raise
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process
+        return True
+    return True
+
+
+def remove_dead_stages(out: str | Path, *, command: str) -> list[Path]:
+    """Remove the staging folders of ``out`` (``.NAME.partial-PID`` beside it,
+    ``NAME/.aero2-twin.partial-PID`` inside it) that a ``command`` of the twin left when it
+    was killed outright: no process has that PID now, and the folder holds a marker (the
+    command marks its stage when it opens it) naming ``command``. Nothing else is touched
+    (a symbolic link, another command's stage, a live one, a folder without a marker).
+    Returns the folders removed."""
+    out = Path(out)
+    found = list(out.parent.glob(f".{glob.escape(out.name)}.partial-*"))
+    if out.is_dir() and not out.is_symlink():
+        found += out.glob(f"{_INSIDE_STAGE}*")
+    removed = []
+    for path in sorted(found):
+        pid = path.name.rpartition("-")[2]
+        if not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+            continue
+        if path.is_symlink() or not path.is_dir():
+            continue
+        marker = read_marker(path)
+        if marker is None or marker.get("command") != command:
+            continue
+        shutil.rmtree(path, ignore_errors=True)
+        removed.append(path)
+    return removed
 
 
 @contextmanager

@@ -18,7 +18,10 @@ Outputs in DIR (each written atomically):
   ``dominant_frequency_hz.{pitch,yaw}`` (the peak of the tracking error's Hann-windowed,
   detrended amplitude spectrum over t >= settle_window, within the spectrum band).
 
-Ctrl-C stops the workers and raises KeyboardInterrupt.
+A signal (Ctrl-C, SIGTERM, ...) stops the workers; the trials that finished are kept and
+the outputs above written from them, with ``status: interrupted`` in comparison.json
+(:func:`twin.pipeline.compare_report.run_until_signal`). A signal before any trial
+finished raises KeyboardInterrupt.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from twin.pipeline.compare_report import summary_of, write_report
+from twin.pipeline.compare_report import run_until_signal, summary_of, write_report
 from twin.pipeline.batchable import batchable
 from twin.pipeline.compare_trials import Trial, run_trials
 from twin.config.compare_spec import CompareSpec
@@ -48,7 +51,8 @@ def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None =
                 progress: Callable[[dict], None] | None = None, logs: bool = False) -> dict:
     """Run every controller's trials in worker processes and write the outputs (module
     docstring; every trial's log.mcap too with ``logs``); on mujoco.batch when
-    :func:`~twin.pipeline.batchable.batchable`. Returns comparison.json's content."""
+    :func:`~twin.pipeline.batchable.batchable`. Returns comparison.json's content (its
+    ``status``: ``complete`` or ``interrupted``)."""
     out = Path(out_dir)
     trials = trials_of(spec, out, logs=logs)
     for trial in trials:
@@ -61,9 +65,10 @@ def run_compare(spec: CompareSpec, out_dir: str | Path, *, workers: int | None =
             progress(res)
 
     batch = batchable(spec.scenarios.values())
-    run_trials(trials, max(1, min(workers or default_workers(), len(trials))), on_summary, batch=batch)
+    error = run_until_signal(lambda: run_trials(trials, max(1, min(workers or default_workers(), len(trials))),
+                                                on_summary, batch=batch), results, len(trials))
     labels = list(spec.scenarios)
     results.sort(key=lambda r: (labels.index(r["label"]), r["trial"]))
     summary: dict[str, Any] = {**summary_of(spec, results), "executor": "batch" if batch else "pool"}
-    write_report(summary, results, out)
+    write_report(summary, results, out, error=error)
     return summary

@@ -1,11 +1,16 @@
 """The outputs of a comparison from its trial summaries: comparison.json/.csv, boxplots.png, errors.png.
 
-* ``comparison.json``: per controller, mean and standard deviation (sample, ddof = 1;
-  0 for one trial) over the trials that finished of every METRIC_KEYS value, plus every
-  trial's values, its uncertainty draw and status;
+* ``comparison.json``: ``status`` (``complete``, or ``interrupted``: a signal stopped the
+  study, ``error`` names it and how many trials had finished), per controller, mean and
+  standard deviation (sample, ddof = 1; null for one trial, where it is undefined) over
+  the trials that finished of every METRIC_KEYS value, plus every trial's values, its
+  uncertainty draw and status;
 * ``comparison.csv``: the same means and deviations, one row per controller;
 * ``boxplots.png``: RMSE per axis and control effort per controller (as Park, Kim & Suk Fig. 9);
 * ``errors.png``: mean +- 1 std over trials of the tracking error in time (as Fig. 8).
+
+An interrupted study (:func:`run_until_signal`) keeps the trials that finished: the
+folders of the others are removed and the outputs above describe the finished ones.
 """
 
 from __future__ import annotations
@@ -13,6 +18,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import shutil
+import signal
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,8 +29,10 @@ import numpy as np
 from twin.pipeline.compare_trials import METRIC_KEYS
 from twin.config.compare_spec import CompareSpec
 from twin.core.files import write_atomic
+from twin.sim import interrupts
 
-__all__ = ["summary_of", "write_report", "mean_std", "comparison_csv", "write_plots", "AERO2_BOXES"]
+__all__ = ["summary_of", "write_report", "mean_std", "comparison_csv", "write_plots", "AERO2_BOXES",
+           "run_until_signal"]
 
 AERO2_BOXES = (("rmse_deg.pitch", "pitch RMSE (deg)"), ("rmse_deg.yaw", "yaw RMSE (deg)"),
                ("control_effort_pooled", "control effort (V)"))
@@ -32,11 +42,27 @@ _TRIAL_KEYS = ("trial", "seed", "status", "error", "values", "uncertainty", "dum
 
 
 def mean_std(xs: list[float]) -> dict[str, float | None]:
-    """Mean and sample standard deviation (ddof = 1; 0 for one value; None for none) of ``xs``."""
+    """Mean and sample standard deviation (ddof = 1) of ``xs``; None where undefined (the mean
+    of none, the deviation of fewer than two)."""
     if not xs:
         return {"mean": None, "std": None}
     a = np.asarray(xs, dtype=float)
-    return {"mean": float(a.mean()), "std": float(a.std(ddof=1)) if a.size > 1 else 0.0}
+    return {"mean": float(a.mean()), "std": float(a.std(ddof=1)) if a.size > 1 else None}
+
+
+def run_until_signal(run_all: Callable[[], None], results: list[dict], total: int) -> str | None:
+    """``run_all()``: the study's trials, each finished one appended to ``results``. None when
+    they all ran; after a signal (KeyboardInterrupt) stopped them, the study's error: the
+    signal and how many of the ``total`` trials had finished. A signal before any trial
+    finished goes on to the caller: there is nothing to keep."""
+    try:
+        run_all()
+    except KeyboardInterrupt:
+        if not results:
+            raise
+        name = signal.Signals(interrupts.last_signal() or signal.SIGINT).name
+        return f"interrupted by {name}: {len(results)} of {total} trials finished"
+    return None
 
 
 def summary_of(spec: CompareSpec, results: list[dict]) -> dict[str, Any]:
@@ -70,12 +96,33 @@ def comparison_csv(summary: dict, metric_keys, *, kind: str) -> str:
     return buf.getvalue()
 
 
-def write_report(summary: dict, results: list[dict], out: Path) -> None:
-    """Write comparison.json, comparison.csv, boxplots.png and errors.png into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / "comparison.json", json.dumps(summary, indent=2).encode())
-    write_atomic(out / "comparison.csv", comparison_csv(summary, METRIC_KEYS, kind="type").encode())
-    write_plots(results, list(summary["controllers"]), out, boxes=AERO2_BOXES, axes=("pitch", "yaw"))
+def write_report(summary: dict, results: list[dict], out: Path, *, error: str | None = None,
+                 metric_keys: Sequence[str] = METRIC_KEYS, kind: str = "type",
+                 boxes: tuple[tuple[str, str], ...] = AERO2_BOXES, axes: tuple[str, ...] = ("pitch", "yaw")) -> None:
+    """Write comparison.json (``summary`` with its ``status`` and ``error``: an interrupted
+    study's, see :func:`run_until_signal`), comparison.csv, boxplots.png and errors.png into
+    ``out``; an interrupted study's unfinished trials lose their folders first. A signal
+    meanwhile does not cut the files (it is noted: :func:`twin.sim.interrupts.last_signal`)."""
+    summary.update(status="complete" if error is None else "interrupted", error=error)
+    with interrupts.held(redeliver=False):
+        if error is not None:
+            _drop_unfinished(out, results)
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(out / "comparison.json", json.dumps(summary, indent=2).encode())
+        write_atomic(out / "comparison.csv", comparison_csv(summary, metric_keys, kind=kind).encode())
+        write_plots(results, list(summary["controllers"]), out, boxes=boxes, axes=axes)
+
+
+def _drop_unfinished(out: Path, results: list[dict]) -> None:
+    """Remove ``out/runs/<label>/trial_<i>`` of every trial not in ``results`` (stopped midway),
+    and the label folders left empty."""
+    done = {(r["label"], f"trial_{r['trial']}") for r in results}
+    for folder in sorted((out / "runs").glob("*/trial_*")):
+        if (folder.parent.name, folder.name) not in done:
+            shutil.rmtree(folder, ignore_errors=True)
+    for label in (out / "runs").glob("*"):
+        if label.is_dir() and not any(label.iterdir()):
+            label.rmdir()
 
 
 def _png(fig) -> bytes:

@@ -17,7 +17,9 @@ Outputs in DIR (each written atomically):
   :func:`twin.pipeline.compare_report.write_plots`.
 
 The metrics (:meth:`twin.sim.fwmav_run.FlightResult.metrics`) leave out the first
-:data:`METRICS_SKIP_S` of a flight (the take-off), at most half of it.
+:data:`METRICS_SKIP_S` of a flight (the take-off), at most half of it. A signal stops the
+workers and keeps the finished trials, as the Aero 2's compare does
+(:func:`twin.pipeline.compare_report.run_until_signal`: ``status: interrupted``).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from twin.config.fwmav_compare_spec import FwmavCompareSpec
 from twin.config.fwmav_scenario import FwmavScenario
 from twin.core.files import write_atomic
 from twin.io.fwmav_log import write_fwmav_log
-from twin.pipeline.compare_report import comparison_csv, mean_std, write_plots
+from twin.pipeline.compare_report import mean_std, run_until_signal, write_report
 from twin.sim.fwmav_run import design_model, fly
 from twin.sim.pool import default_workers, error_line, run_pool
 
@@ -100,7 +102,8 @@ def _warm_up(spec: FwmavCompareSpec) -> None:
 def run_fwmav_compare(spec: FwmavCompareSpec, out_dir: str | Path, *, workers: int | None = None,
                       progress: Callable[[dict], None] | None = None) -> dict[str, Any]:
     """Fly every controller's trials on ``workers`` processes (default: the CPUs) and write the
-    outputs (module docstring); returns comparison.json's content."""
+    outputs (module docstring); returns comparison.json's content (its ``status``: ``complete``
+    or ``interrupted``)."""
     out = Path(out_dir)
     designs = design_model()
     tasks = [(sc, label, i, designs, out) for label, sc in spec.scenarios.items() for i in range(spec.trials)]
@@ -112,8 +115,10 @@ def run_fwmav_compare(spec: FwmavCompareSpec, out_dir: str | Path, *, workers: i
             progress(res)
 
     _warm_up(spec)
-    run_pool(_trial, tasks, max(1, min(workers or default_workers(), len(tasks))), on_result=on_result,
-             on_crash=lambda task, err: on_result(_failed(task[1], task[2], error_line(err), out)))
+    error = run_until_signal(
+        lambda: run_pool(_trial, tasks, max(1, min(workers or default_workers(), len(tasks))), on_result=on_result,
+                         on_crash=lambda task, err: on_result(_failed(task[1], task[2], error_line(err), out))),
+        results, len(tasks))
     labels = list(spec.scenarios)
     results.sort(key=lambda r: (labels.index(r["label"]), r["trial"]))
     summary: dict[str, Any] = {"name": spec.name, "description": spec.description, "source": spec.source,
@@ -126,7 +131,6 @@ def run_fwmav_compare(spec: FwmavCompareSpec, out_dir: str | Path, *, workers: i
             "law": sc.controller.law, "n_ok": len(ok), "n_failed": len(mine) - len(ok),
             "metrics": {k: mean_std([r["values"][k] for r in ok]) for k in METRIC_KEYS},
             "trials": [{k: r[k] for k in ("trial", "status", "error", "factors", "values")} for r in mine]}
-    write_atomic(out / "comparison.json", json.dumps(summary, indent=2))
-    write_atomic(out / "comparison.csv", comparison_csv(summary, METRIC_KEYS, kind="law"))
-    write_plots(results, labels, out, boxes=BOXES, axes=("roll", "pitch"))
+    write_report(summary, results, out, error=error, metric_keys=METRIC_KEYS, kind="law", boxes=BOXES,
+                 axes=("roll", "pitch"))
     return summary
