@@ -171,7 +171,10 @@ def test_ctrl_c_during_compare_stops_the_workers_with_one_line(tmp_path, after_s
                                            "compare", after_s=after_s, start_timeout=30)
     assert code == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
-    assert err.strip().splitlines()[-1] == "aero2-twin: error: interrupted"
+    # no trial of 600 s finished: nothing kept, and the line says so
+    assert err.strip().splitlines()[-1] == ("aero2-twin: error: interrupted by SIGINT before any trial finished: "
+                                            "nothing written")
+    assert not (tmp_path / "o").exists() and not list(tmp_path.glob(".o.partial-*"))
     assert not alive
 
 
