@@ -17,6 +17,7 @@ import pytest
 
 import twin.pipeline.fwmav_flights as flights
 from twin.apps.cli import main
+from twin.apps.cli_fwmav import load_with_sets
 from twin.io.fwmav_replay import load_fwmav_replay
 from twin.sim.fwmav_run import Flight
 
@@ -125,3 +126,23 @@ def test_a_flight_that_becomes_non_finite_keeps_its_log_and_exits_3(tmp_path, mo
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["status"] == "failed" and metrics["trials"][0]["simulated_s"] == pytest.approx(0.1)
     assert load_fwmav_replay(out).data.shape[0] == 50
+
+
+def test_a_signal_during_a_compiled_flight_keeps_the_ticks_of_the_chunks_done(tmp_path, monkeypatch, capsys):
+    import twin.sim.fwmav_compiled as fc
+
+    out = tmp_path / "out"
+    real, calls = fc.intact, []
+
+    def signalling_intact(data):   # checked after each second of flight: the signal comes after the first
+        calls.append(1)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(data)
+
+    monkeypatch.setattr(fc, "intact", signalling_intact)
+    assert main(["run", HOVER, "--set", "duration=3", "--backend", "compiled", "--out", str(out)]) == 130
+    assert "interrupted by SIGINT at t = 1.000 s of 3 s" in _error_line(capsys)
+    monkeypatch.setattr(fc, "intact", real)
+    python = Flight(load_with_sets(HOVER, ["duration=3"], None)).run()
+    np.testing.assert_array_equal(load_fwmav_replay(out).data, python.data[:500])

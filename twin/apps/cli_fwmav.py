@@ -50,7 +50,8 @@ def cmd_run_fwmav(args):
     prints a line per trial; returns the :class:`~twin.pipeline.fwmav_flights.FwmavRunOutput`."""
     from twin.pipeline.fwmav_flights import log_name, run_fwmav_scenario
 
-    sc = load_with_sets(args.scenario, args.sets, args.seed)
+    backend = [f"controller.backend={args.backend}"] if getattr(args, "backend", None) else []
+    sc = load_with_sets(args.scenario, [*args.sets, *backend], args.seed)
     out_dir = Path(args.out) if args.out else Path("runs") / sc.name
     output = run_fwmav_scenario(sc, out_dir)
     for m in output.metrics["trials"]:
