@@ -146,4 +146,5 @@ def test_mav_trials_out_of_range_name_where_they_came_from(tmp_path, capsys, fla
 def test_aero2_trials_out_of_range_name_the_flag(tmp_path, capsys):
     path = _file(tmp_path, AERO2_BASE, AERO2_LAWS)
     assert main(["compare", path, "--trials", "100000000", "--out", str(tmp_path / "o")]) == 2
-    assert capsys.readouterr().err.strip().startswith("aero2-twin: error: --trials: 100000000 trials x 2 controllers")
+    assert capsys.readouterr().err.strip().startswith(f"aero2-twin: error: {path}: --trials: 100000000 trials x 2 "
+                                                      "controllers = 200000000 runs; expected at most 10000")

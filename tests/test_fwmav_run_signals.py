@@ -146,3 +146,21 @@ def test_a_signal_during_a_compiled_flight_keeps_the_ticks_of_the_chunks_done(tm
     monkeypatch.setattr(fc, "intact", real)
     python = Flight(load_with_sets(HOVER, ["duration=3"], None)).run()
     np.testing.assert_array_equal(load_fwmav_replay(out).data, python.data[:500])
+
+
+def test_a_signal_as_the_second_trial_is_built_keeps_the_first(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "out"
+    real = Flight.__init__
+
+    def signalled(self, sc, *, trial=0, **kwargs):
+        if trial == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+        real(self, sc, trial=trial, **kwargs)
+
+    monkeypatch.setattr(Flight, "__init__", signalled)
+    assert main(["run", HOVER, "--set", "duration=0.5", "--set", "trials=3", "--out", str(out)]) == 130
+    assert _error_line(capsys) == ("aero2-twin: error: interrupted by SIGINT after trial 0 of 3 (the trials after it "
+                                   f"were not flown) (log so far in {out})")
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "interrupted" and [t["status"] for t in metrics["trials"]] == ["ok"]
+    assert sorted(p.name for p in out.glob("log*.mcap")) == ["log.mcap"]

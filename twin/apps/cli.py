@@ -400,7 +400,7 @@ def _cmd_compare(args) -> int:
 
         spec = load_compare(args.file, trials=args.trials, backend=args.backend)
         if spec.trials * len(spec.scenarios) > MAX_COMPARE_RUNS:
-            key = "--trials" if args.trials is not None else args.file
+            key = f"{args.file}: --trials" if args.trials is not None else args.file
             return _fail(f"{key}: {spec.trials} trials x {len(spec.scenarios)} controllers = "
                          f"{spec.trials * len(spec.scenarios)} runs; expected at most {MAX_COMPARE_RUNS}")
         prepare_policies(spec.scenarios.values(), args.file)

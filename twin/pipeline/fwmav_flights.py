@@ -68,16 +68,6 @@ def trial_metrics(r: FlightResult) -> dict:
     return entry
 
 
-def _fly(sc: FwmavScenario, trial: int, designs) -> FlightResult | None:
-    """Trial ``trial`` flown, stopped early by a signal or a non-finite state (its status says
-    so); None when a signal came before it started."""
-    try:
-        flight = Flight(sc, trial=trial, designs=designs)
-    except KeyboardInterrupt:
-        return None
-    return flight.run(keep_partial=True)
-
-
 def run_fwmav_scenario(sc: FwmavScenario, out_dir: str | Path) -> FwmavRunOutput:
     """Fly every trial of ``sc`` (seeds ``seed + i``) and write the outputs into ``out_dir``
     (module docstring). Raises KeyboardInterrupt, writing nothing, when a signal comes before
@@ -87,24 +77,26 @@ def run_fwmav_scenario(sc: FwmavScenario, out_dir: str | Path) -> FwmavRunOutput
         designs = design_model()
         trials: list[dict] = []
         status, error = "ok", None
-        for i in range(sc.trials):
-            r = _fly(sc, i, designs)
-            if r is None or (r.status == "interrupted" and not len(r.data)):  # stopped before its first tick
-                if not trials:
-                    raise KeyboardInterrupt  # nothing flown: nothing written
-                status, error = _late(interrupts.last_signal() or signal.SIGINT, i - 1, sc.trials)
-                break
-            with interrupts.held(redeliver=False) as hold:  # the log of a flight is written whole
-                write_fwmav_log(stage.path / log_name(i), r.columns, r.data, scenario_yaml=text)
-                trials.append(trial_metrics(r))
-            if r.status == "interrupted":
-                status, error = "interrupted", r.error + (f" of trial {i}" if sc.trials > 1 else "")
-                break
-            if r.status == "failed" and status == "ok":
-                status, error = "failed", f"trial {i}: {r.error}"
-            if hold.signum is not None:
-                status, error = _late(hold.signum, i, sc.trials)
-                break
+        try:
+            for i in range(sc.trials):
+                r = Flight(sc, trial=i, designs=designs).run(keep_partial=True)
+                if r.status == "interrupted" and not len(r.data):  # stopped before its first tick
+                    raise KeyboardInterrupt
+                with interrupts.held(redeliver=False) as hold:  # the log of a flight is written whole
+                    write_fwmav_log(stage.path / log_name(i), r.columns, r.data, scenario_yaml=text)
+                    trials.append(trial_metrics(r))
+                if r.status == "interrupted":
+                    status, error = "interrupted", r.error + (f" of trial {i}" if sc.trials > 1 else "")
+                    break
+                if r.status == "failed" and status == "ok":
+                    status, error = "failed", f"trial {i}: {r.error}"
+                if hold.signum is not None:
+                    status, error = _late(hold.signum, i, sc.trials)
+                    break
+        except KeyboardInterrupt:  # between two flights, or before a flight's first tick
+            if not trials:
+                raise  # nothing flown: nothing written
+            status, error = _late(interrupts.last_signal() or signal.SIGINT, len(trials) - 1, sc.trials)
         with interrupts.held(redeliver=False) as hold:  # a signal now: outputs completed, "interrupted"
             write_atomic(stage.path / "scenario.yaml", text)
             if hold.signum is not None and status == "ok":
