@@ -1,18 +1,19 @@
 """``aero2-twin run`` for a four-wing MAV scenario (``plant.vehicle: fwmav``) and ``analyze fwmav``.
 
-``run`` flies every trial of the scenario and writes, into a staged folder that replaces
-``--out`` whole when complete: ``log.mcap`` (the first trial; ``log_<i>.mcap`` for the
-others), ``metrics.json`` (per trial: RMSE, effort, largest angles, real-time factor) and
-``scenario.yaml`` (the metrics from t = 2 s, after the take-off). ``validate`` prints the
-resolved scenario. ``compare FILE`` with a MAV base scenario flies every listed law's
-trials on ``--workers`` processes (twin/pipeline/fwmav_compare.py) into a staged folder. ``analyze fwmav --figure 5|6|7|89 SCENARIO`` prints the figure's numbers
-as JSON (twin/analysis/fwmav_figures.py).
+``run`` flies every trial of the scenario (twin/pipeline/fwmav_flights.py) and writes, into
+a staged folder that replaces ``--out`` whole when complete: ``log.mcap`` (the first trial;
+``log_<i>.mcap`` for the others), ``metrics.json`` (the status; per trial: RMSE, effort,
+largest angles, real-time factor, from t = 2 s, after the take-off) and ``scenario.yaml``;
+an interrupted run keeps what flew. ``validate`` prints the resolved scenario. ``compare
+FILE`` with a MAV base scenario flies every listed law's trials on ``--workers`` processes
+(twin/pipeline/fwmav_compare.py; twin/apps/cli.py runs it and prints
+:func:`fwmav_compare_table`). ``analyze fwmav --figure 5|6|7|89 SCENARIO`` checks the
+figure's preconditions, then prints its numbers as JSON (twin/analysis/fwmav_figures.py).
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -20,12 +21,12 @@ import yaml
 
 from twin.core.errors import ScenarioError
 from twin.core.yaml_load import load_yaml
-from twin.core.files import staged_folder, write_atomic
 
 if TYPE_CHECKING:
     from twin.config.fwmav_scenario import FwmavScenario
 
-__all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "cmd_compare_fwmav", "add_analyze_parser", "cmd_analyze_fwmav"]
+__all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "fwmav_compare_table", "add_analyze_parser",
+           "cmd_analyze_fwmav"]
 
 
 def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenario:
@@ -44,61 +45,45 @@ def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenari
     return derive(sc, changes, source=path) if changes else sc
 
 
-def cmd_run_fwmav(args) -> int:
-    from twin.io.fwmav_log import write_fwmav_log
-    from twin.pipeline.fwmav_compare import METRICS_SKIP_S
-    from twin.sim.fwmav_run import fly_trials
+def cmd_run_fwmav(args):
+    """``run`` of a MAV scenario: flies and writes (:func:`twin.pipeline.fwmav_flights.run_fwmav_scenario`),
+    prints a line per trial; returns the :class:`~twin.pipeline.fwmav_flights.FwmavRunOutput`."""
+    from twin.pipeline.fwmav_flights import log_name, run_fwmav_scenario
 
-    sc = load_with_sets(args.scenario, args.sets, args.seed)
+    backend = [f"controller.backend={args.backend}"] if getattr(args, "backend", None) else []
+    sc = load_with_sets(args.scenario, [*args.sets, *backend], args.seed)
     out_dir = Path(args.out) if args.out else Path("runs") / sc.name
-    text = yaml.safe_dump(sc.model_dump(), sort_keys=False)
-    with staged_folder(out_dir) as stage:
-        results = fly_trials(sc)
-        metrics = []
-        for r in results:
-            write_fwmav_log(stage.path / ("log.mcap" if r.trial == 0 else f"log_{r.trial}.mcap"), r.columns, r.data,
-                            scenario_yaml=text)
-            metrics.append({"trial": r.trial, "factors": list(r.factors),
-                            **r.metrics(skip_s=min(METRICS_SKIP_S, sc.duration / 2))})
-        write_atomic(stage.path / "metrics.json", json.dumps({"trials": metrics}, indent=2))
-        write_atomic(stage.path / "scenario.yaml", text)
-    for m in metrics:
-        print(f"{sc.name} trial {m['trial']}: rmse roll {m['rmse_roll_deg']:.3f} deg, pitch "
-              f"{m['rmse_pitch_deg']:.3f} deg; effort roll {m['effort_roll']:.3f}, pitch {m['effort_pitch']:.3f}; "
-              f"{m['real_time_factor']:.1f}x real time")
-    print(f"wrote {out_dir}/log.mcap, metrics.json, scenario.yaml")
-    return 0
+    output = run_fwmav_scenario(sc, out_dir)
+    for m in output.metrics["trials"]:
+        line = f"{sc.name} trial {m['trial']}: {m['status']}, {m['simulated_s']:.3f} s flown"
+        if "rmse_roll_deg" in m:
+            line += (f"; rmse roll {m['rmse_roll_deg']:.3f} deg, pitch {m['rmse_pitch_deg']:.3f} deg; effort roll "
+                     f"{m['effort_roll']:.3f}, pitch {m['effort_pitch']:.3f}; {m['real_time_factor']:.1f}x real time")
+        print(line)
+    print(f"{sc.name}: {output.status}")
+    logs = ", ".join(log_name(m["trial"]) for m in output.metrics["trials"])
+    print(f"wrote {out_dir}/{logs}, metrics.json, scenario.yaml")
+    if output.earlier is not None:
+        print(output.earlier.note())
+    return output
 
 
-def cmd_compare_fwmav(args) -> int:
-    """``compare`` of a MAV compare file: writes the study, prints the table; returns the number of failed runs."""
-    from twin.config.fwmav_compare_spec import load_fwmav_compare
-    from twin.pipeline.fwmav_compare import run_fwmav_compare
-
-    spec = load_fwmav_compare(args.file, trials=args.trials, backend=args.backend)
-    out_dir = Path(args.out) if args.out else Path("runs") / spec.name
-    total = spec.trials * len(spec.scenarios)
-    done = [0]
-
-    def show(res: dict) -> None:
-        done[0] += 1
-        print(f"\r  {done[0]}/{total} flights ({res['label']} trial {res['trial']}: {res['status']})   ",
-              end="", file=sys.stderr, flush=True)
-
-    with staged_folder(out_dir) as stage:  # replaced whole when complete
-        summary = run_fwmav_compare(spec, stage.path, workers=args.workers, progress=show)
-    print(file=sys.stderr)
+def fwmav_compare_table(spec, summary: dict) -> list[str]:
+    """The lines ``compare`` prints for a MAV study: per controller the mean +- std of RMSE and
+    effort per axis (``n/a`` for a deviation of one trial) and its finished trials."""
     keys = (("rmse_roll_deg", "RMSE roll deg"), ("rmse_pitch_deg", "RMSE pitch deg"), ("effort_roll", "effort roll"),
             ("effort_pitch", "effort pitch"))
     width = max(len(lb) for lb in summary["controllers"]) + 2
-    print(f"{spec.name}: {spec.trials} trials per controller, mean +- std")
-    print(" " * width + "".join(f"{name:>20}" for _, name in keys) + "   ok")
+    lines = [f"{spec.name}: {spec.trials} trials per controller, mean +- std",
+             " " * width + "".join(f"{name:>20}" for _, name in keys) + "   ok"]
     for label, c in summary["controllers"].items():
-        cells = ["-" if c["metrics"][k]["mean"] is None else f"{c['metrics'][k]['mean']:.3f} +- {c['metrics'][k]['std']:.3f}"
-                 for k, _ in keys]
-        print(f"{label:<{width}}" + "".join(f"{x:>20}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
-    print(f"wrote {out_dir}/comparison.json, comparison.csv, boxplots.png, errors.png, runs/")
-    return sum(c["n_failed"] for c in summary["controllers"].values())
+        cells = []
+        for k, _ in keys:
+            m = c["metrics"][k]
+            std = "n/a" if m["std"] is None else f"{m['std']:.3f}"
+            cells.append("-" if m["mean"] is None else f"{m['mean']:.3f} +- {std}")
+        lines.append(f"{label:<{width}}" + "".join(f"{x:>20}" for x in cells) + f"   {c['n_ok']}/{c['n_ok'] + c['n_failed']}")
+    return lines
 
 
 def cmd_validate_fwmav(args) -> int:
@@ -121,10 +106,12 @@ def cmd_analyze_fwmav(args) -> int:
     from twin.analysis import fwmav_figures as figs
 
     sc = load_with_sets(args.scenario, [], None)
+    if (problem := figs.figure_problem(sc, args.figure)) is not None:  # before anything flies
+        raise ScenarioError(args.scenario, *problem)
     if args.figure == "5":
         grid = [20.0, 24.0, 26.0, 28.0, 29.0, 30.0, 32.0, 35.0, 40.0, 50.54]
         points, crossing = figs.fig5_twin_sweep(sc, grid)
-        out = {"eq39_critical_rad_s": figs.fig5_prediction(), "twin_critical_rad_s": crossing,
+        out = {"eq39_critical_rad_s": figs.fig5_prediction(lam=sc.controller.lam[0]), "twin_critical_rad_s": crossing,
                "twin_points": [p.__dict__ for p in points]}
     elif args.figure == "6":
         out = figs.fig6_observers(sc)

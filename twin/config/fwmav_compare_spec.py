@@ -19,7 +19,7 @@ from twin.core.errors import ScenarioError
 
 __all__ = ["FwmavCompareSpec", "is_fwmav_compare", "load_fwmav_compare", "MAX_TRIALS"]
 
-MAX_TRIALS = next(m.le for m in FwmavScenario.model_fields["trials"].metadata if hasattr(m, "le"))
+MAX_TRIALS = next(m.le for m in FwmavScenario.model_fields["trials"].metadata if getattr(m, "le", None) is not None)
 """Most trials of one MAV flight (the scenario's own bound on ``trials``)."""
 
 
@@ -45,9 +45,10 @@ def load_fwmav_compare(path: str | Path, *, trials: int | None = None,
     ``backend`` sets every controller's ``backend``."""
     source = str(path)
     spec, base = read_compare_file(path)
-    if trials is not None and not 1 <= trials <= MAX_TRIALS:
-        raise ScenarioError(source, "--trials", f"expected 1 to {MAX_TRIALS} trials, got {trials}")
     n = trials or spec.trials
+    if not 1 <= n <= MAX_TRIALS:
+        raise ScenarioError(source, "--trials" if trials is not None else "trials",
+                            f"expected 1 to {MAX_TRIALS} trials (a MAV scenario's limit), got {n}")
     scenarios = {}
     for label, ctrl in spec.controllers.items():
         if backend is not None:
