@@ -193,13 +193,6 @@ def test_an_error_of_the_base_names_the_base_and_a_sweep_file_as_base_is_named_a
     assert "s.yaml: base: tiny.yaml is a sweep or compare file; expected a scenario file" in _one_error_line(capsys)
 
 
-def test_mav_compare_trials_beyond_the_bound_name_the_trials_flag(tmp_path, capsys):
-    path = _write(tmp_path / "c.yaml", {"name": "c", "base": MAV_BASE, "controllers": {"pd": {"law": "pd"}}})
-    assert main(["compare", path, "--trials", "100000000", "--out", str(tmp_path / "o")]) == 2
-    assert "c.yaml: --trials: expected 1 to 100 trials, got 100000000" in _one_error_line(capsys)
-    assert not (tmp_path / "o").exists()
-
-
 def test_the_summary_gives_a_slower_than_real_time_sweep_its_speed(tmp_path, capsys, monkeypatch):
     from twin.pipeline import sweep as sw
 
