@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import subprocess
 import sys
 
@@ -171,10 +172,21 @@ def test_ctrl_c_during_compare_stops_the_workers_with_one_line(tmp_path, after_s
                                            "compare", after_s=after_s, start_timeout=30)
     assert code == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
-    # no trial of 600 s finished: nothing kept, and the line says so
-    assert err.strip().splitlines()[-1] == ("aero2-twin: error: interrupted by SIGINT before any trial finished: "
-                                            "nothing written")
-    assert not (tmp_path / "o").exists() and not list(tmp_path.glob(".o.partial-*"))
+    last = err.strip().splitlines()[-1]
+    if after_s < 1.0:  # the workers are still importing: no trial finished, nothing kept, and the line says so
+        assert last == "aero2-twin: error: interrupted by SIGINT before any trial finished: nothing written"
+        assert not (tmp_path / "o").exists()
+    else:  # a 600 s trial on the compiled tick may finish within seconds: what finished is kept, and said
+        kept = re.fullmatch(r"aero2-twin: error: interrupted by SIGINT(?: before any trial finished: nothing written"
+                            r"|: (\d) of 4 trials finished; kept in (.+) \(comparison.json: status interrupted\))", last)
+        assert kept, last
+        if kept.group(1) is not None:
+            assert int(kept.group(1)) < 4 and kept.group(2) == str(tmp_path / "o")
+            summary = json.loads((tmp_path / "o" / "comparison.json").read_text())
+            assert summary["status"] == "interrupted"
+        else:
+            assert not (tmp_path / "o").exists()
+    assert not list(tmp_path.glob(".o.partial-*"))
     assert not alive
 
 
