@@ -3,7 +3,9 @@
 :func:`is_fwmav_log` tells a MAV log from an Aero 2 log by its ``/fwmav/state`` channel;
 :func:`load_fwmav_replay` reads every column the flight recorded (metadata record
 ``fwmav.columns``) into one array, parses the embedded scenario and builds the vehicle's
-model (with the dummy mass when the scenario hangs one). :meth:`FwmavReplay.pose` sets the
+model (with the dummy mass when the scenario hangs one). The records are read in file order
+(:func:`twin.io.log_reader.read_records`), so a log whose flight was killed (no summary) is read
+up to its last complete chunk. :meth:`FwmavReplay.pose` sets the
 free joint from the logged position and attitude (paper-axes Euler angles, rad) and the
 visual wings from the logged flapping phase, at the logged tick at or before ``t``; the
 dummy mass (its swing is not logged) hangs straight beneath the body.
@@ -21,11 +23,13 @@ import mujoco
 import numpy as np
 import orjson
 import yaml
-from mcap.reader import make_reader
+from mcap.records import Channel, Chunk, Message
+from mcap.stream_reader import StreamReader
 
 from twin.config.fwmav_scenario import FwmavScenario, parse_fwmav_scenario
 from twin.core.errors import ScenarioError
 from twin.io.fwmav_log import COLUMNS_RECORD, FWMAV_TOPICS, column_field
+from twin.io.log_reader import read_records
 from twin.io.replay import resolve_log
 from twin.plant.fwmav.model import ROOT_JOINT, DummyMassSpec, WingPose, build_fwmav_model
 from twin.plant.fwmav.trim import trim_quat
@@ -38,9 +42,14 @@ STATE_TOPIC = "/fwmav/state"
 def _channels(file: Path) -> set[str]:
     if not stat.S_ISREG(os.stat(file).st_mode):  # a FIFO or a device would block or never end
         raise OSError(f"{file}: not a regular file")
-    with open(file, "rb") as stream:
-        summary = make_reader(stream).get_summary()
-    return set() if summary is None else {c.topic for c in summary.channels.values()}
+    topics = set()
+    with open(file, "rb") as stream:  # the channels come before the first chunk
+        for record in StreamReader(stream).records:
+            if isinstance(record, (Chunk, Message)):
+                break
+            if isinstance(record, Channel):
+                topics.add(record.topic)
+    return topics
 
 
 def is_fwmav_log(path: str | Path) -> bool:
@@ -122,16 +131,12 @@ class FwmavReplay:
 
 
 def _read(file: Path) -> tuple[tuple[str, ...], np.ndarray, str]:
-    with open(file, "rb") as stream:
-        reader = make_reader(stream)
-        meta = {m.name: m.metadata for m in reader.iter_metadata()}
-        if COLUMNS_RECORD not in meta or "scenario" not in meta:
-            raise ScenarioError(str(file), "", f"expected a MAV flight log with the {COLUMNS_RECORD!r} and "
-                                "'scenario' metadata records")
-        columns = tuple(json.loads(meta[COLUMNS_RECORD]["names"]))
-        rows: dict[str, list[dict]] = {}
-        for _, channel, message in reader.iter_messages():
-            rows.setdefault(channel.topic, []).append(orjson.loads(message.data))
+    meta, per_topic = read_records(file)
+    if COLUMNS_RECORD not in meta or "scenario" not in meta:
+        raise ScenarioError(str(file), "", f"expected a MAV flight log with the {COLUMNS_RECORD!r} and "
+                            "'scenario' metadata records")
+    columns = tuple(json.loads(meta[COLUMNS_RECORD]["names"]))
+    rows = {topic: [orjson.loads(m) for m in messages] for topic, messages in per_topic.items()}
     n = min((len(v) for v in rows.values()), default=0)
     data = np.empty((n, len(columns)))
     for j, col in enumerate(columns):

@@ -32,7 +32,7 @@ from twin.core.errors import ScenarioError
 from twin.core.files import not_regular
 from twin.sim.recording import Recording
 
-__all__ = ["LogData", "read", "INCOMPLETE"]
+__all__ = ["LogData", "read", "read_records", "INCOMPLETE"]
 
 INCOMPLETE = "incomplete"
 """Status of a log whose writer never finished (no ``aero2.run`` record, or no summary)."""
@@ -54,7 +54,7 @@ class LogData:
         return self.recording[column]
 
 
-def _records(path: str | Path) -> tuple[dict[str, dict[str, str]], dict[str, list[bytes]]]:
+def read_records(path: str | Path) -> tuple[dict[str, dict[str, str]], dict[str, list[bytes]]]:
     """The metadata and the message data per topic, up to the first record cut short."""
     meta: dict[str, dict[str, str]] = {}
     topics: dict[int, str] = {}
@@ -90,7 +90,7 @@ def read(path: str | Path) -> LogData:
     with open(path, "rb") as stream:
         if stream.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
             raise ScenarioError(str(path), "", "expected an aero2-twin MCAP log (the file does not start as MCAP)")
-    meta, per_topic = _records(path)
+    meta, per_topic = read_records(path)
     if "aero2.columns" not in meta or "scenario" not in meta:
         raise ScenarioError(str(path), "", "expected an aero2-twin MCAP log (no aero2.columns and scenario "
                             "metadata: written by another program)")

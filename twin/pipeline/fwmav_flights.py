@@ -1,7 +1,9 @@
 """Fly a four-wing MAV scenario's trials and write their outputs: the Python API behind ``aero2-twin run``.
 
 Outputs in DIR, written into a staging folder that replaces DIR whole when complete
-(twin/core/files.py): ``log.mcap`` (trial 0; ``log_<i>.mcap`` for trial i), ``metrics.json``
+(twin/core/files.py): ``log.mcap`` (trial 0; ``log_<i>.mcap`` for trial i; written as the
+flight goes, :class:`twin.io.fwmav_log.FwmavLogWriter`, and fsynced when it ends: a run killed
+outright leaves ``.DIR.partial-PID/log.mcap`` readable up to its last written block), ``metrics.json``
 (``status``, ``error``, and per trial its status, perturbation factors, seconds flown and
 :meth:`twin.sim.fwmav_run.FlightResult.metrics` from ``min(METRICS_SKIP_S, seconds flown / 2)``)
 and ``scenario.yaml``.
@@ -19,6 +21,7 @@ and ``scenario.yaml``.
 from __future__ import annotations
 
 import json
+import os
 import signal
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +30,7 @@ import yaml
 
 from twin.config.fwmav_scenario import FwmavScenario
 from twin.core.files import Earlier, staged_folder, write_atomic
-from twin.io.fwmav_log import write_fwmav_log
+from twin.io.fwmav_log import FwmavLogWriter
 from twin.pipeline.fwmav_compare import METRICS_SKIP_S
 from twin.sim import interrupts
 from twin.sim.fwmav_run import Flight, FlightResult, design_model
@@ -79,12 +82,17 @@ def run_fwmav_scenario(sc: FwmavScenario, out_dir: str | Path) -> FwmavRunOutput
         status, error = "ok", None
         try:
             for i in range(sc.trials):
-                r = Flight(sc, trial=i, designs=designs).run(keep_partial=True)
-                if r.status == "interrupted" and not len(r.data):  # stopped before its first tick
-                    raise KeyboardInterrupt
-                with interrupts.held(redeliver=False) as hold:  # the log of a flight is written whole
-                    write_fwmav_log(stage.path / log_name(i), r.columns, r.data, scenario_yaml=text)
-                    trials.append(trial_metrics(r))
+                flight = Flight(sc, trial=i, designs=designs)
+                with open(stage.path / log_name(i), "wb") as stream:
+                    writer = FwmavLogWriter(stream, flight.columns, scenario_yaml=text)
+                    r = flight.run(keep_partial=True, on_rows=writer.write)
+                    if r.status == "interrupted" and not len(r.data):  # stopped before its first tick
+                        raise KeyboardInterrupt
+                    with interrupts.held(redeliver=False) as hold:  # the log's last rows and summary
+                        writer.write(r.data[flight.fed:])
+                        writer.finish()
+                        os.fsync(stream.fileno())
+                        trials.append(trial_metrics(r))
                 if r.status == "interrupted":
                     status, error = "interrupted", r.error + (f" of trial {i}" if sc.trials > 1 else "")
                     break
@@ -94,6 +102,7 @@ def run_fwmav_scenario(sc: FwmavScenario, out_dir: str | Path) -> FwmavRunOutput
                     status, error = _late(hold.signum, i, sc.trials)
                     break
         except KeyboardInterrupt:  # between two flights, or before a flight's first tick
+            (stage.path / log_name(len(trials))).unlink(missing_ok=True)  # a log of no tick
             if not trials:
                 raise  # nothing flown: nothing written
             status, error = _late(interrupts.last_signal() or signal.SIGINT, len(trials) - 1, sc.trials)

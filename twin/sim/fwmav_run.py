@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -39,7 +40,7 @@ from twin.plant.fwmav.trim import hover_trim, trim_quat
 from twin.core.callback import control_callback
 from twin.sim import fwmav_compiled, interrupts
 
-__all__ = ["BACKENDS", "COLUMNS", "FlightResult", "Flight", "fly", "fly_trials", "design_model"]
+__all__ = ["BACKENDS", "COLUMNS", "FEED_S", "RowSink", "FlightResult", "Flight", "fly", "fly_trials", "design_model"]
 
 COLUMNS = ("t", "pos.x", "pos.y", "pos.z", "vel.x", "vel.y", "vel.z", "att.roll", "att.pitch", "att.yaw",
            "rate.p", "rate.q", "rate.r", "est.roll", "est.pitch", "est.p", "est.q", "ref.roll", "ref.pitch",
@@ -47,6 +48,11 @@ COLUMNS = ("t", "pos.x", "pos.y", "pos.z", "vel.x", "vel.y", "vel.z", "att.roll"
            "act.yaw", "flap.phase")
 
 BACKENDS = ("python", "compiled")
+FEED_S = 0.1
+"""Simulated seconds between two hand-overs of new rows to a flight's ``on_rows`` (Python backend;
+the compiled backend hands each chunk of about a second over)."""
+RowSink = Callable[[np.ndarray], None]
+"""Receives a flight's new tick rows (n, len(columns)) as it flies (a log written as it goes)."""
 
 
 @dataclass
@@ -179,6 +185,7 @@ class Flight:
         self.alpha = 1.0 - math.exp(-period * self.outer_every / sc.target_filter_s)
         self.commands = (trim.pitch_rad, trim.roll_rad, trim.flap_hz, 0.0)
         self.n_ticks = 0
+        self.fed = 0  # rows handed to run's on_rows
         if self.compiled:
             self._pack()
         self.callback = fwmav_compiled.callback_pointer() if self.compiled else self.aero
@@ -246,19 +253,25 @@ class Flight:
         if not math.isfinite(data.qvel[self.vadr]):
             raise FloatingPointError(f"{self.sc.name}: the state became non-finite at t = {self.t:.3f} s")
 
-    def run(self, *, keep_partial: bool = False) -> FlightResult:
+    def run(self, *, keep_partial: bool = False, on_rows: RowSink | None = None) -> FlightResult:
         """Fly the scenario's whole duration. A signal (KeyboardInterrupt) and a non-finite state
         (FloatingPointError) go on to the caller, unless ``keep_partial``: then the result holds
         the ticks flown, with status ``interrupted`` (its error names the signal and the time
-        reached) or ``failed``."""
+        reached) or ``failed``. ``on_rows`` receives the new rows every :data:`FEED_S` simulated
+        seconds (each compiled chunk) while the flight goes, a signal held until it returns; the
+        rows after its last call are the result's ``data[fed:]`` (:attr:`fed`)."""
         wall0 = time.perf_counter()
+        self.fed = self.n_ticks
+        feed_every = max(1, int(round(FEED_S / self.period)))
         try:
             with control_callback(self.callback):
                 if self.compiled:
-                    self._run_compiled()
+                    self._run_compiled(on_rows)
                 else:
                     for _ in range(len(self.buf) - self.n_ticks):
                         self._tick(None)
+                        if on_rows is not None and self.n_ticks % feed_every == 0:
+                            self._feed(on_rows)
         except KeyboardInterrupt:
             if not keep_partial:
                 raise
@@ -272,12 +285,19 @@ class Flight:
             return self._result(time.perf_counter() - wall0, "failed", str(err))
         return self._result(time.perf_counter() - wall0)
 
+    def _feed(self, on_rows: RowSink) -> None:
+        """Hand the rows flown since the last call to ``on_rows``; a signal waits until it returns."""
+        with interrupts.held():
+            on_rows(self.buf[self.fed:self.n_ticks])
+            self.fed = self.n_ticks
+
     def _result(self, wall_s: float, status: str = "ok", error: str | None = None) -> FlightResult:
         return FlightResult(self.sc, self.trial, self.columns, self.buf[:self.n_ticks], self.params, self.factors,
                             wall_s, status, error)
 
-    def _run_compiled(self) -> None:
-        """The remaining ticks in ``mj_step(nstep)`` chunks of about a second, checked after each."""
+    def _run_compiled(self, on_rows: RowSink | None) -> None:
+        """The remaining ticks in ``mj_step(nstep)`` chunks of about a second, checked after each
+        (and the rows of each intact one handed to ``on_rows``)."""
         chunk = max(self.ctrl_every, int(round(1.0 / self.dt)) // self.ctrl_every * self.ctrl_every)
         left = (len(self.buf) - self.n_ticks) * self.ctrl_every
         while left > 0:
@@ -288,6 +308,8 @@ class Flight:
             self.n_ticks = fwmav_compiled.ticks_done(self.data) if ok else self.n_ticks + n // self.ctrl_every
             if not ok:
                 raise FloatingPointError(f"{self.sc.name}: the state became non-finite before t = {self.t:.3f} s")
+            if on_rows is not None:
+                self._feed(on_rows)
 
 
 def fly(sc: FwmavScenario, *, trial: int = 0, designs=None, pitch_offset_rad: float = 0.0,
