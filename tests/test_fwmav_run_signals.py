@@ -97,13 +97,13 @@ def test_a_signal_before_the_first_tick_writes_nothing_and_leaves_the_earlier_ru
 def test_a_signal_while_the_outputs_are_written_completes_them_with_status_interrupted(tmp_path, monkeypatch,
                                                                                         capsys):
     out = tmp_path / "out"
-    real = flights.write_fwmav_log
+    real = flights.FwmavLogWriter.finish
 
-    def signalling_write(*args, **kwargs):
+    def signalling_finish(self):
         os.kill(os.getpid(), signal.SIGINT)
-        return real(*args, **kwargs)
+        return real(self)
 
-    monkeypatch.setattr(flights, "write_fwmav_log", signalling_write)
+    monkeypatch.setattr(flights.FwmavLogWriter, "finish", signalling_finish)
     assert main(["run", HOVER, "--set", "duration=0.5", "--out", str(out)]) == 130
     assert "SIGINT while the outputs were written (the flights had finished)" in _error_line(capsys)
     metrics = json.loads((out / "metrics.json").read_text())
