@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 from mcap.reader import make_reader
 
-from twin.apps.cli_fwmav import load_with_sets
+from twin.config.fwmav_scenario import derive, load_fwmav_scenario
 from twin.io.fwmav_log import FwmavLogWriter, write_fwmav_log
 from twin.io.fwmav_replay import is_fwmav_log, load_fwmav_replay
 from twin.pipeline.fwmav_flights import run_fwmav_scenario
-from twin.sim.fwmav_run import COLUMNS, FEED_S, fly
+from twin.sim.fwmav_run import COLUMNS, FEED_S, Flight, fly
 
 ROOT = Path(__file__).resolve().parent.parent
 HOVER = str(ROOT / "scenarios" / "fwmav_hover.yaml")
@@ -71,7 +71,7 @@ def test_a_log_never_finished_is_read_up_to_its_last_complete_chunk(tmp_path):
 
 
 def test_a_run_logs_the_values_its_flight_recorded(tmp_path):
-    sc = load_with_sets(HOVER, ["duration=0.7"], None)
+    sc = derive(load_fwmav_scenario(HOVER), {"duration": 0.7})
     run_fwmav_scenario(sc, tmp_path / "out")
     logged = load_fwmav_replay(tmp_path / "out").data
     flown = fly(sc).data
@@ -80,12 +80,12 @@ def test_a_run_logs_the_values_its_flight_recorded(tmp_path):
 
 
 def test_a_run_killed_by_sigkill_at_a_random_tick_leaves_a_log_with_95_percent_of_the_ticks_flown(tmp_path):
-    rate_hz = load_with_sets(HOVER, [], None).controller.rate_hz
+    rate_hz = load_fwmav_scenario(HOVER).controller.rate_hz
     kill_tick = int(np.random.default_rng().integers(round(2.0 * rate_hz), round(4.0 * rate_hz)))
     out = tmp_path / "out"
     child = textwrap.dedent(f"""
         import os, signal
-        from twin.apps.cli_fwmav import load_with_sets
+        from twin.config.fwmav_scenario import derive, load_fwmav_scenario
         from twin.pipeline.fwmav_flights import run_fwmav_scenario
         from twin.sim.fwmav_run import Flight
 
@@ -97,7 +97,7 @@ def test_a_run_killed_by_sigkill_at_a_random_tick_leaves_a_log_with_95_percent_o
                 os.kill(os.getpid(), signal.SIGKILL)
 
         Flight._tick = ticking
-        run_fwmav_scenario(load_with_sets({HOVER!r}, ["duration=600"], None), {str(out)!r})
+        run_fwmav_scenario(derive(load_fwmav_scenario({HOVER!r}), {{"duration": 600}}), {str(out)!r})
     """)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.run([sys.executable, "-c", child], env=env, cwd=tmp_path, timeout=600)
@@ -109,3 +109,13 @@ def test_a_run_killed_by_sigkill_at_a_random_tick_leaves_a_log_with_95_percent_o
     assert kill_tick - round(FEED_S * rate_hz) <= n <= kill_tick  # every block handed over is there
     assert n >= 0.95 * kill_tick, (n, kill_tick)
     assert replay.t[0] == 0.0 and np.all(np.diff(replay.t) > 0)
+
+
+def test_a_compiled_flight_hands_over_every_chunk_it_flies():
+    sc = derive(load_fwmav_scenario(HOVER), {"duration": 2.5, "controller.backend": "compiled"})
+    blocks: list[np.ndarray] = []
+    flight = Flight(sc)
+    result = flight.run(on_rows=lambda rows: blocks.append(rows.copy()))
+    assert len(blocks) == 3  # about a second each
+    np.testing.assert_array_equal(np.concatenate(blocks), result.data)
+    assert flight.fed == len(result.data)
