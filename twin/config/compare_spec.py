@@ -22,10 +22,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_validator
+from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
 from twin.core.errors import ScenarioError
-from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validation_error
+from twin.config.scenario import Scenario, _KeyedError, load_yaml, parse_scenario, validated
 from twin.core.strict import NameField, StrictModel
 from twin.core.yaml_load import load_mapping
 
@@ -123,10 +123,7 @@ def read_compare_file(path: str | Path) -> tuple[_CompareFile, CompareBase]:
     """The validated compare file at ``path`` and its base scenario (raises ScenarioError)."""
     source = str(path)
     raw = load_mapping(path, "compare")
-    try:
-        spec = _CompareFile.model_validate(raw)
-    except ValidationError as err:
-        raise validation_error(err, raw, source) from None
+    spec = validated(_CompareFile, raw, source)
     if isinstance(spec.base, str):
         base_path = Path(path).parent / spec.base
         base_raw = load_yaml(base_path)

@@ -21,10 +21,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, NonNegativeFloat, PositiveFloat, ValidationError, model_validator
+from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
 from twin.core.errors import KeyedError, ScenarioError
-from twin.config.scenario import validation_error
+from twin.config.scenario import validated
 from twin.core.strict import NameField, StrictModel
 from twin.core.yaml_load import load_yaml
 
@@ -133,10 +133,7 @@ def parse_fwmav_scenario(raw: object, source: str = "<scenario>") -> FwmavScenar
     """Validate a YAML-loaded mapping (raises ScenarioError: one line, file, key, expected)."""
     if not isinstance(raw, dict):
         raise ScenarioError(source, "", "expected a mapping of scenario keys at the top level")
-    try:
-        return FwmavScenario.model_validate(raw)
-    except ValidationError as err:
-        raise validation_error(err, raw, source) from None
+    return validated(FwmavScenario, raw, source)
 
 
 def load_fwmav_scenario(path: str | Path) -> FwmavScenario:

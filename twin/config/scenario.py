@@ -35,7 +35,7 @@ from __future__ import annotations
 import copy
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, TypeVar, Union
 
 import numpy as np
 import yaml
@@ -53,7 +53,8 @@ from twin.plant.params import PARAMETER_SETS, PlantParams, resolve_params
 from twin.plant.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, EncoderSpec
 from twin.plant.uncertainty import UncertaintyConfig
 
-__all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario_to_yaml", "validation_error"]
+__all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario_to_yaml", "validation_error",
+           "validated"]
 
 D2R = math.pi / 180.0
 
@@ -394,14 +395,23 @@ def validation_error(err: ValidationError, raw: Any, source: str) -> ScenarioErr
     return ScenarioError(source, key, msg if len(msg) < 300 else msg[:297] + "...")
 
 
+M = TypeVar("M", bound=StrictModel)
+
+
+def validated(model: type[M], raw: Any, source: str) -> M:
+    """``model`` validated from the YAML-loaded ``raw`` (scenario, compare and sweep files), or
+    the one-line ScenarioError of :func:`validation_error`."""
+    try:
+        return model.model_validate(raw)
+    except ValidationError as err:
+        raise validation_error(err, raw, source) from None
+
+
 def parse_scenario(raw: Any, source: str = "<scenario>") -> Scenario:
     """Validate a YAML-loaded mapping into a :class:`Scenario` (raises ScenarioError)."""
     if not isinstance(raw, dict):
         raise ScenarioError(source, "", "expected a mapping of scenario keys at the top level")
-    try:
-        scenario = Scenario.model_validate(raw)
-    except ValidationError as err:
-        raise validation_error(err, raw, source) from None
+    scenario = validated(Scenario, raw, source)
     check_buildable(scenario, source)
     return scenario
 

@@ -34,11 +34,11 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
-from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
+from pydantic import Discriminator, Field, Tag, model_validator
 
 from twin.core.errors import KeyedError, ScenarioError
 from twin.config.fwmav_scenario import is_fwmav, parse_fwmav_scenario
-from twin.config.scenario import load_yaml, validation_error
+from twin.config.scenario import load_yaml, validated
 from twin.core.strict import NameField, StrictModel
 from twin.config.sweep_runs import SweepRun, assign, axis_paths, expand_runs
 from twin.core.yaml_load import load_mapping
@@ -145,10 +145,7 @@ def load_sweep(path: str | Path, *, backend: ControllerBackend | None = None
     path = Path(path)
     source = str(path)
     raw = load_mapping(path, "sweep")
-    try:
-        spec = SweepSpec.model_validate(raw)
-    except ValidationError as err:
-        raise validation_error(err, raw, source) from None
+    spec = validated(SweepSpec, raw, source)
     if (spec.base is None) == (spec.scenario is None):
         raise ScenarioError(source, "base", "expected exactly one of base (a scenario file) or scenario (inline)")
     if spec.base is not None:
