@@ -36,3 +36,12 @@ def test_a_bad_override_is_one_line_and_writes_nothing(tmp_path, capsys):
 def test_validate_resolves_a_fwmav_scenario(capsys):
     assert main(["validate", HOVER]) == 0
     assert "vehicle: fwmav" in capsys.readouterr().out
+
+
+def test_set_values_parse_as_for_the_aero2(capsys):
+    """A number without a dot (a string to YAML 1.1) is the number; a value that is no YAML is one line."""
+    assert main(["validate", HOVER, "--set", "duration=2e0"]) == 0
+    assert "\nduration: 2.0\n" in capsys.readouterr().out
+    assert main(["validate", HOVER, "--set", "name=[unclosed"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"aero2-twin: error: {HOVER}: name: cannot parse the value") and "\n" not in err

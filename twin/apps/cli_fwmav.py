@@ -32,6 +32,7 @@ __all__ = ["load_with_sets", "cmd_run_fwmav", "cmd_validate_fwmav", "fwmav_compa
 def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenario:
     """The scenario with ``--set KEY.PATH=VALUE`` overrides (values parsed as YAML) and ``--seed``."""
     from twin.config.fwmav_scenario import derive, parse_fwmav_scenario  # here: --help builds the parser alone
+    from twin.config.scenario import set_value
 
     sc = parse_fwmav_scenario(load_yaml(path), path)
     changes: dict[str, object] = {}
@@ -39,7 +40,7 @@ def load_with_sets(path: str, sets: list[str], seed: int | None) -> FwmavScenari
         key, eq, value = item.partition("=")
         if not eq:
             raise ScenarioError(path, item, "--set: expected KEY.PATH=VALUE")
-        changes[key] = yaml.safe_load(value)
+        changes[key] = set_value(value, key, path)
     if seed is not None:
         changes["seed"] = seed
     return derive(sc, changes, source=path) if changes else sc

@@ -54,7 +54,7 @@ from twin.plant.sensors import PITCH_COUNTS_PER_REV, YAW_COUNTS_PER_REV, Encoder
 from twin.plant.uncertainty import UncertaintyConfig
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario", "apply_set", "scenario_to_yaml", "validation_error",
-           "validated"]
+           "validated", "set_value"]
 
 D2R = math.pi / 180.0
 
@@ -458,6 +458,21 @@ def check_buildable(scenario: Scenario, source: str = "<scenario>") -> None:
         check_compilable(scenario, source)
 
 
+def set_value(text: str, path: str, source: str) -> Any:
+    """The value of ``--set path=text``, parsed as YAML (checked like a file: no alias bombs), a
+    number written without a dot (``1e-9``, a string to YAML 1.1) taken as the number."""
+    try:
+        value = parse_yaml_text(text, "--set") if text.strip() else None
+    except ScenarioError as err:
+        raise ScenarioError(source, path, f"cannot parse the value {text[:60]!r} of --set ({err.expected})") from None
+    if isinstance(value, str):
+        try:
+            value = float(value) if math.isfinite(float(value)) else value
+        except ValueError:
+            pass
+    return value
+
+
 def apply_set(raw: dict, assignment: str, source: str) -> dict:
     """Apply one ``key.path=value`` (value parsed as YAML) to a copy of ``raw``."""
     if "=" not in assignment:
@@ -467,15 +482,7 @@ def apply_set(raw: dict, assignment: str, source: str) -> dict:
     if not all(keys) or len(keys) > MAX_DEPTH:
         raise ScenarioError(source, path[:80], f"expected --set key.path=value with at most {MAX_DEPTH} "
                                                "non-empty keys separated by dots")
-    try:
-        value = parse_yaml_text(text, "--set") if text.strip() else None
-    except ScenarioError as err:
-        raise ScenarioError(source, path, f"cannot parse the value {text[:60]!r} of --set ({err.expected})") from None
-    if isinstance(value, str):  # YAML 1.1 reads 1e-9 (no dot) as a string: take it as the number
-        try:
-            value = float(value) if math.isfinite(float(value)) else value
-        except ValueError:
-            pass
+    value = set_value(text, path, source)
     out = copy.deepcopy(raw)
     node: Any = out
     for i, key in enumerate(keys):
